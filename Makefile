@@ -1,0 +1,26 @@
+# One command to set up and run the demo, one to set up and run the tests.
+VENV ?= .venv
+OUT ?= outputs/demo
+STAMP := $(VENV)/.xekbc-installed
+export HF_HUB_OFFLINE := 1
+export HF_LEROBOT_HOME ?= $(CURDIR)/outputs/hf_lerobot_home
+
+.PHONY: setup demo test bench clean
+
+setup: $(STAMP)
+
+$(STAMP): pyproject.toml scripts/bootstrap.sh
+	@bash scripts/bootstrap.sh $(VENV)
+	@touch $@
+
+demo: setup
+	$(VENV)/bin/xekbc demo --out $(OUT)
+
+test: setup
+	$(VENV)/bin/python -m pytest $(PYTEST_ARGS)
+
+bench: setup
+	@for script in benchmarks/*.py; do echo "== $$script"; $(VENV)/bin/python $$script || exit 1; done
+
+clean:
+	rm -rf $(VENV) outputs .pytest_cache

@@ -1,0 +1,55 @@
+"""``xekbc demo``: the main job, every stage of the pipeline on the bundled demonstration."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+PAPER_ROBOTS = ("nao", "amir", "mh5", "lbr")
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> None:
+    parser = subparsers.add_parser(
+        "demo",
+        help="run the whole pipeline on the bundled demo",
+        description="Run every stage on the bundled circle-drawing demo for the paper's four robots and "
+        "write the results under --out.",
+    )
+    parser.add_argument("--out", type=Path, default=Path("outputs/demo"), help="output folder (default: outputs/demo)")
+    parser.add_argument("--robot", action="append", dest="robots", metavar="NAME",
+                        help=f"robot card (repeatable; default: {', '.join(PAPER_ROBOTS)})")
+    parser.set_defaults(run=run)
+
+
+def _stage(title: str) -> None:
+    print(f"\n== {title}")
+
+
+def joint_matrix_stage(robots: list[str], out: Path) -> dict:
+    """Each robot's K and its alignment to the human arm, printed and saved as JSON."""
+    from lerobot_xekbc.cli.joint_matrix_cmd import describe, describe_alignment
+    from lerobot_xekbc.kinematics import align, load_card
+
+    human = load_card("human")
+    report = {}
+    print(f"{'robot':<6} {'DoF':>3}  {'K':<40} {'virtual rows':<13} G_joint")
+    for name in robots:
+        card = load_card(name)
+        entry = describe(card.model, card.K)
+        entry["alignment"] = describe_alignment(align(human.K, card.K), human.name, card.name)
+        report[name] = entry
+        rows = [r + 1 for r in entry["alignment"]["virtual_rows"]]
+        print(f"{name:<6} {card.model.dof:>3}  {str(entry['K']):<40} {str(rows):<13} {entry['alignment']['G_joint']}")
+    (out / "joint_matrices.json").write_text(json.dumps(report, indent=2))
+    return report
+
+
+def run(args: argparse.Namespace) -> int:
+    out: Path = args.out
+    out.mkdir(parents=True, exist_ok=True)
+    robots = args.robots or list(PAPER_ROBOTS)
+    _stage("Joint matrices (paper §3.3.2, eq. 33) against the human arm K = [[1,2,3],[1,0,2]]")
+    joint_matrix_stage(robots, out)
+    print(f"\nresults in {out}/")
+    return 0

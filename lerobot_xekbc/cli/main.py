@@ -1,0 +1,49 @@
+"""The ``xekbc`` command: one subcommand per pipeline stage, plus the demo that chains them."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import warnings
+from collections.abc import Sequence
+
+from lerobot_xekbc import __version__
+from lerobot_xekbc.cli import demo_cmd, joint_matrix_cmd, robots_cmd
+from lerobot_xekbc.errors import XekbcError
+
+COMMANDS = (demo_cmd, robots_cmd, joint_matrix_cmd)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="xekbc",
+        description="Cross-embodiment kinematic behavioral cloning: human demonstrations to robot datasets and policies.",
+    )
+    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
+    subparsers = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    for command in COMMANDS:
+        command.add_parser(subparsers)
+    return parser
+
+
+def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:  # noqa: ANN001
+    print(f"warning: {message}", file=sys.stderr)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run one subcommand; input errors print one line on stderr and exit with status 2."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    warnings.showwarning = _show_warning
+    try:
+        return int(args.run(args) or 0)
+    except XekbcError as err:
+        print(f"xekbc {args.command}: error: {err}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"xekbc {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,207 @@
+"""Read the parts of a URDF that decide whether an arm chain can be used, with clear errors.
+
+Pinocchio builds the kinematics; this module only checks the file, finds the chain between two
+links and rewrites continuous joints as revolute ones so every chain joint has one coordinate.
+"""
+
+from __future__ import annotations
+
+import math
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass
+from pathlib import Path
+
+from lerobot_xekbc.errors import RobotModelError
+
+SUPPORTED_CHAIN_JOINTS = ("revolute", "continuous")
+
+
+@dataclass(frozen=True)
+class UrdfJoint:
+    """One ``<joint>`` element: its name, type, links, axis and limits."""
+
+    name: str
+    type: str
+    parent: str
+    child: str
+    axis: tuple[float, float, float]
+    lower: float
+    upper: float
+    velocity: float
+    effort: float
+    mimic: bool
+
+
+@dataclass(frozen=True)
+class UrdfDescription:
+    """The parsed tree of a URDF file: links, joints, and the joint that ends at each link."""
+
+    source: str
+    robot_name: str
+    links: tuple[str, ...]
+    joints: tuple[UrdfJoint, ...]
+    root: ET.Element
+
+    def joint_into(self, link: str) -> UrdfJoint | None:
+        """The joint whose child is ``link`` (None for the root link)."""
+        for joint in self.joints:
+            if joint.child == link:
+                return joint
+        return None
+
+    def path_to_root(self, link: str) -> list[UrdfJoint]:
+        """Joints from ``link`` up to the root link, nearest first."""
+        path: list[UrdfJoint] = []
+        seen: set[str] = set()
+        while (joint := self.joint_into(link)) is not None:
+            if joint.name in seen:
+                raise RobotModelError(f"{self.source}: joint '{joint.name}' closes a kinematic loop")
+            seen.add(joint.name)
+            path.append(joint)
+            link = joint.parent
+        return path
+
+    def chain(self, base_link: str, tip_link: str) -> list[UrdfJoint]:
+        """All joints (fixed included) from ``base_link`` down to ``tip_link``, base first."""
+        for link, role in ((base_link, "base"), (tip_link, "tip")):
+            if link not in self.links:
+                raise RobotModelError(
+                    f"{self.source}: {role} link '{link}' does not exist; links are: {', '.join(self.links)}"
+                )
+        if base_link == tip_link:
+            raise RobotModelError(f"{self.source}: base and tip are the same link '{base_link}'")
+        upward = self.path_to_root(tip_link)
+        chain: list[UrdfJoint] = []
+        for joint in upward:
+            chain.append(joint)
+            if joint.parent == base_link:
+                return chain[::-1]
+        ancestors = [tip_link] + [joint.parent for joint in upward]
+        raise RobotModelError(
+            f"{self.source}: tip link '{tip_link}' is not below base link '{base_link}'; "
+            f"links from the tip up to the root are: {', '.join(ancestors)}"
+        )
+
+
+def _floats(text: str | None, count: int, default: tuple[float, ...], where: str) -> tuple[float, ...]:
+    if text is None:
+        return default
+    try:
+        values = tuple(float(v) for v in text.split())
+    except ValueError:
+        raise RobotModelError(f"{where}: '{text}' is not a list of {count} numbers") from None
+    if len(values) != count or not all(math.isfinite(v) for v in values):
+        raise RobotModelError(f"{where}: '{text}' is not a list of {count} finite numbers")
+    return values
+
+
+def _limit(element: ET.Element | None, key: str, default: float, where: str) -> float:
+    if element is None or element.get(key) is None:
+        return default
+    try:
+        return float(element.get(key))
+    except ValueError:
+        raise RobotModelError(f"{where}: limit {key}='{element.get(key)}' is not a number") from None
+
+
+def parse_urdf(xml: str, source: str) -> UrdfDescription:
+    """Parse URDF text; ``source`` names the file in every error."""
+    try:
+        root = ET.fromstring(xml)
+    except ET.ParseError as err:
+        line, column = err.position
+        raise RobotModelError(f"{source}: not valid XML (line {line}, column {column}): {err}") from None
+    if root.tag != "robot":
+        raise RobotModelError(f"{source}: the root element is <{root.tag}>, a URDF has <robot>")
+    links = tuple(link.get("name", "") for link in root.findall("link"))
+    if not links:
+        raise RobotModelError(f"{source}: the URDF has no <link>")
+    joints = []
+    for element in root.findall("joint"):
+        name = element.get("name", "")
+        where = f"{source}: joint '{name}'"
+        parent, child = element.find("parent"), element.find("child")
+        if parent is None or child is None:
+            raise RobotModelError(f"{where} lacks a <parent> or <child> element")
+        jtype = element.get("type", "")
+        axis = _floats(element.find("axis").get("xyz") if element.find("axis") is not None else None,
+                       3, (1.0, 0.0, 0.0), f"{where} axis")
+        limit = element.find("limit")
+        if jtype == "revolute" and limit is None:
+            raise RobotModelError(f"{where} is revolute but has no <limit lower upper velocity effort>")
+        unbounded = jtype == "continuous"
+        joints.append(
+            UrdfJoint(
+                name=name,
+                type=jtype,
+                parent=parent.get("link", ""),
+                child=child.get("link", ""),
+                axis=axis,
+                lower=-math.inf if unbounded else _limit(limit, "lower", 0.0, where),
+                upper=math.inf if unbounded else _limit(limit, "upper", 0.0, where),
+                velocity=_limit(limit, "velocity", math.inf, where),
+                effort=_limit(limit, "effort", math.inf, where),
+                mimic=element.find("mimic") is not None,
+            )
+        )
+    for joint in joints:
+        for link in (joint.parent, joint.child):
+            if link not in links:
+                raise RobotModelError(f"{source}: joint '{joint.name}' refers to link '{link}', which does not exist")
+    return UrdfDescription(source=source, robot_name=root.get("name", ""), links=links, joints=tuple(joints), root=root)
+
+
+def read_urdf(path: str | Path) -> UrdfDescription:
+    """Read and parse a URDF file."""
+    path = Path(path)
+    try:
+        xml = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise RobotModelError(f"{path}: URDF file not found") from None
+    except (OSError, UnicodeDecodeError) as err:
+        raise RobotModelError(f"{path}: cannot read the URDF ({err})") from None
+    return parse_urdf(xml, str(path))
+
+
+def check_chain_joints(description: UrdfDescription, chain: list[UrdfJoint]) -> None:
+    """Refuse chain joints a joint matrix cannot represent (prismatic, planar, floating, mimic)."""
+    for joint in chain:
+        if joint.type == "fixed":
+            continue
+        if joint.type not in SUPPORTED_CHAIN_JOINTS:
+            raise RobotModelError(
+                f"{description.source}: joint '{joint.name}' is {joint.type}; the joint matrix represents "
+                f"only rotational joints (revolute or continuous) between the base and the tip"
+            )
+        if joint.mimic:
+            raise RobotModelError(
+                f"{description.source}: joint '{joint.name}' mimics another joint; a mimic joint inside the "
+                f"arm chain is not supported"
+            )
+        if joint.lower > joint.upper:
+            raise RobotModelError(
+                f"{description.source}: joint '{joint.name}' has lower limit {joint.lower} above upper {joint.upper}"
+            )
+
+
+def pinocchio_ready_xml(description: UrdfDescription) -> str:
+    """URDF text with continuous joints turned revolute and mimic tags dropped, for Pinocchio.
+
+    Continuous joints would otherwise get two coordinates (cos, sin) in Pinocchio; as revolute
+    joints with wide limits they keep one angle, and their true unboundedness is kept by us.
+    """
+    root = ET.fromstring(ET.tostring(description.root))
+    for element in root.findall("joint"):
+        mimic = element.find("mimic")
+        if mimic is not None:
+            element.remove(mimic)
+        if element.get("type") == "continuous":
+            element.set("type", "revolute")
+            limit = element.find("limit")
+            if limit is None:
+                limit = ET.SubElement(element, "limit")
+            limit.set("lower", str(-1.0e3))
+            limit.set("upper", str(1.0e3))
+            limit.set("velocity", limit.get("velocity", "1e3"))
+            limit.set("effort", limit.get("effort", "1e3"))
+    return ET.tostring(root, encoding="unicode")
