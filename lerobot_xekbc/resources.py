@@ -41,6 +41,11 @@ def demos_dir() -> Path:
     return _PACKAGE_DIR / "skeleton" / "demos"
 
 
+def bundled_demo() -> Path:
+    """The bundled right-arm circle demonstration (an OpenPose 3D folder, 300 frames at 30 fps)."""
+    return demos_dir() / "circle"
+
+
 def example_robot_data_dir() -> Path:
     """The ``robots/`` folder of the installed ``example-robot-data`` package (public URDFs)."""
     from importlib.metadata import PackageNotFoundError, distribution

@@ -25,31 +25,31 @@
   </link>
   <joint name="shoulder_roll" type="revolute">
     <parent link="torso"/><child link="shoulder_roll_link"/>
-    <origin xyz="0.000000 0 0" rpy="0 0 0"/><axis xyz="1 0 0"/>
+    <origin xyz="0 0 0" rpy="0 0 0"/><axis xyz="1 0 0"/>
     <limit lower="-1.5708" upper="1.5708" velocity="12.0" effort="60.0"/>
   </joint>
   <joint name="shoulder_pitch" type="revolute">
     <parent link="shoulder_roll_link"/><child link="shoulder_pitch_link"/>
-    <origin xyz="0.000000 0 0" rpy="0 0 0"/><axis xyz="0 1 0"/>
+    <origin xyz="0 0 0" rpy="0 0 0"/><axis xyz="0 1 0"/>
     <limit lower="-1.7453" upper="2.618" velocity="12.0" effort="60.0"/>
   </joint>
   <joint name="shoulder_yaw" type="revolute">
     <parent link="shoulder_pitch_link"/><child link="upper_arm"/>
-    <origin xyz="0.000000 0 0" rpy="0 0 0"/><axis xyz="0 0 1"/>
+    <origin xyz="0 0 0" rpy="0 0 0"/><axis xyz="0 0 1"/>
     <limit lower="-2.0944" upper="0.8727" velocity="12.0" effort="60.0"/>
   </joint>
   <joint name="elbow_roll" type="revolute">
     <parent link="upper_arm"/><child link="elbow_roll_link"/>
-    <origin xyz="0.316000 0 0" rpy="0 0 0"/><axis xyz="1 0 0"/>
+    <origin xyz="0.316 0 0" rpy="0 0 0"/><axis xyz="1 0 0"/>
     <limit lower="-0.5236" upper="2.7925" velocity="12.0" effort="60.0"/>
   </joint>
   <joint name="elbow_yaw" type="revolute">
     <parent link="elbow_roll_link"/><child link="forearm"/>
-    <origin xyz="0.000000 0 0" rpy="0 0 0"/><axis xyz="0 0 1"/>
+    <origin xyz="0 0 0" rpy="0 0 0"/><axis xyz="0 0 1"/>
     <limit lower="0.0" upper="2.618" velocity="12.0" effort="60.0"/>
   </joint>
   <link name="wrist">
     <inertial><origin xyz="0.000000 0 0"/><mass value="0.01"/><inertia ixx="1.000e-06" ixy="0" ixz="0" iyy="1.000e-06" iyz="0" izz="1.000e-06"/></inertial>
   </link>
-  <joint name="wrist_fixed" type="fixed"><parent link="forearm"/><child link="wrist"/><origin xyz="0.248000 0 0" rpy="0 0 0"/></joint>
+  <joint name="wrist_fixed" type="fixed"><parent link="forearm"/><child link="wrist"/><origin xyz="0.248 0 0" rpy="0 0 0"/></joint>
 </robot>

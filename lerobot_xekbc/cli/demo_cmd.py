@@ -45,11 +45,28 @@ def joint_matrix_stage(robots: list[str], out: Path) -> dict:
     return report
 
 
+def demonstration_stage(out: Path):  # noqa: ANN201
+    """Read the bundled demo, fit the human arm, print the summary, save it and a recording."""
+    from lerobot_xekbc.cli.demo_info_cmd import format_summary
+    from lerobot_xekbc.demonstration import load_demonstration, summarize
+    from lerobot_xekbc.resources import bundled_demo
+    from lerobot_xekbc.viz.demonstration import record_demonstration
+
+    demo = load_demonstration(bundled_demo())
+    summary = summarize(demo)
+    summary["rrd"] = str(record_demonstration(demo, out / "demonstration.rrd"))
+    (out / "demonstration.json").write_text(json.dumps(summary, indent=2))
+    print(format_summary(summary))
+    return demo
+
+
 def run(args: argparse.Namespace) -> int:
     out: Path = args.out
     out.mkdir(parents=True, exist_ok=True)
     robots = args.robots or list(PAPER_ROBOTS)
     _stage("Joint matrices (paper §3.3.2, eq. 33) against the human arm K = [[1,2,3],[1,0,2]]")
     joint_matrix_stage(robots, out)
+    _stage("Demonstration (paper §3.2): the bundled circle drawing, human arm fitted")
+    demonstration_stage(out)
     print(f"\nresults in {out}/")
     return 0

@@ -40,6 +40,7 @@ class RobotCard:
     joint_matrix: tuple[tuple[int, ...], ...] | None = None
     paper_joint_matrix: tuple[tuple[int, ...], ...] | None = None
     source: str = ""
+    forward: tuple[float, float, float] | None = None
     card_path: Path | None = None
     human_spec: HumanArmSpec | None = field(default=None, compare=False)
 
@@ -86,6 +87,18 @@ def _matrix(value: object, key: str, path: Path) -> tuple[tuple[int, ...], ...] 
     return rows
 
 
+def _vector(value: object, key: str, path: Path) -> tuple[float, float, float] | None:
+    if value is None:
+        return None
+    try:
+        vector = tuple(float(v) for v in value)  # type: ignore[union-attr]
+    except (TypeError, ValueError):
+        raise RobotModelError(f"{path}: '{key}' must be three numbers") from None
+    if len(vector) != 3 or not any(vector):
+        raise RobotModelError(f"{path}: '{key}' must be three numbers, not all zero; got {value}")
+    return vector  # type: ignore[return-value]
+
+
 def read_card(path: str | Path) -> RobotCard:
     """Read one robot card file."""
     path = Path(path)
@@ -120,6 +133,7 @@ def read_card(path: str | Path) -> RobotCard:
         joint_matrix=_matrix(data.get("joint_matrix"), "joint_matrix", path),
         paper_joint_matrix=_matrix(data.get("paper_joint_matrix"), "paper_joint_matrix", path),
         source=str(data.get("source", "")),
+        forward=_vector(data.get("forward"), "forward", path),
         card_path=path,
         human_spec=spec,
     )

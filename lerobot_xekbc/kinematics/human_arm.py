@@ -93,7 +93,7 @@ def _joint(name: str, parent: str, child: str, axis: str, x: float) -> str:
     lower, upper = HUMAN_JOINT_LIMITS[name]
     return f"""  <joint name="{name}" type="revolute">
     <parent link="{parent}"/><child link="{child}"/>
-    <origin xyz="{x:.6f} 0 0" rpy="0 0 0"/><axis xyz="{_AXES[axis]}"/>
+    <origin xyz="{x:.12g} 0 0" rpy="0 0 0"/><axis xyz="{_AXES[axis]}"/>
     <limit lower="{lower}" upper="{upper}" velocity="{HUMAN_VELOCITY_LIMIT}" effort="{HUMAN_EFFORT_LIMIT}"/>
   </joint>
 """
@@ -121,7 +121,7 @@ def human_arm_urdf(spec: HumanArmSpec = HumanArmSpec()) -> str:
         parts += [
             _link("wrist", mass=0.01),
             '  <joint name="wrist_fixed" type="fixed"><parent link="forearm"/><child link="wrist"/>'
-            f'<origin xyz="{spec.forearm:.6f} 0 0" rpy="0 0 0"/></joint>\n',
+            f'<origin xyz="{spec.forearm:.12g} 0 0" rpy="0 0 0"/></joint>\n',
         ]
     else:
         parts += [
@@ -131,7 +131,7 @@ def human_arm_urdf(spec: HumanArmSpec = HumanArmSpec()) -> str:
             _joint("wrist_pitch", "forearm", "wrist_pitch_link", "pitch", spec.forearm),
             _joint("wrist_yaw", "wrist_pitch_link", "palm", "yaw", 0.0),
             '  <joint name="hand_fixed" type="fixed"><parent link="palm"/><child link="hand"/>'
-            f'<origin xyz="{spec.hand:.6f} 0 0" rpy="0 0 0"/></joint>\n',
+            f'<origin xyz="{spec.hand:.12g} 0 0" rpy="0 0 0"/></joint>\n',
         ]
     parts.append("</robot>\n")
     return "".join(parts)

@@ -1,0 +1,68 @@
+"""``xekbc make-demo``: synthesise a demonstration (circle, line, figure-eight) as capture files."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import tempfile
+from pathlib import Path
+
+from lerobot_xekbc.errors import XekbcError
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> None:
+    parser = subparsers.add_parser(
+        "make-demo",
+        help="synthesise a demonstration",
+        description="Write a synthetic right-arm demonstration, made with the human arm model, as an OpenPose "
+        "3D folder or a TRC file. Same arguments, same files.",
+    )
+    parser.add_argument("out", type=Path, help="output folder (openpose) or .trc file; must not exist")
+    parser.add_argument("--motion", choices=["circle", "line", "figure8"], default="circle")
+    parser.add_argument("--frames", type=int, default=300)
+    parser.add_argument("--fps", type=float, default=30.0)
+    parser.add_argument("--laps", type=float, default=2.0, help="repetitions of the motion")
+    parser.add_argument("--height", type=float, default=1.70, help="demonstrator height in metres")
+    parser.add_argument("--jitter", type=float, default=0.006, help="keypoint noise standard deviation in metres")
+    parser.add_argument("--dropped", type=int, default=4, help="number of short runs of missing keypoints")
+    parser.add_argument("--hand", action="store_true", help="7-DoF arm with right-hand keypoints")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--format", choices=["openpose", "trc"], default="openpose")
+    parser.add_argument("--decimals", type=int, help="round the written numbers (OpenPose: millimetres)")
+    parser.add_argument("--truth", type=Path, help="also write the true joint angles and segment lengths (JSON)")
+    parser.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from lerobot_xekbc.skeleton import write_openpose_folder, write_trc
+    from lerobot_xekbc.skeleton.synthetic import synthesize_demo
+
+    out: Path = args.out
+    if out.exists():
+        raise XekbcError(f"{out} already exists; choose a new path")
+    try:
+        demo = synthesize_demo(args.motion, args.frames, args.fps, args.laps, args.height, args.jitter,
+                               args.dropped, args.hand, args.seed)  # fmt: skip
+    except ValueError as err:
+        raise XekbcError(str(err)) from None
+    out.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(dir=out.parent, prefix=f".{out.name}.") as staging:
+        target = Path(staging) / out.name
+        if args.format == "openpose":
+            write_openpose_folder(demo.sequence, target, prefix=args.motion, units="mm", decimals=args.decimals)
+        else:
+            write_trc(demo.sequence, target)
+        target.rename(out)
+    if args.truth:
+        truth = {
+            "joint_names": list(demo.spec.joint_names),
+            "q": demo.q.tolist(),
+            "upper_arm_m": demo.spec.upper_arm,
+            "forearm_m": demo.spec.forearm,
+            "hand_m": demo.spec.hand,
+            "fps": args.fps,
+        }
+        args.truth.write_text(json.dumps(truth))
+    print(f"wrote {demo.sequence.num_frames} frames of a synthetic {args.motion} to {out}")
+    return 0

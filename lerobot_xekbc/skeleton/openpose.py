@@ -1,0 +1,359 @@
+"""OpenPose 3D output: a folder of per-frame ``*_keypoints.json`` files -> :class:`Body25Sequence`.
+
+OpenPose writes one JSON file per frame; 3D keypoints (``--3d``) hold x, y, z, score per keypoint in
+the camera calibration's unit and frame. Score 0 means missing (OpenPose writes 0, 0, 0, 0).
+"""
+
+from __future__ import annotations
+
+import json
+import re
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from lerobot_xekbc.errors import DemoFormatError
+from lerobot_xekbc.skeleton.body25 import (
+    BODY25_NAMES,
+    HAND_NAMES,
+    NUM_HAND_KEYPOINTS,
+    Body25Sequence,
+    build_sequence,
+    derive_midpoint,
+    largest_candidate,
+    mark_missing,
+    missing_points,
+    remap,
+    require_finite,
+    unit_scale,
+    up_rotation,
+)
+
+OPENPOSE_MODELS: tuple[str, ...] = ("BODY_25", "BODY_25B", "COCO")
+
+BODY_25B_NAMES: tuple[str, ...] = (
+    "Nose", "LEye", "REye", "LEar", "REar", "LShoulder", "RShoulder", "LElbow", "RElbow", "LWrist",
+    "RWrist", "LHip", "RHip", "LKnee", "RKnee", "LAnkle", "RAnkle", "UpperNeck", "HeadTop",
+    "LBigToe", "LSmallToe", "LHeel", "RBigToe", "RSmallToe", "RHeel",
+)  # fmt: skip
+COCO_NAMES: tuple[str, ...] = (
+    "Nose", "Neck", "RShoulder", "RElbow", "RWrist", "LShoulder", "LElbow", "LWrist", "RHip",
+    "RKnee", "RAnkle", "LHip", "LKnee", "LAnkle", "REye", "LEye", "REar", "LEar",
+)  # fmt: skip
+
+_MODEL_NAMES = {"BODY_25": BODY25_NAMES, "BODY_25B": BODY_25B_NAMES, "COCO": COCO_NAMES}
+_FRAME_NUMBER = re.compile(r"(\d+)(?!.*\d)")
+_SUFFIX = "_keypoints.json"
+
+
+def _mapping_to_body25(names: Sequence[str]) -> dict[int, int]:
+    return {BODY25_NAMES.index(n): i for i, n in enumerate(names) if n in BODY25_NAMES}
+
+
+@dataclass(frozen=True)
+class _Person:
+    person_id: int
+    pose: np.ndarray | None  # (K, 4) in file units, or None when the file has no 3D pose for them
+    hand: np.ndarray | None  # (21, 4) or None
+    has_2d: bool
+
+
+def natural_key(name: str) -> tuple:
+    """Sort key that orders embedded numbers by value (frame_2 before frame_10)."""
+    return tuple((0, int(tok), "") if tok.isdigit() else (1, 0, tok.lower()) for tok in re.split(r"(\d+)", name) if tok)
+
+
+def keypoint_files(folder: str | Path) -> list[Path]:
+    """The folder's ``*_keypoints.json`` files in natural (frame-number) order."""
+    return sorted(Path(folder).glob(f"*{_SUFFIX}"), key=lambda p: natural_key(p.name))
+
+
+def _keypoint_array(value: object, path: Path, where: str, per_point: int = 4) -> np.ndarray | None:
+    if value is None or (isinstance(value, list) and len(value) == 0):
+        return None
+    try:
+        arr = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise DemoFormatError(f"{path}: {where} must be a flat list of numbers") from None
+    if arr.ndim != 1 or arr.size % per_point:
+        raise DemoFormatError(
+            f"{path}: {where} has {arr.size} numbers, not a multiple of {per_point} (x, y, z, score per keypoint)"
+        )
+    return arr.reshape(-1, per_point)
+
+
+def _person_id(value: object, path: Path, i: int) -> int:
+    if isinstance(value, list) and len(value) > 0:
+        value = value[0]
+    if value is None or value == []:
+        return -1
+    if isinstance(value, (int, float)) and not isinstance(value, bool) and float(value).is_integer():
+        return int(value)
+    raise DemoFormatError(f"{path}: people[{i}].person_id must be an integer or [integer], got {value!r}")
+
+
+def _labels(count: int, model: str) -> list[str]:
+    if model in _MODEL_NAMES and len(_MODEL_NAMES[model]) == count:
+        return [f"{k} ({n})" for k, n in enumerate(_MODEL_NAMES[model])]
+    if count == len(COCO_NAMES):
+        return [f"{k} ({n})" for k, n in enumerate(COCO_NAMES)]
+    if count == len(BODY25_NAMES):
+        return [f"{k} ({n} in BODY_25 order)" for k, n in enumerate(BODY25_NAMES)]
+    return [str(k) for k in range(count)]
+
+
+def _read_frame_file(path: Path, model: str) -> list[_Person]:
+    try:
+        doc = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise DemoFormatError(f"{path}: not a readable OpenPose JSON file ({exc})") from None
+    people = doc.get("people") if isinstance(doc, dict) else None
+    if not isinstance(people, list):
+        raise DemoFormatError(f"{path}: field 'people' (a list) is missing; not an OpenPose keypoints file")
+    out = []
+    for i, person in enumerate(people):
+        if not isinstance(person, dict):
+            raise DemoFormatError(f"{path}: people[{i}] is not a JSON object")
+        pose = _keypoint_array(person.get("pose_keypoints_3d"), path, f"people[{i}].pose_keypoints_3d")
+        hand = _keypoint_array(person.get("hand_right_keypoints_3d"), path, f"people[{i}].hand_right_keypoints_3d")
+        if hand is not None and len(hand) != NUM_HAND_KEYPOINTS:
+            raise DemoFormatError(
+                f"{path}: people[{i}].hand_right_keypoints_3d has {len(hand)} keypoints, expected {NUM_HAND_KEYPOINTS}"
+            )
+        for arr, field_name, names in ((pose, "pose_keypoints_3d", None), (hand, "hand_right_keypoints_3d", HAND_NAMES)):
+            if arr is not None:
+                labels = names if names is not None else _labels(len(arr), model)
+                require_finite(arr[None], labels, lambda _f, fn=field_name: f"{path}: people[{i}].{fn}")
+                mark_missing(arr)
+        has_2d = bool(person.get("pose_keypoints_2d"))
+        out.append(_Person(_person_id(person.get("person_id"), path, i), pose, hand, has_2d))
+    return out
+
+
+def _frame_indices(files: list[Path]) -> tuple[list[int], list[str]]:
+    """Frame slot of each file from the number in its name; gaps in the numbering become missing frames."""
+    numbers = []
+    for f in files:
+        match = _FRAME_NUMBER.search(f.name[: -len(_SUFFIX)])
+        numbers.append(int(match.group(1)) if match else None)
+    if any(n is None for n in numbers):
+        return list(range(len(files))), ["some file names carry no frame number; frames taken in natural name order"]
+    seen: dict[int, Path] = {}
+    for n, f in zip(numbers, files):
+        if n in seen:
+            raise DemoFormatError(
+                f"{f.parent}: {seen[n].name} and {f.name} carry the same frame number {n}; one folder must hold one recording"
+            )
+        seen[n] = f
+    first = min(numbers)
+    slots = [n - first for n in numbers]
+    gaps = max(slots) + 1 - len(slots)
+    notes = [f"{gaps} frame numbers absent from the folder were inserted as missing frames"] if gaps else []
+    return slots, notes
+
+
+def _select(frames: list[list[_Person]], person: str | int, folder: Path, files: list[Path]) -> tuple[list, list[str]]:
+    """The chosen person's (pose, hand) per frame (None where absent), and notes."""
+    if person == "largest":
+        chosen, crowded = [], 0
+        for people in frames:
+            people = [p for p in people if p.pose is not None]
+            crowded += len(people) > 1
+            chosen.append(people[largest_candidate([p.pose for p in people])] if people else None)
+        notes = [f"{crowded} frames held several people; the largest (bounding-box diagonal) was taken"] if crowded else []
+        return chosen, notes
+    if isinstance(person, bool) or not isinstance(person, (int, np.integer)):
+        raise DemoFormatError(f"person must be 'largest' or an integer person_id, got {person!r}")
+    present = sorted({p.person_id for people in frames for p in people})
+    if person not in present:
+        hint = " (OpenPose writes -1 when it does not track people; use person='largest')" if present == [-1] else ""
+        raise DemoFormatError(
+            f"{folder}: person_id {person} does not occur in any of the {len(files)} files; ids present: {present}{hint}"
+        )
+    chosen = []
+    for people in frames:
+        matches = [p for p in people if p.person_id == person and p.pose is not None]
+        chosen.append(matches[largest_candidate([p.pose for p in matches])] if matches else None)
+    absent = sum(c is None for c in chosen)
+    notes = [f"person_id {person} selected"] + ([f"person_id {person} absent in {absent} frames (missing)"] if absent else [])
+    return chosen, notes
+
+
+def _ratio(raw: np.ndarray, c: int, a: int, b: int) -> np.ndarray:
+    """|c - (a+b)/2| / |a - b| per frame (NaN when a point is missing)."""
+    with np.errstate(invalid="ignore", divide="ignore"):
+        mid = (raw[:, a, :3] + raw[:, b, :3]) / 2
+        return np.linalg.norm(raw[:, c, :3] - mid, axis=1) / np.linalg.norm(raw[:, a, :3] - raw[:, b, :3], axis=1)
+
+
+def _median(values: np.ndarray) -> float:
+    values = values[np.isfinite(values)]
+    return float(np.median(values)) if len(values) else float("nan")
+
+
+def detect_25_keypoint_model(raw: np.ndarray, source: str) -> tuple[str, str]:
+    """Tell BODY_25 from BODY_25B by geometry; returns (model, note) or refuses when ambiguous.
+
+    BODY_25: Neck (1) at the midpoint of the shoulders (2, 5) and MidHip (8) at that of the hips (9, 12).
+    BODY_25B: eyes (1, 2) close together relative to the shoulders (5, 6), UpperNeck (17) near their midpoint.
+    """
+    r25 = _median(np.fmax(_ratio(raw, 1, 2, 5), _ratio(raw, 8, 9, 12)))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        eyes = np.linalg.norm(raw[:, 1, :3] - raw[:, 2, :3], axis=1) / np.linalg.norm(raw[:, 5, :3] - raw[:, 6, :3], axis=1)
+    r25b = _median(np.fmax(eyes, _ratio(raw, 17, 5, 6)))
+    if r25 < 0.25 and not r25b < 0.5:
+        return "BODY_25", f"model detected as BODY_25 by geometry (Neck/MidHip midpoint residual {r25:.3f})"
+    if r25b < 0.5 and not r25 < 0.25:
+        return "BODY_25B", f"model detected as BODY_25B by geometry (eye/upper-neck residual {r25b:.3f})"
+    raise DemoFormatError(
+        f"{source}: 25 keypoints per person, but the geometry tells neither BODY_25 (residual {r25:.3f}, "
+        f"expected < 0.25) nor BODY_25B (residual {r25b:.3f}, expected < 0.5); pass model='BODY_25' or model='BODY_25B'"
+    )
+
+
+def _normalise_model(model: str) -> str:
+    key = str(model).upper().replace("-", "_")
+    key = {"BODY25": "BODY_25", "BODY25B": "BODY_25B"}.get(key, key)
+    if key != "AUTO" and key not in OPENPOSE_MODELS:
+        raise DemoFormatError(f"unknown OpenPose model {model!r}; expected 'auto' or one of {', '.join(OPENPOSE_MODELS)}")
+    return key.lower() if key == "AUTO" else key
+
+
+def _to_body25(raw: np.ndarray, model: str, source: str) -> tuple[np.ndarray, list[str]]:
+    count = raw.shape[1]
+    expected = {name: len(names) for name, names in _MODEL_NAMES.items()}
+    if count not in expected.values():
+        raise DemoFormatError(
+            f"{source}: {count} keypoints per person; supported are 25 (BODY_25, BODY_25B) and 18 (COCO)"
+        )
+    if model != "auto" and expected[model] != count:
+        raise DemoFormatError(f"{source}: model={model!r} has {expected[model]} keypoints but the files hold {count}")
+    notes = []
+    if model == "auto":
+        if count == len(COCO_NAMES):
+            model = "COCO"
+            notes.append("model detected as COCO (18 keypoints)")
+        else:
+            model, note = detect_25_keypoint_model(raw, source)
+            notes.append(note)
+    else:
+        notes.append(f"model {model} (given)")
+    if model == "BODY_25":
+        return raw, notes
+    kp = remap(raw, _mapping_to_body25(_MODEL_NAMES[model]))
+    if model == "BODY_25B":
+        notes += ["BODY_25B mapped to BODY25 by name; UpperNeck and HeadTop dropped",
+                  derive_midpoint(kp, "Neck", "RShoulder", "LShoulder")]  # fmt: skip
+    else:
+        notes.append("COCO mapped to BODY25 by name; feet (toes, heels) missing")
+    notes.append(derive_midpoint(kp, "MidHip", "RHip", "LHip"))
+    return kp, notes
+
+
+def read_openpose_folder(
+    folder: str | Path,
+    *,
+    person: str | int = "largest",
+    model: str = "auto",
+    units: str = "auto",
+    up: str = "auto",
+    fps: float = 30.0,
+) -> Body25Sequence:
+    """Read a folder of OpenPose ``*_keypoints.json`` files holding 3D keypoints (``--3d``).
+
+    Frames follow the number in the file names; an empty ``people`` list is a frame with nobody.
+    ``person``: 'largest' or a person_id. ``model``: 'auto', 'BODY_25', 'BODY_25B' or 'COCO'.
+    ``units``/``up``: 'auto' (guessed, noted) or given. ``fps``: the files carry none (default 30).
+    """
+    folder = Path(folder)
+    model = _normalise_model(model)
+    if not folder.is_dir():
+        raise DemoFormatError(f"{folder}: not a folder of OpenPose *{_SUFFIX} files")
+    files = keypoint_files(folder)
+    if not files:
+        raise DemoFormatError(f"{folder}: no *{_SUFFIX} files in this folder")
+    slots, notes = _frame_indices(files)
+    parsed = [_read_frame_file(f, model) for f in files]
+    if not any(p.pose is not None for people in parsed for p in people):
+        if not any(parsed):
+            raise DemoFormatError(f"{folder}: nobody was detected in any of the {len(files)} files (all 'people' lists empty)")
+        only_2d = "only 2D keypoints (pose_keypoints_2d)" if any(p.has_2d for ps in parsed for p in ps) else "no keypoints"
+        raise DemoFormatError(
+            f"{folder}: the files hold {only_2d}; 3D keypoints (pose_keypoints_3d, from OpenPose's 3D "
+            f"reconstruction --3d) are required"
+        )
+    chosen, select_notes = _select(parsed, person, folder, files)
+    notes += select_notes
+    counts = {len(c.pose): f for c, f in zip(chosen, files) if c is not None}
+    if not counts:
+        raise DemoFormatError(f"{folder}: person_id {person} has no 3D keypoints (pose_keypoints_3d) in any file")
+    if len(counts) > 1:
+        detail = ", ".join(f"{n} in {f.name}" for n, f in counts.items())
+        raise DemoFormatError(f"{folder}: the number of keypoints per person changes between files ({detail})")
+    count = next(iter(counts))
+    frames = max(slots) + 1
+    raw = missing_points(frames, count)
+    hand = missing_points(frames, NUM_HAND_KEYPOINTS)
+    has_hand = False
+    for slot, c in zip(slots, chosen):
+        if c is not None:
+            raw[slot] = c.pose
+            if c.hand is not None:
+                hand[slot] = c.hand
+                has_hand = True
+    kp, model_notes = _to_body25(raw, model, str(folder))
+    notes += model_notes
+    notes.append(f"{len(files)} frame files, {files[0].name} .. {files[-1].name}")
+    notes.append(f"fps {float(fps):g} from the fps option (OpenPose files carry no frame rate)")
+    options = {"person": person, "model": model, "units": units, "up": up, "fps": fps}
+    return build_sequence(
+        kp, fps=fps, units=units, up=up, fmt="openpose", files=[str(folder)], options=options,
+        notes=notes, hand_right=hand if has_hand else None,
+    )  # fmt: skip
+
+
+def write_openpose_folder(
+    seq: Body25Sequence,
+    folder: str | Path,
+    prefix: str = "demo",
+    units: str = "mm",
+    up: str = "z",
+    decimals: int | None = None,
+) -> list[Path]:
+    """Write ``seq`` as an OpenPose BODY_25 3D folder (``<prefix>_<frame:012d>_keypoints.json``).
+
+    Missing keypoints are written as 0, 0, 0, 0 and frames without any keypoint as an empty
+    ``people`` list, as OpenPose does. ``up`` names the file axis that receives world Z.
+    ``decimals`` rounds the written numbers (None keeps full precision).
+    """
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    paths = [folder / f"{prefix}_{i:012d}{_SUFFIX}" for i in range(seq.num_frames)]
+    stale = {p.name for p in folder.glob(f"*{_SUFFIX}")} - {p.name for p in paths}
+    if stale:
+        raise DemoFormatError(f"{folder}: already holds other keypoint files (e.g. {sorted(stale)[0]}); write into an empty folder")
+    file_from_world = up_rotation(up) / unit_scale(units)  # row vectors: p_file = p_world @ R / scale
+
+    def file_points(points: np.ndarray) -> np.ndarray:
+        out = points.copy()
+        out[..., :3] = points[..., :3] @ file_from_world
+        out[out[..., 3] == 0] = 0.0
+        return out if decimals is None else np.round(out, decimals)
+
+    body = file_points(seq.keypoints)
+    hand = None if seq.hand_right is None else file_points(seq.hand_right)
+    for i, path in enumerate(paths):
+        people = []
+        if (body[i, :, 3] > 0).any() or (hand is not None and (hand[i, :, 3] > 0).any()):
+            people.append({
+                "person_id": [-1],
+                "pose_keypoints_2d": [], "face_keypoints_2d": [],
+                "hand_left_keypoints_2d": [], "hand_right_keypoints_2d": [],
+                "pose_keypoints_3d": body[i].ravel().tolist(), "face_keypoints_3d": [],
+                "hand_left_keypoints_3d": [],
+                "hand_right_keypoints_3d": [] if hand is None else hand[i].ravel().tolist(),
+            })  # fmt: skip
+        path.write_text(json.dumps({"version": 1.3, "people": people}), encoding="utf-8")
+    return paths

@@ -1,0 +1,214 @@
+"""TRC marker files (OpenSim, Pose2Sim) -> :class:`Body25Sequence`, and back.
+
+Layout: five header lines (PathFileType; header keys; their values; ``Frame#  Time  <marker> ...``;
+``X1 Y1 Z1 ...``), an optional blank line, then one tab-separated row per frame. An empty field or
+NaN is a missing marker. Units come from the header, the frame rate from DataRate.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import warnings
+from collections.abc import Mapping
+from pathlib import Path
+
+import numpy as np
+
+from lerobot_xekbc.errors import DemoFormatError
+from lerobot_xekbc.skeleton.body25 import (
+    BODY25_NAMES,
+    UNIT_SCALES,
+    Body25Sequence,
+    Keypoint,
+    build_sequence,
+    derive_midpoint,
+    missing_points,
+    normalise_units,
+    require_finite,
+    unit_scale,
+    up_rotation,
+)
+
+_ALIASES = {"hip": "MidHip", "chip": "MidHip", "pelvis": "MidHip", "midhip": "MidHip"}
+MARKER_ALIASES: Mapping[str, str] = {**{n.lower(): n for n in BODY25_NAMES}, **_ALIASES}
+"""Normalised marker name -> BODY25 name (BODY25 names plus Pose2Sim/HALPE variants)."""
+
+_SIDE_SUFFIX = re.compile(r"^(.*?)[_\s.\-]([rl])$", re.IGNORECASE)
+
+
+def normalise_marker_name(name: str) -> str:
+    """Lower-case alphanumeric form with the side first: 'Right_Shoulder', 'shoulder_r' -> 'rshoulder'."""
+    name = name.strip()
+    match = _SIDE_SUFFIX.match(name)
+    if match:
+        name = match.group(2) + match.group(1)
+    key = re.sub(r"[^0-9a-z]", "", name.lower())
+    for word, side in (("right", "r"), ("left", "l")):
+        if key.startswith(word):
+            key = side + key[len(word):]
+    return key
+
+
+def marker_to_body25(name: str) -> str | None:
+    """BODY25 name of a TRC marker (case-insensitive, Pose2Sim variants), or None when it has none."""
+    return MARKER_ALIASES.get(normalise_marker_name(name))
+
+
+def _header(lines: list[str], path: Path) -> tuple[dict[str, str], list[tuple[str, int]], str | None]:
+    if len(lines) < 5 or not lines[0].strip().lower().startswith("pathfiletype"):
+        raise DemoFormatError(f"{path}: not a TRC file (line 1 must start with PathFileType, then four header lines)")
+    keys = [k.strip() for k in lines[1].split("\t")]
+    values = [v.strip() for v in lines[2].split("\t")]
+    header = {k.lower(): v for k, v in zip(keys, values) if k}
+    sep = "\t" if "\t" in lines[3] else None
+    fields = lines[3].split(sep)
+    if len(fields) < 3 or not fields[0].strip().lower().startswith("frame"):
+        raise DemoFormatError(f"{path}: line 4 must be 'Frame#<tab>Time<tab><marker>...', got {lines[3][:60]!r}")
+    if sep is None:
+        markers = [(name, 2 + 3 * j) for j, name in enumerate(fields[2:])]
+    else:
+        markers = [(name.strip(), col) for col, name in enumerate(fields) if col >= 2 and name.strip()]
+    if not markers:
+        raise DemoFormatError(f"{path}: line 4 names no markers")
+    return header, markers, sep
+
+
+def _number_table(rows: list[str], line_numbers: list[int], width: int, sep: str | None, path: Path,
+                  markers: list[tuple[str, int]]) -> np.ndarray:  # fmt: skip
+    """(rows, width) floats; empty or absent trailing fields become NaN."""
+    cells = [(row.split(sep) + [""] * width)[:width] for row in rows]
+    text = " ".join(" ".join([c if c.strip() else "nan" for c in row]) for row in cells)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)  # raised when parsing stops at a bad token
+        values = np.fromstring(text, dtype=np.float64, sep=" ")
+    if values.size == len(cells) * width:
+        return values.reshape(len(cells), width)
+    columns = {col + axis: f"{name} {'XYZ'[axis]}" for name, col in markers for axis in range(3)}
+    columns.update({0: "Frame#", 1: "Time"})
+    for r, row in enumerate(cells):
+        for c, cell in enumerate(row):
+            try:
+                float(cell or "nan")
+            except ValueError:
+                raise DemoFormatError(
+                    f"{path}: line {line_numbers[r]} (frame {row[0].strip()}), column {columns.get(c, c + 1)}: "
+                    f"{cell!r} is not a number"
+                ) from None
+    raise DemoFormatError(f"{path}: the data rows could not be read as numbers")
+
+
+def _frame_rate(header: dict[str, str], times: np.ndarray, path: Path) -> tuple[float, str]:
+    try:
+        rate = float(header.get("datarate", "nan"))
+    except ValueError:
+        rate = float("nan")
+    if np.isfinite(rate) and rate > 0:
+        return rate, f"fps {rate:g} from the DataRate header"
+    steps = np.diff(times[np.isfinite(times)])
+    if len(steps) and np.median(steps) > 0:
+        rate = float(1.0 / np.median(steps))
+        return rate, f"fps {rate:g} from the Time column (DataRate missing or invalid)"
+    raise DemoFormatError(f"{path}: no usable DataRate header nor Time column; pass fps=")
+
+
+def read_trc(path: str | Path, *, units: str | None = None, up: str = "auto", fps: float | None = None) -> Body25Sequence:
+    """Read a TRC file; ``units`` overrides the header (or 'auto' guesses), ``up`` 'auto' or an axis.
+
+    Markers are matched case-insensitively to BODY25 names (MidHip also as Hip/CHip/Pelvis); missing
+    MidHip or Neck are derived from the hips or shoulders; other markers are ignored (noted).
+    """
+    path = Path(path)
+    try:
+        lines = path.read_text(encoding="utf-8-sig").splitlines()
+    except (OSError, UnicodeDecodeError) as exc:
+        raise DemoFormatError(f"{path}: cannot read the TRC file ({exc})") from None
+    header, markers, sep = _header(lines, path)
+    notes: list[str] = []
+
+    body_of: dict[int, int] = {}
+    extras, duplicates = [], []
+    for j, (name, _col) in enumerate(markers):
+        target = marker_to_body25(name)
+        if target is None:
+            extras.append(name)
+        elif Keypoint[target] in body_of:
+            duplicates.append(name)
+        else:
+            body_of[Keypoint[target]] = j
+    have = {BODY25_NAMES[k] for k in body_of}
+    lacking = [n for n in ("RShoulder", "RElbow", "RWrist", "LShoulder") if n not in have]
+    if "MidHip" not in have and not {"RHip", "LHip"} <= have:
+        lacking.append("MidHip (or RHip and LHip)")
+    if lacking:
+        raise DemoFormatError(
+            f"{path}: the TRC markers lack {', '.join(lacking)}, needed for the right arm and the torso frame; "
+            f"markers in the file: {', '.join(n for n, _ in markers)} (matched case-insensitively to BODY25 names; "
+            f"MidHip also as Hip, CHip or Pelvis)"
+        )
+    if extras:
+        notes.append(f"markers without a BODY25 counterpart ignored: {', '.join(extras)}")
+    if duplicates:
+        notes.append(f"markers naming an already mapped keypoint ignored: {', '.join(duplicates)}")
+
+    axis_labels = lines[4].split(sep)
+    first_row = 4 if axis_labels and axis_labels[0].strip().isdigit() else 5  # tolerate a missing X1 Y1 Z1 line
+    data = [(i + 1, ln) for i, ln in enumerate(lines[first_row:], start=first_row) if ln.strip()]
+    if not data:
+        raise DemoFormatError(f"{path}: the TRC file has no data rows")
+    width = max(col for _, col in markers) + 3
+    table = _number_table([ln for _, ln in data], [n for n, _ in data], width, sep, path, markers)
+    cols = np.array([markers[j][1] for j in body_of.values()])
+    xyz = table[:, cols[:, None] + np.arange(3)]
+    present = ~np.isnan(xyz).any(axis=2, keepdims=True)
+    points = np.concatenate([xyz, present.astype(np.float64)], axis=2)
+    names = [markers[j][0] for j in body_of.values()]
+    frame_ids = table[:, 0]
+    require_finite(points, names, lambda f: f"{path}: line {data[f][0]} (frame {frame_ids[f]:g})")
+    kp = missing_points(len(table))
+    kp[:, list(body_of)] = points
+    if "MidHip" not in have:
+        notes.append(derive_midpoint(kp, "MidHip", "RHip", "LHip"))
+    if "Neck" not in have:
+        notes.append(derive_midpoint(kp, "Neck", "RShoulder", "LShoulder"))
+
+    declared = header.get("numframes", "")
+    if declared.isdigit() and int(declared) != len(table):
+        notes.append(f"header NumFrames {declared} but {len(table)} data rows read")
+    if fps is None:
+        fps, note = _frame_rate(header, table[:, 1], path)
+        notes.append(note)
+    else:
+        notes.append(f"fps {float(fps):g} from the fps option")
+    options = {"units": units, "up": up, "fps": fps}
+    if units is None:
+        try:
+            units = normalise_units(header.get("units", ""))
+        except DemoFormatError:
+            units = "auto"
+        if units == "auto":
+            raise DemoFormatError(
+                f"{path}: header Units {header.get('units', '<absent>')!r} is not one of {', '.join(UNIT_SCALES)}; pass units="
+            )
+        notes.append(f"units {units} from the header")
+    return build_sequence(kp, fps=fps, units=units, up=up, fmt="trc", files=[str(path)], options=options, notes=notes)
+
+
+def write_trc(seq: Body25Sequence, path: str | Path, units: str = "m", up: str = "y") -> Path:
+    """Write the 25 BODY25 keypoints as TRC markers (missing = empty fields); ``up`` = file up axis."""
+    path = Path(path)
+    pts = seq.keypoints[:, :, :3] @ up_rotation(up) / unit_scale(units)
+    header = [
+        f"PathFileType\t4\t(X/Y/Z)\t{path.name}",
+        "DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\tOrigDataRate\tOrigDataStartFrame\tOrigNumFrames",
+        f"{seq.fps!r}\t{seq.fps!r}\t{seq.num_frames}\t{len(BODY25_NAMES)}\t{units}\t{seq.fps!r}\t1\t{seq.num_frames}",
+        "Frame#\tTime\t" + "\t\t\t".join(BODY25_NAMES) + "\t\t",
+        "\t\t" + "\t".join(f"{a}{j + 1}" for j in range(len(BODY25_NAMES)) for a in "XYZ"),
+        "",
+    ]
+    rows = [
+        f"{i + 1}\t{t!r}\t" + "\t".join("" if math.isnan(v) else repr(v) for v in frame.ravel().tolist())
+        for i, (t, frame) in enumerate(zip(seq.times.tolist(), pts))
+    ]
+    path.write_text("\n".join(header + rows) + "\n", encoding="utf-8")
+    return path

@@ -1,0 +1,1 @@
+"""Rerun recordings of demonstrations, robots and energies (entity paths mirror the scene)."""
