@@ -60,6 +60,16 @@ def demonstration_stage(out: Path):  # noqa: ANN201
     return demo
 
 
+def retargeting_stage(demo, robots: list[str], out: Path):  # noqa: ANN001, ANN201
+    """Retarget the demo to every robot (IK, JAM, IMK), print the metrics, write figures and results."""
+    from lerobot_xekbc.retarget.run import metrics_table, retarget_all
+
+    run_ = retarget_all(demo, robots, out / "retarget")
+    print(metrics_table(run_.results))
+    print(f"figures: {', '.join(str(f) for f in run_.figures)}; recording: {run_.recording}")
+    return run_.results
+
+
 def run(args: argparse.Namespace) -> int:
     out: Path = args.out
     out.mkdir(parents=True, exist_ok=True)
@@ -67,6 +77,8 @@ def run(args: argparse.Namespace) -> int:
     _stage("Joint matrices (paper §3.3.2, eq. 33) against the human arm K = [[1,2,3],[1,0,2]]")
     joint_matrix_stage(robots, out)
     _stage("Demonstration (paper §3.2): the bundled circle drawing, human arm fitted")
-    demonstration_stage(out)
+    demo = demonstration_stage(out)
+    _stage("Imitation kinematics (paper §3.3.3, Algorithm 1): IK, JAM and IMK per robot")
+    retargeting_stage(demo, robots, out)
     print(f"\nresults in {out}/")
     return 0

@@ -8,10 +8,10 @@ import warnings
 from collections.abc import Sequence
 
 from lerobot_xekbc import __version__
-from lerobot_xekbc.cli import demo_cmd, demo_info_cmd, joint_matrix_cmd, make_demo_cmd, robots_cmd
+from lerobot_xekbc.cli import demo_cmd, demo_info_cmd, joint_matrix_cmd, make_demo_cmd, retarget_cmd, robots_cmd
 from lerobot_xekbc.errors import XekbcError
 
-COMMANDS = (demo_cmd, robots_cmd, joint_matrix_cmd, make_demo_cmd, demo_info_cmd)
+COMMANDS = (demo_cmd, robots_cmd, joint_matrix_cmd, make_demo_cmd, demo_info_cmd, retarget_cmd)
 
 
 def build_parser() -> argparse.ArgumentParser:

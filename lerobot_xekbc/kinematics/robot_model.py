@@ -18,6 +18,7 @@ from lerobot_xekbc.errors import RobotModelError
 from lerobot_xekbc.kinematics.urdf import (
     UrdfDescription,
     check_chain_joints,
+    link_visuals,
     parse_urdf,
     pinocchio_ready_xml,
     read_urdf,
@@ -66,6 +67,7 @@ class RobotModel:
         self.velocity_limit = np.array([joint.velocity for joint in moving])
         self.effort_limit = np.array([joint.effort for joint in moving])
         self.urdf_axes = np.array([joint.axis for joint in moving])
+        self.visuals = tuple(link_visuals(description))
 
         full = pin.buildModelFromXML(pinocchio_ready_xml(description))
         unknown = set(locked_positions or {}) - {j.name for j in description.joints}

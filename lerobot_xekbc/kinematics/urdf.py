@@ -163,6 +163,58 @@ def read_urdf(path: str | Path) -> UrdfDescription:
     return parse_urdf(xml, str(path))
 
 
+@dataclass(frozen=True)
+class UrdfVisual:
+    """One primitive ``<visual>`` of a link: its shape, size and pose in the link frame."""
+
+    link: str
+    shape: str  # box, cylinder, sphere or mesh
+    size: tuple[float, ...]  # box: x y z; cylinder: radius length; sphere: radius; mesh: scale
+    xyz: tuple[float, float, float]
+    rpy: tuple[float, float, float]
+    rgba: tuple[float, float, float, float] | None
+    mesh: str = ""
+
+
+def link_visuals(description: UrdfDescription) -> list[UrdfVisual]:
+    """Every ``<visual>`` of the file (materials resolved from ``<robot>``-level definitions)."""
+    colors = {}
+    for material in description.root.findall("material"):
+        color = material.find("color")
+        if color is not None and material.get("name"):
+            colors[material.get("name")] = _floats(color.get("rgba"), 4, (0.7, 0.7, 0.7, 1.0), "material")
+    out = []
+    for link in description.root.findall("link"):
+        name = link.get("name", "")
+        for visual in link.findall("visual"):
+            where = f"{description.source}: link '{name}' visual"
+            origin = visual.find("origin")
+            xyz = _floats(origin.get("xyz") if origin is not None else None, 3, (0.0, 0.0, 0.0), where)
+            rpy = _floats(origin.get("rpy") if origin is not None else None, 3, (0.0, 0.0, 0.0), where)
+            material = visual.find("material")
+            rgba = None
+            if material is not None:
+                color = material.find("color")
+                rgba = _floats(color.get("rgba"), 4, (0.7, 0.7, 0.7, 1.0), where) if color is not None else colors.get(material.get("name", ""))
+            geometry = visual.find("geometry")
+            shape = geometry[0] if geometry is not None and len(geometry) else None
+            if shape is None:
+                continue
+            if shape.tag == "box":
+                size = _floats(shape.get("size"), 3, (0.01, 0.01, 0.01), where)
+            elif shape.tag == "cylinder":
+                size = (float(shape.get("radius", 0.01)), float(shape.get("length", 0.01)))
+            elif shape.tag == "sphere":
+                size = (float(shape.get("radius", 0.01)),)
+            elif shape.tag == "mesh":
+                out.append(UrdfVisual(name, "mesh", _floats(shape.get("scale"), 3, (1.0, 1.0, 1.0), where), xyz, rpy, rgba, shape.get("filename", "")))
+                continue
+            else:
+                continue
+            out.append(UrdfVisual(name, shape.tag, size, xyz, rpy, rgba))  # type: ignore[arg-type]
+    return out
+
+
 def check_chain_joints(description: UrdfDescription, chain: list[UrdfJoint]) -> None:
     """Refuse chain joints a joint matrix cannot represent (prismatic, planar, floating, mimic)."""
     for joint in chain:

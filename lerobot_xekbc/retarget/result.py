@@ -1,0 +1,131 @@
+"""The retargeting result of one robot: targets, the three reconstructions, convergence, metrics."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from lerobot_xekbc.retarget.metrics import joint_error, limit_violations, path_rmse, shape_error
+
+METHODS = ("ik", "jam", "imk")
+
+
+@dataclass(frozen=True)
+class Reconstruction:
+    """One method's joint trajectory and the end-effector poses it produces (robot base frame)."""
+
+    q: np.ndarray  # (T, dof)
+    positions: np.ndarray  # (T, 3)
+    rotations: np.ndarray  # (T, 3, 3)
+    unconverged: np.ndarray  # (T,) bool
+    seconds: float  # solve time for all frames
+
+
+@dataclass(frozen=True)
+class RetargetResult:
+    """Everything :func:`retarget` computed for one robot over one demonstration."""
+
+    robot: str
+    joint_names: tuple[str, ...]
+    fps: float
+    lower: np.ndarray
+    upper: np.ndarray
+    q_target: np.ndarray
+    mask: np.ndarray
+    target_positions: np.ndarray
+    target_rotations: np.ndarray
+    ik: Reconstruction
+    jam: Reconstruction
+    imk: Reconstruction
+    human_q: np.ndarray
+    human_joint_names: tuple[str, ...]
+    human_positions: np.ndarray  # (T, 3) human tip relative to the shoulder (torso frame)
+    scale: float
+    shoulder: np.ndarray
+    signs: np.ndarray
+    ik_iterations: np.ndarray
+    imk_iterations: np.ndarray
+    ik_error: np.ndarray
+    ik_reached: np.ndarray
+    correspondence: tuple[tuple[str, str | None], ...]
+    params: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def num_frames(self) -> int:
+        return int(self.q_target.shape[0])
+
+    def method(self, name: str) -> Reconstruction:
+        """The reconstruction named 'ik', 'jam' or 'imk'."""
+        if name not in METHODS:
+            raise KeyError(f"unknown method '{name}'; choose one of {', '.join(METHODS)}")
+        return getattr(self, name)
+
+    def metrics(self) -> dict[str, dict[str, float | int]]:
+        """Per method: shape_error, joint_error, limit_violations, unconverged_frames, ms_per_frame, ..."""
+        out: dict[str, dict[str, float | int]] = {}
+        for name in METHODS:
+            rec = self.method(name)
+            out[name] = {
+                "shape_error": shape_error(rec.positions, self.target_positions),
+                "joint_error": joint_error(rec.q, self.q_target, self.mask),
+                "limit_violations": limit_violations(rec.q, self.lower, self.upper),
+                "unconverged_frames": int(rec.unconverged.sum()),
+                "ms_per_frame": 1000.0 * rec.seconds / max(self.num_frames, 1),
+                "position_rmse_m": path_rmse(rec.positions, self.target_positions),
+            }
+        return out
+
+    # persistence -------------------------------------------------------------------------------
+    def save(self, path: str | Path) -> Path:
+        """Write the result as one ``.npz`` file (arrays) with its metadata as JSON inside."""
+        path = Path(path)
+        arrays: dict[str, np.ndarray] = {}
+        for key, value in asdict(self).items():
+            if isinstance(value, dict) and key in METHODS:
+                for sub, array in value.items():
+                    arrays[f"{key}.{sub}"] = np.asarray(array)
+            elif isinstance(value, np.ndarray):
+                arrays[key] = value
+        meta = {
+            "robot": self.robot,
+            "joint_names": list(self.joint_names),
+            "human_joint_names": list(self.human_joint_names),
+            "fps": self.fps,
+            "scale": self.scale,
+            "correspondence": [list(pair) for pair in self.correspondence],
+            "params": self.params,
+        }
+        arrays["meta"] = np.array(json.dumps(meta))
+        tmp = path.with_name(path.name + ".partial.npz")
+        np.savez_compressed(tmp, **arrays)
+        tmp.replace(path)
+        return path
+
+    @classmethod
+    def load(cls, path: str | Path) -> RetargetResult:
+        """Read a result written by :meth:`save`."""
+        with np.load(path, allow_pickle=False) as data:
+            meta = json.loads(str(data["meta"]))
+            recs = {
+                name: Reconstruction(
+                    data[f"{name}.q"], data[f"{name}.positions"], data[f"{name}.rotations"],
+                    data[f"{name}.unconverged"], float(data[f"{name}.seconds"]),
+                )  # fmt: skip
+                for name in METHODS
+            }
+            plain = {k: data[k] for k in data.files if "." not in k and k != "meta"}
+        return cls(
+            robot=meta["robot"],
+            joint_names=tuple(meta["joint_names"]),
+            fps=meta["fps"],
+            human_joint_names=tuple(meta["human_joint_names"]),
+            scale=meta["scale"],
+            correspondence=tuple((a, b) for a, b in meta["correspondence"]),
+            params=meta["params"],
+            **recs,
+            **{k: v for k, v in plain.items() if k != "scale"},
+        )

@@ -1,0 +1,132 @@
+"""``retarget``: one demonstration to one robot, by IK, JAM and IMK (paper §3.3, §4.1)."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from lerobot_xekbc.demonstration import Demonstration, DemonstrationOptions, prepare
+from lerobot_xekbc.kinematics.cards import RobotCard, load_card
+from lerobot_xekbc.kinematics.human_fit import HumanArmMotion
+from lerobot_xekbc.kinematics.imk import IMKParams, IMKSolver
+from lerobot_xekbc.retarget.result import Reconstruction, RetargetResult
+from lerobot_xekbc.retarget.targets import robot_targets
+from lerobot_xekbc.skeleton.body25 import Body25Sequence
+
+
+@dataclass(frozen=True)
+class RetargetParams:
+    """Algorithm 1's parameters and how human angles are carried to the robot."""
+
+    imk: IMKParams = field(default_factory=IMKParams)
+    match_axis_signs: bool = True
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def _motion(source: Demonstration | HumanArmMotion | Body25Sequence) -> HumanArmMotion:
+    if isinstance(source, HumanArmMotion):
+        return source
+    if isinstance(source, Demonstration):
+        return source.motion
+    if isinstance(source, Body25Sequence):
+        return prepare(source, DemonstrationOptions()).motion
+    raise TypeError(f"retarget needs a Demonstration, HumanArmMotion or Body25Sequence, not {type(source).__name__}")
+
+
+def _card(robot: str | Path | RobotCard) -> RobotCard:
+    return robot if isinstance(robot, RobotCard) else load_card(robot)
+
+
+def _poses(solver: IMKSolver, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    poses = [solver.pose(qt) for qt in q]
+    return np.array([p for p, _ in poses]), np.array([r for _, r in poses])
+
+
+def retarget(
+    source: Demonstration | HumanArmMotion | Body25Sequence,
+    robot: str | Path | RobotCard,
+    params: RetargetParams = RetargetParams(),
+    progress: bool = False,
+) -> RetargetResult:
+    """q_target, q_JAM, q_IK and q_IMK (with poses and convergence) for every frame.
+
+    Both chains warm-start from their own previous frame: the IK baseline from q_IK(t-1) (the first
+    frame from the card's home pose); imitation kinematics runs Algorithm 1 from q_IMK(t-1), its
+    inner IK solve first and then the outer loop, so that q_IMK stays continuous in time (the first
+    frame from the joint target, free joints at home).
+    """
+    motion = _motion(source)
+    card = _card(robot)
+    model = card.model
+    targets = robot_targets(motion, card, params.match_axis_signs)
+    solver = IMKSolver(model, params.imk, targets.tool_axis)
+    frames = motion.num_frames
+    q_ik = np.zeros((frames, model.dof))
+    q_imk = np.zeros((frames, model.dof))
+    ik_error = np.zeros(frames)
+    ik_iterations = np.zeros(frames, dtype=int)
+    imk_iterations = np.zeros(frames, dtype=int)
+    ik_ok = np.zeros(frames, dtype=bool)
+    ik_reached = np.zeros(frames, dtype=bool)
+    imk_ok = np.zeros(frames, dtype=bool)
+    ik_seconds = imk_seconds = 0.0
+    q_prev_ik = card.home_q
+    q_prev_imk = model.clip(np.where(targets.mask, targets.q_target[0], card.home_q))
+    iterator = range(frames)
+    if progress:
+        from tqdm.auto import tqdm
+
+        iterator = tqdm(iterator, desc=f"retarget {card.name}", unit="frame", leave=False)
+    for t in iterator:
+        target = pin.SE3(targets.rotations[t], targets.positions[t])
+        start = time.perf_counter()
+        q_ik[t], ik_error[t], ik_iterations[t], ik_ok[t], ik_reached[t] = solver.ik(target, q_prev_ik)
+        middle = time.perf_counter()
+        q_start, _, _, start_ok, _ = solver.ik(target, q_prev_imk)
+        q_imk[t], imk_iterations[t], imk_ok[t] = solver.imk(target, q_start, targets.q_target[t], targets.mask)
+        imk_ok[t] &= start_ok
+        end = time.perf_counter()
+        ik_seconds += middle - start
+        imk_seconds += end - middle
+        q_prev_ik, q_prev_imk = q_ik[t], q_imk[t]
+    start = time.perf_counter()
+    q_jam = model.clip(targets.q_target)
+    jam_seconds = time.perf_counter() - start
+    reconstructions = {}
+    for name, q, unconverged, seconds in (
+        ("ik", q_ik, ~ik_ok, ik_seconds),
+        ("jam", q_jam, np.zeros(frames, dtype=bool), jam_seconds),
+        ("imk", q_imk, ~imk_ok, imk_seconds),
+    ):
+        positions, rotations = _poses(solver, q)
+        reconstructions[name] = Reconstruction(q, positions, rotations, unconverged, seconds)
+    return RetargetResult(
+        robot=card.name,
+        joint_names=model.joint_names,
+        fps=motion.fps,
+        lower=model.lower.copy(),
+        upper=model.upper.copy(),
+        q_target=targets.q_target,
+        mask=targets.mask,
+        target_positions=targets.positions,
+        target_rotations=targets.rotations,
+        human_q=motion.q,
+        human_joint_names=motion.joint_names,
+        human_positions=motion.ee_position,
+        scale=targets.scale,
+        shoulder=targets.shoulder,
+        signs=targets.signs,
+        ik_iterations=ik_iterations,
+        imk_iterations=imk_iterations,
+        ik_error=ik_error,
+        ik_reached=ik_reached,
+        correspondence=tuple(targets.alignment.correspondence()),
+        params=params.to_dict(),
+        **reconstructions,
+    )

@@ -1,0 +1,67 @@
+"""A Rerun recording of a retargeting run: the demonstrator and every robot side by side."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import rerun as rr
+import rerun.blueprint as rrb
+
+from lerobot_xekbc.demonstration import Demonstration
+from lerobot_xekbc.kinematics.cards import load_card
+from lerobot_xekbc.retarget.result import RetargetResult
+from lerobot_xekbc.viz.demonstration import log_demonstration
+from lerobot_xekbc.viz.recording import open_recording, send_series, set_frame
+from lerobot_xekbc.viz.robot import RobotDrawing
+from lerobot_xekbc.viz.skeleton import log_joint_angles, log_trail
+
+METHOD_COLORS = {"target": (230, 60, 50), "ik": (60, 120, 230), "jam": (240, 160, 30), "imk": (40, 170, 80)}
+ROBOT_SPACING_M = 1.5
+
+
+def retargeting_blueprint(robots: list[str]) -> rrb.Blueprint:
+    """The 3D scene on top, each robot's IMK joint angles and targets below."""
+    return rrb.Blueprint(
+        rrb.Vertical(
+            rrb.Spatial3DView(name="demonstrator and robots", origin="world"),
+            rrb.Horizontal(*[rrb.TimeSeriesView(name=f"{r} joint angles (deg)", origin=f"plots/{r}") for r in robots]),
+            row_shares=[3, 2],
+        ),
+        collapse_panels=True,
+    )
+
+
+def log_result(rec: rr.RecordingStream, result: RetargetResult, origin: np.ndarray) -> None:
+    """One robot: its arm following q_IMK, the target and method trails, and angle plots."""
+    entity = f"world/robots/{result.robot}"
+    rec.log(entity, rr.Transform3D(translation=origin), static=True)
+    drawing = RobotDrawing(load_card(result.robot).model, f"{entity}/arm")
+    drawing.log_geometry(rec)
+    log_trail(rec, f"{entity}/trails/target", result.target_positions, METHOD_COLORS["target"])
+    for method in ("ik", "jam", "imk"):
+        log_trail(rec, f"{entity}/trails/{method}", result.method(method).positions, METHOD_COLORS[method])
+    for frame in range(result.num_frames):
+        set_frame(rec, frame, result.fps)
+        drawing.log_pose(rec, result.imk.q[frame])
+        rec.log(f"{entity}/tip", rr.Points3D([result.imk.positions[frame]], colors=[METHOD_COLORS["imk"]], radii=0.015))
+        rec.log(f"{entity}/target", rr.Points3D([result.target_positions[frame]], colors=[METHOD_COLORS["target"]], radii=0.012))
+    log_joint_angles(rec, f"plots/{result.robot}/imk", result.joint_names, result.imk.q, result.fps)
+    for j, (name, source) in enumerate(result.correspondence):
+        if source is not None:
+            send_series(rec, f"plots/{result.robot}/q_target/{name}", np.degrees(result.q_target[:, j]), result.fps)
+
+
+def record_retargeting(demo: Demonstration, results: list[RetargetResult], path: str | Path) -> Path:
+    """The skeleton at the origin and each robot 1.5 m further along -y, to ``path``."""
+    path = Path(path)
+    rec = open_recording(path, recording_name=f"retarget {Path(demo.path).name}")
+    rec.send_blueprint(retargeting_blueprint([r.robot for r in results]))
+    log_demonstration(rec, demo)
+    shoulder = demo.sequence.keypoints[0, 2, :3]
+    for i, result in enumerate(results):
+        origin = np.array([shoulder[0], shoulder[1] - ROBOT_SPACING_M * (i + 1), 0.0])
+        log_result(rec, result, origin)
+    rec.flush()
+    rec.disconnect()
+    return path

@@ -1,0 +1,57 @@
+"""Draw a robot arm in Rerun from its URDF: primitive visuals per link, posed by Pinocchio FK.
+
+Each link is an entity ``<entity>/<link>`` whose transform is logged per frame; its visuals are
+static children, so the scene tree mirrors the robot's links. Mesh visuals are not drawn; a line
+through the joint origins (``<entity>/chain``) shows every arm, whatever its visuals.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import rerun as rr
+
+from lerobot_xekbc.kinematics.robot_model import RobotModel
+
+DEFAULT_COLOR = (180, 180, 190, 255)
+
+
+def _rgba(rgba: tuple[float, float, float, float] | None) -> tuple[int, int, int, int]:
+    if rgba is None:
+        return DEFAULT_COLOR
+    return tuple(int(round(255 * max(0.0, min(1.0, c)))) for c in rgba)  # type: ignore[return-value]
+
+
+class RobotDrawing:
+    """Logs one robot's geometry once and its pose for any joint vector."""
+
+    def __init__(self, model: RobotModel, entity: str) -> None:
+        self.model = model
+        self.entity = entity.rstrip("/")
+        self.links = tuple(model.link_placements(np.zeros(model.dof)))
+
+    def log_geometry(self, rec: rr.RecordingStream) -> None:
+        """The primitive visuals of every link, static, in the link frames."""
+        counts: dict[str, int] = {}
+        for visual in self.model.visuals:
+            if visual.link not in self.links or visual.shape == "mesh":
+                continue
+            index = counts.get(visual.link, 0)
+            counts[visual.link] = index + 1
+            path = f"{self.entity}/{visual.link}/visual_{index}"
+            rotation = pin.rpy.rpyToMatrix(*visual.rpy)
+            rec.log(path, rr.Transform3D(translation=visual.xyz, mat3x3=rotation), static=True)
+            color = _rgba(visual.rgba)
+            if visual.shape == "box":
+                archetype = rr.Boxes3D(half_sizes=[np.array(visual.size) / 2], colors=[color])
+            elif visual.shape == "cylinder":
+                archetype = rr.Cylinders3D(lengths=[visual.size[1]], radii=[visual.size[0]], colors=[color])
+            else:
+                archetype = rr.Ellipsoids3D(half_sizes=[[visual.size[0]] * 3], colors=[color])
+            rec.log(path, archetype, static=True)
+
+    def log_pose(self, rec: rr.RecordingStream, q: np.ndarray) -> None:
+        """Link transforms and the joint-origin line for joint positions ``q`` (current time)."""
+        for link, pose in self.model.link_placements(q).items():
+            rec.log(f"{self.entity}/{link}", rr.Transform3D(translation=pose.position, mat3x3=pose.rotation))
+        rec.log(f"{self.entity}/chain", rr.LineStrips3D([self.model.joint_origins(q)], colors=[(40, 40, 40)], radii=0.004))
