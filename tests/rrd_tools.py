@@ -9,14 +9,14 @@ import numpy as np
 import rerun.experimental as rx
 
 
-def entity_frames(path: str | Path) -> dict[str, np.ndarray]:
-    """Entity path -> sorted frame indices logged on the 'frame' timeline (empty for static data)."""
+def entity_frames(path: str | Path, timeline: str = "frame") -> dict[str, np.ndarray]:
+    """Entity path -> sorted indices logged on ``timeline`` (empty for static data)."""
     frames: dict[str, list[int]] = defaultdict(list)
-    for chunk in rx.RrdReader(str(path)).store().stream().to_chunks():
+    for chunk in rx.RrdReader(str(path)).stream().to_chunks():
         entity = str(chunk.entity_path)
         batch = chunk.to_record_batch()
-        if "frame" in batch.schema.names:
-            frames[entity].extend(int(v) for v in batch.column("frame").to_pylist() if v is not None)
+        if timeline in batch.schema.names:
+            frames[entity].extend(int(v) for v in batch.column(timeline).to_pylist() if v is not None)
         else:
             frames.setdefault(entity, [])
     return {entity: np.array(sorted(values)) for entity, values in frames.items()}
@@ -25,7 +25,7 @@ def entity_frames(path: str | Path) -> dict[str, np.ndarray]:
 def column_values(path: str | Path, entity: str, component: str) -> list:
     """All values of one component column (e.g. 'Scalars:scalars') of an entity, in frame order."""
     rows = []
-    for chunk in rx.RrdReader(str(path)).store().stream().to_chunks():
+    for chunk in rx.RrdReader(str(path)).stream().to_chunks():
         if str(chunk.entity_path) != entity:
             continue
         batch = chunk.to_record_batch()

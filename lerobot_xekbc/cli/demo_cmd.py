@@ -70,6 +70,17 @@ def retargeting_stage(demo, robots: list[str], out: Path):  # noqa: ANN001, ANN2
     return run_.results
 
 
+def datasets_stage(robots: list[str], out: Path) -> dict:
+    """One LeRobotDataset per robot from the bundled demo, under DIR/datasets/<repo id>."""
+    from dataset_builders import BuildOptions, build_datasets
+    from lerobot_xekbc.resources import bundled_demo
+
+    report = build_datasets([bundled_demo()], robots, out / "datasets", BuildOptions(force=True))
+    for robot, root in report.datasets.items():
+        print(f"{robot:<6} {report.repo_ids[robot]:<18} {report.frames[robot]} frames  {root}")
+    return report.datasets
+
+
 def run(args: argparse.Namespace) -> int:
     out: Path = args.out
     out.mkdir(parents=True, exist_ok=True)
@@ -80,5 +91,7 @@ def run(args: argparse.Namespace) -> int:
     demo = demonstration_stage(out)
     _stage("Imitation kinematics (paper §3.3.3, Algorithm 1): IK, JAM and IMK per robot")
     retargeting_stage(demo, robots, out)
+    _stage("Datasets: one LeRobotDataset (v3.0) per robot, observation.state = q_IMK(t), action = q_IMK(t+1)")
+    datasets_stage(robots, out)
     print(f"\nresults in {out}/")
     return 0

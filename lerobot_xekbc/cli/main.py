@@ -3,15 +3,24 @@
 from __future__ import annotations
 
 import argparse
+import logging
 import sys
 import warnings
 from collections.abc import Sequence
 
 from lerobot_xekbc import __version__
-from lerobot_xekbc.cli import demo_cmd, demo_info_cmd, joint_matrix_cmd, make_demo_cmd, retarget_cmd, robots_cmd
+from lerobot_xekbc.cli import (
+    build_dataset_cmd,
+    demo_cmd,
+    demo_info_cmd,
+    joint_matrix_cmd,
+    make_demo_cmd,
+    retarget_cmd,
+    robots_cmd,
+)
 from lerobot_xekbc.errors import XekbcError
 
-COMMANDS = (demo_cmd, robots_cmd, joint_matrix_cmd, make_demo_cmd, demo_info_cmd, retarget_cmd)
+COMMANDS = (demo_cmd, robots_cmd, joint_matrix_cmd, make_demo_cmd, demo_info_cmd, retarget_cmd, build_dataset_cmd)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -34,6 +43,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Run one subcommand; input errors print one line on stderr and exit with status 2."""
     parser = build_parser()
     args = parser.parse_args(argv)
+    # Our datasets hold no video; LeRobot's warning that its video decoder cannot load is noise here.
+    logging.getLogger("lerobot.utils.import_utils").setLevel(logging.ERROR)
     warnings.showwarning = _show_warning
     try:
         return int(args.run(args) or 0)

@@ -1,0 +1,80 @@
+"""One demonstration (or one segment of it) retargeted to one robot: the arrays of an episode.
+
+This is the unit of work that runs in a worker process; it takes and returns plain values.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from lerobot_xekbc.demonstration import DemonstrationOptions, prepare
+from lerobot_xekbc.retarget.retarget import RetargetParams, retarget
+from lerobot_xekbc.skeleton import load_demo
+from lerobot_xekbc.skeleton.resample import resample
+
+
+@dataclass(frozen=True)
+class EpisodeJob:
+    """What to convert: a demo, the robots, the time base and the segments (seconds)."""
+
+    demo: str
+    robots: tuple[str, ...]
+    fps: float | None
+    segments: tuple[tuple[float, float], ...]
+    demo_options: DemonstrationOptions
+    params: RetargetParams
+
+
+@dataclass
+class EpisodeOutput:
+    """The retargeting result of every (segment, robot) of one demo, with the demo's provenance."""
+
+    demo: str
+    fps: float
+    results: dict[str, list] = field(default_factory=dict)  # robot -> [RetargetResult per segment]
+    provenance: dict = field(default_factory=dict)
+    segment_frames: list[tuple[int, int]] = field(default_factory=list)
+
+
+def convert(job: EpisodeJob) -> EpisodeOutput:
+    """Read, (resample,) prepare and retarget one demo to every robot of the job."""
+    raw = load_demo(job.demo, format=job.demo_options.format, **job.demo_options.reader_options)
+    if job.fps:
+        raw = resample(raw, job.fps)
+    demo = prepare(raw, job.demo_options, job.demo)
+    frames = demo.motion.num_frames
+    spans = [(0, frames)]
+    if job.segments:
+        spans = []
+        for start_s, stop_s in job.segments:
+            start, stop = int(round(start_s * raw.fps)), min(int(round(stop_s * raw.fps)), frames)
+            if stop - start < 3:
+                raise ValueError(f"{job.demo}: segment {start_s:g}-{stop_s:g} s has fewer than 3 frames of {frames}")
+            spans.append((start, stop))
+    out = EpisodeOutput(demo=job.demo, fps=raw.fps, segment_frames=spans)
+    out.provenance = {
+        "demo": str(Path(job.demo)),
+        "source": demo.sequence.source.to_dict(),
+        "human_arm": {"upper_arm_m": demo.motion.spec.upper_arm, "forearm_m": demo.motion.spec.forearm,
+                      "dof": demo.motion.spec.dof},
+        "fit_notes": list(demo.motion.notes),
+        "segments_frames": [list(s) for s in spans],
+    }  # fmt: skip
+    for robot in job.robots:
+        out.results[robot] = [retarget(_sliced(demo.motion, a, b), robot, job.params) for a, b in spans]
+    return out
+
+
+def _sliced(motion, start: int, stop: int):  # noqa: ANN001, ANN202
+    """The human motion restricted to frames start..stop-1."""
+    import dataclasses
+
+    arrays = {
+        f.name: getattr(motion, f.name)[start:stop]
+        for f in dataclasses.fields(motion)
+        if isinstance(getattr(motion, f.name), np.ndarray)
+    }
+    return dataclasses.replace(motion, **arrays)
