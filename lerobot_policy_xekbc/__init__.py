@@ -1,5 +1,9 @@
 """LeRobot plugin entry point.
 
 LeRobot imports every installed distribution named ``lerobot_policy_*`` by that name; this module
-is what it imports. It registers the project's LeRobot components, which live in ``lerobot_xekbc``.
+is what it imports. It registers the ``xekbc_ibc`` policy, whose code lives in ``lerobot_xekbc``.
 """
+
+from lerobot_xekbc.policy import XekbcIBCConfig, XekbcIBCPolicy, make_xekbc_ibc_pre_post_processors
+
+__all__ = ["XekbcIBCConfig", "XekbcIBCPolicy", "make_xekbc_ibc_pre_post_processors"]

@@ -16,7 +16,7 @@ from lerobot_xekbc.kinematics.human_fit import HumanArmMotion, fit_human_arm
 from lerobot_xekbc.skeleton import BODY25_NAMES, Body25Sequence, fill_gaps, load_demo, smooth, torso_frames
 
 DEFAULT_MAX_GAP_FRAMES = 5
-DEFAULT_SMOOTHING_HZ = 6.0
+DEFAULT_SMOOTHING_HZ = 4.0
 
 
 @dataclass(frozen=True)

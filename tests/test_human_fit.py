@@ -13,7 +13,7 @@ from lerobot_xekbc.skeleton import write_openpose_folder, write_trc
 from lerobot_xekbc.skeleton.synthetic import MOTIONS, synthesize_demo
 
 EXACT = DemonstrationOptions(smoothing_hz=None, dof=None)
-# Stated tolerance with the default jitter (6 mm per keypoint) and the default 6 Hz smoothing.
+# Stated tolerance with the default jitter (6 mm per keypoint) and the default 4 Hz smoothing.
 JITTER_RMS_DEG = 3.0
 JITTER_MAX_DEG = 8.0
 

@@ -6,6 +6,8 @@ import argparse
 import json
 from pathlib import Path
 
+from lerobot_xekbc.errors import XekbcError
+
 PAPER_ROBOTS = ("nao", "amir", "mh5", "lbr")
 
 
@@ -81,6 +83,33 @@ def datasets_stage(robots: list[str], out: Path) -> dict:
     return report.datasets
 
 
+def policies_stage(datasets: dict, out: Path) -> dict:
+    """Train one xekbc_ibc policy per robot with lerobot-train and the short CPU schedule."""
+    import shutil
+    import subprocess
+    import sys
+
+    from lerobot_xekbc.resources import configs_dir
+
+    trainer = Path(sys.executable).with_name("lerobot-train")
+    config = configs_dir() / "train" / "xekbc_ibc_demo.json"
+    checkpoints = {}
+    for robot, root in datasets.items():
+        run_dir = out / "policies" / robot
+        if run_dir.exists():
+            shutil.rmtree(run_dir)
+        command = [str(trainer), f"--config_path={config}", f"--dataset.repo_id=local/xekbc_{robot}",
+                   f"--dataset.root={root}", f"--output_dir={run_dir}", f"--job_name=xekbc_ibc_{robot}"]  # fmt: skip
+        result = subprocess.run(command, capture_output=True, text=True)
+        if result.returncode != 0:
+            raise XekbcError(f"lerobot-train failed for {robot}:\n{result.stderr[-2000:]}")
+        losses = [line.split("info_nce:")[1].split()[0] for line in (result.stdout + result.stderr).splitlines()
+                  if "info_nce:" in line]  # fmt: skip
+        checkpoints[robot] = run_dir / "checkpoints" / "last" / "pretrained_model"
+        print(f"{robot:<6} InfoNCE {' -> '.join(losses)}  {checkpoints[robot]}")
+    return checkpoints
+
+
 def run(args: argparse.Namespace) -> int:
     out: Path = args.out
     out.mkdir(parents=True, exist_ok=True)
@@ -92,6 +121,8 @@ def run(args: argparse.Namespace) -> int:
     _stage("Imitation kinematics (paper §3.3.3, Algorithm 1): IK, JAM and IMK per robot")
     retargeting_stage(demo, robots, out)
     _stage("Datasets: one LeRobotDataset (v3.0) per robot, observation.state = q_IMK(t), action = q_IMK(t+1)")
-    datasets_stage(robots, out)
+    datasets = datasets_stage(robots, out)
+    _stage("Policies: xekbc_ibc trained per robot by lerobot-train (configs/train/xekbc_ibc_demo.json)")
+    policies_stage(datasets, out)
     print(f"\nresults in {out}/")
     return 0

@@ -1,0 +1,178 @@
+"""The xekbc_ibc policy through LeRobot's own factory, trainer and loading code."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from dataset_builders import BuildOptions, build_datasets
+from lerobot_xekbc.resources import bundled_demo, configs_dir
+
+LEROBOT_BIN = Path(sys.executable).parent
+ENV = {"HF_HUB_OFFLINE": "1", "PATH": "/usr/bin:/bin"}
+
+
+@pytest.fixture(scope="module")
+def nao_dataset(tmp_path_factory) -> Path:  # noqa: ANN001
+    root = tmp_path_factory.mktemp("nao")
+    return build_datasets([bundled_demo()], ["nao"], root, BuildOptions(progress=False)).datasets["nao"]
+
+
+def test_lerobot_discovers_the_plugin_without_an_import() -> None:
+    probe = (
+        "from lerobot.utils.import_utils import register_third_party_plugins; register_third_party_plugins(); "
+        "from lerobot.configs.policies import PreTrainedConfig; "
+        "from lerobot.policies.factory import get_policy_class, _get_policy_cls_from_policy_name; "
+        "print('xekbc_ibc' in PreTrainedConfig.get_known_choices(), get_policy_class('xekbc_ibc').__name__)"
+    )
+    result = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, env=ENV, cwd="/")
+    assert result.returncode == 0, result.stderr[-2000:]
+    assert result.stdout.split()[-2:] == ["True", "XekbcIBCPolicy"]
+
+
+def test_lerobot_train_trains_checkpoints_resumes_and_reloads(nao_dataset: Path, tmp_path: Path) -> None:
+    out = tmp_path / "train"
+    common = ["--policy.push_to_hub=false", "--policy.device=cpu", "--num_workers=0", "--log_freq=5"]
+    first = subprocess.run(
+        [str(LEROBOT_BIN / "lerobot-train"), "--policy.type=xekbc_ibc", "--dataset.repo_id=local/xekbc_nao",
+         f"--dataset.root={nao_dataset}", "--steps=6", "--save_freq=3", "--batch_size=64", "--policy.hidden_dim=64",
+         "--policy.num_layers=2", f"--output_dir={out}", *common],
+        capture_output=True, text=True, env=ENV, cwd=tmp_path,
+    )  # fmt: skip
+    assert first.returncode == 0, first.stderr[-3000:]
+    assert "info_nce" in first.stdout + first.stderr
+    assert {p.name for p in (out / "checkpoints").iterdir()} == {"000003", "000006", "last"}
+    resumed = subprocess.run(
+        [str(LEROBOT_BIN / "lerobot-train"), "--resume=true",
+         f"--config_path={out / 'checkpoints' / 'last' / 'pretrained_model' / 'train_config.json'}", "--steps=9",
+         *common],
+        capture_output=True, text=True, env=ENV, cwd=tmp_path,
+    )  # fmt: skip
+    assert resumed.returncode == 0, resumed.stderr[-3000:]
+    assert (out / "checkpoints" / "000009").is_dir()
+    step = json.loads((out / "checkpoints" / "last" / "training_state" / "training_step.json").read_text())
+    assert step["step"] == 9
+
+    # LeRobot's own loading code, in a fresh interpreter.
+    probe = f"""
+import json, torch
+from lerobot.utils.import_utils import register_third_party_plugins
+register_third_party_plugins()
+from lerobot.configs.policies import PreTrainedConfig
+from lerobot.policies.factory import get_policy_class, make_pre_post_processors
+from lerobot.datasets.lerobot_dataset import LeRobotDataset
+path = "{out / 'checkpoints' / 'last' / 'pretrained_model'}"
+cfg = PreTrainedConfig.from_pretrained(path)
+policy = get_policy_class(cfg.type).from_pretrained(path)
+pre, post = make_pre_post_processors(policy.config, pretrained_path=path)
+dataset = LeRobotDataset("local/xekbc_nao", root="{nao_dataset}")
+policy.reset()
+actions = []
+for i in range(0, 60, 3):
+    frame = {{"observation.state": dataset[i]["observation.state"]}}
+    actions.append(post(policy.select_action(pre(frame))).squeeze(0).tolist())
+meta = json.load(open("{nao_dataset / 'meta' / 'xekbc.json'}"))
+print(json.dumps({{"type": cfg.type, "actions": actions, "lower": meta["joint_limits"]["lower"],
+                  "upper": meta["joint_limits"]["upper"], "bounds": policy.action_high.tolist()}}))
+"""
+    loaded = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, env=ENV, cwd="/")
+    assert loaded.returncode == 0, loaded.stderr[-3000:]
+    report = json.loads(loaded.stdout.strip().splitlines()[-1])
+    actions = np.array(report["actions"])
+    assert report["type"] == "xekbc_ibc" and actions.shape == (20, 5) and np.isfinite(actions).all()
+    assert (actions >= np.array(report["lower"]) - 1e-6).all() and (actions <= np.array(report["upper"]) + 1e-6).all()
+    assert np.abs(np.array(report["bounds"])).max() > 0  # bounds learned from the data travelled in the checkpoint
+
+
+def test_every_training_config_parses_with_lerobot(tmp_path: Path, nao_dataset: Path) -> None:
+    configs = sorted((configs_dir() / "train").glob("*.json"))
+    assert {p.stem for p in configs} == {"xekbc_ibc_nao", "xekbc_ibc_amir", "xekbc_ibc_mh5", "xekbc_ibc_lbr", "xekbc_ibc_demo"}
+    for path in configs:
+        spec = json.loads(path.read_text())
+        assert spec["policy"]["type"] == "xekbc_ibc" and spec["policy"]["optimizer_lr"] == 1e-3
+    demo = configs_dir() / "train" / "xekbc_ibc_demo.json"
+    result = subprocess.run(
+        [str(LEROBOT_BIN / "lerobot-train"), f"--config_path={demo}", f"--dataset.root={nao_dataset}", "--steps=2",
+         "--save_freq=2", f"--output_dir={tmp_path / 'run'}"],
+        capture_output=True, text=True, env=ENV, cwd=tmp_path,
+    )  # fmt: skip
+    assert result.returncode == 0, result.stderr[-3000:]
+    saved = json.loads((tmp_path / "run" / "checkpoints" / "last" / "pretrained_model" / "config.json").read_text())
+    assert saved["hidden_dim"] == 128 and saved["num_negatives"] == 128
+
+
+def _toy_dataset(root: Path) -> Path:
+    """One joint; from every state the demonstrated next state is 0.3 rad above or below it."""
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    rng = np.random.default_rng(0)
+    features = {"observation.state": {"dtype": "float32", "shape": (1,), "names": ["j"]},
+                "action": {"dtype": "float32", "shape": (1,), "names": ["j"]}}  # fmt: skip
+    dataset = LeRobotDataset.create("local/toy", 30, features, root=root, use_videos=False)
+    for _ in range(4):
+        for q in rng.uniform(-1, 1, 100).astype(np.float32):
+            step = np.float32(0.3 if rng.random() < 0.5 else -0.3)
+            dataset.add_frame({"observation.state": np.array([q]), "action": np.array([q + step]), "task": "toy"})
+        dataset.save_episode()
+    dataset.finalize()
+    return root
+
+
+def _batches(dataset, steps: int, size: int, seed: int = 0):  # noqa: ANN001, ANN202
+    columns = dataset.hf_dataset.with_format("numpy")
+    states = torch.as_tensor(np.stack(columns["observation.state"])).reshape(len(columns), -1)
+    actions = torch.as_tensor(np.stack(columns["action"])).reshape(len(columns), -1)
+    generator = torch.Generator().manual_seed(seed)
+    for _ in range(steps):
+        index = torch.randint(0, len(states), (size,), generator=generator)
+        yield {"observation.state": torch.stack((states[index], states[index]), 1), "action": actions[index]}
+
+
+def test_ibc_lands_on_the_modes_where_an_mse_regressor_averages(tmp_path: Path) -> None:
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset, LeRobotDatasetMetadata
+    from lerobot.utils.feature_utils import dataset_to_policy_features
+
+    from lerobot_xekbc.ebm import EnergyMLP
+    from lerobot_xekbc.policy import XekbcIBCConfig, XekbcIBCPolicy
+
+    root = _toy_dataset(tmp_path / "toy")
+    meta = LeRobotDatasetMetadata("local/toy", root=root)
+    dataset = LeRobotDataset("local/toy", root=root)
+    features = dataset_to_policy_features(meta.features)
+    torch.manual_seed(0)
+    config = XekbcIBCConfig(input_features={"observation.state": features["observation.state"]},
+                            output_features={"action": features["action"]}, device="cpu", hidden_dim=64,
+                            num_layers=2, num_negatives=64, inference_seed=0)  # fmt: skip
+    policy = XekbcIBCPolicy(config, dataset_stats=meta.stats, dataset_meta=meta)
+    optimiser = torch.optim.Adam(policy.parameters(), lr=1e-3)
+    for batch in _batches(dataset, 400, 128):
+        loss, _ = policy.forward(batch)
+        optimiser.zero_grad()
+        loss.backward()
+        optimiser.step()
+    # The same MLP body, trained with MSE on the joint step.
+    regressor = EnergyMLP(2, 0, 64, 2)
+    optimiser = torch.optim.Adam(regressor.parameters(), lr=1e-3)
+    for batch in _batches(dataset, 400, 128, seed=1):
+        q = batch["observation.state"][:, -1]
+        prediction = regressor.net(torch.cat((q, torch.zeros_like(q)), dim=1))
+        loss = torch.nn.functional.mse_loss(prediction, batch["action"] - q)
+        optimiser.zero_grad()
+        loss.backward()
+        optimiser.step()
+    q = torch.linspace(-0.9, 0.9, 50).unsqueeze(1)
+    policy.eval()
+    policy.reset()
+    ibc_steps = (policy.select_action({"observation.state": torch.stack((q, q), 1)}) - q).squeeze(1)
+    with torch.no_grad():
+        mse_steps = regressor.net(torch.cat((q, torch.zeros_like(q)), dim=1)).squeeze(1)
+    on_a_mode = (torch.abs(ibc_steps.abs() - 0.3) < 0.06).float().mean()
+    assert on_a_mode > 0.9, ibc_steps
+    assert (mse_steps.abs() < 0.1).float().mean() > 0.9, mse_steps  # between the modes
+    assert 0.2 < (ibc_steps > 0).float().mean() < 0.8  # both modes are used
