@@ -168,21 +168,35 @@ def build_datasets(inputs: list[str | Path], robots: list[str], out: Path, optio
     """Convert every demo in ``inputs`` for every robot into ``out/<repo_id>``."""
     if options.motion not in METHODS:
         raise XekbcError(f"motion must be one of {', '.join(METHODS)}, not '{options.motion}'")
-    cards = [load_card(robot) for robot in robots]  # unknown robots fail before any work
-    names = [card.name for card in cards]
-    repo_ids = {name: repo_id_for(options.repo_id, name) for name in names}
-    destinations = {name: Path(out) / repo_ids[name] for name in names}
-    existing = [str(path) for path in destinations.values() if path.exists()]
-    if existing and not options.force:
-        raise DatasetExistsError(f"{', '.join(existing)} already exist; pass force (--force) to replace them")
+    names = [load_card(robot).name for robot in robots]  # unknown robots fail before any work
+    _check_destinations(names, out, options)
     demos = expand_inputs(inputs)
     jobs = [EpisodeJob(str(d), tuple(names), options.fps, options.segments, options.demo_options, options.params) for d in demos]
     outputs, skipped = _convert_all(jobs, options)
     if not outputs:
         raise XekbcError(f"no demonstration could be converted: {'; '.join(f'{d}: {r}' for d, r in skipped.items())}")
-    report = BuildReport(repo_ids=repo_ids, skipped=skipped, episodes=sum(len(o.segment_frames) for o in outputs))
-    Path(out).mkdir(parents=True, exist_ok=True)
-    for name in names:
+    report = write_datasets(outputs, names, out, options)
+    report.skipped = skipped
+    return report
+
+
+def _destinations(names: list[str], out: Path, options: BuildOptions) -> tuple[dict[str, str], dict[str, Path]]:
+    repo_ids = {name: repo_id_for(options.repo_id, name) for name in names}
+    return repo_ids, {name: Path(out) / repo_ids[name] for name in names}
+
+
+def _check_destinations(names: list[str], out: Path, options: BuildOptions) -> None:
+    existing = [str(path) for path in _destinations(names, out, options)[1].values() if path.exists()]
+    if existing and not options.force:
+        raise DatasetExistsError(f"{', '.join(existing)} already exist; pass force (--force) to replace them")
+
+
+def write_datasets(outputs: list[EpisodeOutput], robots: list[str], out: Path, options: BuildOptions = BuildOptions()) -> BuildReport:
+    """Write one dataset per robot from converted episodes, each atomically into ``out/<repo_id>``."""
+    _check_destinations(robots, out, options)
+    repo_ids, destinations = _destinations(robots, out, options)
+    report = BuildReport(repo_ids=repo_ids, episodes=sum(len(o.segment_frames) for o in outputs))
+    for name in robots:
         destination = destinations[name]
         destination.parent.mkdir(parents=True, exist_ok=True)
         staging = Path(tempfile.mkdtemp(prefix=f".{destination.name}.partial-", dir=destination.parent))

@@ -10,7 +10,8 @@ from pathlib import Path
 
 import numpy as np
 
-from lerobot_xekbc.demonstration import DemonstrationOptions, prepare
+from lerobot_xekbc.demonstration import Demonstration, DemonstrationOptions, prepare
+from lerobot_xekbc.retarget.result import RetargetResult
 from lerobot_xekbc.retarget.retarget import RetargetParams, retarget
 from lerobot_xekbc.skeleton import load_demo
 from lerobot_xekbc.skeleton.resample import resample
@@ -54,18 +55,28 @@ def convert(job: EpisodeJob) -> EpisodeOutput:
             if stop - start < 3:
                 raise ValueError(f"{job.demo}: segment {start_s:g}-{stop_s:g} s has fewer than 3 frames of {frames}")
             spans.append((start, stop))
-    out = EpisodeOutput(demo=job.demo, fps=raw.fps, segment_frames=spans)
-    out.provenance = {
-        "demo": str(Path(job.demo)),
+    out = EpisodeOutput(demo=job.demo, fps=raw.fps, segment_frames=spans, provenance=provenance(demo, spans))
+    for robot in job.robots:
+        out.results[robot] = [retarget(_sliced(demo.motion, a, b), robot, job.params) for a, b in spans]
+    return out
+
+
+def provenance(demo: Demonstration, spans: list[tuple[int, int]]) -> dict:
+    """Where an episode's frames came from: file, reader notes, arm fit, frame ranges."""
+    return {
+        "demo": str(Path(demo.path)),
         "source": demo.sequence.source.to_dict(),
         "human_arm": {"upper_arm_m": demo.motion.spec.upper_arm, "forearm_m": demo.motion.spec.forearm,
                       "dof": demo.motion.spec.dof},
         "fit_notes": list(demo.motion.notes),
         "segments_frames": [list(s) for s in spans],
     }  # fmt: skip
-    for robot in job.robots:
-        out.results[robot] = [retarget(_sliced(demo.motion, a, b), robot, job.params) for a, b in spans]
-    return out
+
+
+def from_results(demo: Demonstration, results: dict[str, RetargetResult]) -> EpisodeOutput:
+    """An episode output from retargeting already done on the whole demo (one episode per robot)."""
+    spans = [(0, demo.motion.num_frames)]
+    return EpisodeOutput(demo.path, demo.motion.fps, {r: [res] for r, res in results.items()}, provenance(demo, spans), spans)
 
 
 def _sliced(motion, start: int, stop: int):  # noqa: ANN001, ANN202

@@ -72,12 +72,13 @@ def retargeting_stage(demo, robots: list[str], out: Path):  # noqa: ANN001, ANN2
     return run_.results
 
 
-def datasets_stage(robots: list[str], out: Path) -> dict:
-    """One LeRobotDataset per robot from the bundled demo, under DIR/datasets/<repo id>."""
-    from dataset_builders import BuildOptions, build_datasets
-    from lerobot_xekbc.resources import bundled_demo
+def datasets_stage(demo, results: list, out: Path) -> dict:  # noqa: ANN001
+    """One LeRobotDataset per robot from the retargeting already done, under DIR/datasets/<repo id>."""
+    from dataset_builders.build import BuildOptions, write_datasets
+    from dataset_builders.episodes import from_results
 
-    report = build_datasets([bundled_demo()], robots, out / "datasets", BuildOptions(force=True))
+    episode = from_results(demo, {result.robot: result for result in results})
+    report = write_datasets([episode], [r.robot for r in results], out / "datasets", BuildOptions(force=True))
     for robot, root in report.datasets.items():
         print(f"{robot:<6} {report.repo_ids[robot]:<18} {report.frames[robot]} frames  {root}")
     return report.datasets
@@ -119,9 +120,9 @@ def run(args: argparse.Namespace) -> int:
     _stage("Demonstration (paper §3.2): the bundled circle drawing, human arm fitted")
     demo = demonstration_stage(out)
     _stage("Imitation kinematics (paper §3.3.3, Algorithm 1): IK, JAM and IMK per robot")
-    retargeting_stage(demo, robots, out)
+    results = retargeting_stage(demo, robots, out)
     _stage("Datasets: one LeRobotDataset (v3.0) per robot, observation.state = q_IMK(t), action = q_IMK(t+1)")
-    datasets = datasets_stage(robots, out)
+    datasets = datasets_stage(demo, results, out)
     _stage("Policies: xekbc_ibc trained per robot by lerobot-train (configs/train/xekbc_ibc_demo.json)")
     policies_stage(datasets, out)
     print(f"\nresults in {out}/")
