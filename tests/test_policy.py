@@ -176,3 +176,27 @@ def test_ibc_lands_on_the_modes_where_an_mse_regressor_averages(tmp_path: Path) 
     assert on_a_mode > 0.9, ibc_steps
     assert (mse_steps.abs() < 0.1).float().mean() > 0.9, mse_steps  # between the modes
     assert 0.2 < (ibc_steps > 0).float().mean() < 0.8  # both modes are used
+
+
+def test_state_noise_perturbs_training_states_only() -> None:
+    from lerobot.configs.types import FeatureType, PolicyFeature
+
+    from lerobot_xekbc.policy import XekbcIBCConfig, XekbcIBCPolicy
+
+    features = {"input_features": {"observation.state": PolicyFeature(type=FeatureType.STATE, shape=(3,))},
+                "output_features": {"action": PolicyFeature(type=FeatureType.ACTION, shape=(3,))}}  # fmt: skip
+    torch.manual_seed(0)
+    noisy = XekbcIBCPolicy(XekbcIBCConfig(**features, device="cpu", state_noise_std=0.05, hidden_dim=16, num_layers=1))
+    clean = XekbcIBCPolicy(XekbcIBCConfig(**features, device="cpu", hidden_dim=16, num_layers=1))
+    clean.load_state_dict(noisy.state_dict())
+    batch = {"observation.state": torch.rand(32, 2, 3), "action": torch.rand(32, 3)}
+
+    def loss(policy, seed: int) -> float:  # noqa: ANN001
+        torch.manual_seed(seed)
+        return float(policy.forward(batch)[0])
+
+    noisy.train()
+    clean.train()
+    assert loss(noisy, 1) == loss(noisy, 1) != loss(clean, 1)
+    noisy.eval()
+    assert loss(noisy, 1) == loss(clean, 1)

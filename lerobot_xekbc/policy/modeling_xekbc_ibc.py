@@ -140,6 +140,9 @@ class XekbcIBCPolicy(PreTrainedPolicy):
         action = batch[ACTION]
         if action.ndim == 3:
             action = action[:, 0]
+        if self.training and self.config.state_noise_std > 0:
+            noise = self.config.state_noise_std * torch.randn_like(q)
+            q, q_previous = q + noise, q_previous + noise
         state = self._state(q, q_previous)
         positive = self._normalise_step(action - q).unsqueeze(1)
         ones = torch.ones_like(positive[0, 0])
