@@ -40,6 +40,18 @@ NUM_HAND_KEYPOINTS = len(HAND_NAMES)
 TORSO_KEYPOINTS: tuple[str, ...] = ("RShoulder", "LShoulder", "Neck", "MidHip")
 """Keypoints the torso frame is built from."""
 
+SOURCE_KEYPOINTS: tuple[str, ...] = ("RShoulder", "RElbow", "RWrist", "LShoulder")
+"""Keypoints a source file must name for the right arm and the torso frame (MidHip and Neck can be
+derived from the hips and the shoulders)."""
+
+
+def lacking_source_keypoints(have: set[str]) -> list[str]:
+    """What a file naming the keypoints ``have`` lacks for the right arm and the torso frame."""
+    lacking = [name for name in SOURCE_KEYPOINTS if name not in have]
+    if "MidHip" not in have and not {"RHip", "LHip"} <= have:
+        lacking.append("MidHip (or RHip and LHip)")
+    return lacking
+
 _BODY_LOOKUP = {name.lower(): i for i, name in enumerate(BODY25_NAMES)}
 _HAND_LOOKUP = {name.lower(): i for i, name in enumerate(HAND_NAMES)}
 

@@ -22,6 +22,7 @@ from lerobot_xekbc.skeleton.body25 import (
     build_sequence,
     derive_midpoint,
     index,
+    lacking_source_keypoints,
     missing_points,
 )
 
@@ -51,7 +52,6 @@ _SIGNATURES = {
     "MotionBuilder": ("RightArm", "RightForeArm", "RightHand", "LeftArm"),
     "3ds Max": ("RightShoulder", "RightElbow", "RightWrist", "LeftShoulder"),
 }
-_REQUIRED = ("RShoulder", "RElbow", "RWrist", "LShoulder")
 
 
 @dataclass(frozen=True)
@@ -316,9 +316,7 @@ def read_bvh(
         mapping = _user_mapping(name_map, names, str(path))
         notes.append("joint names mapped by the name_map option")
     have = set(mapping)
-    lacking = [n for n in _REQUIRED if n not in have]
-    if "MidHip" not in have and not {"RHip", "LHip"} <= have:
-        lacking.append("MidHip (or RHip and LHip)")
+    lacking = lacking_source_keypoints(have)
     if lacking:
         raise DemoFormatError(
             f"{path}: no BVH joint for {', '.join(lacking)}, needed for the right arm and the torso frame; "

@@ -23,6 +23,7 @@ from lerobot_xekbc.skeleton.body25 import (
     Keypoint,
     build_sequence,
     derive_midpoint,
+    lacking_source_keypoints,
     missing_points,
     normalise_units,
     require_finite,
@@ -137,9 +138,7 @@ def read_trc(path: str | Path, *, units: str | None = None, up: str = "auto", fp
         else:
             body_of[Keypoint[target]] = j
     have = {BODY25_NAMES[k] for k in body_of}
-    lacking = [n for n in ("RShoulder", "RElbow", "RWrist", "LShoulder") if n not in have]
-    if "MidHip" not in have and not {"RHip", "LHip"} <= have:
-        lacking.append("MidHip (or RHip and LHip)")
+    lacking = lacking_source_keypoints(have)
     if lacking:
         raise DemoFormatError(
             f"{path}: the TRC markers lack {', '.join(lacking)}, needed for the right arm and the torso frame; "
