@@ -1,0 +1,73 @@
+"""``xekbc gap``: the human embodiment model and the embodiment gap of every robot (phases c-d)."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from lerobot_xekbc.cli.demo_options import add_demo_arguments, demo_options
+from lerobot_xekbc.errors import XekbcError
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> None:
+    from lerobot_xekbc.embodiment.config import EmbodimentConfig
+
+    default = EmbodimentConfig()
+    parser = subparsers.add_parser(
+        "gap",
+        help="measure the embodiment gap between the demonstrator and robots",
+        description="Train the human embodiment model on the demonstrations (or load one), retarget them to "
+        "each robot and score the IK, JAM and IMK motions (and any --dataset) with it; write report.md, "
+        "report.json, energy_*.png, embodiment_gap.rrd and the model into --out.",
+    )
+    parser.add_argument("paths", type=Path, nargs="+", metavar="PATH", help="demonstration files or OpenPose folders")
+    parser.add_argument("--robot", action="append", dest="robots", default=[], metavar="NAME",
+                        help="robot card name or .toml path (repeatable)")
+    parser.add_argument("--out", type=Path, required=True, help="output folder")
+    parser.add_argument("--dataset", action="append", type=Path, default=[], metavar="ROOT",
+                        help="also score the observation.state episodes of this LeRobotDataset (repeatable)")
+    parser.add_argument("--embodiment-model", type=Path, metavar="DIR",
+                        help="a saved embodiment model (folder or Hub repo id) instead of training one")
+    parser.add_argument("--epochs", type=int, default=default.epochs, help=f"training epochs (default {default.epochs})")
+    parser.add_argument("--hidden-dim", type=int, default=default.hidden_dim, help=f"(default {default.hidden_dim})")
+    parser.add_argument("--layers", type=int, default=default.num_layers, help=f"hidden layers (default {default.num_layers})")
+    parser.add_argument("--max-units", type=int, default=default.max_units,
+                        help=f"joint units of the input layout (default {default.max_units})")
+    parser.add_argument("--seed", type=int, default=default.seed, help=f"(default {default.seed})")
+    parser.add_argument("--push-to-hub", metavar="REPO_ID", help="also push the embodiment model to this Hub repository")
+    parser.add_argument("--no-rrd", action="store_true", help="skip the Rerun recording")
+    add_demo_arguments(parser)
+    parser.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from dataclasses import replace
+
+    from lerobot_xekbc.demonstration import load_demonstration
+    from lerobot_xekbc.embodiment.config import EmbodimentConfig
+    from lerobot_xekbc.embodiment.model import EmbodimentModel
+    from lerobot_xekbc.embodiment.run import run_gap
+    from lerobot_xekbc.kinematics import load_card
+    from lerobot_xekbc.retarget.retarget import retarget
+
+    if not args.robots and not args.dataset:
+        raise XekbcError("give at least one --robot or --dataset to compare with the demonstrator")
+    for robot in args.robots:
+        load_card(robot)
+    config = replace(EmbodimentConfig(), epochs=args.epochs, hidden_dim=args.hidden_dim, num_layers=args.layers,
+                     max_units=args.max_units, seed=args.seed)  # fmt: skip
+    model = None
+    if args.embodiment_model is not None:
+        try:
+            model = EmbodimentModel.from_pretrained(str(args.embodiment_model))
+        except Exception as error:  # noqa: BLE001
+            raise XekbcError(f"{args.embodiment_model}: cannot load an embodiment model ({error})") from None
+    demos = [load_demonstration(path, demo_options(args)) for path in args.paths]
+    results = {demo.path: [retarget(demo, robot) for robot in args.robots] for demo in demos}
+    gap = run_gap(demos, results, args.out, config, model, args.dataset, record=not args.no_rrd)
+    print((args.out / "report.md").read_text())
+    print("wrote " + ", ".join(str(f) for f in gap.files) + f", {gap.model_path}")
+    if args.push_to_hub:
+        url = gap.model.push_to_hub(args.push_to_hub)
+        print(f"pushed the embodiment model to {url}")
+    return 0

@@ -1,0 +1,88 @@
+"""Embodiment-gap evaluation (phase d): energy per frame for the human and every robot motion, the
+ranking of robots, and the choice of the lowest-energy reconstruction per robot."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from lerobot_xekbc.embodiment.features import EmbodimentMotion, robot_features, state_action
+from lerobot_xekbc.embodiment.config import ABLATIONS
+from lerobot_xekbc.embodiment.model import EmbodimentModel
+from lerobot_xekbc.kinematics.cards import RobotCard
+
+HUMAN = "human"
+
+
+def motion_energy(model: EmbodimentModel, motion: EmbodimentMotion, ablation: str = "full") -> np.ndarray:
+    """Energy per frame (T,), NaN at the first and last frame (they lack a neighbour)."""
+    states, actions = state_action(motion)
+    energy = np.full(motion.num_frames, np.nan)
+    energy[1:-1] = model.frame_energy(states, actions, ablation)
+    return energy
+
+
+def robot_energy(model: EmbodimentModel, card: RobotCard, q: np.ndarray, fps: float = 30.0, ablation: str = "full") -> np.ndarray:
+    """Energy per frame (T,) of a robot's joint trajectory q (T, dof), e.g. a dataset episode or a rollout."""
+    return motion_energy(model, robot_features(card, q, model.config.max_units, fps), ablation)
+
+
+@dataclass(frozen=True)
+class EnergyTrace:
+    """One embodiment and method over one demo: per-frame energy for the full model and each ablation."""
+
+    embodiment: str
+    method: str
+    demo: str
+    fps: float
+    energy: dict[str, np.ndarray]  # ablation -> (T,)
+
+    def mean(self, ablation: str = "full") -> float:
+        return float(np.nanmean(self.energy[ablation]))
+
+
+@dataclass
+class GapEvaluation:
+    """Every trace of one evaluation, and what follows from them."""
+
+    traces: list[EnergyTrace] = field(default_factory=list)
+
+    def add(self, model: EmbodimentModel, motion: EmbodimentMotion, embodiment: str, method: str, demo: str) -> EnergyTrace:
+        trace = EnergyTrace(embodiment, method, demo, motion.fps, {a: motion_energy(model, motion, a) for a in ABLATIONS})
+        self.traces.append(trace)
+        return trace
+
+    @property
+    def embodiments(self) -> list[str]:
+        return list(dict.fromkeys(t.embodiment for t in self.traces))
+
+    def methods(self, embodiment: str) -> list[str]:
+        return list(dict.fromkeys(t.method for t in self.traces if t.embodiment == embodiment))
+
+    def select(self, embodiment: str, method: str) -> list[EnergyTrace]:
+        return [t for t in self.traces if t.embodiment == embodiment and t.method == method]
+
+    def pooled(self, embodiment: str, method: str, ablation: str = "full") -> np.ndarray:
+        """Finite per-frame energies of one embodiment and method over all demos."""
+        values = np.concatenate([t.energy[ablation] for t in self.select(embodiment, method)])
+        return values[np.isfinite(values)]
+
+    def mean(self, embodiment: str, method: str, ablation: str = "full") -> float:
+        return float(self.pooled(embodiment, method, ablation).mean())
+
+    def human_mean(self, ablation: str = "full") -> float:
+        return self.mean(HUMAN, HUMAN, ablation)
+
+    def robots(self) -> list[str]:
+        return [e for e in self.embodiments if e != HUMAN]
+
+    def selection(self) -> dict[str, str]:
+        """Phase d: per robot, the reconstruction with the lowest mean energy under the full model."""
+        return {r: min(self.methods(r), key=lambda m: self.mean(r, m)) for r in self.robots()}
+
+    def ranking(self, method: str | None = None) -> list[str]:
+        """Robots from the smallest embodiment gap to the largest, for one method (default: each
+        robot's selected reconstruction)."""
+        chosen = self.selection()
+        return sorted(self.robots(), key=lambda r: self.mean(r, method or chosen[r]) if method in (None, *self.methods(r)) else np.inf)

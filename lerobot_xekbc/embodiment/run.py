@@ -1,0 +1,129 @@
+"""Train (or load) the human embodiment model, evaluate the human and every robot motion, write
+``report.json``, ``report.md``, the energy figures and the recording."""
+
+from __future__ import annotations
+
+import json
+import shutil
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from lerobot_xekbc.demonstration import Demonstration
+from lerobot_xekbc.embodiment.evaluate import HUMAN, GapEvaluation
+from lerobot_xekbc.embodiment.features import human_features, robot_features
+from lerobot_xekbc.embodiment.figures import FIGURE_FILES, plot_candidates, plot_energy
+from lerobot_xekbc.embodiment.config import ABLATIONS, EmbodimentConfig
+from lerobot_xekbc.embodiment.model import EmbodimentModel
+from lerobot_xekbc.embodiment.report import report_dict, report_markdown
+from lerobot_xekbc.embodiment.train import train_embodiment_model
+from lerobot_xekbc.errors import XekbcError
+from lerobot_xekbc.kinematics.cards import load_card
+from lerobot_xekbc.retarget.result import METHODS, RetargetResult
+
+MODEL_DIR = "embodiment_model"
+
+
+@dataclass(frozen=True)
+class GapRun:
+    """The evaluation and the files written for it."""
+
+    evaluation: GapEvaluation
+    report: dict
+    model: EmbodimentModel
+    model_path: Path
+    files: list[Path]
+
+
+def _write_text(path: Path, text: str) -> Path:
+    tmp = path.with_name(path.name + ".partial")
+    tmp.write_text(text)
+    tmp.replace(path)
+    return path
+
+
+def save_model(model: EmbodimentModel, path: Path, info: dict) -> Path:
+    """``save_pretrained`` into a staging folder, then moved into place."""
+    staging = path.with_name(path.name + ".partial")
+    shutil.rmtree(staging, ignore_errors=True)
+    model.save_pretrained(staging)
+    (staging / "training.json").write_text(json.dumps(info, indent=2))
+    if path.exists():
+        shutil.rmtree(path)
+    staging.replace(path)
+    return path
+
+
+def dataset_trajectories(root: Path) -> tuple[str, float, list[tuple[str, np.ndarray]]]:
+    """The robot named by a LeRobotDataset, its fps, and each episode's observation.state."""
+    import pyarrow.parquet as pq
+
+    info_path = root / "meta" / "info.json"
+    if not info_path.exists():
+        raise XekbcError(f"{root}: not a LeRobotDataset (no meta/info.json)")
+    info = json.loads(info_path.read_text())
+    provenance = root / "meta" / "xekbc.json"
+    robot = json.loads(provenance.read_text())["robot"]["name"] if provenance.exists() else info.get("robot_type")
+    if not robot:
+        raise XekbcError(f"{root}: the dataset names no robot (meta/xekbc.json or robot_type in meta/info.json)")
+    files = sorted((root / "data").glob("*/*.parquet"))
+    if not files:
+        raise XekbcError(f"{root}: no data/*/*.parquet files")
+    states, episodes = [], []
+    for file in files:
+        table = pq.read_table(file, columns=["observation.state", "episode_index"])
+        states.append(np.stack(table.column("observation.state").to_numpy(zero_copy_only=False)))
+        episodes.append(table.column("episode_index").to_numpy())
+    q, index = np.concatenate(states), np.concatenate(episodes)
+    return robot, float(info["fps"]), [(f"{root.name}/episode_{e}", q[index == e]) for e in np.unique(index)]
+
+
+def run_gap(
+    demos: list[Demonstration],
+    results: dict[str, list[RetargetResult]],
+    out: Path,
+    config: EmbodimentConfig = EmbodimentConfig(),
+    model: EmbodimentModel | None = None,
+    datasets: list[Path] = (),
+    record: bool = True,
+    progress: bool = True,
+) -> GapRun:
+    """Phases c-d on ``demos`` (each with its retargeting ``results``, keyed by demo path) and any
+    LeRobotDatasets given; ``model`` skips training."""
+    out.mkdir(parents=True, exist_ok=True)
+    humans = [human_features(d.motion, config.max_units if model is None else model.config.max_units, d.sequence.fps, HUMAN)
+              for d in demos]  # fmt: skip
+    if model is None:
+        model, log = train_embodiment_model(humans, config, progress=progress)
+        info = {"trained_on": [d.path for d in demos], "samples": log.samples, "seconds": log.seconds,
+                "info_nce_first": log.losses[0], "info_nce_last": log.losses[-1], "config": asdict(config)}  # fmt: skip
+    else:
+        info = {"loaded": True, "config": asdict(model.config)}
+    model_path = save_model(model, out / MODEL_DIR, info)
+    max_units = model.config.max_units
+    evaluation = GapEvaluation()
+    for demo, human in zip(demos, humans):
+        evaluation.add(model, human, HUMAN, HUMAN, demo.path)
+        for result in results.get(demo.path, []):
+            card = load_card(result.robot)
+            for method in METHODS:
+                motion = robot_features(card, result.method(method).q, max_units, result.fps)
+                evaluation.add(model, motion, result.robot, method, demo.path)
+    for root in datasets:
+        robot, fps, episodes = dataset_trajectories(Path(root))
+        card = load_card(robot)
+        for name, q in episodes:
+            evaluation.add(model, robot_features(card, q, max_units, fps), card.name, f"dataset:{Path(root).name}", name)
+    report = report_dict(evaluation, info | {"path": str(model_path)})
+    files = [_write_text(out / "report.json", json.dumps(report, indent=1)), _write_text(out / "report.md", report_markdown(evaluation))]
+    method = "imk" if all("imk" in evaluation.methods(r) for r in evaluation.robots()) else None
+    if method:
+        for ablation in ABLATIONS:
+            files.append(plot_energy(evaluation, method, ablation, out / FIGURE_FILES[ablation]))
+        files.append(plot_candidates(evaluation, out / "energy_candidates.png"))
+    if record and demos:
+        from lerobot_xekbc.viz.gap import record_gap
+
+        files.append(record_gap(demos[0], results.get(demos[0].path, []), evaluation, out / "embodiment_gap.rrd"))
+    return GapRun(evaluation, report, model, model_path, files)

@@ -1,0 +1,50 @@
+"""A Rerun recording of the embodiment gap: the demonstrator and the robots moving, with their
+energy curves (full model and each ablation) on the same timeline."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import rerun.blueprint as rrb
+
+from lerobot_xekbc.demonstration import Demonstration
+from lerobot_xekbc.embodiment.evaluate import GapEvaluation
+from lerobot_xekbc.embodiment.config import ABLATIONS
+from lerobot_xekbc.retarget.result import RetargetResult
+from lerobot_xekbc.viz.demonstration import log_demonstration
+from lerobot_xekbc.viz.recording import open_recording, send_series
+from lerobot_xekbc.viz.retargeting import ROBOT_SPACING_M, log_result
+
+
+def gap_blueprint(ablations: tuple[str, ...] = ABLATIONS) -> rrb.Blueprint:
+    """The scene on top, the full model's energy below it, the ablations in a row at the bottom."""
+    return rrb.Blueprint(
+        rrb.Vertical(
+            rrb.Spatial3DView(name="demonstrator and robots", origin="world"),
+            rrb.TimeSeriesView(name="energy (full model)", origin="plots/energy/full"),
+            rrb.Horizontal(*[rrb.TimeSeriesView(name=a.replace("_", " "), origin=f"plots/energy/{a}") for a in ablations[1:]]),
+            row_shares=[3, 2, 2],
+        ),
+        collapse_panels=True,
+    )
+
+
+def record_gap(demo: Demonstration, results: list[RetargetResult], evaluation: GapEvaluation, path: str | Path) -> Path:
+    """Skeleton and robots (following q_IMK) as in the retargeting recording, plus
+    ``plots/energy/<ablation>/<embodiment>/<method>`` for the traces of this demo."""
+    path = Path(path)
+    rec = open_recording(path, recording_name=f"embodiment gap {Path(demo.path).name}")
+    rec.send_blueprint(gap_blueprint())
+    log_demonstration(rec, demo)
+    shoulder = demo.sequence.keypoints[0, 2, :3]
+    for i, result in enumerate(results):
+        log_result(rec, result, np.array([shoulder[0], shoulder[1] - ROBOT_SPACING_M * (i + 1), 0.0]))
+    for trace in evaluation.traces:
+        if trace.demo != demo.path:
+            continue
+        for ablation, energy in trace.energy.items():
+            send_series(rec, f"plots/energy/{ablation}/{trace.embodiment}/{trace.method}", energy, trace.fps)
+    rec.flush()
+    rec.disconnect()
+    return path

@@ -1,0 +1,183 @@
+"""The human embodiment model and the embodiment-gap evaluation (paper §3.4.2, §4.2)."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from lerobot_xekbc.demonstration import load_demonstration, prepare
+from lerobot_xekbc.embodiment import (
+    EmbodimentConfig,
+    EmbodimentModel,
+    human_features,
+    motion_energy,
+    robot_energy,
+    robot_features,
+    state_action,
+    train_embodiment_model,
+)
+from lerobot_xekbc.embodiment.model import ablate
+from lerobot_xekbc.errors import XekbcError
+from lerobot_xekbc.kinematics import RobotCard, load_card
+from lerobot_xekbc.resources import bundled_demo
+from lerobot_xekbc.retarget import retarget
+from lerobot_xekbc.skeleton.synthetic import synthesize_demo
+from rrd_tools import column_values, entity_frames
+
+SMALL = EmbodimentConfig(hidden_dim=128, num_layers=3, epochs=80, seed=3)
+
+
+@pytest.fixture(scope="module")
+def demo():  # noqa: ANN201
+    return load_demonstration(bundled_demo())
+
+
+@pytest.fixture(scope="module")
+def human(demo):  # noqa: ANN001, ANN201
+    return human_features(demo.motion, SMALL.max_units, demo.sequence.fps)
+
+
+@pytest.fixture(scope="module")
+def trained(human):  # noqa: ANN001, ANN201
+    return train_embodiment_model([human], SMALL, progress=False)
+
+
+def _mean(model: EmbodimentModel, motion) -> float:  # noqa: ANN001
+    return float(np.nanmean(motion_energy(model, motion)))
+
+
+def test_the_layout_pads_each_embodiment_own_jam(human, demo) -> None:  # noqa: ANN001
+    assert human.Q.shape == (demo.motion.q.shape[0], 4, 3)
+    np.testing.assert_array_equal(human.occupied[:2], [[True, True, True], [True, False, True]])
+    assert not human.occupied[2:].any() and not human.Q[:, 2:].any()
+    states, actions = state_action(human)
+    assert states.shape == (human.num_frames - 2, 24) and actions.shape == (human.num_frames - 2, 3 + 6 + 12)
+    lbr = robot_features(load_card("lbr"), np.zeros((5, 7)), 4, 30.0)
+    assert lbr.occupied.sum() == 7
+    with pytest.raises(XekbcError, match="lbr has 4 joint units.*--max-units 4"):
+        robot_features(load_card("lbr"), np.zeros((5, 7)), 3, 30.0)
+    with pytest.raises(XekbcError, match=r"nao: expected a \(frames, 5\)"):
+        robot_features(load_card("nao"), np.zeros((5, 7)), 4, 30.0)
+
+
+def test_the_human_gets_lower_energy_than_its_frames_shuffled_or_mismatched(trained, human) -> None:  # noqa: ANN001
+    model, log = trained
+    assert log.losses[-1] < 0.75 * log.losses[0]
+    own = _mean(model, human)
+    order = np.random.default_rng(0).permutation(human.num_frames)
+    shuffled = replace(human, Q=human.Q[order], positions=human.positions[order], rotations=human.rotations[order])
+    shift = human.num_frames // 3  # a third of the demo: the pose of another point on the circle
+    mismatched = replace(human, positions=np.roll(human.positions, shift, 0), rotations=np.roll(human.rotations, shift, 0))
+    assert own < _mean(model, shuffled) - 5.0
+    assert own < _mean(model, mismatched) - 1.0
+    # Frame by frame too, not only on average.
+    assert (motion_energy(model, human) < motion_energy(model, mismatched))[1:-1].mean() > 0.7
+
+
+def test_a_robot_identical_to_the_human_gets_the_human_energy(trained, human, demo) -> None:  # noqa: ANN001
+    model, _ = trained
+    twin = RobotCard("human_twin", Path("human_arm_5dof.urdf"), "torso", "wrist", kind="human", human_spec=demo.motion.spec)
+    as_robot = robot_features(twin, demo.motion.q, SMALL.max_units, demo.sequence.fps)
+    np.testing.assert_allclose(as_robot.Q, human.Q, atol=1e-12)
+    np.testing.assert_allclose(as_robot.positions, human.positions, atol=1e-9)
+    np.testing.assert_allclose(as_robot.rotations, human.rotations, atol=1e-9)
+    np.testing.assert_allclose(robot_energy(model, twin, demo.motion.q, demo.sequence.fps), motion_energy(model, human),
+                               atol=1e-4)  # fmt: skip
+    # Through the retargeting too: the twin's JAM transfer is the human's motion.
+    short = prepare(synthesize_demo("circle", frames=40, laps=0.5, seed=2).sequence)
+    result = retarget(short, replace(twin, human_spec=short.motion.spec))
+    np.testing.assert_allclose(robot_energy(model, replace(twin, human_spec=short.motion.spec), result.jam.q),
+                               motion_energy(model, human_features(short.motion, 4, 30.0)), atol=1e-4)  # fmt: skip
+
+
+def test_training_is_deterministic_given_the_seed(human) -> None:  # noqa: ANN001
+    config = replace(SMALL, epochs=3, hidden_dim=32, num_layers=2)
+    first, _ = train_embodiment_model([human], config, progress=False)
+    again, _ = train_embodiment_model([human], config, progress=False)
+    other, _ = train_embodiment_model([human], replace(config, seed=4), progress=False)
+    e1, e2, e3 = (motion_energy(m, human) for m in (first, again, other))
+    np.testing.assert_array_equal(e1, e2)
+    assert np.nanmax(np.abs(e1 - e3)) > 1e-3
+
+
+def test_the_model_saves_and_loads_like_a_hub_model(trained, human, tmp_path: Path) -> None:  # noqa: ANN001
+    model, _ = trained
+    model.save_pretrained(tmp_path / "model")
+    assert {"config.json", "model.safetensors"} <= {p.name for p in (tmp_path / "model").iterdir()}
+    loaded = EmbodimentModel.from_pretrained(str(tmp_path / "model"))
+    assert loaded.config == model.config
+    np.testing.assert_array_equal(motion_energy(loaded, human), motion_energy(model, human))
+
+
+def test_ablations_remove_exactly_their_inputs() -> None:
+    states, actions = torch.randn(4, 24), torch.randn(4, 21)
+    s, a = ablate(states, actions, "no_joint_angles", 12)
+    assert not s[:, :12].any() and torch.equal(s[:, 12:], states[:, 12:]) and torch.equal(a, actions)
+    s, a = ablate(states, actions, "no_ee_pose", 12)
+    assert torch.equal(s, states) and not a[:, :9].any() and torch.equal(a[:, 9:], actions[:, 9:])
+    s, a = ablate(states, actions, "no_joint_velocities", 12)
+    assert torch.equal(s[:, :12], states[:, :12]) and not s[:, 12:].any() and not a[:, 9:].any()
+    assert torch.equal(a[:, :9], actions[:, :9])
+    with pytest.raises(ValueError, match="unknown ablation"):
+        ablate(states, actions, "no_time", 12)
+
+
+def test_xekbc_gap_writes_report_figures_recording_and_reloads_its_model(tmp_path: Path) -> None:
+    demo_dir = tmp_path / "demo"
+    subprocess.run([sys.executable, "-m", "lerobot_xekbc.cli.main", "make-demo", str(demo_dir), "--frames", "60"],
+                   check=True, capture_output=True)  # fmt: skip
+    out = tmp_path / "gap"
+    command = [sys.executable, "-m", "lerobot_xekbc.cli.main", "gap", str(demo_dir), "--robot", "nao", "--robot", "mh5",
+               "--out", str(out), "--epochs", "5", "--hidden-dim", "32", "--layers", "2"]  # fmt: skip
+    run = subprocess.run(command, capture_output=True, text=True, env={"HF_HUB_OFFLINE": "1", "PATH": "/usr/bin:/bin"})
+    assert run.returncode == 0, run.stderr[-3000:]
+    assert "Ranking" in run.stdout and "| nao | imk |" in run.stdout
+    report = json.loads((out / "report.json").read_text())
+    assert set(report["embodiments"]) == {"human", "nao", "mh5"}
+    assert set(report["embodiments"]["nao"]) == {"ik", "jam", "imk"}
+    entry = report["embodiments"]["mh5"]["imk"]
+    assert set(entry) == {"full", "no_joint_angles", "no_ee_pose", "no_joint_velocities"}
+    per_frame = next(iter(entry["full"]["per_frame"].values()))["energy"]
+    assert len(per_frame) == 58 and entry["full"]["mean"] == pytest.approx(np.mean(per_frame))
+    assert entry["full"]["gap_to_human"] == pytest.approx(entry["full"]["mean"] - report["human_energy_mean"])
+    for robot, chosen in report["selection"].items():
+        means = {m: report["embodiments"][robot][m]["full"]["mean"] for m in ("ik", "jam", "imk")}
+        assert chosen["method"] == min(means, key=means.get)
+    assert sorted(report["ranking"]["imk"]) == ["mh5", "nao"]
+    for name in ("energy_full", "energy_no_joint_angles", "energy_no_ee_pose", "energy_no_joint_velocities", "energy_candidates"):
+        assert (out / f"{name}.png").stat().st_size > 10_000
+    frames = entity_frames(out / "embodiment_gap.rrd")
+    assert len(frames["/plots/energy/full/mh5/imk"]) == 58 and len(frames["/plots/energy/no_ee_pose/human/human"]) == 58
+    assert any(e.startswith("/world/robots/nao/arm") for e in frames)
+    energies = column_values(out / "embodiment_gap.rrd", "/plots/energy/full/mh5/imk", "Scalars:scalars")
+    np.testing.assert_allclose(np.ravel(energies), per_frame, rtol=1e-5)
+
+    again = subprocess.run([*command[:-6], "--out", str(tmp_path / "again"), "--embodiment-model", str(out / "embodiment_model"),
+                            "--no-rrd"], capture_output=True, text=True, env={"HF_HUB_OFFLINE": "1", "PATH": "/usr/bin:/bin"})  # fmt: skip
+    assert again.returncode == 0, again.stderr[-3000:]
+    reloaded = json.loads((tmp_path / "again" / "report.json").read_text())
+    assert reloaded["embodiments"]["mh5"]["imk"]["full"]["mean"] == pytest.approx(entry["full"]["mean"], rel=1e-6)
+
+
+def test_a_dataset_episode_scores_like_the_motion_it_was_built_from(trained, demo, tmp_path: Path) -> None:  # noqa: ANN001
+    from dataset_builders import BuildOptions, build_datasets
+    from lerobot_xekbc.embodiment.run import dataset_trajectories
+
+    model, _ = trained
+    root = build_datasets([bundled_demo()], ["amir"], tmp_path, BuildOptions(progress=False)).datasets["amir"]
+    robot, fps, episodes = dataset_trajectories(root)
+    assert robot == "amir" and fps == pytest.approx(30.0) and len(episodes) == 1
+    q = episodes[0][1]
+    result = retarget(demo, "amir")
+    np.testing.assert_allclose(q, result.imk.q[:-1], atol=1e-6)  # float32 in the dataset
+    np.testing.assert_allclose(robot_energy(model, load_card("amir"), q)[1:-1],
+                               robot_energy(model, load_card("amir"), result.imk.q)[1:-2], atol=1e-3)  # fmt: skip
+    with pytest.raises(XekbcError, match="not a LeRobotDataset"):
+        dataset_trajectories(tmp_path)
