@@ -24,6 +24,7 @@ from lerobot_xekbc.embodiment import (
     train_embodiment_model,
 )
 from lerobot_xekbc.embodiment.model import ablate
+from lerobot_xekbc.ebm.denormals import denormals_flushed
 from lerobot_xekbc.errors import XekbcError
 from lerobot_xekbc.kinematics import RobotCard, load_card
 from lerobot_xekbc.resources import bundled_demo
@@ -105,6 +106,7 @@ def test_training_is_deterministic_given_the_seed(human) -> None:  # noqa: ANN00
     e1, e2, e3 = (motion_energy(m, human) for m in (first, again, other))
     np.testing.assert_array_equal(e1, e2)
     assert np.nanmax(np.abs(e1 - e3)) > 1e-3
+    assert not denormals_flushed()  # training flushed subnormals only while it ran
 
 
 def test_the_model_saves_and_loads_like_a_hub_model(trained, human, tmp_path: Path) -> None:  # noqa: ANN001

@@ -9,6 +9,8 @@ from pathlib import Path
 from lerobot_xekbc.errors import XekbcError
 
 PAPER_ROBOTS = ("nao", "amir", "mh5", "lbr")
+# The paper's embodiment network (8 x 256) with a short CPU schedule; `xekbc gap` defaults to 500 epochs.
+DEMO_EMBODIMENT_EPOCHS = 60
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
@@ -111,6 +113,17 @@ def policies_stage(datasets: dict, out: Path) -> dict:
     return checkpoints
 
 
+def gap_stage(demo, results: list, out: Path):  # noqa: ANN001, ANN201
+    """Train the human embodiment model, score every robot's IK, JAM and IMK motion, print the table."""
+    from lerobot_xekbc.embodiment.config import EmbodimentConfig
+    from lerobot_xekbc.embodiment.run import run_gap
+
+    gap = run_gap([demo], {demo.path: results}, out / "gap", EmbodimentConfig(epochs=DEMO_EMBODIMENT_EPOCHS))
+    print((out / "gap" / "report.md").read_text().rstrip())
+    print(f"figures and recording in {out / 'gap'}/; model in {gap.model_path}")
+    return gap
+
+
 def run(args: argparse.Namespace) -> int:
     out: Path = args.out
     out.mkdir(parents=True, exist_ok=True)
@@ -125,5 +138,7 @@ def run(args: argparse.Namespace) -> int:
     datasets = datasets_stage(demo, results, out)
     _stage("Policies: xekbc_ibc trained per robot by lerobot-train (configs/train/xekbc_ibc_demo.json)")
     policies_stage(datasets, out)
+    _stage(f"Embodiment gap (paper §4.2): the human embodiment model, {DEMO_EMBODIMENT_EPOCHS} epochs, scores each reconstruction")
+    gap_stage(demo, results, out)
     print(f"\nresults in {out}/")
     return 0

@@ -9,6 +9,7 @@ import torch
 from tqdm.auto import tqdm
 
 from lerobot_xekbc.ebm import info_nce_loss, uniform_counter_examples
+from lerobot_xekbc.ebm.denormals import flush_denormals
 from lerobot_xekbc.embodiment.features import POSITION_DIM, ROTATION_DIM, EmbodimentMotion, state_action
 from lerobot_xekbc.embodiment.config import EmbodimentConfig
 from lerobot_xekbc.embodiment.model import EmbodimentModel
@@ -60,9 +61,13 @@ def train_embodiment_model(
 ) -> tuple[EmbodimentModel, TrainingLog]:
     """Fit E(s, a) so that the demonstrator's own (s_t, a_t) have lower energy than uniform
     counter-examples; deterministic for a given ``config.seed``."""
+    with flush_denormals():
+        return _train(motions, config, progress)
+
+
+def _train(motions: list[EmbodimentMotion], config: EmbodimentConfig, progress: bool) -> tuple[EmbodimentModel, TrainingLog]:
     import time
 
-    torch.set_flush_denormal(True)
     torch.manual_seed(config.seed)
     generator = torch.Generator().manual_seed(config.seed)
     states_np, actions_np = training_pairs(motions)

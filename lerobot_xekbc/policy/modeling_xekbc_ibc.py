@@ -13,6 +13,7 @@ from lerobot.utils.constants import ACTION, OBS_STATE
 from torch import Tensor
 
 from lerobot_xekbc.ebm import EnergyMLP, SamplerConfig, importance_sampling, info_nce_loss, softmax_resampling
+from lerobot_xekbc.ebm.denormals import flush_denormals
 from lerobot_xekbc.ebm.loss import uniform_counter_examples
 from lerobot_xekbc.policy.configuration_xekbc_ibc import XekbcIBCConfig
 
@@ -45,9 +46,6 @@ class XekbcIBCPolicy(PreTrainedPolicy):
     def __init__(self, config: XekbcIBCConfig, dataset_stats: dict | None = None, dataset_meta=None, **kwargs) -> None:  # noqa: ANN001
         super().__init__(config)
         config.validate_features()
-        # As InfoNCE approaches 0 the gradients reach the subnormal range, where x86 CPUs run many
-        # times slower (measured: 3.5x per step after 100 steps); subnormals are not needed here.
-        torch.set_flush_denormal(True)
         self.config = config
         dof = config.robot_state_feature.shape[0]
         self.energy = EnergyMLP(2 * dof, dof, config.hidden_dim, config.num_layers, config.leaky_relu_slope)
@@ -136,6 +134,10 @@ class XekbcIBCPolicy(PreTrainedPolicy):
     # training -----------------------------------------------------------------------------------
     def forward(self, batch: dict[str, Tensor], reduction: str = "mean") -> tuple[Tensor, dict]:
         """InfoNCE of the demonstrated joint step against uniform counter-examples (eq. 28)."""
+        if self.training:
+            # The trainer runs backward outside this call, so a training process flushes subnormals
+            # for good (see lerobot_xekbc.ebm.denormals); evaluation and inference leave it as found.
+            torch.set_flush_denormal(True)
         q, q_previous = self._window(batch[OBS_STATE])
         action = batch[ACTION]
         if action.ndim == 3:
@@ -170,6 +172,7 @@ class XekbcIBCPolicy(PreTrainedPolicy):
         return SamplerConfig(c.inference_samples, c.inference_iterations, c.sigma, c.sigma_shrink, c.softmax_temperature)
 
     @torch.no_grad()
+    @flush_denormals()
     def select_action(self, batch: dict[str, Tensor], **kwargs) -> Tensor:  # noqa: ANN003
         """The next absolute joint target (B, A): q_t + argmin_a E(s_t, a), clipped to the joint
         limits when the training data stated them."""

@@ -1,0 +1,1 @@
+"""PyBullet evaluation of policies against their datasets' IMK references."""

@@ -1,0 +1,77 @@
+"""What a policy checkpoint was trained on, and the refusal to run it on another robot."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from lerobot_xekbc.errors import XekbcError
+from lerobot_xekbc.sim.reference import ENVIRONMENT_STATE, STATE, dataset_identity, read_json
+
+
+class RobotMismatchError(XekbcError, ValueError):
+    """A policy is asked to drive a robot it was not trained for."""
+
+
+@dataclass(frozen=True)
+class CheckpointInfo:
+    """A checkpoint folder's policy type, input features and training dataset."""
+
+    path: Path
+    policy_type: str
+    state_dim: int | None
+    uses_environment_state: bool
+    dataset_root: Path | None
+    robot: str | None
+    joint_names: tuple[str, ...]
+
+    def describe(self) -> str:
+        """'robot <name> (joints [...])' as far as the checkpoint tells."""
+        name = self.robot or "unknown"
+        joints = list(self.joint_names) if self.joint_names else f"{self.state_dim} unnamed"
+        return f"robot '{name}' (joints {joints})"
+
+
+def _resolve_root(root: str, checkpoint: Path) -> Path | None:
+    """The training dataset folder: as written, else relative to the checkpoint's ancestors."""
+    candidate = Path(root).expanduser()
+    if candidate.is_absolute():
+        return candidate if candidate.is_dir() else None
+    if candidate.is_dir():
+        return candidate.resolve()
+    for parent in checkpoint.resolve().parents:
+        if (parent / candidate / "meta" / "info.json").is_file():
+            return parent / candidate
+    return None
+
+
+def read_checkpoint(path: str | Path) -> CheckpointInfo:
+    """Read config.json and train_config.json of a ``pretrained_model`` folder."""
+    path = Path(path)
+    if path.is_dir() and not (path / "config.json").is_file() and (path / "pretrained_model" / "config.json").is_file():
+        path = path / "pretrained_model"
+    config = read_json(path / "config.json", "policy config")
+    inputs = config.get("input_features") or {}
+    state = inputs.get(STATE, {}).get("shape")
+    root = None
+    train_path = path / "train_config.json"
+    if train_path.is_file():
+        dataset = read_json(train_path, "training config").get("dataset") or {}
+        if dataset.get("root"):
+            root = _resolve_root(str(dataset["root"]), path)
+    robot, names = dataset_identity(root) if root is not None else (None, ())
+    return CheckpointInfo(path=path, policy_type=str(config.get("type", "?")), state_dim=int(state[0]) if state else None,
+                          uses_environment_state=ENVIRONMENT_STATE in inputs, dataset_root=root, robot=robot,
+                          joint_names=names)  # fmt: skip
+
+
+def check_policy_robot(info: CheckpointInfo, robot: str, joint_names: tuple[str, ...]) -> None:
+    """Refuse a checkpoint whose training robot or joints differ from the simulated robot's."""
+    target = f"robot '{robot}' (joints {list(joint_names)})"
+    same_joints = tuple(info.joint_names) == tuple(joint_names) if info.joint_names else info.state_dim in (None, len(joint_names))
+    same_robot = info.robot is None or info.robot == robot
+    if not (same_joints and same_robot):
+        raise RobotMismatchError(
+            f"{info.path}: this {info.policy_type} policy was trained for {info.describe()}, "
+            f"it cannot drive {target}; evaluate it on its own robot or train one for '{robot}'"
+        )

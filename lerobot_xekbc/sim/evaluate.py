@@ -1,0 +1,102 @@
+"""``sim-eval``: roll a checkpoint (or the dataset's own actions) out in PyBullet and write every result."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from lerobot_xekbc.errors import XekbcError
+from lerobot_xekbc.kinematics.cards import load_card
+from lerobot_xekbc.sim.checkpoint import read_checkpoint
+from lerobot_xekbc.sim.figures import plot_ee_paths, plot_energy
+from lerobot_xekbc.sim.metrics import reference_positions, rollout_metrics
+from lerobot_xekbc.sim.outputs import write_json
+from lerobot_xekbc.sim.reference import load_reference
+from lerobot_xekbc.sim.rollout import PolicyController, ReplayController, Rollout, run_rollout
+from lerobot_xekbc.sim.simulation import ArmSimulation, SimParams
+
+DEFAULT_TOLERANCE_M = 0.03
+
+
+@dataclass(frozen=True)
+class SimEvalOptions:
+    """What ``sim-eval`` runs and writes."""
+
+    episode: int = 0
+    substeps: int = 8
+    position_gain: float = 0.3
+    tolerance_m: float = DEFAULT_TOLERANCE_M
+    seed: int = 0
+    device: str = "cpu"
+    embodiment_model: Path | None = None
+    record: bool = True
+    snapshots: bool = True
+    progress: bool = True
+
+
+@dataclass
+class SimEvalReport:
+    """The metrics and the files written."""
+
+    metrics: dict
+    rollout: Rollout
+    files: list[Path] = field(default_factory=list)
+
+
+def _dataset_root(policy: Path | None, dataset: Path | None) -> Path:
+    if dataset is not None:
+        return dataset
+    if policy is not None:
+        root = read_checkpoint(policy).dataset_root
+        if root is not None:
+            return root
+        raise XekbcError(f"{policy}: train_config.json names no dataset found on this machine; pass --dataset ROOT")
+    raise XekbcError("pass --dataset ROOT (and --policy CKPT, or --replay)")
+
+
+def sim_eval(policy: Path | None, dataset: Path | None, out: Path, options: SimEvalOptions = SimEvalOptions()) -> SimEvalReport:
+    """Roll ``policy`` (None = replay the episode's actions) out on the dataset's robot; write results to ``out``."""
+    root = _dataset_root(policy, dataset)
+    reference = load_reference(root, options.episode)
+    if reference.robot is None:
+        raise XekbcError(f"{root / 'meta' / 'xekbc.json'}: not found; sim-eval needs a dataset built by xekbc (robot card name)")
+    card = load_card(reference.robot)
+    if tuple(card.model.joint_names) != tuple(reference.joint_names):
+        raise XekbcError(f"{root}: dataset joints {list(reference.joint_names)} are not robot '{card.name}' joints "
+                         f"{list(card.model.joint_names)}")  # fmt: skip
+    controller = ReplayController(reference) if policy is None else PolicyController(policy, options.device, reference.task)
+    if isinstance(controller, PolicyController):
+        controller.check_robot(card)
+    params = SimParams(fps=reference.fps, substeps=options.substeps, position_gain=options.position_gain, seed=options.seed)
+    out.mkdir(parents=True, exist_ok=True)
+    with ArmSimulation(card, params) as sim:
+        rollout = run_rollout(sim, reference, controller, progress=options.progress)
+        ref_path = reference_positions(reference, card.model)
+        metrics = rollout_metrics(rollout, reference, card.model, options.tolerance_m)
+        metrics["dataset"] = str(root)
+        files = [plot_ee_paths(card.name, rollout.positions, ref_path, metrics, out / "ee_trajectory.png")]
+        if options.snapshots:
+            from lerobot_xekbc.sim.snapshots import render_snapshots
+
+            files.append(render_snapshots(sim, rollout, ref_path, out / "snapshots.png"))
+    energy = reference_energy = None
+    if options.embodiment_model is not None:
+        from lerobot_xekbc.sim.energy import trajectory_energies
+
+        energy, reference_energy = trajectory_energies(options.embodiment_model, card, [rollout.q, reference.q], rollout.fps)
+        metrics |= {"energy_mean": float(np.nanmean(energy)), "energy_max": float(np.nanmax(energy)),
+                    "reference_energy_mean": float(np.nanmean(reference_energy)),
+                    "embodiment_model": str(options.embodiment_model)}  # fmt: skip
+        files.append(plot_energy(card.name, energy, rollout.fps, out / "energy.png", reference_energy))
+    if options.record:
+        from lerobot_xekbc.sim.recording import record_rollout
+
+        files.append(record_rollout(out / "sim_eval.rrd", card.model, rollout, ref_path, energy, reference_energy))
+    np.savez(out / "rollout.npz", q=rollout.q, targets=rollout.targets, positions=rollout.positions,
+             reference_q=reference.q, reference_positions=ref_path,
+             **({"energy": energy} if energy is not None else {}))  # fmt: skip
+    files.append(out / "rollout.npz")
+    files.insert(0, write_json(out / "metrics.json", metrics))
+    return SimEvalReport(metrics=metrics, rollout=rollout, files=files)

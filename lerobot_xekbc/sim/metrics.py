@@ -1,0 +1,76 @@
+"""How closely a rollout follows its episode's IMK reference (end effector, joints, speed, time)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from lerobot_xekbc.kinematics.robot_model import RobotModel
+from lerobot_xekbc.retarget.metrics import path_rmse, shape_error
+from lerobot_xekbc.sim.reference import Reference
+from lerobot_xekbc.sim.rollout import Rollout
+
+PROGRESS_FRACTION = 0.9
+
+
+def reference_positions(reference: Reference, model: RobotModel) -> np.ndarray:
+    """The reference end-effector path over the rollout's T + 1 frames (x_IMK, then FK of the last action)."""
+    if reference.positions is None:
+        return np.array([model.fk(q).position for q in reference.q])
+    return np.concatenate((reference.positions, model.fk(reference.actions[-1]).position[None]), axis=0)
+
+
+def path_size(path: np.ndarray) -> float:
+    """RMS distance of a path's points from their mean (m): the normaliser of shape_error."""
+    path = np.asarray(path, float)
+    return float(np.sqrt(((path - path.mean(axis=0)) ** 2).sum(axis=1).mean()))
+
+
+def _arc_length(path: np.ndarray) -> np.ndarray:
+    return np.concatenate(([0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))))
+
+
+def completion_step(path: np.ndarray, reference: np.ndarray, tolerance: float) -> int | None:
+    """First frame where ``path`` is within ``tolerance`` of the reference's end point after covering
+    90 % of the reference's length (closed paths start at their end point), else None."""
+    travelled = _arc_length(path)
+    needed = PROGRESS_FRACTION * _arc_length(reference)[-1]
+    near = np.linalg.norm(path - reference[-1], axis=1) <= tolerance
+    hits = np.flatnonzero(near & (travelled >= needed))
+    return int(hits[0]) if hits.size else None
+
+
+def rollout_metrics(rollout: Rollout, reference: Reference, model: RobotModel, tolerance: float) -> dict:
+    """Every tracking figure of one rollout against its reference (units in the key names)."""
+    ref_path = reference_positions(reference, model)
+    ref_q = reference.q
+    errors = np.linalg.norm(rollout.positions - ref_path, axis=1)
+    size = path_size(ref_path)
+    ee_rmse = path_rmse(rollout.positions, ref_path)
+    velocity_limit = np.asarray(model.velocity_limit, float)
+    reference_speed = np.abs(np.diff(ref_q, axis=0)).max(axis=0) * reference.fps
+    done = completion_step(rollout.positions, ref_path, tolerance)
+    steps = rollout.steps
+    return {
+        "robot": model.name,
+        "controller": rollout.controller,
+        "episode": reference.episode,
+        "steps": steps,
+        "fps": rollout.fps,
+        "duration_s": steps / rollout.fps,
+        "ee_rmse_m": ee_rmse,
+        "ee_rmse_normalised": ee_rmse / size if size > 0 else 0.0,
+        "ee_max_error_m": float(errors.max()),
+        "ee_final_error_m": float(errors[-1]),
+        "reference_path_size_m": size,
+        "shape_error": shape_error(rollout.positions, ref_path),
+        "joint_rmse": float(np.sqrt(((rollout.q - ref_q) ** 2).mean())),
+        "joint_rmse_per_joint": dict(zip(model.joint_names, np.sqrt(((rollout.q - ref_q) ** 2).mean(axis=0)).tolist())),
+        "peak_joint_speed": dict(zip(model.joint_names, rollout.peak_speed.tolist())),
+        "peak_joint_speed_ratio": float((rollout.peak_speed / velocity_limit).max()),
+        "reference_peak_joint_speed_ratio": float((reference_speed / velocity_limit).max()),
+        "tolerance_m": tolerance,
+        "success": bool(errors.max() <= tolerance),
+        "completed": done is not None,
+        "time_to_complete_steps": steps if done is None else done,
+        "time_to_complete_s": (steps if done is None else done) / rollout.fps,
+    }

@@ -1,0 +1,166 @@
+"""The PyBullet evaluator and the ``xekbc_pybullet`` env, with real PyBullet, LeRobot and Rerun."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from dataset_builders import BuildOptions, build_datasets
+from lerobot_xekbc.kinematics import load_card
+from lerobot_xekbc.resources import bundled_demo
+from lerobot_xekbc.sim.simulation import ArmSimulation, SimParams
+from rrd_tools import column_values, entity_frames
+
+LEROBOT_BIN = Path(sys.executable).parent
+ENV = {"HF_HUB_OFFLINE": "1", "PATH": "/usr/bin:/bin"}
+SEGMENT_S = ((0.0, 4.0),)
+
+pytestmark = pytest.mark.slow
+
+
+@pytest.fixture(scope="module")
+def nao_dataset(tmp_path_factory) -> Path:  # noqa: ANN001
+    root = tmp_path_factory.mktemp("sim_nao")
+    options = BuildOptions(progress=False, segments=SEGMENT_S)
+    return build_datasets([bundled_demo()], ["nao"], root, options).datasets["nao"]
+
+
+@pytest.fixture(scope="module")
+def nao_checkpoint(nao_dataset: Path, tmp_path_factory) -> Path:  # noqa: ANN001
+    out = tmp_path_factory.mktemp("sim_train") / "run"
+    result = subprocess.run(
+        [str(LEROBOT_BIN / "lerobot-train"), "--policy.type=xekbc_ibc", "--dataset.repo_id=local/xekbc_nao",
+         f"--dataset.root={nao_dataset}", "--steps=3", "--save_freq=3", "--batch_size=32", "--policy.hidden_dim=32",
+         "--policy.num_layers=2", "--policy.push_to_hub=false", "--policy.device=cpu", "--num_workers=0",
+         f"--output_dir={out}"],
+        capture_output=True, text=True, env=ENV, cwd=out.parent,
+    )  # fmt: skip
+    assert result.returncode == 0, result.stderr[-3000:]
+    return out / "checkpoints" / "last" / "pretrained_model"
+
+
+def test_replaying_the_datasets_actions_tracks_the_reference(nao_dataset: Path, tmp_path: Path) -> None:
+    from lerobot_xekbc.sim.evaluate import SimEvalOptions, sim_eval
+
+    report = sim_eval(None, nao_dataset, tmp_path, SimEvalOptions(record=False, snapshots=False, progress=False))
+    m = report.metrics
+    assert m["steps"] == 119 and report.rollout.q.shape == (120, 5)
+    # Measured on this demo: joint RMSE 0.0008 rad, EE RMSE 0.2 mm, worst frame 0.7 mm.
+    assert m["joint_rmse"] < 0.004
+    assert m["ee_rmse_m"] < 0.001 and m["ee_max_error_m"] < 0.003
+    assert m["shape_error"] < 0.02 and m["success"]
+    assert m["peak_joint_speed_ratio"] <= 1.01
+    saved = json.loads((tmp_path / "metrics.json").read_text())
+    assert saved["ee_rmse_m"] == pytest.approx(m["ee_rmse_m"]) and not list(tmp_path.glob(".*partial*"))
+
+
+def test_the_simulator_is_deterministic_and_keeps_the_urdf_limits() -> None:
+    card = load_card("mh5")
+    model = card.model
+    runs = []
+    for _ in range(2):
+        with ArmSimulation(card, SimParams(fps=30, substeps=8, seed=3, initial_noise=0.01)) as sim:
+            q = [sim.reset(card.home_q)]
+            far = model.upper + 2.0  # beyond every position limit
+            q += [sim.step(far) for _ in range(60)]
+            runs.append((np.array(q), sim.peak_speed.copy()))
+    assert np.array_equal(runs[0][0], runs[1][0])
+    q, peak = runs[0]
+    assert (q <= model.upper + 1e-3).all() and (q >= model.lower - 1e-3).all()
+    assert np.allclose(q[-1], model.upper, atol=0.02)  # the clipped target is reached
+    assert (peak > 0.9 * model.velocity_limit).any()
+    with ArmSimulation(card, SimParams(fps=30, substeps=8)) as sim:
+        sim.reset(card.home_q)
+        inside = model.lower + 0.8 * (model.upper - model.lower)
+        last = [sim.step(inside) for _ in range(90)][-1]
+        assert np.allclose(last, inside, atol=1e-3)
+        assert (sim.peak_speed <= model.velocity_limit * 1.01).all()  # motors capped at the URDF velocity
+
+
+def test_lerobot_eval_runs_a_checkpoint_in_the_env(nao_checkpoint: Path, tmp_path: Path) -> None:
+    out = tmp_path / "eval"
+    result = subprocess.run(
+        [str(LEROBOT_BIN / "lerobot-eval"), f"--policy.path={nao_checkpoint}", "--env.type=xekbc_pybullet",
+         "--env.robot=nao", "--eval.n_episodes=1", "--eval.batch_size=1", "--policy.device=cpu",
+         "--env.render_width=64", "--env.render_height=48", f"--output_dir={out}"],
+        capture_output=True, text=True, env=ENV, cwd=tmp_path,
+    )  # fmt: skip
+    assert result.returncode == 0, result.stderr[-3000:]
+    overall = json.loads((out / "eval_info.json").read_text())["overall"]
+    assert overall["n_episodes"] == 1
+    assert 0 < overall["avg_sum_reward"] <= 119 and 0 < overall["avg_max_reward"] <= 1
+    assert overall["pc_success"] in (0.0, 100.0)
+    assert Path(overall["video_paths"][0]).stat().st_size > 0
+
+
+def test_a_policy_for_one_robot_is_refused_on_another(nao_checkpoint: Path, tmp_path: Path) -> None:
+    result = subprocess.run(
+        [str(LEROBOT_BIN / "lerobot-eval"), f"--policy.path={nao_checkpoint}", "--env.type=xekbc_pybullet",
+         "--env.robot=amir", "--eval.n_episodes=1", "--eval.batch_size=1", "--policy.device=cpu",
+         f"--output_dir={tmp_path / 'eval'}"],
+        capture_output=True, text=True, env=ENV, cwd=tmp_path,
+    )  # fmt: skip
+    assert result.returncode != 0
+    last = result.stderr.strip().splitlines()[-1]
+    assert "RobotMismatchError" in last and "'nao'" in last and "'amir'" in last
+    assert "RShoulderPitch" in last and load_card("amir").model.joint_names[0] in last
+
+    from lerobot_xekbc.sim.checkpoint import RobotMismatchError, check_policy_robot, read_checkpoint
+
+    info = read_checkpoint(nao_checkpoint)
+    check_policy_robot(info, "nao", load_card("nao").model.joint_names)
+    with pytest.raises(RobotMismatchError, match="trained for robot 'nao'.*cannot drive robot 'mh5'"):
+        check_policy_robot(info, "mh5", load_card("mh5").model.joint_names)
+
+
+def test_sim_eval_writes_metrics_figures_snapshots_and_a_recording(
+    nao_checkpoint: Path, nao_dataset: Path, tmp_path: Path, capsys
+) -> None:  # noqa: ANN001
+    import torch
+
+    from lerobot_xekbc.cli.main import main
+    from lerobot_xekbc.ebm.denormals import denormals_flushed
+    from lerobot_xekbc.embodiment import EmbodimentModel, robot_energy
+
+    torch.manual_seed(0)
+    model_dir = tmp_path / "embodiment"
+    EmbodimentModel().save_pretrained(model_dir)  # untrained: checks the plumbing, not the gap
+    out = tmp_path / "sim"
+    code = main(["sim-eval", "--policy", str(nao_checkpoint), "--dataset", str(nao_dataset), "--out", str(out),
+                 "--embodiment-model", str(model_dir)])  # fmt: skip
+    assert not denormals_flushed()  # inference leaves the process's float settings as it found them
+    assert code == 0, capsys.readouterr().err
+    metrics = json.loads((out / "metrics.json").read_text())
+    for key in ("ee_rmse_m", "ee_rmse_normalised", "shape_error", "joint_rmse", "steps", "peak_joint_speed_ratio",
+                "time_to_complete_s", "energy_mean"):  # fmt: skip
+        assert np.isfinite(metrics[key]), key
+    assert metrics["steps"] == 119 and metrics["robot"] == "nao"
+    saved = np.load(out / "rollout.npz")
+    expected = robot_energy(EmbodimentModel.from_pretrained(str(model_dir)), load_card("nao"), saved["q"], fps=30.0)
+    assert metrics["energy_mean"] == pytest.approx(float(np.nanmean(expected)), rel=1e-5)
+    for name in ("ee_trajectory.png", "snapshots.png", "energy.png"):
+        assert (out / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+    frames = {e.lstrip("/"): v for e, v in entity_frames(out / "sim_eval.rrd").items()}
+    links = [e for e in frames if e.startswith("world/robot/")]
+    assert "world/robot/r_gripper" in links and any("/visual_" in e for e in links)
+    assert len(frames["world/robot/r_gripper"]) == 120 and len(frames["world/robot/chain"]) == 120
+    assert {"world/reference_trail", "world/rollout_trail", "plots/ee_error_m", "plots/energy/rollout"} <= set(frames)
+    trail = column_values(out / "sim_eval.rrd", "/world/rollout_trail", "LineStrips3D:strips")
+    assert np.allclose(np.array(trail[0][0]), saved["positions"], atol=1e-5)
+    energy = column_values(out / "sim_eval.rrd", "/plots/energy/rollout", "Scalars:scalars")
+    finite = np.isfinite(saved["energy"])
+    assert finite.sum() == 118 and np.allclose(np.ravel(energy), saved["energy"][finite], rtol=1e-5)
+
+
+def test_sim_eval_refuses_bad_input_in_one_line(tmp_path: Path, capsys) -> None:  # noqa: ANN001
+    from lerobot_xekbc.cli.main import main
+
+    assert main(["sim-eval", "--replay", "--dataset", str(tmp_path / "missing"), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "missing" in err and "info.json" in err
