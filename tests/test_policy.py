@@ -18,6 +18,16 @@ LEROBOT_BIN = Path(sys.executable).parent
 ENV = {"HF_HUB_OFFLINE": "1", "PATH": "/usr/bin:/bin"}
 
 
+@pytest.fixture(autouse=True)
+def _float_settings_restored():  # noqa: ANN202
+    """Training in-process flushes subnormals for the process (as in lerobot-train); undo it after each test."""
+    from lerobot_xekbc.ebm.denormals import denormals_flushed
+
+    before = denormals_flushed()
+    yield
+    torch.set_flush_denormal(before)
+
+
 @pytest.fixture(scope="module")
 def nao_dataset(tmp_path_factory) -> Path:  # noqa: ANN001
     root = tmp_path_factory.mktemp("nao")
@@ -91,7 +101,7 @@ print(json.dumps({{"type": cfg.type, "actions": actions, "lower": meta["joint_li
 
 
 def test_every_training_config_parses_with_lerobot(tmp_path: Path, nao_dataset: Path) -> None:
-    configs = sorted((configs_dir() / "train").glob("*.json"))
+    configs = sorted((configs_dir() / "train").glob("xekbc_ibc_*.json"))
     assert {p.stem for p in configs} == {"xekbc_ibc_nao", "xekbc_ibc_amir", "xekbc_ibc_mh5", "xekbc_ibc_lbr", "xekbc_ibc_demo"}
     for path in configs:
         spec = json.loads(path.read_text())

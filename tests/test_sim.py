@@ -131,9 +131,10 @@ def test_sim_eval_writes_metrics_figures_snapshots_and_a_recording(
     model_dir = tmp_path / "embodiment"
     EmbodimentModel().save_pretrained(model_dir)  # untrained: checks the plumbing, not the gap
     out = tmp_path / "sim"
+    flushed_before = denormals_flushed()
     code = main(["sim-eval", "--policy", str(nao_checkpoint), "--dataset", str(nao_dataset), "--out", str(out),
                  "--embodiment-model", str(model_dir)])  # fmt: skip
-    assert not denormals_flushed()  # inference leaves the process's float settings as it found them
+    assert denormals_flushed() == flushed_before  # inference leaves the process's float settings as found
     assert code == 0, capsys.readouterr().err
     metrics = json.loads((out / "metrics.json").read_text())
     for key in ("ee_rmse_m", "ee_rmse_normalised", "shape_error", "joint_rmse", "steps", "peak_joint_speed_ratio",
@@ -164,3 +165,27 @@ def test_sim_eval_refuses_bad_input_in_one_line(tmp_path: Path, capsys) -> None:
     assert main(["sim-eval", "--replay", "--dataset", str(tmp_path / "missing"), "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "missing" in err and "info.json" in err
+
+
+def test_a_builtin_policy_on_the_joint_state_runs_through_the_same_evaluator(tmp_path: Path) -> None:
+    """ACT with observation.environment_state = q_t (configs/train/act_demo.json), as in docs/simulation.md."""
+    from lerobot_xekbc.resources import configs_dir
+    from lerobot_xekbc.sim.evaluate import SimEvalOptions, sim_eval
+
+    options = BuildOptions(progress=False, segments=SEGMENT_S, environment_state=True)
+    root = build_datasets([bundled_demo()], ["nao"], tmp_path / "data", options).datasets["nao"]
+    out = tmp_path / "act"
+    result = subprocess.run(
+        [str(LEROBOT_BIN / "lerobot-train"), f"--config_path={configs_dir() / 'train' / 'act_demo.json'}",
+         "--dataset.repo_id=local/xekbc_nao", f"--dataset.root={root}", "--steps=2", "--save_freq=2",
+         "--batch_size=8", f"--output_dir={out}"],
+        capture_output=True, text=True, env=ENV, cwd=tmp_path,
+    )  # fmt: skip
+    assert result.returncode == 0, result.stderr[-3000:]
+    checkpoint = out / "checkpoints" / "last" / "pretrained_model"
+    assert json.loads((checkpoint / "config.json").read_text())["type"] == "act"
+    report = sim_eval(checkpoint, root, tmp_path / "eval", SimEvalOptions(record=False, snapshots=False, progress=False))
+    m = report.metrics
+    assert m["steps"] == 119 and np.isfinite([m["ee_rmse_m"], m["joint_rmse"], m["shape_error"]]).all()
+    limits = load_card("nao").model
+    assert (report.rollout.targets >= limits.lower - 1e-6).all() and (report.rollout.targets <= limits.upper + 1e-6).all()

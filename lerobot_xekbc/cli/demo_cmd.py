@@ -124,6 +124,49 @@ def gap_stage(demo, results: list, out: Path):  # noqa: ANN001, ANN201
     return gap
 
 
+def simulation_stage(policies: dict, datasets: dict, gap, out: Path) -> dict:  # noqa: ANN001
+    """Roll every trained policy out in PyBullet against its IMK reference, energy included."""
+    from lerobot_xekbc.sim.evaluate import SimEvalOptions, sim_eval
+
+    metrics = {}
+    for robot, checkpoint in policies.items():
+        report = sim_eval(checkpoint, datasets[robot], out / "sim" / robot, SimEvalOptions(embodiment_model=gap.model_path))
+        m = metrics[robot] = report.metrics
+        print(f"{robot:<6} EE RMSE {1000 * m['ee_rmse_m']:6.1f} mm  shape error {m['shape_error']:.3f}  joint RMSE "
+              f"{m['joint_rmse']:.3f} rad  {'completed in ' + format(m['time_to_complete_s'], '.2f') + ' s' if m['completed'] else 'not completed'}"
+              f"  energy {m['energy_mean']:.2f} (IMK reference {m['reference_energy_mean']:.2f})")  # fmt: skip
+    return metrics
+
+
+PAPER_GAP_RANK = {"nao": 1, "amir": 2, "mh5": 3, "lbr": 4}  # Fig. 14: NAO lowest energy, LBR highest
+
+
+def results_table(results: list, gap, sim: dict) -> str:  # noqa: ANN001
+    """One row per robot: retargeting, embodiment gap and rollout, with the paper's gap rank beside ours."""
+    evaluation = gap.evaluation
+    ranking = evaluation.ranking("imk")
+    human = evaluation.human_mean()
+    lines = [
+        "| robot | shape error IK / JAM / IMK | gap IMK (energy - human) | gap rank (paper) | selected | "
+        "rollout EE RMSE (mm) | rollout shape error | rollout joint RMSE (rad) | completed | rollout energy - human |",
+        "|---|---|---:|---|---|---:|---:|---:|---|---:|",
+    ]
+    for result in results:
+        robot, m = result.robot, result.metrics()
+        shapes = " / ".join(f"{m[k]['shape_error']:.3f}" for k in ("ik", "jam", "imk"))
+        paper = PAPER_GAP_RANK.get(robot, "-")
+        row = [robot, shapes, f"{evaluation.mean(robot, 'imk') - human:+.2f}", f"{ranking.index(robot) + 1} ({paper})",
+               evaluation.selection()[robot].upper()]  # fmt: skip
+        if robot in sim:
+            r = sim[robot]
+            row += [f"{1000 * r['ee_rmse_m']:.1f}", f"{r['shape_error']:.3f}", f"{r['joint_rmse']:.3f}",
+                    f"{r['time_to_complete_s']:.2f} s" if r["completed"] else "no", f"{r['energy_mean'] - human:+.2f}"]  # fmt: skip
+        else:
+            row += ["-"] * 5
+        lines.append("| " + " | ".join(row) + " |")
+    return "\n".join(lines) + "\n"
+
+
 def run(args: argparse.Namespace) -> int:
     out: Path = args.out
     out.mkdir(parents=True, exist_ok=True)
@@ -137,8 +180,14 @@ def run(args: argparse.Namespace) -> int:
     _stage("Datasets: one LeRobotDataset (v3.0) per robot, observation.state = q_IMK(t), action = q_IMK(t+1)")
     datasets = datasets_stage(demo, results, out)
     _stage("Policies: xekbc_ibc trained per robot by lerobot-train (configs/train/xekbc_ibc_demo.json)")
-    policies_stage(datasets, out)
+    policies = policies_stage(datasets, out)
     _stage(f"Embodiment gap (paper §4.2): the human embodiment model, {DEMO_EMBODIMENT_EPOCHS} epochs, scores each reconstruction")
-    gap_stage(demo, results, out)
+    gap = gap_stage(demo, results, out)
+    _stage("Simulation (paper §4.3): each policy in PyBullet from the episode's first frame, closed loop")
+    sim = simulation_stage(policies, datasets, gap, out)
+    _stage("Results (robots ordered as the paper; gap rank 1 = smallest embodiment gap)")
+    table = results_table(results, gap, sim)
+    (out / "results.md").write_text(table)
+    print(table)
     print(f"\nresults in {out}/")
     return 0
