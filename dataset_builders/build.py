@@ -18,7 +18,7 @@ from pathlib import Path
 from lerobot_xekbc import __version__
 from lerobot_xekbc.demonstration import DemonstrationOptions
 from lerobot_xekbc.errors import XekbcError
-from lerobot_xekbc.kinematics.cards import load_card
+from lerobot_xekbc.kinematics.cards import RobotCard, load_card
 from lerobot_xekbc.retarget.result import METHODS
 from lerobot_xekbc.retarget.retarget import RetargetParams
 
@@ -117,11 +117,11 @@ def _convert_all(jobs: list[EpisodeJob], options: BuildOptions) -> tuple[list[Ep
     return [outputs[job.demo] for job in jobs if job.demo in outputs], failures
 
 
-def _write_dataset(robot: str, repo_id: str, outputs: list[EpisodeOutput], root: Path, options: BuildOptions) -> int:
+def _write_dataset(card: RobotCard, repo_id: str, outputs: list[EpisodeOutput], root: Path, options: BuildOptions) -> int:
     """Write one robot's dataset into ``root`` (which must not exist); returns its frame count."""
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
-    card = load_card(robot)
+    robot = card.name
     first = outputs[0].results[robot][0]
     features = dataset_features(first, card.K, options.environment_state)
     fps = int(round(outputs[0].fps))
@@ -168,14 +168,15 @@ def build_datasets(inputs: list[str | Path], robots: list[str], out: Path, optio
     """Convert every demo in ``inputs`` for every robot into ``out/<repo_id>``."""
     if options.motion not in METHODS:
         raise XekbcError(f"motion must be one of {', '.join(METHODS)}, not '{options.motion}'")
-    names = [load_card(robot).name for robot in robots]  # unknown robots fail before any work
-    _check_destinations(names, out, options)
+    specs = {load_card(robot).name: str(robot) for robot in robots}  # unknown robots fail before any work
+    _check_destinations(list(specs), out, options)
     demos = expand_inputs(inputs)
-    jobs = [EpisodeJob(str(d), tuple(names), options.fps, options.segments, options.demo_options, options.params) for d in demos]
+    jobs = [EpisodeJob(str(d), tuple(specs.values()), options.fps, options.segments, options.demo_options, options.params)
+            for d in demos]  # fmt: skip
     outputs, skipped = _convert_all(jobs, options)
     if not outputs:
         raise XekbcError(f"no demonstration could be converted: {'; '.join(f'{d}: {r}' for d, r in skipped.items())}")
-    report = write_datasets(outputs, names, out, options)
+    report = write_datasets(outputs, list(specs.values()), out, options)
     report.skipped = skipped
     return report
 
@@ -191,17 +192,21 @@ def _check_destinations(names: list[str], out: Path, options: BuildOptions) -> N
         raise DatasetExistsError(f"{', '.join(existing)} already exist; pass force (--force) to replace them")
 
 
-def write_datasets(outputs: list[EpisodeOutput], robots: list[str], out: Path, options: BuildOptions = BuildOptions()) -> BuildReport:
-    """Write one dataset per robot from converted episodes, each atomically into ``out/<repo_id>``."""
-    _check_destinations(robots, out, options)
-    repo_ids, destinations = _destinations(robots, out, options)
+def write_datasets(
+    outputs: list[EpisodeOutput], robots: list[str | Path | RobotCard], out: Path, options: BuildOptions = BuildOptions()
+) -> BuildReport:
+    """Write one dataset per robot (card, card name or .toml path) from converted episodes, each
+    atomically into ``out/<repo_id>``."""
+    cards = {card.name: card for card in (r if isinstance(r, RobotCard) else load_card(r) for r in robots)}
+    _check_destinations(list(cards), out, options)
+    repo_ids, destinations = _destinations(list(cards), out, options)
     report = BuildReport(repo_ids=repo_ids, episodes=sum(len(o.segment_frames) for o in outputs))
-    for name in robots:
+    for name, card in cards.items():
         destination = destinations[name]
         destination.parent.mkdir(parents=True, exist_ok=True)
         staging = Path(tempfile.mkdtemp(prefix=f".{destination.name}.partial-", dir=destination.parent))
         try:
-            report.frames[name] = _write_dataset(name, repo_ids[name], outputs, staging / "dataset", options)
+            report.frames[name] = _write_dataset(card, repo_ids[name], outputs, staging / "dataset", options)
             if destination.exists():
                 shutil.rmtree(destination)
             (staging / "dataset").rename(destination)

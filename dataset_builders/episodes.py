@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from lerobot_xekbc.demonstration import Demonstration, DemonstrationOptions, prepare
+from lerobot_xekbc.kinematics.cards import load_card
 from lerobot_xekbc.retarget.result import RetargetResult
 from lerobot_xekbc.retarget.retarget import RetargetParams, retarget
 from lerobot_xekbc.skeleton import load_demo
@@ -56,8 +57,9 @@ def convert(job: EpisodeJob) -> EpisodeOutput:
                 raise ValueError(f"{job.demo}: segment {start_s:g}-{stop_s:g} s has fewer than 3 frames of {frames}")
             spans.append((start, stop))
     out = EpisodeOutput(demo=job.demo, fps=raw.fps, segment_frames=spans, provenance=provenance(demo, spans))
-    for robot in job.robots:
-        out.results[robot] = [retarget(_sliced(demo.motion, a, b), robot, job.params) for a, b in spans]
+    for robot in job.robots:  # card names or .toml paths; results are keyed by card name
+        card = load_card(robot)
+        out.results[card.name] = [retarget(_sliced(demo.motion, a, b), card, job.params) for a, b in spans]
     return out
 
 

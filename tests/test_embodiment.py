@@ -135,14 +135,19 @@ def test_xekbc_gap_writes_report_figures_recording_and_reloads_its_model(tmp_pat
     demo_dir = tmp_path / "demo"
     subprocess.run([sys.executable, "-m", "lerobot_xekbc.cli.main", "make-demo", str(demo_dir), "--frames", "60"],
                    check=True, capture_output=True)  # fmt: skip
+    from lerobot_xekbc.resources import example_robot_data_dir
+
+    panda = tmp_path / "panda.toml"  # a robot described only by a card outside the package
+    panda.write_text(f'name = "panda"\nurdf = "{example_robot_data_dir() / "panda_description/urdf/panda.urdf"}"\n'
+                     'base_link = "panda_link0"\ntip_link = "panda_hand_tcp"\nhome = [0.0, -0.5, 0.0, -2.0, 0.0, 1.6, 0.8]\n')  # fmt: skip
     out = tmp_path / "gap"
-    command = [sys.executable, "-m", "lerobot_xekbc.cli.main", "gap", str(demo_dir), "--robot", "nao", "--robot", "mh5",
-               "--out", str(out), "--epochs", "5", "--hidden-dim", "32", "--layers", "2"]  # fmt: skip
+    command = [sys.executable, "-m", "lerobot_xekbc.cli.main", "gap", str(demo_dir), "--robot", "nao", "--robot", str(panda),
+               "--robot", "mh5", "--out", str(out), "--epochs", "5", "--hidden-dim", "32", "--layers", "2"]  # fmt: skip
     run = subprocess.run(command, capture_output=True, text=True, env={"HF_HUB_OFFLINE": "1", "PATH": "/usr/bin:/bin"})
     assert run.returncode == 0, run.stderr[-3000:]
     assert "Ranking" in run.stdout and "| nao | imk |" in run.stdout
     report = json.loads((out / "report.json").read_text())
-    assert set(report["embodiments"]) == {"human", "nao", "mh5"}
+    assert set(report["embodiments"]) == {"human", "nao", "panda", "mh5"}
     assert set(report["embodiments"]["nao"]) == {"ik", "jam", "imk"}
     entry = report["embodiments"]["mh5"]["imk"]
     assert set(entry) == {"full", "no_joint_angles", "no_ee_pose", "no_joint_velocities"}
@@ -152,12 +157,13 @@ def test_xekbc_gap_writes_report_figures_recording_and_reloads_its_model(tmp_pat
     for robot, chosen in report["selection"].items():
         means = {m: report["embodiments"][robot][m]["full"]["mean"] for m in ("ik", "jam", "imk")}
         assert chosen["method"] == min(means, key=means.get)
-    assert sorted(report["ranking"]["imk"]) == ["mh5", "nao"]
+    assert sorted(report["ranking"]["imk"]) == ["mh5", "nao", "panda"]
     for name in ("energy_full", "energy_no_joint_angles", "energy_no_ee_pose", "energy_no_joint_velocities", "energy_candidates"):
         assert (out / f"{name}.png").stat().st_size > 10_000
     frames = entity_frames(out / "embodiment_gap.rrd")
     assert len(frames["/plots/energy/full/mh5/imk"]) == 58 and len(frames["/plots/energy/no_ee_pose/human/human"]) == 58
     assert any(e.startswith("/world/robots/nao/arm") for e in frames)
+    assert any(e.startswith("/world/robots/panda/arm") for e in frames)
     energies = column_values(out / "embodiment_gap.rrd", "/plots/energy/full/mh5/imk", "Scalars:scalars")
     np.testing.assert_allclose(np.ravel(energies), per_frame, rtol=1e-5)
 

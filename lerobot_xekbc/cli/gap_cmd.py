@@ -52,8 +52,7 @@ def run(args: argparse.Namespace) -> int:
 
     if not args.robots and not args.dataset:
         raise XekbcError("give at least one --robot or --dataset to compare with the demonstrator")
-    for robot in args.robots:
-        load_card(robot)
+    cards = {card.name: card for card in (load_card(robot) for robot in args.robots)}  # unknown robots fail first
     config = replace(EmbodimentConfig(), epochs=args.epochs, hidden_dim=args.hidden_dim, num_layers=args.layers,
                      max_units=args.max_units, seed=args.seed)  # fmt: skip
     model = None
@@ -63,8 +62,8 @@ def run(args: argparse.Namespace) -> int:
         except Exception as error:  # noqa: BLE001
             raise XekbcError(f"{args.embodiment_model}: cannot load an embodiment model ({error})") from None
     demos = [load_demonstration(path, demo_options(args)) for path in args.paths]
-    results = {demo.path: [retarget(demo, robot) for robot in args.robots] for demo in demos}
-    gap = run_gap(demos, results, args.out, config, model, args.dataset, record=not args.no_rrd)
+    results = {demo.path: [retarget(demo, card) for card in cards.values()] for demo in demos}
+    gap = run_gap(demos, results, args.out, config, model, args.dataset, record=not args.no_rrd, cards=cards)
     print((args.out / "report.md").read_text())
     print("wrote " + ", ".join(str(f) for f in gap.files) + f", {gap.model_path}")
     if args.push_to_hub:

@@ -27,6 +27,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                         help="end-effector tolerance in metres for success and completion (default 0.03)")
     parser.add_argument("--substeps", type=int, default=8, help="physics steps per control period (default 8)")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--robot", metavar="CARD",
+                        help="robot card name or .toml path (default: the robot the dataset names)")
     parser.add_argument("--device", default="cpu", help="torch device of the policy (default cpu)")
     parser.add_argument("--no-rrd", action="store_true", help="skip the Rerun recording")
     parser.add_argument("--no-snapshots", action="store_true", help="skip the rendered snapshots")
@@ -42,7 +44,7 @@ def run(args: argparse.Namespace) -> int:
     if args.replay and args.dataset is None:
         raise XekbcError("--replay needs --dataset ROOT")
     options = SimEvalOptions(episode=args.episode, substeps=args.substeps, tolerance_m=args.tolerance, seed=args.seed,
-                             device=args.device, embodiment_model=args.embodiment_model, record=not args.no_rrd,
+                             device=args.device, embodiment_model=args.embodiment_model, robot=args.robot, record=not args.no_rrd,
                              snapshots=not args.no_snapshots)  # fmt: skip
     report = sim_eval(None if args.replay else args.policy, args.dataset, args.out, options)
     m = report.metrics

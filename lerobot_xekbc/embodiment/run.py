@@ -19,7 +19,7 @@ from lerobot_xekbc.embodiment.model import EmbodimentModel
 from lerobot_xekbc.embodiment.report import report_dict, report_markdown
 from lerobot_xekbc.embodiment.train import train_embodiment_model
 from lerobot_xekbc.errors import XekbcError
-from lerobot_xekbc.kinematics.cards import load_card
+from lerobot_xekbc.kinematics.cards import RobotCard, load_card
 from lerobot_xekbc.retarget.result import METHODS, RetargetResult
 
 MODEL_DIR = "embodiment_model"
@@ -88,9 +88,12 @@ def run_gap(
     datasets: list[Path] = (),
     record: bool = True,
     progress: bool = True,
+    cards: dict[str, RobotCard] | None = None,
 ) -> GapRun:
     """Phases c-d on ``demos`` (each with its retargeting ``results``, keyed by demo path) and any
-    LeRobotDatasets given; ``model`` skips training."""
+    LeRobotDatasets given; ``model`` skips training; ``cards`` (by robot name) for cards that are
+    not bundled."""
+    cards = dict(cards or {})
     out.mkdir(parents=True, exist_ok=True)
     humans = [human_features(d.motion, config.max_units if model is None else model.config.max_units, d.sequence.fps, HUMAN)
               for d in demos]  # fmt: skip
@@ -106,13 +109,13 @@ def run_gap(
     for demo, human in zip(demos, humans):
         evaluation.add(model, human, HUMAN, HUMAN, demo.path)
         for result in results.get(demo.path, []):
-            card = load_card(result.robot)
+            card = cards.get(result.robot) or load_card(result.robot)
             for method in METHODS:
                 motion = robot_features(card, result.method(method).q, max_units, result.fps)
                 evaluation.add(model, motion, result.robot, method, demo.path)
     for root in datasets:
         robot, fps, episodes = dataset_trajectories(Path(root))
-        card = load_card(robot)
+        card = cards.get(robot) or load_card(robot)
         for name, q in episodes:
             evaluation.add(model, robot_features(card, q, max_units, fps), card.name, f"dataset:{Path(root).name}", name)
     report = report_dict(evaluation, info | {"path": str(model_path)})
@@ -125,5 +128,5 @@ def run_gap(
     if record and demos:
         from lerobot_xekbc.viz.gap import record_gap
 
-        files.append(record_gap(demos[0], results.get(demos[0].path, []), evaluation, out / "embodiment_gap.rrd"))
+        files.append(record_gap(demos[0], results.get(demos[0].path, []), evaluation, out / "embodiment_gap.rrd", cards))
     return GapRun(evaluation, report, model, model_path, files)

@@ -7,6 +7,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from lerobot_xekbc.demonstration import Demonstration
+from lerobot_xekbc.kinematics.cards import load_card
 from lerobot_xekbc.retarget.figures import plot_joint_angles, plot_trajectories
 from lerobot_xekbc.retarget.result import RetargetResult
 from lerobot_xekbc.retarget.retarget import RetargetParams, retarget
@@ -33,7 +34,8 @@ def retarget_all(
     """Retarget ``demo`` to every robot; write ``<robot>.npz``, ``metrics.json``, the figures and
     ``retargeting.rrd`` into ``out``."""
     out.mkdir(parents=True, exist_ok=True)
-    results = [retarget(demo, robot, params, progress=progress) for robot in robots]
+    cards = {card.name: card for card in (load_card(robot) for robot in robots)}
+    results = [retarget(demo, card, params, progress=progress) for card in cards.values()]
     for result in results:
         result.save(out / f"{result.robot}.npz")
     metrics = {
@@ -50,7 +52,7 @@ def retarget_all(
     if record:
         from lerobot_xekbc.viz.retargeting import record_retargeting
 
-        recording = record_retargeting(demo, results, out / "retargeting.rrd")
+        recording = record_retargeting(demo, results, out / "retargeting.rrd", cards)
     return RetargetRun(results, metrics_path, figures, recording)
 
 

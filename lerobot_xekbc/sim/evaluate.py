@@ -31,6 +31,7 @@ class SimEvalOptions:
     seed: int = 0
     device: str = "cpu"
     embodiment_model: Path | None = None
+    robot: str | Path | None = None  # robot card name or .toml path (default: the one the dataset names)
     record: bool = True
     snapshots: bool = True
     progress: bool = True
@@ -60,9 +61,15 @@ def sim_eval(policy: Path | None, dataset: Path | None, out: Path, options: SimE
     """Roll ``policy`` (None = replay the episode's actions) out on the dataset's robot; write results to ``out``."""
     root = _dataset_root(policy, dataset)
     reference = load_reference(root, options.episode)
-    if reference.robot is None:
-        raise XekbcError(f"{root / 'meta' / 'xekbc.json'}: not found; sim-eval needs a dataset built by xekbc (robot card name)")
-    card = load_card(reference.robot)
+    if options.robot is None and reference.robot is None:
+        raise XekbcError(f"{root / 'meta' / 'xekbc.json'}: not found; pass --robot CARD or use a dataset built by xekbc")
+    try:
+        card = load_card(options.robot if options.robot is not None else reference.robot)
+    except XekbcError as error:
+        if options.robot is not None:
+            raise
+        raise XekbcError(f"{root}: the dataset was built for robot '{reference.robot}', which is not a bundled robot card; "
+                         f"pass --robot CARD.toml ({error})") from None  # fmt: skip
     if tuple(card.model.joint_names) != tuple(reference.joint_names):
         raise XekbcError(f"{root}: dataset joints {list(reference.joint_names)} are not robot '{card.name}' joints "
                          f"{list(card.model.joint_names)}")  # fmt: skip

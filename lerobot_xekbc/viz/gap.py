@@ -10,6 +10,7 @@ import rerun.blueprint as rrb
 
 from lerobot_xekbc.demonstration import Demonstration
 from lerobot_xekbc.embodiment.evaluate import GapEvaluation
+from lerobot_xekbc.kinematics.cards import RobotCard
 from lerobot_xekbc.embodiment.config import ABLATIONS
 from lerobot_xekbc.retarget.result import RetargetResult
 from lerobot_xekbc.viz.demonstration import log_demonstration
@@ -30,7 +31,13 @@ def gap_blueprint(ablations: tuple[str, ...] = ABLATIONS) -> rrb.Blueprint:
     )
 
 
-def record_gap(demo: Demonstration, results: list[RetargetResult], evaluation: GapEvaluation, path: str | Path) -> Path:
+def record_gap(
+    demo: Demonstration,
+    results: list[RetargetResult],
+    evaluation: GapEvaluation,
+    path: str | Path,
+    cards: dict[str, RobotCard] | None = None,
+) -> Path:
     """Skeleton and robots (following q_IMK) as in the retargeting recording, plus
     ``plots/energy/<ablation>/<embodiment>/<method>`` for the traces of this demo."""
     path = Path(path)
@@ -39,7 +46,7 @@ def record_gap(demo: Demonstration, results: list[RetargetResult], evaluation: G
     log_demonstration(rec, demo)
     shoulder = demo.sequence.keypoints[0, 2, :3]
     for i, result in enumerate(results):
-        log_result(rec, result, np.array([shoulder[0], shoulder[1] - ROBOT_SPACING_M * (i + 1), 0.0]))
+        log_result(rec, result, np.array([shoulder[0], shoulder[1] - ROBOT_SPACING_M * (i + 1), 0.0]), (cards or {}).get(result.robot))
     for trace in evaluation.traces:
         if trace.demo != demo.path:
             continue

@@ -9,7 +9,7 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from lerobot_xekbc.demonstration import Demonstration
-from lerobot_xekbc.kinematics.cards import load_card
+from lerobot_xekbc.kinematics.cards import RobotCard, load_card
 from lerobot_xekbc.retarget.result import RetargetResult
 from lerobot_xekbc.viz.demonstration import log_demonstration
 from lerobot_xekbc.viz.recording import open_recording, send_series, set_frame
@@ -32,11 +32,11 @@ def retargeting_blueprint(robots: list[str]) -> rrb.Blueprint:
     )
 
 
-def log_result(rec: rr.RecordingStream, result: RetargetResult, origin: np.ndarray) -> None:
+def log_result(rec: rr.RecordingStream, result: RetargetResult, origin: np.ndarray, card: RobotCard | None = None) -> None:
     """One robot: its arm following q_IMK, the target and method trails, and angle plots."""
     entity = f"world/robots/{result.robot}"
     rec.log(entity, rr.Transform3D(translation=origin), static=True)
-    drawing = RobotDrawing(load_card(result.robot).model, f"{entity}/arm")
+    drawing = RobotDrawing((card or load_card(result.robot)).model, f"{entity}/arm")
     drawing.log_geometry(rec)
     log_trail(rec, f"{entity}/trails/target", result.target_positions, METHOD_COLORS["target"])
     for method in ("ik", "jam", "imk"):
@@ -52,8 +52,11 @@ def log_result(rec: rr.RecordingStream, result: RetargetResult, origin: np.ndarr
             send_series(rec, f"plots/{result.robot}/q_target/{name}", np.degrees(result.q_target[:, j]), result.fps)
 
 
-def record_retargeting(demo: Demonstration, results: list[RetargetResult], path: str | Path) -> Path:
-    """The skeleton at the origin and each robot 1.5 m further along -y, to ``path``."""
+def record_retargeting(
+    demo: Demonstration, results: list[RetargetResult], path: str | Path, cards: dict[str, RobotCard] | None = None
+) -> Path:
+    """The skeleton at the origin and each robot 1.5 m further along -y, to ``path`` (``cards`` by robot
+    name, for cards that are not bundled)."""
     path = Path(path)
     rec = open_recording(path, recording_name=f"retarget {Path(demo.path).name}")
     rec.send_blueprint(retargeting_blueprint([r.robot for r in results]))
@@ -61,7 +64,7 @@ def record_retargeting(demo: Demonstration, results: list[RetargetResult], path:
     shoulder = demo.sequence.keypoints[0, 2, :3]
     for i, result in enumerate(results):
         origin = np.array([shoulder[0], shoulder[1] - ROBOT_SPACING_M * (i + 1), 0.0])
-        log_result(rec, result, origin)
+        log_result(rec, result, origin, (cards or {}).get(result.robot))
     rec.flush()
     rec.disconnect()
     return path
