@@ -210,3 +210,49 @@ def test_state_noise_perturbs_training_states_only() -> None:
     assert loss(noisy, 1) == loss(noisy, 1) != loss(clean, 1)
     noisy.eval()
     assert loss(noisy, 1) == loss(clean, 1)
+
+
+def test_push_to_hub_uploads_a_checkpoint_that_loads_back(nao_dataset: Path, tmp_path: Path, monkeypatch) -> None:  # noqa: ANN001
+    """LeRobot's own push path (PreTrainedPolicy.push_model_to_hub) with the Hub replaced by a folder."""
+    import shutil
+
+    import lerobot.policies.pretrained as pretrained
+    from lerobot.configs.train import TrainPipelineConfig
+    from lerobot.utils.import_utils import register_third_party_plugins
+
+    register_third_party_plugins()
+    from lerobot.policies.factory import get_policy_class
+
+    out = tmp_path / "train"
+    result = subprocess.run(
+        [str(LEROBOT_BIN / "lerobot-train"), "--policy.type=xekbc_ibc", "--dataset.repo_id=local/xekbc_nao",
+         f"--dataset.root={nao_dataset}", "--steps=2", "--save_freq=2", "--batch_size=32", "--policy.hidden_dim=32",
+         "--policy.num_layers=2", "--policy.push_to_hub=false", "--policy.device=cpu", "--num_workers=0",
+         f"--output_dir={out}"],
+        capture_output=True, text=True, env=ENV, cwd=tmp_path,
+    )  # fmt: skip
+    assert result.returncode == 0, result.stderr[-3000:]
+    checkpoint = out / "checkpoints" / "last" / "pretrained_model"
+    hub = tmp_path / "hub"
+
+    class FolderHub:
+        def create_repo(self, repo_id: str, **kwargs):  # noqa: ANN003, ANN201
+            return type("Repo", (), {"repo_id": repo_id})()
+
+        def upload_folder(self, repo_id: str, folder_path, **kwargs):  # noqa: ANN001, ANN003, ANN201
+            shutil.copytree(folder_path, hub / repo_id)
+            url = f"file://{hub / repo_id}"
+            return type("Commit", (), {"commit_url": url, "repo_url": type("Url", (), {"url": url})()})()
+
+    monkeypatch.setattr(pretrained, "HfApi", FolderHub)
+    monkeypatch.setattr(pretrained.ModelCard, "validate", lambda self, *a, **k: None)  # the Hub's YAML check is online
+    cfg = TrainPipelineConfig.from_pretrained(checkpoint)
+    policy = get_policy_class("xekbc_ibc").from_pretrained(checkpoint)
+    policy.config.repo_id = "someone/xekbc_ibc_nao"
+    policy.push_model_to_hub(cfg)
+    uploaded = hub / "someone" / "xekbc_ibc_nao"
+    assert {"config.json", "model.safetensors", "train_config.json", "README.md"} <= {p.name for p in uploaded.iterdir()}
+    assert "xekbc_ibc" in (uploaded / "README.md").read_text()
+    reloaded = get_policy_class("xekbc_ibc").from_pretrained(uploaded)
+    for name, tensor in policy.state_dict().items():
+        assert torch.equal(tensor, reloaded.state_dict()[name]), name
