@@ -85,4 +85,9 @@ class GapEvaluation:
         """Robots from the smallest embodiment gap to the largest, for one method (default: each
         robot's selected reconstruction)."""
         chosen = self.selection()
-        return sorted(self.robots(), key=lambda r: self.mean(r, method or chosen[r]) if method in (None, *self.methods(r)) else np.inf)
+
+        def energy(robot: str) -> float:
+            name = method or chosen[robot]
+            return self.mean(robot, name) if name in self.methods(robot) else np.inf  # robots without it rank last
+
+        return sorted(self.robots(), key=energy)
