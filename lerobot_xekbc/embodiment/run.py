@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
+from dataset_builders.reading import dataset_identity, read_json
 from lerobot_xekbc.demonstration import Demonstration
 from lerobot_xekbc.embodiment.evaluate import HUMAN, GapEvaluation
 from lerobot_xekbc.embodiment.features import human_features, robot_features
@@ -59,12 +60,10 @@ def dataset_trajectories(root: Path) -> tuple[str, float, list[tuple[str, np.nda
     """The robot named by a LeRobotDataset, its fps, and each episode's observation.state."""
     import pyarrow.parquet as pq
 
-    info_path = root / "meta" / "info.json"
-    if not info_path.exists():
+    if not (root / "meta" / "info.json").exists():
         raise XekbcError(f"{root}: not a LeRobotDataset (no meta/info.json)")
-    info = json.loads(info_path.read_text())
-    provenance = root / "meta" / "xekbc.json"
-    robot = json.loads(provenance.read_text())["robot"]["name"] if provenance.exists() else info.get("robot_type")
+    info = read_json(root / "meta" / "info.json", "LeRobot dataset info")
+    robot = dataset_identity(root)[0] or info.get("robot_type")
     if not robot:
         raise XekbcError(f"{root}: the dataset names no robot (meta/xekbc.json or robot_type in meta/info.json)")
     files = sorted((root / "data").glob("*/*.parquet"))

@@ -6,7 +6,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from lerobot_xekbc.errors import XekbcError
-from lerobot_xekbc.sim.reference import ENVIRONMENT_STATE, STATE, dataset_identity, read_json
+from dataset_builders.reading import STATE, dataset_identity, read_json
+from lerobot_xekbc.sim.reference import ENVIRONMENT_STATE
 
 
 class RobotMismatchError(XekbcError, ValueError):

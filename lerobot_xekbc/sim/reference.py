@@ -2,15 +2,14 @@
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from dataset_builders.reading import STATE, dataset_identity, read_json
 from lerobot_xekbc.errors import XekbcError
 
-STATE = "observation.state"
 ENVIRONMENT_STATE = "observation.environment_state"
 X_IMK = "xekbc.x_imk"
 
@@ -38,32 +37,6 @@ class Reference:
     def q(self) -> np.ndarray:
         """Reference joint path over the T + 1 frames a rollout visits."""
         return np.concatenate((self.states, self.actions[-1:]), axis=0)
-
-
-def read_json(path: Path, what: str) -> dict:
-    """A JSON object from ``path``, or an error naming the file."""
-    try:
-        return json.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise XekbcError(f"{path}: {what} not found") from None
-    except json.JSONDecodeError as err:
-        raise XekbcError(f"{path}: not valid JSON ({err})") from None
-
-
-def dataset_identity(root: str | Path) -> tuple[str | None, tuple[str, ...]]:
-    """The robot name (from meta/xekbc.json, when present) and state joint names of a dataset."""
-    root = Path(root)
-    info = read_json(root / "meta" / "info.json", "LeRobot dataset info")
-    feature = info.get("features", {}).get(STATE)
-    if feature is None:
-        raise XekbcError(f"{root / 'meta' / 'info.json'}: the dataset has no '{STATE}' feature")
-    names = feature.get("names") or []
-    if isinstance(names, dict):
-        names = next(iter(names.values()), [])
-    robot = None
-    if (root / "meta" / "xekbc.json").is_file():
-        robot = read_json(root / "meta" / "xekbc.json", "xekbc metadata").get("robot", {}).get("name")
-    return robot, tuple(str(n) for n in names)
 
 
 def load_reference(root: str | Path, episode: int = 0) -> Reference:

@@ -11,7 +11,8 @@ import numpy as np
 
 from lerobot_xekbc.kinematics.cards import RobotCard
 from lerobot_xekbc.sim.checkpoint import CheckpointInfo, check_policy_robot, read_checkpoint
-from lerobot_xekbc.sim.reference import ENVIRONMENT_STATE, STATE, Reference
+from dataset_builders.reading import STATE
+from lerobot_xekbc.sim.reference import ENVIRONMENT_STATE, Reference
 from lerobot_xekbc.sim.simulation import ArmSimulation
 
 PROGRESS_MIN_STEPS = 90
