@@ -1,11 +1,12 @@
 """xekbc_ibc fed its own actions (no simulator): joint RMSE to the demonstration over the RMSE of
 holding the first pose, per training seed (goal: below 0.5). Run:
 
-    .venv/bin/python benchmarks/policy_rollout.py [--robot nao] [--steps 150] [--seeds 1000 1 2] \
-        [--set hidden_dim=128 --set num_layers=3 --set state_noise_std=0.005 ...]
+    .venv/bin/python benchmarks/policy_rollout.py [--robot nao] [--steps 300] [--seeds 1000 1 2 3 4 5] \
+        [--set state_noise_std=0.005 --set num_negatives=256 ...]
 
-Trains in-process on a dataset built from the bundled demo, with the trainer's batch of 256 and
-LeRobot's two-frame observation window, then rolls out from the episode's first state.
+Trains the demo network (128 x 3) in-process on a dataset built from the bundled demo, with the
+trainer's batch of 256 and LeRobot's two-frame observation window, then rolls out from the
+episode's first state.
 """
 
 from __future__ import annotations
@@ -20,8 +21,8 @@ import numpy as np
 import torch
 
 from dataset_builders import BuildOptions, build_datasets
-from lerobot_xekbc.ebm.denormals import flush_denormals
 from lerobot_xekbc.policy import XekbcIBCConfig, XekbcIBCPolicy
+from lerobot_xekbc.policy.rollout import compare_with_hold, own_action_rollout, train_in_process
 from lerobot_xekbc.resources import bundled_demo
 
 GOAL_RATIO = 0.5
@@ -54,36 +55,18 @@ def rollout_ratio(root: Path, repo_id: str, steps: int, seed: int, options: dict
     config = XekbcIBCConfig(input_features={"observation.state": features["observation.state"]},
                             output_features={"action": features["action"]}, device="cpu", inference_seed=0, **options)  # fmt: skip
     policy = XekbcIBCPolicy(config, dataset_stats=meta.stats, dataset_meta=meta)
-    optimiser = torch.optim.Adam(policy.parameters(), lr=config.optimizer_lr)
-    generator = torch.Generator().manual_seed(seed)
     start = time.perf_counter()
-    with flush_denormals():
-        policy.train()
-        for _ in range(steps):
-            index = torch.randint(1, len(states), (256,), generator=generator)
-            batch = {"observation.state": torch.stack((states[index - 1], states[index]), 1), "action": actions[index]}
-            loss, _ = policy.forward(batch)
-            optimiser.zero_grad()
-            loss.backward()
-            optimiser.step()
+    train_in_process(policy, states, actions, steps, batch_size=256, seed=seed)
     seconds = time.perf_counter() - start
-    policy.eval()
-    policy.reset()
-    q, path = states[:1], [states[:1]]
-    for _ in range(len(states) - 1):
-        q = policy.select_action({"observation.state": q})
-        path.append(q)
-    rollout, reference = torch.cat(path).numpy(), states.numpy()
-    rmse = np.sqrt(((rollout - reference) ** 2).sum(axis=1).mean())
-    hold = np.sqrt(((reference[0] - reference) ** 2).sum(axis=1).mean())
-    return float(rmse / hold), seconds
+    comparison = compare_with_hold(own_action_rollout(policy, states).numpy(), states.numpy())
+    return comparison.ratio, seconds
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--robot", default="nao")
-    parser.add_argument("--steps", type=int, default=150)
-    parser.add_argument("--seeds", type=int, nargs="+", default=[1000, 1, 2])
+    parser.add_argument("--steps", type=int, default=300)
+    parser.add_argument("--seeds", type=int, nargs="+", default=[1000, 1, 2, 3, 4, 5])
     parser.add_argument("--set", action="append", default=["hidden_dim=128", "num_layers=3"], metavar="KEY=VALUE",
                         help="xekbc_ibc option (repeatable; default: the demo network 128 x 3)")
     args = parser.parse_args()
@@ -93,7 +76,7 @@ def main() -> None:
         results = [rollout_ratio(root, f"local/xekbc_{args.robot}", args.steps, seed, options) for seed in args.seeds]
     ratios = [r for r, _ in results]
     print(f"{args.robot}, {args.steps} steps, {options}: rollout / hold = "
-          + " / ".join(f"{r:.2f}" for r in ratios) + f" (seeds {args.seeds}; goal < {GOAL_RATIO}); "
+          + " / ".join(f"{r:.2f}" for r in ratios) + f" (seeds {args.seeds}; median {np.median(ratios):.2f}; goal < {GOAL_RATIO}); "
           f"{np.mean([s for _, s in results]):.1f} s training per seed")  # fmt: skip
 
 

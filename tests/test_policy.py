@@ -197,7 +197,7 @@ def test_state_noise_perturbs_training_states_only() -> None:
                 "output_features": {"action": PolicyFeature(type=FeatureType.ACTION, shape=(3,))}}  # fmt: skip
     torch.manual_seed(0)
     noisy = XekbcIBCPolicy(XekbcIBCConfig(**features, device="cpu", state_noise_std=0.05, hidden_dim=16, num_layers=1))
-    clean = XekbcIBCPolicy(XekbcIBCConfig(**features, device="cpu", hidden_dim=16, num_layers=1))
+    clean = XekbcIBCPolicy(XekbcIBCConfig(**features, device="cpu", state_noise_std=0.0, hidden_dim=16, num_layers=1))
     clean.load_state_dict(noisy.state_dict())
     batch = {"observation.state": torch.rand(32, 2, 3), "action": torch.rand(32, 3)}
 
@@ -256,3 +256,67 @@ def test_push_to_hub_uploads_a_checkpoint_that_loads_back(nao_dataset: Path, tmp
     reloaded = get_policy_class("xekbc_ibc").from_pretrained(uploaded)
     for name, tensor in policy.state_dict().items():
         assert torch.equal(tensor, reloaded.state_dict()[name]), name
+
+
+def test_nao_policy_fed_its_own_actions_follows_the_demonstration(nao_dataset: Path) -> None:
+    """The demo schedule (configs/train/xekbc_ibc_demo.json), trained in-process for three seeds:
+    rolled out from the first state with no simulator, the joint RMSE to the demonstration is
+    under half that of holding the first pose (median over seeds), and no seed does worse than holding."""
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset, LeRobotDatasetMetadata
+    from lerobot.utils.feature_utils import dataset_to_policy_features
+
+    from lerobot_xekbc.policy import XekbcIBCConfig, XekbcIBCPolicy
+    from lerobot_xekbc.policy.rollout import compare_with_hold, own_action_rollout, train_in_process
+
+    spec = json.loads((configs_dir() / "train" / "xekbc_ibc_demo.json").read_text())
+    options = {k: v for k, v in spec["policy"].items() if k not in ("type", "device", "push_to_hub")}
+    meta = LeRobotDatasetMetadata("local/xekbc_nao", root=nao_dataset)
+    columns = LeRobotDataset("local/xekbc_nao", root=nao_dataset).hf_dataset.with_format("numpy")
+    states = torch.as_tensor(np.stack(columns["observation.state"])).float()
+    actions = torch.as_tensor(np.stack(columns["action"])).float()
+    features = dataset_to_policy_features(meta.features)
+    ratios = []
+    for seed in (1000, 1, 2):
+        torch.manual_seed(seed)
+        config = XekbcIBCConfig(input_features={"observation.state": features["observation.state"]},
+                                output_features={"action": features["action"]}, device="cpu", inference_seed=0, **options)  # fmt: skip
+        policy = XekbcIBCPolicy(config, dataset_stats=meta.stats, dataset_meta=meta)
+        train_in_process(policy, states, actions, spec["steps"], spec["batch_size"], seed)
+        rollout = own_action_rollout(policy, states).numpy()
+        assert np.isfinite(rollout).all()
+        ratios.append(compare_with_hold(rollout, states.numpy()).ratio)
+    print('rollout / hold per seed:', ratios)
+    assert float(np.median(ratios)) < 0.5, ratios
+    assert max(ratios) < 1.0, ratios
+
+
+def test_a_joint_the_data_never_moves_stays_bounded_under_state_noise(tmp_path: Path) -> None:
+    """A joint held still in every frame gets room for the training noise in its normalisation and
+    its step bounds, instead of a near-zero range that would turn the noise into huge inputs."""
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset, LeRobotDatasetMetadata
+    from lerobot.utils.feature_utils import dataset_to_policy_features
+
+    from lerobot_xekbc.policy import XekbcIBCConfig, XekbcIBCPolicy
+
+    features = {"observation.state": {"dtype": "float32", "shape": (2,), "names": ["moving", "still"]},
+                "action": {"dtype": "float32", "shape": (2,), "names": ["moving", "still"]}}  # fmt: skip
+    dataset = LeRobotDataset.create("local/still", 30, features, root=tmp_path / "still", use_videos=False)
+    q = np.sin(np.linspace(0, 6, 61)).astype(np.float32)
+    for t in range(60):
+        dataset.add_frame({"observation.state": np.array([q[t], 0.5], np.float32),
+                           "action": np.array([q[t + 1], 0.5], np.float32), "task": "still"})  # fmt: skip
+    dataset.save_episode()
+    dataset.finalize()
+    meta = LeRobotDatasetMetadata("local/still", root=tmp_path / "still")
+    policy_features = dataset_to_policy_features(meta.features)
+    config = XekbcIBCConfig(input_features={"observation.state": policy_features["observation.state"]},
+                            output_features={"action": policy_features["action"]}, device="cpu",
+                            state_noise_std=0.01, hidden_dim=16, num_layers=1)  # fmt: skip
+    policy = XekbcIBCPolicy(config, dataset_stats=meta.stats, dataset_meta=meta)
+    torch.manual_seed(0)
+    noisy = torch.tensor([[0.0, 0.5]]) + 0.01 * torch.randn(256, 2)
+    previous = torch.tensor([[0.0, 0.5]]) + 0.01 * torch.randn(256, 2)
+    state = policy._state(noisy, previous)
+    assert state.abs().max() < 10, state.abs().max()
+    assert float(policy.action_high[1] - policy.action_low[1]) >= 6 * 0.01 - 1e-6
+    assert float(policy.state_high[1] - policy.state_low[1]) >= 6 * 0.01 - 1e-6

@@ -211,3 +211,18 @@ def test_a_robot_card_given_by_path_goes_through_datasets_and_the_simulator(tmp_
     m = report.metrics
     assert m["robot"] == "panda" and m["steps"] == 59 and report.rollout.q.shape == (60, 7)
     assert np.isfinite([m["ee_rmse_m"], m["joint_rmse"], m["reference_peak_joint_speed_ratio"]]).all()
+
+
+def test_path_distance_ignores_phase_where_ee_rmse_counts_it() -> None:
+    from lerobot_xekbc.retarget.metrics import path_rmse
+    from lerobot_xekbc.sim.metrics import path_distance
+
+    phase = np.linspace(0, 4 * np.pi, 300)
+    circle = np.stack((0.1 * np.cos(phase), 0.1 * np.sin(phase), np.zeros_like(phase)), axis=1)
+    behind = np.stack((0.1 * np.cos(phase - 1.0), 0.1 * np.sin(phase - 1.0), np.zeros_like(phase)), axis=1)
+    assert path_rmse(behind, circle) > 0.09  # a radian behind: about one radius off at every frame
+    assert path_distance(behind, circle) < 0.002
+    smaller = 0.5 * circle
+    assert abs(path_distance(smaller, circle) - 0.05) < 0.002
+    still = np.repeat(circle[:1], 300, axis=0)  # standing on the path is not tracing it
+    assert path_distance(still, circle) > 0.05

@@ -23,9 +23,11 @@ class XekbcIBCConfig(PreTrainedConfig):
     on each side) and saved with the checkpoint. ``local_negative_fraction`` of the counter-examples
     can instead be drawn around the demonstrated step (normal, ``local_negative_std`` in the
     normalised [-1, 1] action box): uniform counter-examples in a 5-7-D box lie far from the
-    positive, which leaves the energy blunt near it. ``state_noise_std`` (rad) perturbs q_t during
-    training while the target stays the demonstrated q_(t+1), so the policy also learns the step
-    back toward the demonstration from nearby states (fed its own actions, it drifts otherwise). Inference minimises E by Algorithm 2
+    positive, which leaves the energy blunt near it. ``state_noise_std`` (rad) perturbs
+    q_t and q_(t-1) independently during training while the target stays the demonstrated q_(t+1),
+    so the policy learns the step back toward the demonstration from off-path states and not to
+    trust a velocity that disagrees with them; fed its own actions, it drifts away otherwise (the
+    action bounds widen by three standard deviations to hold those steps). Inference minimises E by Algorithm 2
     (``importance_sampling``) or IBC's ``softmax_resampling``. Paper values: lr 1e-3, batch 256,
     128 negatives, sigma 0.3, k 0.4.
 
@@ -46,7 +48,7 @@ class XekbcIBCConfig(PreTrainedConfig):
     bound_margin: float = 0.05
     local_negative_fraction: float = 0.0
     local_negative_std: float = 0.1
-    state_noise_std: float = 0.0
+    state_noise_std: float = 0.01
     # Inference (Algorithm 2).
     inference: str = "importance_sampling"
     inference_samples: int = 256

@@ -19,6 +19,7 @@ from lerobot_xekbc.policy.configuration_xekbc_ibc import XekbcIBCConfig
 
 logger = logging.getLogger(__name__)
 PROVENANCE_FILE = "meta/xekbc.json"
+NOISE_BOUND_SIGMAS = 3.0
 
 
 def _episode_arrays(root: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
@@ -86,13 +87,19 @@ class XekbcIBCPolicy(PreTrainedPolicy):
             step_low, velocity_scale = -step_high, step_high
         else:
             return
-        span = np.maximum(high - low, 1e-6)
+        # Perturbed states and the steps back from them lie up to NOISE_BOUND_SIGMAS x state_noise_std
+        # further out; a joint the data never moves still gets that much room (and a velocity scale of
+        # one standard deviation), so that the noise does not blow up its normalised value.
+        sigma = self.config.state_noise_std
+        reach = NOISE_BOUND_SIGMAS * sigma
+        span = np.maximum(high - low, max(2 * reach, 1e-6))
         step_span = np.maximum(step_high - step_low, 1e-6)
-        self.state_low.copy_(torch.as_tensor(low - margin * span, dtype=torch.float32))
-        self.state_high.copy_(torch.as_tensor(high + margin * span, dtype=torch.float32))
-        self.velocity_scale.copy_(torch.as_tensor(np.maximum(velocity_scale, 1e-6), dtype=torch.float32))
-        self.action_low.copy_(torch.as_tensor(step_low - margin * step_span, dtype=torch.float32))
-        self.action_high.copy_(torch.as_tensor(step_high + margin * step_span, dtype=torch.float32))
+        middle = (high + low) / 2
+        self.state_low.copy_(torch.as_tensor(middle - (0.5 + margin) * span, dtype=torch.float32))
+        self.state_high.copy_(torch.as_tensor(middle + (0.5 + margin) * span, dtype=torch.float32))
+        self.velocity_scale.copy_(torch.as_tensor(np.maximum(velocity_scale, max(sigma, 1e-6)), dtype=torch.float32))
+        self.action_low.copy_(torch.as_tensor(step_low - margin * step_span - reach, dtype=torch.float32))
+        self.action_high.copy_(torch.as_tensor(step_high + margin * step_span + reach, dtype=torch.float32))
         limits = self._joint_limits(root)
         if limits is not None:
             self.joint_lower.copy_(torch.as_tensor(limits[0], dtype=torch.float32))
@@ -143,8 +150,10 @@ class XekbcIBCPolicy(PreTrainedPolicy):
         if action.ndim == 3:
             action = action[:, 0]
         if self.training and self.config.state_noise_std > 0:
-            noise = self.config.state_noise_std * torch.randn_like(q)
-            q, q_previous = q + noise, q_previous + noise
+            # Both frames are perturbed independently and the target stays q_(t+1): the step back to
+            # the demonstration is learned from an off-path q_t, and from a velocity that disagrees.
+            sigma = self.config.state_noise_std
+            q, q_previous = q + sigma * torch.randn_like(q), q_previous + sigma * torch.randn_like(q_previous)
         state = self._state(q, q_previous)
         positive = self._normalise_step(action - q).unsqueeze(1)
         ones = torch.ones_like(positive[0, 0])

@@ -25,6 +25,15 @@ def path_size(path: np.ndarray) -> float:
     return float(np.sqrt(((path - path.mean(axis=0)) ** 2).sum(axis=1).mean()))
 
 
+def path_distance(path: np.ndarray, reference: np.ndarray) -> float:
+    """Time-free distance between two paths (m): the mean of each point's distance to the nearest
+    point of the other path, averaged over both directions (chamfer). Small when a rollout traces
+    the reference path even if it runs ahead of or behind it, which EE RMSE counts as error."""
+    path, reference = np.asarray(path, float), np.asarray(reference, float)
+    distances = np.linalg.norm(path[:, None, :] - reference[None, :, :], axis=2)
+    return float((distances.min(axis=1).mean() + distances.min(axis=0).mean()) / 2)
+
+
 def _arc_length(path: np.ndarray) -> np.ndarray:
     return np.concatenate(([0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))))
 
@@ -63,6 +72,7 @@ def rollout_metrics(rollout: Rollout, reference: Reference, model: RobotModel, t
         "ee_final_error_m": float(errors[-1]),
         "reference_path_size_m": size,
         "shape_error": shape_error(rollout.positions, ref_path),
+        "path_distance_m": path_distance(rollout.positions, ref_path),
         "joint_rmse": float(np.sqrt(((rollout.q - ref_q) ** 2).mean())),
         "joint_rmse_per_joint": dict(zip(model.joint_names, np.sqrt(((rollout.q - ref_q) ** 2).mean(axis=0)).tolist())),
         "peak_joint_speed": dict(zip(model.joint_names, rollout.peak_speed.tolist())),

@@ -1,0 +1,67 @@
+"""A policy fed its own actions (no simulator), and how far that drifts from the demonstration.
+
+The issue's yardstick for a joint-space policy: start from an episode's first state, take each
+action as the next state, and compare the joint RMSE to the demonstration with that of holding the
+first pose still (below 0.5 means the rollout follows the motion).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+from lerobot.utils.constants import OBS_STATE
+
+from lerobot_xekbc.ebm.denormals import flush_denormals
+
+
+@dataclass(frozen=True)
+class RolloutComparison:
+    """Joint RMSE (rad, over the joints' Euclidean norm) of the rollout and of holding the first pose."""
+
+    rollout_rmse: float
+    hold_rmse: float
+
+    @property
+    def ratio(self) -> float:
+        return self.rollout_rmse / self.hold_rmse if self.hold_rmse > 0 else float("inf")
+
+
+@torch.no_grad()
+def own_action_rollout(policy, states: torch.Tensor) -> torch.Tensor:  # noqa: ANN001
+    """(T, A) joint positions: the episode's first state, then each ``select_action`` of the last."""
+    policy.eval()
+    policy.reset()
+    q, path = states[:1], [states[:1]]
+    for _ in range(len(states) - 1):
+        q = policy.select_action({OBS_STATE: q})
+        path.append(q)
+    return torch.cat(path)
+
+
+def compare_with_hold(rollout: np.ndarray, reference: np.ndarray) -> RolloutComparison:
+    """RMSE of ``rollout`` and of the constant first pose against ``reference`` (both (T, A))."""
+    rollout, reference = np.asarray(rollout, float), np.asarray(reference, float)
+    if rollout.shape != reference.shape:
+        raise ValueError(f"rollout {rollout.shape} and reference {reference.shape} must have the same shape")
+    rmse = float(np.sqrt(((rollout - reference) ** 2).sum(axis=1).mean()))
+    hold = float(np.sqrt(((reference[0] - reference) ** 2).sum(axis=1).mean()))
+    return RolloutComparison(rmse, hold)
+
+
+def train_in_process(policy, states: torch.Tensor, actions: torch.Tensor, steps: int, batch_size: int, seed: int) -> None:  # noqa: ANN001
+    """``steps`` Adam updates of ``policy`` on one episode's frames with LeRobot's two-frame window
+    (frame t-1, t), as ``lerobot-train`` would feed it; a quick path for benchmarks and tests."""
+    optimiser = torch.optim.Adam(policy.parameters(), lr=policy.config.optimizer_lr)
+    generator = torch.Generator().manual_seed(seed)
+    with flush_denormals():
+        policy.train()
+        for _ in range(steps):
+            index = torch.randint(1, len(states), (batch_size,), generator=generator)
+            batch = {OBS_STATE: torch.stack((states[index - 1], states[index]), 1), "action": actions[index]}
+            loss, _ = policy.forward(batch)
+            optimiser.zero_grad()
+            loss.backward()
+            optimiser.step()
+    policy.eval()
