@@ -22,7 +22,7 @@ import torch
 
 from dataset_builders import BuildOptions, build_datasets
 from lerobot_xekbc.policy import XekbcIBCConfig, XekbcIBCPolicy
-from lerobot_xekbc.policy.rollout import compare_with_hold, own_action_rollout, train_in_process
+from lerobot_xekbc.policy.rollout import compare_with_hold, dataset_frames, own_action_rollout, train_in_process
 from lerobot_xekbc.resources import bundled_demo
 
 GOAL_RATIO = 0.5
@@ -43,13 +43,11 @@ def overrides(pairs: list[str]) -> dict:
 
 def rollout_ratio(root: Path, repo_id: str, steps: int, seed: int, options: dict) -> tuple[float, float]:
     """(rollout RMSE / hold RMSE, training seconds) for one training seed."""
-    from lerobot.datasets.lerobot_dataset import LeRobotDataset, LeRobotDatasetMetadata
+    from lerobot.datasets.lerobot_dataset import LeRobotDatasetMetadata
     from lerobot.utils.feature_utils import dataset_to_policy_features
 
     meta = LeRobotDatasetMetadata(repo_id, root=root)
-    columns = LeRobotDataset(repo_id, root=root).hf_dataset.with_format("numpy")
-    states = torch.as_tensor(np.stack(columns["observation.state"])).float()
-    actions = torch.as_tensor(np.stack(columns["action"])).float()
+    states, actions = dataset_frames(repo_id, root)
     features = dataset_to_policy_features(meta.features)
     torch.manual_seed(seed)
     config = XekbcIBCConfig(input_features={"observation.state": features["observation.state"]},

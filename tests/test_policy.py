@@ -262,18 +262,16 @@ def test_nao_policy_fed_its_own_actions_follows_the_demonstration(nao_dataset: P
     """The demo schedule (configs/train/xekbc_ibc_demo.json), trained in-process for three seeds:
     rolled out from the first state with no simulator, the joint RMSE to the demonstration is
     under half that of holding the first pose (median over seeds), and no seed does worse than holding."""
-    from lerobot.datasets.lerobot_dataset import LeRobotDataset, LeRobotDatasetMetadata
+    from lerobot.datasets.lerobot_dataset import LeRobotDatasetMetadata
     from lerobot.utils.feature_utils import dataset_to_policy_features
 
     from lerobot_xekbc.policy import XekbcIBCConfig, XekbcIBCPolicy
-    from lerobot_xekbc.policy.rollout import compare_with_hold, own_action_rollout, train_in_process
+    from lerobot_xekbc.policy.rollout import compare_with_hold, dataset_frames, own_action_rollout, train_in_process
 
     spec = json.loads((configs_dir() / "train" / "xekbc_ibc_demo.json").read_text())
     options = {k: v for k, v in spec["policy"].items() if k not in ("type", "device", "push_to_hub")}
     meta = LeRobotDatasetMetadata("local/xekbc_nao", root=nao_dataset)
-    columns = LeRobotDataset("local/xekbc_nao", root=nao_dataset).hf_dataset.with_format("numpy")
-    states = torch.as_tensor(np.stack(columns["observation.state"])).float()
-    actions = torch.as_tensor(np.stack(columns["action"])).float()
+    states, actions = dataset_frames("local/xekbc_nao", nao_dataset)
     features = dataset_to_policy_features(meta.features)
     ratios = []
     for seed in (1000, 1, 2):

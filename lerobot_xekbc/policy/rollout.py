@@ -28,6 +28,15 @@ class RolloutComparison:
         return self.rollout_rmse / self.hold_rmse if self.hold_rmse > 0 else float("inf")
 
 
+def dataset_frames(repo_id: str, root) -> tuple[torch.Tensor, torch.Tensor]:  # noqa: ANN001
+    """(T, A) ``observation.state`` and ``action`` of every frame of a local LeRobotDataset, as float32."""
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    columns = LeRobotDataset(repo_id, root=root).hf_dataset.with_format("numpy")
+    states = torch.as_tensor(np.stack(columns[OBS_STATE])).float()
+    return states, torch.as_tensor(np.stack(columns["action"])).float()
+
+
 @torch.no_grad()
 def own_action_rollout(policy, states: torch.Tensor) -> torch.Tensor:  # noqa: ANN001
     """(T, A) joint positions: the episode's first state, then each ``select_action`` of the last."""
