@@ -14,6 +14,7 @@ import torch
 from lerobot.utils.constants import OBS_STATE
 
 from lerobot_xekbc.ebm.denormals import flush_denormals
+from lerobot_xekbc.retarget.metrics import path_rmse
 
 
 @dataclass(frozen=True)
@@ -54,9 +55,7 @@ def compare_with_hold(rollout: np.ndarray, reference: np.ndarray) -> RolloutComp
     rollout, reference = np.asarray(rollout, float), np.asarray(reference, float)
     if rollout.shape != reference.shape:
         raise ValueError(f"rollout {rollout.shape} and reference {reference.shape} must have the same shape")
-    rmse = float(np.sqrt(((rollout - reference) ** 2).sum(axis=1).mean()))
-    hold = float(np.sqrt(((reference[0] - reference) ** 2).sum(axis=1).mean()))
-    return RolloutComparison(rmse, hold)
+    return RolloutComparison(path_rmse(rollout, reference), path_rmse(np.broadcast_to(reference[0], reference.shape), reference))
 
 
 def train_in_process(policy, states: torch.Tensor, actions: torch.Tensor, steps: int, batch_size: int, seed: int) -> None:  # noqa: ANN001
