@@ -1,8 +1,9 @@
 """xekbc_ibc fed its own actions (no simulator): joint RMSE to the demonstration over the RMSE of
-holding the first pose, per training seed (goal: below 0.5). Run:
+holding the first pose, per training seed (goal: below 0.5); with ``--sim`` also closed loop in
+PyBullet: the aligned distance to the IMK end-effector path over the path size (follows: <= 0.25). Run:
 
     .venv/bin/python benchmarks/policy_rollout.py [--robot nao] [--steps 300] [--seeds 1000 1 2 3 4 5] \
-        [--set state_noise_std=0.005 --set num_negatives=256 ...]
+        [--sim] [--set state_noise_std=0.005 --set num_negatives=256 ...]
 
 Trains the demo network (128 x 3) in-process on a dataset built from the bundled demo, with the
 trainer's batch of 256 and LeRobot's two-frame observation window, then rolls out from the
@@ -22,8 +23,9 @@ import torch
 
 from dataset_builders import BuildOptions, build_datasets
 from lerobot_xekbc.policy import XekbcIBCConfig, XekbcIBCPolicy
-from lerobot_xekbc.policy.rollout import compare_with_hold, dataset_frames, own_action_rollout, train_in_process
+from lerobot_xekbc.policy.rollout import compare_with_hold, dataset_frames, own_action_rollout, teacher_forced_error, train_in_process
 from lerobot_xekbc.resources import bundled_demo
+from lerobot_xekbc.sim.metrics import FOLLOW_FRACTION
 
 GOAL_RATIO = 0.5
 
@@ -41,8 +43,24 @@ def overrides(pairs: list[str]) -> dict:
     return values
 
 
-def rollout_ratio(root: Path, repo_id: str, steps: int, seed: int, options: dict) -> tuple[float, float]:
-    """(rollout RMSE / hold RMSE, training seconds) for one training seed."""
+def simulated_follow(policy: XekbcIBCPolicy, root: Path) -> float:
+    """Closed loop in PyBullet from the episode's first frame: aligned distance / reference path size."""
+    from lerobot_xekbc.kinematics.cards import load_card
+    from lerobot_xekbc.sim.metrics import rollout_metrics
+    from lerobot_xekbc.sim.reference import load_reference
+    from lerobot_xekbc.sim.rollout import InProcessController, run_rollout
+    from lerobot_xekbc.sim.simulation import ArmSimulation, SimParams
+
+    reference = load_reference(root)
+    card = load_card(reference.robot)
+    sim = ArmSimulation(card, SimParams(fps=reference.fps))
+    rollout = run_rollout(sim, reference, InProcessController(policy), progress=False)
+    return rollout_metrics(rollout, reference, card.model, tolerance=0.03)["aligned_distance_normalised"]
+
+
+def rollout_ratio(root: Path, repo_id: str, steps: int, seed: int, options: dict, sim: bool = False) -> tuple[float, float, float, float]:
+    """(rollout RMSE / hold RMSE, training seconds, simulated aligned distance / path size or NaN,
+    teacher-forced step error) for one training seed."""
     from lerobot.datasets.lerobot_dataset import LeRobotDatasetMetadata
     from lerobot.utils.feature_utils import dataset_to_policy_features
 
@@ -57,7 +75,8 @@ def rollout_ratio(root: Path, repo_id: str, steps: int, seed: int, options: dict
     train_in_process(policy, states, actions, steps, batch_size=256, seed=seed)
     seconds = time.perf_counter() - start
     comparison = compare_with_hold(own_action_rollout(policy, states).numpy(), states.numpy())
-    return comparison.ratio, seconds
+    one_step = teacher_forced_error(policy, states, actions)
+    return comparison.ratio, seconds, simulated_follow(policy, root) if sim else float("nan"), one_step
 
 
 def main() -> None:
@@ -65,17 +84,23 @@ def main() -> None:
     parser.add_argument("--robot", default="nao")
     parser.add_argument("--steps", type=int, default=300)
     parser.add_argument("--seeds", type=int, nargs="+", default=[1000, 1, 2, 3, 4, 5])
+    parser.add_argument("--sim", action="store_true", help="also roll each policy out closed loop in PyBullet")
     parser.add_argument("--set", action="append", default=["hidden_dim=128", "num_layers=3"], metavar="KEY=VALUE",
                         help="xekbc_ibc option (repeatable; default: the demo network 128 x 3)")
     args = parser.parse_args()
     options = overrides(args.set)
     with tempfile.TemporaryDirectory() as tmp:
         root = build_datasets([bundled_demo()], [args.robot], Path(tmp), BuildOptions(progress=False)).datasets[args.robot]
-        results = [rollout_ratio(root, f"local/xekbc_{args.robot}", args.steps, seed, options) for seed in args.seeds]
-    ratios = [r for r, _ in results]
+        results = [rollout_ratio(root, f"local/xekbc_{args.robot}", args.steps, seed, options, args.sim) for seed in args.seeds]
+    ratios = [r for r, _, _, _ in results]
     print(f"{args.robot}, {args.steps} steps, {options}: rollout / hold = "
           + " / ".join(f"{r:.2f}" for r in ratios) + f" (seeds {args.seeds}; median {np.median(ratios):.2f}; goal < {GOAL_RATIO}); "
-          f"{np.mean([s for _, s in results]):.1f} s training per seed")  # fmt: skip
+          f"{np.mean([s for _, s, _, _ in results]):.1f} s training per seed; teacher-forced step error / step "
+          + " / ".join(f"{e:.2f}" for _, _, _, e in results))  # fmt: skip
+    if args.sim:
+        aligned = [a for _, _, a, _ in results]
+        print(f"{args.robot}, closed loop in PyBullet: aligned distance / path size = " + " / ".join(f"{a:.2f}" for a in aligned)
+              + f" (median {np.median(aligned):.2f}; follows at <= {FOLLOW_FRACTION}: {sum(a <= FOLLOW_FRACTION for a in aligned)} of {len(aligned)})")  # fmt: skip
 
 
 if __name__ == "__main__":

@@ -318,3 +318,25 @@ def test_a_joint_the_data_never_moves_stays_bounded_under_state_noise(tmp_path: 
     assert state.abs().max() < 10, state.abs().max()
     assert float(policy.action_high[1] - policy.action_low[1]) >= 6 * 0.01 - 1e-6
     assert float(policy.state_high[1] - policy.state_low[1]) >= 6 * 0.01 - 1e-6
+
+
+def test_teacher_forced_error_is_zero_for_the_demonstration_and_one_for_holding_still() -> None:
+    from lerobot_xekbc.policy.rollout import teacher_forced_error
+
+    time = torch.linspace(0, 3, 40)
+    states = torch.stack((torch.sin(time), torch.cos(time)), dim=1)
+    actions = torch.cat((states[1:], states[-1:] + (states[-1:] - states[-2:-1])))
+
+    class Replay:  # returns the demonstrated next frame of each window's last state
+        def eval(self) -> None: ...
+        def reset(self) -> None: ...
+        def select_action(self, batch: dict) -> torch.Tensor:
+            last = batch["observation.state"][:, -1]
+            return actions[[int(torch.argmin((states - q).norm(dim=1))) for q in last]]
+
+    class Hold(Replay):
+        def select_action(self, batch: dict) -> torch.Tensor:
+            return batch["observation.state"][:, -1].clone()
+
+    assert teacher_forced_error(Replay(), states, actions) == pytest.approx(0.0, abs=1e-6)
+    assert teacher_forced_error(Hold(), states, actions) == pytest.approx(1.0)

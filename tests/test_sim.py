@@ -54,6 +54,7 @@ def test_replaying_the_datasets_actions_tracks_the_reference(nao_dataset: Path, 
     assert m["joint_rmse"] < 0.004
     assert m["ee_rmse_m"] < 0.001 and m["ee_max_error_m"] < 0.003
     assert m["shape_error"] < 0.02 and m["success"]
+    assert m["aligned_distance_m"] <= m["ee_rmse_m"] + 1e-9 and m["follows"]  # the frame-by-frame match is one alignment
     assert m["peak_joint_speed_ratio"] <= 1.01
     saved = json.loads((tmp_path / "metrics.json").read_text())
     assert saved["ee_rmse_m"] == pytest.approx(m["ee_rmse_m"]) and not list(tmp_path.glob(".*partial*"))
@@ -138,7 +139,7 @@ def test_sim_eval_writes_metrics_figures_snapshots_and_a_recording(
     assert code == 0, capsys.readouterr().err
     metrics = json.loads((out / "metrics.json").read_text())
     for key in ("ee_rmse_m", "ee_rmse_normalised", "shape_error", "joint_rmse", "steps", "peak_joint_speed_ratio",
-                "time_to_complete_s", "energy_mean"):  # fmt: skip
+                "time_to_complete_s", "energy_mean", "aligned_distance_m", "aligned_distance_normalised"):  # fmt: skip
         assert np.isfinite(metrics[key]), key
     assert metrics["steps"] == 119 and metrics["robot"] == "nao"
     saved = np.load(out / "rollout.npz")
@@ -226,3 +227,28 @@ def test_path_distance_ignores_phase_where_ee_rmse_counts_it() -> None:
     assert abs(path_distance(smaller, circle) - 0.05) < 0.002
     still = np.repeat(circle[:1], 300, axis=0)  # standing on the path is not tracing it
     assert path_distance(still, circle) > 0.05
+
+
+def test_aligned_distance_lets_the_pace_vary_but_not_the_order() -> None:
+    from lerobot_xekbc.retarget.metrics import path_rmse
+    from lerobot_xekbc.sim.metrics import aligned_distance, path_distance, path_size
+
+    phase = np.linspace(0, 4 * np.pi, 300)
+
+    def circle(angle: np.ndarray) -> np.ndarray:
+        return np.stack((0.1 * np.cos(angle), 0.1 * np.sin(angle), np.zeros_like(angle)), axis=1)
+
+    reference = circle(phase)
+    size = path_size(reference)
+    assert aligned_distance(reference, reference) == 0.0
+    slower = circle(0.8 * phase)  # the same circle at 80 % of the pace: four fifths of the way round
+    assert path_rmse(slower, reference) > 0.5 * size
+    assert aligned_distance(slower, reference) < 0.25 * size
+    back = np.concatenate((reference[:150], reference[149::-1]))  # halfway, then back the same way
+    assert path_distance(back, reference) < 0.01 * size  # every point is on the path...
+    assert aligned_distance(back, reference) > 0.5 * size  # ...but not in the reference's order
+    still = np.repeat(reference[:1], 300, axis=0)
+    assert aligned_distance(still, reference) > size
+    long_phase = np.linspace(0, 4 * np.pi, 3000)  # a long capture is subsampled, not refused or swapped to disk
+    long_distance = aligned_distance(circle(0.8 * long_phase), circle(long_phase))
+    assert abs(long_distance - aligned_distance(slower, reference)) < 0.05 * size

@@ -132,7 +132,9 @@ def simulation_stage(policies: dict, datasets: dict, gap, out: Path) -> dict:  #
     for robot, checkpoint in policies.items():
         report = sim_eval(checkpoint, datasets[robot], out / "sim" / robot, SimEvalOptions(embodiment_model=gap.model_path))
         m = metrics[robot] = report.metrics
-        print(f"{robot:<6} EE RMSE {1000 * m['ee_rmse_m']:6.1f} mm  path distance {1000 * m['path_distance_m']:5.1f} mm  shape error {m['shape_error']:.3f}  joint RMSE "
+        print(f"{robot:<6} EE RMSE {1000 * m['ee_rmse_m']:6.1f} mm  aligned distance {1000 * m['aligned_distance_m']:5.1f} mm "
+              f"({m['aligned_distance_normalised']:.2f} of the path size: {'follows' if m['follows'] else 'does not follow'})  "
+              f"path distance {1000 * m['path_distance_m']:5.1f} mm  shape error {m['shape_error']:.3f}  joint RMSE "
               f"{m['joint_rmse']:.3f} rad  {'completed in ' + format(m['time_to_complete_s'], '.2f') + ' s' if m['completed'] else 'not completed'}"
               f"  energy {m['energy_mean']:.2f} (IMK reference {m['reference_energy_mean']:.2f})")  # fmt: skip
     return metrics
@@ -148,8 +150,9 @@ def results_table(results: list, gap, sim: dict) -> str:  # noqa: ANN001
     human = evaluation.human_mean()
     lines = [
         "| robot | shape error IK / JAM / IMK | gap IMK (energy - human) | gap rank (paper) | selected | "
-        "rollout EE RMSE (mm) | rollout path distance (mm) | rollout shape error | rollout joint RMSE (rad) | completed | rollout energy - human |",
-        "|---|---|---:|---|---|---:|---:|---:|---:|---|---:|",
+        "rollout follows (aligned distance / path size) | rollout EE RMSE (mm) | rollout path distance (mm) | rollout shape error | "
+        "rollout joint RMSE (rad) | completed | rollout energy - human |",
+        "|---|---|---:|---|---|---|---:|---:|---:|---:|---|---:|",
     ]
     for result in results:
         robot, m = result.robot, result.metrics()
@@ -159,10 +162,10 @@ def results_table(results: list, gap, sim: dict) -> str:  # noqa: ANN001
                evaluation.selection()[robot].upper()]  # fmt: skip
         if robot in sim:
             r = sim[robot]
-            row += [f"{1000 * r['ee_rmse_m']:.1f}", f"{1000 * r['path_distance_m']:.1f}", f"{r['shape_error']:.3f}", f"{r['joint_rmse']:.3f}",
+            row += [f"{'yes' if r['follows'] else 'no'} ({r['aligned_distance_normalised']:.2f})", f"{1000 * r['ee_rmse_m']:.1f}", f"{1000 * r['path_distance_m']:.1f}", f"{r['shape_error']:.3f}", f"{r['joint_rmse']:.3f}",
                     f"{r['time_to_complete_s']:.2f} s" if r["completed"] else "no", f"{r['energy_mean'] - human:+.2f}"]  # fmt: skip
         else:
-            row += ["-"] * 6
+            row += ["-"] * 7
         lines.append("| " + " | ".join(row) + " |")
     return "\n".join(lines) + "\n"
 

@@ -49,7 +49,9 @@ def run(args: argparse.Namespace) -> int:
     report = sim_eval(None if args.replay else args.policy, args.dataset, args.out, options)
     m = report.metrics
     print(f"{m['robot']}: {m['steps']} steps, EE RMSE {1000 * m['ee_rmse_m']:.1f} mm "
-          f"({m['ee_rmse_normalised']:.2f} of the path size), shape error {m['shape_error']:.3f}, "
+          f"({m['ee_rmse_normalised']:.2f} of the path size), aligned distance {1000 * m['aligned_distance_m']:.1f} mm "
+          f"({m['aligned_distance_normalised']:.2f}: {'follows' if m['follows'] else 'does not follow'} the reference), "
+          f"shape error {m['shape_error']:.3f}, "
           f"joint RMSE {m['joint_rmse']:.3f} rad, peak speed {m['peak_joint_speed_ratio']:.2f} of the limit, "
           f"time to complete {m['time_to_complete_s']:.2f} s" + ("" if m["completed"] else " (not completed)")
           + (f", energy mean {m['energy_mean']:.3f}" if "energy_mean" in m else ""))  # fmt: skip

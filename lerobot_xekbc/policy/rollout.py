@@ -50,6 +50,17 @@ def own_action_rollout(policy, states: torch.Tensor) -> torch.Tensor:  # noqa: A
     return torch.cat(path)
 
 
+@torch.no_grad()
+def teacher_forced_error(policy, states: torch.Tensor, actions: torch.Tensor) -> float:  # noqa: ANN001
+    """Mean norm of (predicted - demonstrated) joint step over the mean demonstrated step norm, with
+    the policy given each demonstrated window (frame t-1, t) for t >= 1: how well it fits its data."""
+    policy.eval()
+    policy.reset()
+    predicted = policy.select_action({OBS_STATE: torch.stack((states[:-1], states[1:]), 1)}) - states[1:]
+    demonstrated = actions[1:] - states[1:]
+    return float((predicted - demonstrated).norm(dim=1).mean() / demonstrated.norm(dim=1).mean())
+
+
 def compare_with_hold(rollout: np.ndarray, reference: np.ndarray) -> RolloutComparison:
     """RMSE of ``rollout`` and of the constant first pose against ``reference`` (both (T, A))."""
     rollout, reference = np.asarray(rollout, float), np.asarray(reference, float)

@@ -44,8 +44,10 @@ def plot_ee_paths(robot: str, rollout: np.ndarray, reference: np.ndarray, metric
     centre, half = stacked.mean(axis=0), (stacked.max(axis=0) - stacked.min(axis=0)).max() / 2 + 1e-3
     ax.set(xlim=(centre[0] - half, centre[0] + half), ylim=(centre[1] - half, centre[1] + half),
            zlim=(centre[2] - half, centre[2] + half), xlabel="x (m)", ylabel="y (m)", zlabel="z (m)")  # fmt: skip
-    ax.set_title(f"{robot}: EE RMSE {1000 * metrics['ee_rmse_m']:.1f} mm, shape error {metrics['shape_error']:.2f}",
-                 fontsize=10)  # fmt: skip
+    title = f"{robot}: EE RMSE {1000 * metrics['ee_rmse_m']:.1f} mm, shape error {metrics['shape_error']:.2f}"
+    if "aligned_distance_m" in metrics:
+        title += f"\naligned distance {1000 * metrics['aligned_distance_m']:.1f} mm ({metrics['aligned_distance_normalised']:.2f} of the path size)"
+    ax.set_title(title, fontsize=10)
     ax.legend(loc="upper left", fontsize=8)
     fig.tight_layout()
     return _save(fig, path)

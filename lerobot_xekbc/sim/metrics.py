@@ -10,6 +10,8 @@ from lerobot_xekbc.sim.reference import Reference
 from lerobot_xekbc.sim.rollout import Rollout
 
 PROGRESS_FRACTION = 0.9
+PAIRWISE_FRAMES = 1000  # longer paths are subsampled for path_distance and aligned_distance
+FOLLOW_FRACTION = 0.25  # `follows`: aligned distance within this fraction of the reference path size
 
 
 def reference_positions(reference: Reference, model: RobotModel) -> np.ndarray:
@@ -25,13 +27,46 @@ def path_size(path: np.ndarray) -> float:
     return float(np.sqrt(((path - path.mean(axis=0)) ** 2).sum(axis=1).mean()))
 
 
+def _evenly(path: np.ndarray, most: int = PAIRWISE_FRAMES) -> np.ndarray:
+    """At most ``most`` frames of a path, evenly spaced in time and keeping both ends: the pairwise
+    measures below cost frames x frames in memory and time."""
+    path = np.asarray(path, float)
+    if len(path) <= most:
+        return path
+    return path[np.round(np.linspace(0, len(path) - 1, most)).astype(int)]
+
+
 def path_distance(path: np.ndarray, reference: np.ndarray) -> float:
     """Time-free distance between two paths (m): the mean of each point's distance to the nearest
     point of the other path, averaged over both directions (chamfer). Small when a rollout traces
     the reference path even if it runs ahead of or behind it, which EE RMSE counts as error."""
-    path, reference = np.asarray(path, float), np.asarray(reference, float)
+    path, reference = _evenly(path), _evenly(reference)
     distances = np.linalg.norm(path[:, None, :] - reference[None, :, :], axis=2)
     return float((distances.min(axis=1).mean() + distances.min(axis=0).mean()) / 2)
+
+
+def aligned_distance(path: np.ndarray, reference: np.ndarray) -> float:
+    """Dynamic time warping distance (m): the mean point distance over the best monotone alignment
+    of the two paths, first frame with first and last with last. Small for a rollout that traces the
+    reference in order at its own pace; large for one that stalls, turns back or stops short, which
+    the time-free ``path_distance`` misses."""
+    path, reference = _evenly(path), _evenly(reference)
+    cost = np.linalg.norm(path[:, None, :] - reference[None, :, :], axis=2)
+    n, m = cost.shape
+    total = np.full((n + 1, m + 1), np.inf)
+    total[0, 0] = 0.0
+    for i in range(1, n + 1):
+        above, here, row = total[i - 1], total[i], cost[i - 1]
+        from_above = np.minimum(above[:-1], above[1:]) + row
+        for j in range(1, m + 1):  # the left neighbour is this row's own result, hence the loop
+            here[j] = min(from_above[j - 1], here[j - 1] + row[j - 1])
+    cells, i, j = 1, n, m
+    while (i, j) != (1, 1):  # walk the alignment back to count its cells
+        moves = (total[i - 1, j - 1], total[i - 1, j], total[i, j - 1])
+        step = int(np.argmin(moves))
+        i, j = (i - 1, j - 1) if step == 0 else (i - 1, j) if step == 1 else (i, j - 1)
+        cells += 1
+    return float(total[n, m] / cells)
 
 
 def _arc_length(path: np.ndarray) -> np.ndarray:
@@ -58,6 +93,7 @@ def rollout_metrics(rollout: Rollout, reference: Reference, model: RobotModel, t
     velocity_limit = np.asarray(model.velocity_limit, float)
     reference_speed = np.abs(np.diff(ref_q, axis=0)).max(axis=0) * reference.fps
     done = completion_step(rollout.positions, ref_path, tolerance)
+    aligned = aligned_distance(rollout.positions, ref_path)
     steps = rollout.steps
     return {
         "robot": model.name,
@@ -73,6 +109,9 @@ def rollout_metrics(rollout: Rollout, reference: Reference, model: RobotModel, t
         "reference_path_size_m": size,
         "shape_error": shape_error(rollout.positions, ref_path),
         "path_distance_m": path_distance(rollout.positions, ref_path),
+        "aligned_distance_m": aligned,
+        "aligned_distance_normalised": aligned / size if size > 0 else 0.0,
+        "follows": bool(aligned <= FOLLOW_FRACTION * size),
         "joint_rmse": float(np.sqrt(((rollout.q - ref_q) ** 2).mean())),
         "joint_rmse_per_joint": dict(zip(model.joint_names, np.sqrt(((rollout.q - ref_q) ** 2).mean(axis=0)).tolist())),
         "peak_joint_speed": dict(zip(model.joint_names, rollout.peak_speed.tolist())),

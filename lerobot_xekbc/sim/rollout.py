@@ -59,6 +59,7 @@ class PolicyController:
         )
         self.environment_state = ENVIRONMENT_STATE in (self.policy.config.input_features or {})
         self.task = task
+        self.name = str(path)
         self._torch = torch
 
     def check_robot(self, card: RobotCard) -> None:
@@ -80,6 +81,30 @@ class PolicyController:
         return action.detach().to("cpu").numpy().reshape(-1).astype(float)
 
 
+class InProcessController:
+    """A policy object trained in this process whose ``select_action`` takes the raw joint state
+    (``xekbc_ibc`` normalises with its own statistics): for benchmarks that skip the checkpoint."""
+
+    def __init__(self, policy, name: str = "in-process policy") -> None:  # noqa: ANN001
+        import torch
+
+        self.policy = policy
+        self.name = name
+        self._torch = torch
+
+    def check_robot(self, card: RobotCard) -> None:
+        """Nothing to check: the caller built the policy for this robot's dataset."""
+
+    def reset(self) -> None:
+        """Clear the policy's observation window."""
+        self.policy.reset()
+
+    def __call__(self, step: int, q: np.ndarray) -> np.ndarray:
+        state = self._torch.as_tensor(np.asarray(q, dtype=np.float32)).unsqueeze(0)
+        with self._torch.inference_mode():
+            return self.policy.select_action({STATE: state}).reshape(-1).numpy().astype(float)
+
+
 class ReplayController:
     """The episode's own actions, open loop: checks the simulator, not a policy."""
 
@@ -93,7 +118,7 @@ class ReplayController:
         return self.actions[step]
 
 
-def run_rollout(sim: ArmSimulation, reference: Reference, controller: PolicyController | ReplayController,
+def run_rollout(sim: ArmSimulation, reference: Reference, controller: PolicyController | InProcessController | ReplayController,
                 progress: bool = True) -> Rollout:  # fmt: skip
     """Start at the episode's first state and send the controller's targets for the episode's length."""
     from tqdm import tqdm
@@ -111,6 +136,6 @@ def run_rollout(sim: ArmSimulation, reference: Reference, controller: PolicyCont
         states.append(q)
     states_array = np.array(states)
     positions = np.array([sim.model.fk(s).position for s in states_array])
-    name = "replay" if isinstance(controller, ReplayController) else str(controller.info.path)
+    name = "replay" if isinstance(controller, ReplayController) else controller.name
     return Rollout(q=states_array, targets=np.array(targets), positions=positions, peak_speed=sim.peak_speed.copy(),
                    fps=sim.params.fps, controller=name)  # fmt: skip
