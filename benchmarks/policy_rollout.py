@@ -53,8 +53,8 @@ def simulated_follow(policy: XekbcIBCPolicy, root: Path) -> float:
 
     reference = load_reference(root)
     card = load_card(reference.robot)
-    sim = ArmSimulation(card, SimParams(fps=reference.fps))
-    rollout = run_rollout(sim, reference, InProcessController(policy), progress=False)
+    with ArmSimulation(card, SimParams(fps=reference.fps)) as sim:  # one PyBullet client per seed, closed after
+        rollout = run_rollout(sim, reference, InProcessController(policy), progress=False)
     return rollout_metrics(rollout, reference, card.model, tolerance=0.03)["aligned_distance_normalised"]
 
 

@@ -36,12 +36,17 @@ def _evenly(path: np.ndarray, most: int = PAIRWISE_FRAMES) -> np.ndarray:
     return path[np.round(np.linspace(0, len(path) - 1, most)).astype(int)]
 
 
+def _pairwise(path: np.ndarray, reference: np.ndarray) -> np.ndarray:
+    """(n, m) distances between every frame of ``path`` and of ``reference``, both subsampled."""
+    path, reference = _evenly(path), _evenly(reference)
+    return np.linalg.norm(path[:, None, :] - reference[None, :, :], axis=2)
+
+
 def path_distance(path: np.ndarray, reference: np.ndarray) -> float:
     """Time-free distance between two paths (m): the mean of each point's distance to the nearest
     point of the other path, averaged over both directions (chamfer). Small when a rollout traces
     the reference path even if it runs ahead of or behind it, which EE RMSE counts as error."""
-    path, reference = _evenly(path), _evenly(reference)
-    distances = np.linalg.norm(path[:, None, :] - reference[None, :, :], axis=2)
+    distances = _pairwise(path, reference)
     return float((distances.min(axis=1).mean() + distances.min(axis=0).mean()) / 2)
 
 
@@ -50,8 +55,7 @@ def aligned_distance(path: np.ndarray, reference: np.ndarray) -> float:
     of the two paths, first frame with first and last with last. Small for a rollout that traces the
     reference in order at its own pace; large for one that stalls, turns back or stops short, which
     the time-free ``path_distance`` misses."""
-    path, reference = _evenly(path), _evenly(reference)
-    cost = np.linalg.norm(path[:, None, :] - reference[None, :, :], axis=2)
+    cost = _pairwise(path, reference)
     n, m = cost.shape
     total = np.full((n + 1, m + 1), np.inf)
     total[0, 0] = 0.0
