@@ -3,7 +3,7 @@ holding the first pose, per training seed (goal: below 0.5); with ``--sim`` also
 PyBullet: the aligned distance to the IMK end-effector path over the path size (follows: <= 0.25). Run:
 
     .venv/bin/python benchmarks/policy_rollout.py [--robot nao] [--steps 300] [--seeds 1000 1 2 3 4 5] \
-        [--sim] [--set state_noise_std=0.005 --set num_negatives=256 ...]
+        [--sim] [--set state_noise_std=0.005 --set num_negatives=256 ...] [--imk free_joint_inertia=0.01 ...]
 
 Trains the demo network (128 x 3) in-process on a dataset built from the bundled demo, with the
 trainer's batch of 256 and LeRobot's two-frame observation window, then rolls out from the
@@ -17,14 +17,17 @@ import dataclasses
 import tempfile
 import time
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 import torch
 
 from dataset_builders import BuildOptions, build_datasets
+from lerobot_xekbc.cli.retarget_cmd import imk_params
 from lerobot_xekbc.policy import XekbcIBCConfig, XekbcIBCPolicy
 from lerobot_xekbc.policy.rollout import compare_with_hold, dataset_frames, own_action_rollout, teacher_forced_error, train_in_process
 from lerobot_xekbc.resources import bundled_demo
+from lerobot_xekbc.retarget.retarget import RetargetParams
 from lerobot_xekbc.sim.metrics import FOLLOW_FRACTION
 
 GOAL_RATIO = 0.5
@@ -43,10 +46,18 @@ def overrides(pairs: list[str]) -> dict:
     return values
 
 
-def simulated_follow(policy: XekbcIBCPolicy, root: Path) -> float:
-    """Closed loop in PyBullet from the episode's first frame: aligned distance / reference path size."""
+class SimulatedFollow(NamedTuple):
+    """A closed-loop rollout's end-effector path against the reference's."""
+
+    aligned: float  # aligned distance / reference path size
+    radius: float  # RMS distance from the path's centre, over the reference's
+    length: float  # path length, over the reference's
+
+
+def simulated_follow(policy: XekbcIBCPolicy, root: Path) -> SimulatedFollow:
+    """Closed loop in PyBullet from the episode's first frame, measured against the IMK reference."""
     from lerobot_xekbc.kinematics.cards import load_card
-    from lerobot_xekbc.sim.metrics import rollout_metrics
+    from lerobot_xekbc.sim.metrics import reference_positions, rollout_metrics
     from lerobot_xekbc.sim.reference import load_reference
     from lerobot_xekbc.sim.rollout import InProcessController, run_rollout
     from lerobot_xekbc.sim.simulation import ArmSimulation, SimParams
@@ -55,11 +66,21 @@ def simulated_follow(policy: XekbcIBCPolicy, root: Path) -> float:
     card = load_card(reference.robot)
     with ArmSimulation(card, SimParams(fps=reference.fps)) as sim:  # one PyBullet client per seed, closed after
         rollout = run_rollout(sim, reference, InProcessController(policy), progress=False)
-    return rollout_metrics(rollout, reference, card.model, tolerance=0.03)["aligned_distance_normalised"]
+    aligned = rollout_metrics(rollout, reference, card.model, tolerance=0.03)["aligned_distance_normalised"]
+    path, target = rollout.positions, reference_positions(reference, card.model)
+
+    def radius(points: np.ndarray) -> float:
+        return float(np.sqrt(((points - points.mean(axis=0)) ** 2).sum(axis=1).mean()))
+
+    def length(points: np.ndarray) -> float:
+        return float(np.linalg.norm(np.diff(points, axis=0), axis=1).sum())
+
+    return SimulatedFollow(aligned, radius(path) / radius(target), length(path) / length(target))
 
 
-def rollout_ratio(root: Path, repo_id: str, steps: int, seed: int, options: dict, sim: bool = False) -> tuple[float, float, float, float]:
-    """(rollout RMSE / hold RMSE, training seconds, simulated aligned distance / path size or NaN,
+def rollout_ratio(root: Path, repo_id: str, steps: int, seed: int, options: dict,
+                  sim: bool = False) -> tuple[float, float, SimulatedFollow | None, float]:  # fmt: skip
+    """(rollout RMSE / hold RMSE, training seconds, the simulated rollout's measures or None,
     teacher-forced step error) for one training seed."""
     from lerobot.datasets.lerobot_dataset import LeRobotDatasetMetadata
     from lerobot.utils.feature_utils import dataset_to_policy_features
@@ -76,7 +97,7 @@ def rollout_ratio(root: Path, repo_id: str, steps: int, seed: int, options: dict
     seconds = time.perf_counter() - start
     comparison = compare_with_hold(own_action_rollout(policy, states).numpy(), states.numpy())
     one_step = teacher_forced_error(policy, states, actions)
-    return comparison.ratio, seconds, simulated_follow(policy, root) if sim else float("nan"), one_step
+    return comparison.ratio, seconds, simulated_follow(policy, root) if sim else None, one_step
 
 
 def main() -> None:
@@ -87,10 +108,13 @@ def main() -> None:
     parser.add_argument("--sim", action="store_true", help="also roll each policy out closed loop in PyBullet")
     parser.add_argument("--set", action="append", default=["hidden_dim=128", "num_layers=3"], metavar="KEY=VALUE",
                         help="xekbc_ibc option (repeatable; default: the demo network 128 x 3)")
+    parser.add_argument("--imk", action="append", default=[], metavar="KEY=VALUE",
+                        help="imitation-kinematics parameter of the dataset's reference (repeatable)")
     args = parser.parse_args()
     options = overrides(args.set)
     with tempfile.TemporaryDirectory() as tmp:
-        root = build_datasets([bundled_demo()], [args.robot], Path(tmp), BuildOptions(progress=False)).datasets[args.robot]
+        build = BuildOptions(progress=False, params=RetargetParams(imk=imk_params(args.imk)))
+        root = build_datasets([bundled_demo()], [args.robot], Path(tmp), build).datasets[args.robot]
         results = [rollout_ratio(root, f"local/xekbc_{args.robot}", args.steps, seed, options, args.sim) for seed in args.seeds]
     ratios = [r for r, _, _, _ in results]
     print(f"{args.robot}, {args.steps} steps, {options}: rollout / hold = "
@@ -98,9 +122,12 @@ def main() -> None:
           f"{np.mean([s for _, s, _, _ in results]):.1f} s training per seed; teacher-forced step error / step "
           + " / ".join(f"{e:.2f}" for _, _, _, e in results))  # fmt: skip
     if args.sim:
-        aligned = [a for _, _, a, _ in results]
+        follows = [f for _, _, f, _ in results]
+        aligned = [f.aligned for f in follows]
         print(f"{args.robot}, closed loop in PyBullet: aligned distance / path size = " + " / ".join(f"{a:.2f}" for a in aligned)
-              + f" (median {np.median(aligned):.2f}; follows at <= {FOLLOW_FRACTION}: {sum(a <= FOLLOW_FRACTION for a in aligned)} of {len(aligned)})")  # fmt: skip
+              + f" (median {np.median(aligned):.2f}; follows at <= {FOLLOW_FRACTION}: {sum(a <= FOLLOW_FRACTION for a in aligned)} of {len(aligned)}); "
+              "RMS radius / reference's " + " / ".join(f"{f.radius:.2f}" for f in follows)
+              + "; path length / reference's " + " / ".join(f"{f.length:.2f}" for f in follows))  # fmt: skip
 
 
 if __name__ == "__main__":

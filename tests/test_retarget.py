@@ -16,6 +16,7 @@ from lerobot_xekbc.kinematics import RobotCard, load_card
 from lerobot_xekbc.kinematics.imk import IMKParams, IMKSolver
 from lerobot_xekbc.resources import bundled_demo
 from lerobot_xekbc.retarget import RetargetResult, retarget, shape_error
+from lerobot_xekbc.retarget.retarget import RetargetParams
 from lerobot_xekbc.retarget.targets import tool_axis
 from lerobot_xekbc.skeleton.synthetic import synthesize_demo
 from rrd_tools import entity_frames
@@ -114,6 +115,31 @@ def test_imk_lies_between_ik_and_jam_in_joint_space(short_results) -> None:  # n
     for robot, result in short_results.items():
         m = result.metrics()
         assert m["jam"]["joint_error"] <= m["imk"]["joint_error"] + 1e-9 <= m["ik"]["joint_error"] + 1e-6, robot
+
+
+@pytest.mark.parametrize("robot", ["amir", "lbr"])
+def test_free_joint_inertia_stops_the_free_joints_jumping(short_demo, short_results, robot: str) -> None:  # noqa: ANN001
+    """Without it, AMIR's wrist and the iiwa's A5/A7 (aligned at the wrist singularity) jump by more
+    than 0.2 rad between frames of a smooth circle; pulled toward the previous frame they move less
+    than 0.05 rad per frame, every frame converges and the path keeps more shape than JAM's."""
+    loose = short_results[robot]
+    held = retarget(short_demo, robot, RetargetParams(imk=IMKParams(free_joint_inertia=0.01)))
+    free = ~held.mask
+    assert np.abs(np.diff(loose.imk.q[:, free], axis=0)).max() > 0.2
+    assert np.abs(np.diff(held.imk.q[:, free], axis=0)).max() < 0.05
+    assert np.abs(np.diff(held.imk.q, axis=0)).max() < 0.1
+    metrics = held.metrics()
+    assert metrics["imk"]["unconverged_frames"] == 0
+    assert metrics["imk"]["shape_error"] < metrics["jam"]["shape_error"]
+    assert metrics["imk"]["limit_violations"] == 0
+
+
+def test_free_joint_inertia_leaves_a_fully_corresponding_chain_alone(short_demo) -> None:  # noqa: ANN001
+    """Every joint of the human twin corresponds to a human joint, so there is nothing to hold."""
+    twin = RobotCard("human_twin", Path("human_arm_5dof.urdf"), "torso", "wrist", kind="human", human_spec=short_demo.motion.spec)
+    plain = retarget(short_demo, twin)
+    held = retarget(short_demo, twin, RetargetParams(imk=IMKParams(free_joint_inertia=0.01)))
+    np.testing.assert_array_equal(held.imk.q, plain.imk.q)
 
 
 def test_nao_keeps_the_circle_with_all_three_methods() -> None:

@@ -12,7 +12,9 @@ consistency between pose and joint angles, not either target). Where the chain h
 the weighted pose constrains (a 7-DoF arm, or the human model's two upper-arm rolls), the task-space
 shift cannot move the redundant joint motion; with ``null_space_pull`` each outer iteration also
 moves q by eta_q of dq projected on the Jacobian's null space. Every step is projected into the
-joint limits.
+joint limits. With ``free_joint_inertia`` the zero-masked joints are also pulled softly toward the
+previous frame's q_IMK in every inner solve (a :class:`JointAnchor`), so that the motion the pose
+leaves undetermined does not jump from frame to frame.
 """
 
 from __future__ import annotations
@@ -33,6 +35,8 @@ class IMKParams:
     Pose errors are weighted: position in metres times ``position_weight``; orientation (rotation
     vector, rad) times ``orientation_weight``, of which only ``roll_weight`` is kept for the
     rotation about the tool axis (5-DoF arms cannot match a full orientation).
+    ``free_joint_inertia`` (per rad^2, against the squared weighted pose error) weights the pull of
+    the zero-masked joints toward their previous-frame angles; 0 leaves them fully free (Algorithm 1).
     """
 
     position_weight: float = 1.0
@@ -53,6 +57,7 @@ class IMKParams:
     max_outer: int = 10
     max_backtracks: int = 4
     null_space_pull: bool = True
+    free_joint_inertia: float = 0.0
 
 
 @dataclass
@@ -67,6 +72,22 @@ class FrameSolution:
     ik_reached: bool  # reached tol_x
     imk_iterations: int
     imk_converged: bool  # outer loop met tol_q before max_outer
+
+
+@dataclass(frozen=True)
+class JointAnchor:
+    """A soft pull of some joints toward given angles: the residual sqrt(weights) x (angles - q)
+    joins the pose error of every inner solve."""
+
+    angles: np.ndarray
+    weights: np.ndarray  # (dof,) >= 0; joints with weight 0 are not pulled
+
+    def residual(self, q: np.ndarray) -> np.ndarray:
+        return np.sqrt(self.weights) * (self.angles - q)
+
+    def jacobian(self) -> np.ndarray:
+        """d(-residual)/dq, in the sign convention of the pose error's Jacobian."""
+        return np.diag(np.sqrt(self.weights))
 
 
 class IMKSolver:
@@ -100,41 +121,54 @@ class IMKSolver:
         W[3:, 3:] = w_rot
         return W
 
-    def _error_and_jacobian(self, q: np.ndarray, target: pin.SE3, W: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def _error_and_jacobian(
+        self, q: np.ndarray, target: pin.SE3, W: np.ndarray, anchor: JointAnchor | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Weighted pose error and its Jacobian, followed by the anchor's residual when given."""
         J = pin.computeFrameJacobian(self._model, self._data, q, self._tip, pin.LOCAL_WORLD_ALIGNED)
         current = self._data.oMf[self._tip]
         error = np.empty(6)
         error[:3] = target.translation - current.translation
         error[3:] = pin.log3(target.rotation @ current.rotation.T)
-        return W @ error, W @ J.reshape(6, -1)
+        if anchor is None:
+            return W @ error, W @ J.reshape(6, -1)
+        return np.concatenate((W @ error, anchor.residual(q))), np.vstack((W @ J.reshape(6, -1), anchor.jacobian()))
 
     def _project(self, q: np.ndarray) -> np.ndarray:
         return np.minimum(np.maximum(q, self._lower), self._upper)
 
     # inner loop: Adam warm start + LM (Algorithm 1, lines 2-9) --------------------------------
-    def solve_ik(self, q: np.ndarray, target: pin.SE3) -> tuple[np.ndarray, float, int, bool, bool]:
-        """LM IK toward ``target`` (world frame). Returns (q, weighted error, iterations, converged,
-        reached).
+    def solve_ik(
+        self, q: np.ndarray, target: pin.SE3, anchor: JointAnchor | None = None
+    ) -> tuple[np.ndarray, float, int, bool, bool]:
+        """LM IK toward ``target`` (world frame). Returns (q, weighted pose error, iterations,
+        converged, reached).
 
         Each LM update (eq. 23) is preceded by up to ``adam_steps`` Adam steps on the squared error
         while the weighted error is above ``adam_above`` (Adam moves every joint by about its
         learning rate, whatever the gradient, so near the solution it would only wander along weakly
         constrained directions); an Adam or LM step that does not lower the error is not taken (the
-        LM step is halved up to ``max_backtracks`` times). Converged: the error is below ``tol_x``, or no step lowers it (the target
-        is out of reach and q is the closest pose the limits allow).
+        LM step is halved up to ``max_backtracks`` times). Converged: the pose error is below
+        ``tol_x``, or no step lowers the error (the target is out of reach and q is the closest pose
+        the limits allow). With an ``anchor`` its residual joins the error that is minimised, while
+        the returned error and the tests are on the pose alone.
         """
         p = self.params
         W = self._weights(target.rotation)
         m = np.zeros(self.robot.dof)
         v = np.zeros(self.robot.dof)
         adam_t = 0
-        error, J = self._error_and_jacobian(q, target, W)
+        error, J = self._error_and_jacobian(q, target, W, anchor)
         cost = float(error @ error)
         damping = p.lambda_x
+
+        def pose_cost(residual: np.ndarray) -> float:
+            return float(residual[:6] @ residual[:6])
+
         for iteration in range(1, p.max_inner + 1):
-            if cost < p.tol_x**2:
-                return q, math.sqrt(cost), iteration - 1, True, True
-            for _ in range(p.adam_steps if cost > p.adam_above**2 else 0):
+            if pose_cost(error) < p.tol_x**2:
+                return q, math.sqrt(pose_cost(error)), iteration - 1, True, True
+            for _ in range(p.adam_steps if pose_cost(error) > p.adam_above**2 else 0):
                 gradient = -(J.T @ error)
                 adam_t += 1
                 m = 0.9 * m + 0.1 * gradient
@@ -142,7 +176,7 @@ class IMKSolver:
                 m_hat = m / (1 - 0.9**adam_t)
                 v_hat = v / (1 - 0.999**adam_t)
                 trial = self._project(q - p.adam_lr * m_hat / (np.sqrt(v_hat) + 1e-8))
-                trial_error, trial_J = self._error_and_jacobian(trial, target, W)
+                trial_error, trial_J = self._error_and_jacobian(trial, target, W, anchor)
                 trial_cost = float(trial_error @ trial_error)
                 if trial_cost >= cost:
                     break
@@ -150,9 +184,9 @@ class IMKSolver:
             improved = False
             JtJ, Jte = J.T @ J, J.T @ error
             for _ in range(p.max_backtracks + 1):
-                step = np.linalg.solve(JtJ + damping * self._eye, Jte)
+                step = self._step(q, JtJ, Jte, damping, anchor is not None)
                 trial = self._project(q + p.eta_x * step)
-                trial_error, trial_J = self._error_and_jacobian(trial, target, W)
+                trial_error, trial_J = self._error_and_jacobian(trial, target, W, anchor)
                 trial_cost = float(trial_error @ trial_error)
                 if trial_cost < cost:
                     improved = True
@@ -160,20 +194,51 @@ class IMKSolver:
                     break
                 damping *= 10.0
             if not improved:
-                return q, math.sqrt(cost), iteration, True, cost < p.tol_x**2
+                return q, math.sqrt(pose_cost(error)), iteration, True, pose_cost(error) < p.tol_x**2
             moved = float(np.linalg.norm(trial - q))
             gain = cost - trial_cost
             q, error, J, cost = trial, trial_error, trial_J, trial_cost
             if moved < p.tol_step or gain < p.tol_improvement * cost:
-                return q, math.sqrt(cost), iteration, True, cost < p.tol_x**2
-        return q, math.sqrt(cost), p.max_inner, cost < p.tol_x**2, cost < p.tol_x**2
+                return q, math.sqrt(pose_cost(error)), iteration, True, pose_cost(error) < p.tol_x**2
+        reached = pose_cost(error) < p.tol_x**2
+        return q, math.sqrt(pose_cost(error)), p.max_inner, reached, reached
+
+    def _step(self, q: np.ndarray, JtJ: np.ndarray, Jte: np.ndarray, damping: float, hold_at_limits: bool) -> np.ndarray:
+        """The LM step (eq. 23). With ``hold_at_limits`` the joints that sit on a limit and would
+        step past it are held there (an active set) and the others take the whole step: under an
+        anchor's small pull a clipped step only creeps along the limit until ``max_inner``."""
+        step = np.linalg.solve(JtJ + damping * self._eye, Jte)
+        held = ((q <= self._lower + 1e-9) & (step < 0)) | ((q >= self._upper - 1e-9) & (step > 0))
+        if not hold_at_limits or not held.any():
+            return step
+        free = ~held
+        step = np.zeros_like(step)
+        step[free] = np.linalg.solve(JtJ[np.ix_(free, free)] + damping * np.eye(int(free.sum())), Jte[free])
+        return step
 
     # outer loop (Algorithm 1, lines 1, 10-16) -----------------------------------------------------
-    def ik(self, target_base: pin.SE3, q_init: np.ndarray) -> tuple[np.ndarray, float, int, bool, bool]:
+    def ik(
+        self, target_base: pin.SE3, q_init: np.ndarray, anchor: JointAnchor | None = None
+    ) -> tuple[np.ndarray, float, int, bool, bool]:
         """The first inner solve: q_IK toward the pose target (base frame) from a warm start."""
-        return self.solve_ik(self._project(np.array(q_init, float)), self._base * target_base)
+        return self.solve_ik(self._project(np.array(q_init, float)), self._base * target_base, anchor)
 
-    def imk(self, target_base: pin.SE3, q_ik: np.ndarray, q_target: np.ndarray, mask: np.ndarray) -> tuple[np.ndarray, int, bool]:
+    def free_joint_anchor(self, q_previous: np.ndarray, mask: np.ndarray) -> JointAnchor | None:
+        """The pull of the zero-masked joints toward the previous frame's q_IMK (``free_joint_inertia``).
+
+        Those joints are free variables of the inner solves (§3.3.3); where the pose leaves some of
+        their motion undetermined (a target out of reach, two joint axes aligned at a wrist
+        singularity), the solve would settle them anywhere along it and q_IMK would jump from frame
+        to frame. The pull keeps them where they were unless the pose needs them elsewhere. None
+        when the inertia is 0 or every joint is masked."""
+        weights = np.where(np.asarray(mask, bool), 0.0, self.params.free_joint_inertia)
+        if not (weights > 0).any():
+            return None
+        return JointAnchor(np.array(q_previous, float), weights)
+
+    def imk(
+        self, target_base: pin.SE3, q_ik: np.ndarray, q_target: np.ndarray, mask: np.ndarray, anchor: JointAnchor | None = None
+    ) -> tuple[np.ndarray, int, bool]:
         """The outer loop from q_IK toward the joint target; returns (q_IMK, outer iterations, converged).
 
         Converged means every inner solve ended by its own tests (pose reached or no further
@@ -190,7 +255,7 @@ class IMKSolver:
             dq = np.where(mask, q_goal - q, 0.0)
             dx = J @ dq / (1.0 + p.lambda_q)
             shifted = pin.SE3(pin.exp3(p.eta_q * dx[3:]) @ current.rotation, current.translation + p.eta_q * dx[:3])
-            q_next, _, _, inner_ok, _ = self.solve_ik(q, shifted)
+            q_next, _, _, inner_ok, _ = self.solve_ik(q, shifted, anchor)
             converged &= inner_ok
             if p.null_space_pull:
                 q_next = self._null_space_step(q_next, np.where(mask, q_goal - q_next, 0.0), shifted)

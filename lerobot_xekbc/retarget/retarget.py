@@ -59,7 +59,8 @@ def retarget(
     Both chains warm-start from their own previous frame: the IK baseline from q_IK(t-1) (the first
     frame from the card's home pose); imitation kinematics runs Algorithm 1 from q_IMK(t-1), its
     inner IK solve first and then the outer loop, so that q_IMK stays continuous in time (the first
-    frame from the joint target, free joints at home).
+    frame from the joint target, free joints at home); with ``free_joint_inertia`` its zero-masked
+    joints are also pulled toward q_IMK(t-1) in every inner solve.
     """
     motion = _motion(source)
     card = _card(robot)
@@ -88,8 +89,9 @@ def retarget(
         start = time.perf_counter()
         q_ik[t], ik_error[t], ik_iterations[t], ik_ok[t], ik_reached[t] = solver.ik(target, q_prev_ik)
         middle = time.perf_counter()
-        q_start, _, _, start_ok, _ = solver.ik(target, q_prev_imk)
-        q_imk[t], imk_iterations[t], imk_ok[t] = solver.imk(target, q_start, targets.q_target[t], targets.mask)
+        anchor = solver.free_joint_anchor(q_prev_imk, targets.mask)
+        q_start, _, _, start_ok, _ = solver.ik(target, q_prev_imk, anchor)
+        q_imk[t], imk_iterations[t], imk_ok[t] = solver.imk(target, q_start, targets.q_target[t], targets.mask, anchor)
         imk_ok[t] &= start_ok
         end = time.perf_counter()
         ik_seconds += middle - start
