@@ -1,6 +1,7 @@
 """xekbc_ibc fed its own actions (no simulator): joint RMSE to the demonstration over the RMSE of
 holding the first pose, per training seed (goal: below 0.5); with ``--sim`` also closed loop in
-PyBullet: the aligned distance to the IMK end-effector path over the path size (follows: <= 0.25). Run:
+PyBullet: the aligned distance to the IMK end-effector path over the path size (follows: <= 0.25),
+and the path's RMS radius and length over the reference's. Run:
 
     .venv/bin/python benchmarks/policy_rollout.py [--robot nao] [--steps 300] [--seeds 1000 1 2 3 4 5] \
         [--sim] [--set state_noise_std=0.005 --set num_negatives=256 ...] [--imk free_joint_inertia=0.01 ...]
