@@ -1,7 +1,8 @@
 """xekbc_ibc fed its own actions (no simulator): joint RMSE to the demonstration over the RMSE of
 holding the first pose, per training seed (goal: below 0.5); with ``--sim`` also closed loop in
 PyBullet: the aligned distance to the IMK end-effector path over the path size (follows: <= 0.25),
-and the path's RMS radius and length over the reference's. Run:
+and the path's RMS radius and length over the reference's. It also prints the teacher-forced step
+error and the correction gain (policy.rollout). Run:
 
     .venv/bin/python benchmarks/policy_rollout.py [--robot nao] [--steps 300] [--seeds 1000 1 2 3 4 5] \
         [--sim] [--set state_noise_std=0.005 --set num_negatives=256 ...] [--imk free_joint_inertia=0.01 ...]
@@ -26,7 +27,14 @@ import torch
 from dataset_builders import BuildOptions, build_datasets
 from lerobot_xekbc.cli.retarget_cmd import imk_params
 from lerobot_xekbc.policy import XekbcIBCConfig, XekbcIBCPolicy
-from lerobot_xekbc.policy.rollout import compare_with_hold, dataset_frames, own_action_rollout, teacher_forced_error, train_in_process
+from lerobot_xekbc.policy.rollout import (
+    compare_with_hold,
+    correction_gain,
+    dataset_frames,
+    own_action_rollout,
+    teacher_forced_error,
+    train_in_process,
+)
 from lerobot_xekbc.resources import bundled_demo
 from lerobot_xekbc.retarget.retarget import RetargetParams
 from lerobot_xekbc.sim.metrics import FOLLOW_FRACTION
@@ -80,9 +88,9 @@ def simulated_follow(policy: XekbcIBCPolicy, root: Path) -> SimulatedFollow:
 
 
 def rollout_ratio(root: Path, repo_id: str, steps: int, seed: int, options: dict,
-                  sim: bool = False) -> tuple[float, float, SimulatedFollow | None, float]:  # fmt: skip
+                  sim: bool = False) -> tuple[float, float, SimulatedFollow | None, float, float]:  # fmt: skip
     """(rollout RMSE / hold RMSE, training seconds, the simulated rollout's measures or None,
-    teacher-forced step error) for one training seed."""
+    teacher-forced step error, correction gain) for one training seed."""
     from lerobot.datasets.lerobot_dataset import LeRobotDatasetMetadata
     from lerobot.utils.feature_utils import dataset_to_policy_features
 
@@ -98,7 +106,8 @@ def rollout_ratio(root: Path, repo_id: str, steps: int, seed: int, options: dict
     seconds = time.perf_counter() - start
     comparison = compare_with_hold(own_action_rollout(policy, states).numpy(), states.numpy())
     one_step = teacher_forced_error(policy, states, actions)
-    return comparison.ratio, seconds, simulated_follow(policy, root) if sim else None, one_step
+    gain = correction_gain(policy, states, actions)
+    return comparison.ratio, seconds, simulated_follow(policy, root) if sim else None, one_step, gain
 
 
 def main() -> None:
@@ -117,13 +126,14 @@ def main() -> None:
         build = BuildOptions(progress=False, params=RetargetParams(imk=imk_params(args.imk)))
         root = build_datasets([bundled_demo()], [args.robot], Path(tmp), build).datasets[args.robot]
         results = [rollout_ratio(root, f"local/xekbc_{args.robot}", args.steps, seed, options, args.sim) for seed in args.seeds]
-    ratios = [r for r, _, _, _ in results]
+    ratios = [r for r, _, _, _, _ in results]
     print(f"{args.robot}, {args.steps} steps, {options}: rollout / hold = "
           + " / ".join(f"{r:.2f}" for r in ratios) + f" (seeds {args.seeds}; median {np.median(ratios):.2f}; goal < {GOAL_RATIO}); "
-          f"{np.mean([s for _, s, _, _ in results]):.1f} s training per seed; teacher-forced step error / step "
-          + " / ".join(f"{e:.2f}" for _, _, _, e in results))  # fmt: skip
+          f"{np.mean([s for _, s, _, _, _ in results]):.1f} s training per seed; teacher-forced step error / step "
+          + " / ".join(f"{e:.2f}" for _, _, _, e, _ in results)
+          + "; correction gain (share of a 0.03 rad offset undone in one step) " + " / ".join(f"{g:.3f}" for *_, g in results))  # fmt: skip
     if args.sim:
-        follows = [f for _, _, f, _ in results]
+        follows = [f for _, _, f, _, _ in results]
         aligned = [f.aligned for f in follows]
         print(f"{args.robot}, closed loop in PyBullet: aligned distance / path size = " + " / ".join(f"{a:.2f}" for a in aligned)
               + f" (median {np.median(aligned):.2f}; follows at <= {FOLLOW_FRACTION}: {sum(a <= FOLLOW_FRACTION for a in aligned)} of {len(aligned)}); "

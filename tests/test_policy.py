@@ -340,3 +340,26 @@ def test_teacher_forced_error_is_zero_for_the_demonstration_and_one_for_holding_
 
     assert teacher_forced_error(Replay(), states, actions) == pytest.approx(0.0, abs=1e-6)
     assert teacher_forced_error(Hold(), states, actions) == pytest.approx(1.0)
+
+
+def test_correction_gain_is_one_for_stepping_back_to_the_demonstration_and_zero_for_ignoring_it() -> None:
+    from lerobot_xekbc.policy.rollout import correction_gain
+
+    time = torch.linspace(0, 3, 40)
+    states = torch.stack((torch.sin(time), torch.cos(time)), dim=1)
+    actions = torch.cat((states[1:], states[-1:] + (states[-1:] - states[-2:-1])))
+
+    class BackToThePath:  # the demonstrated next frame of the nearest demonstrated state
+        def eval(self) -> None: ...
+        def reset(self) -> None: ...
+        def select_action(self, batch: dict) -> torch.Tensor:
+            last = batch["observation.state"][:, -1]
+            return actions[[int(torch.argmin((states - q).norm(dim=1))) for q in last]]
+
+    class KeepsGoing(BackToThePath):  # the demonstrated step, from wherever it is
+        def select_action(self, batch: dict) -> torch.Tensor:
+            window = batch["observation.state"]
+            return window[:, -1] + (window[:, -1] - window[:, 0])
+
+    assert correction_gain(BackToThePath(), states, actions, offset=0.02) == pytest.approx(1.0, abs=0.02)
+    assert correction_gain(KeepsGoing(), states, actions, offset=0.02) == pytest.approx(0.0, abs=1e-6)

@@ -61,6 +61,26 @@ def teacher_forced_error(policy, states: torch.Tensor, actions: torch.Tensor) ->
     return float((predicted - demonstrated).norm(dim=1).mean() / demonstrated.norm(dim=1).mean())
 
 
+@torch.no_grad()
+def correction_gain(policy, states: torch.Tensor, actions: torch.Tensor, offset: float = 0.03) -> float:  # noqa: ANN001
+    """How much of an offset from the demonstration the policy's next step undoes: each demonstrated
+    window (frame t-1, t) is shifted by +-``offset`` rad along the unit vector from the episode's
+    mean state to q_t, and the gain is the difference of the predicted steps' components along it
+    over 2 x offset. 1 undoes the offset in one step (what the state-noise training asks for), 0
+    ignores it."""
+    policy.eval()
+    centre = states.mean(dim=0)
+    q, q_previous = states[1:], states[:-1]
+    outward = (q - centre) / (q - centre).norm(dim=1, keepdim=True).clamp_min(1e-9)
+    along = []
+    for sign in (1.0, -1.0):
+        shift = sign * offset * outward
+        policy.reset()
+        step = policy.select_action({OBS_STATE: torch.stack((q_previous + shift, q + shift), 1)}) - (q + shift)
+        along.append((step * outward).sum(dim=1).mean())
+    return float((along[1] - along[0]) / (2 * offset))
+
+
 def compare_with_hold(rollout: np.ndarray, reference: np.ndarray) -> RolloutComparison:
     """RMSE of ``rollout`` and of the constant first pose against ``reference`` (both (T, A))."""
     rollout, reference = np.asarray(rollout, float), np.asarray(reference, float)
