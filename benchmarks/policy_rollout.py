@@ -66,7 +66,7 @@ class SimulatedFollow(NamedTuple):
 def simulated_follow(policy: XekbcIBCPolicy, root: Path) -> SimulatedFollow:
     """Closed loop in PyBullet from the episode's first frame, measured against the IMK reference."""
     from lerobot_xekbc.kinematics.cards import load_card
-    from lerobot_xekbc.sim.metrics import reference_positions, rollout_metrics
+    from lerobot_xekbc.sim.metrics import path_size, reference_positions, rollout_metrics
     from lerobot_xekbc.sim.reference import load_reference
     from lerobot_xekbc.sim.rollout import InProcessController, run_rollout
     from lerobot_xekbc.sim.simulation import ArmSimulation, SimParams
@@ -78,13 +78,10 @@ def simulated_follow(policy: XekbcIBCPolicy, root: Path) -> SimulatedFollow:
     aligned = rollout_metrics(rollout, reference, card.model, tolerance=0.03)["aligned_distance_normalised"]
     path, target = rollout.positions, reference_positions(reference, card.model)
 
-    def radius(points: np.ndarray) -> float:
-        return float(np.sqrt(((points - points.mean(axis=0)) ** 2).sum(axis=1).mean()))
-
     def length(points: np.ndarray) -> float:
         return float(np.linalg.norm(np.diff(points, axis=0), axis=1).sum())
 
-    return SimulatedFollow(aligned, radius(path) / radius(target), length(path) / length(target))
+    return SimulatedFollow(aligned, path_size(path) / path_size(target), length(path) / length(target))
 
 
 def rollout_ratio(root: Path, repo_id: str, steps: int, seed: int, options: dict,
@@ -106,7 +103,7 @@ def rollout_ratio(root: Path, repo_id: str, steps: int, seed: int, options: dict
     seconds = time.perf_counter() - start
     comparison = compare_with_hold(own_action_rollout(policy, states).numpy(), states.numpy())
     one_step = teacher_forced_error(policy, states, actions)
-    gain = correction_gain(policy, states, actions)
+    gain = correction_gain(policy, states)
     return comparison.ratio, seconds, simulated_follow(policy, root) if sim else None, one_step, gain
 
 

@@ -361,5 +361,5 @@ def test_correction_gain_is_one_for_stepping_back_to_the_demonstration_and_zero_
             window = batch["observation.state"]
             return window[:, -1] + (window[:, -1] - window[:, 0])
 
-    assert correction_gain(BackToThePath(), states, actions, offset=0.02) == pytest.approx(1.0, abs=0.02)
-    assert correction_gain(KeepsGoing(), states, actions, offset=0.02) == pytest.approx(0.0, abs=1e-6)
+    assert correction_gain(BackToThePath(), states, offset=0.02) == pytest.approx(1.0, abs=0.02)
+    assert correction_gain(KeepsGoing(), states, offset=0.02) == pytest.approx(0.0, abs=1e-6)

@@ -62,7 +62,7 @@ def teacher_forced_error(policy, states: torch.Tensor, actions: torch.Tensor) ->
 
 
 @torch.no_grad()
-def correction_gain(policy, states: torch.Tensor, actions: torch.Tensor, offset: float = 0.03) -> float:  # noqa: ANN001
+def correction_gain(policy, states: torch.Tensor, offset: float = 0.03) -> float:  # noqa: ANN001
     """How much of an offset from the demonstration the policy's next step undoes: each demonstrated
     window (frame t-1, t) is shifted by +-``offset`` rad along the unit vector from the episode's
     mean state to q_t, and the gain is the difference of the predicted steps' components along it

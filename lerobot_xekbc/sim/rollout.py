@@ -108,6 +108,8 @@ class InProcessController:
 class ReplayController:
     """The episode's own actions, open loop: checks the simulator, not a policy."""
 
+    name = "replay"
+
     def __init__(self, reference: Reference) -> None:
         self.actions = reference.actions
 
@@ -136,6 +138,5 @@ def run_rollout(sim: ArmSimulation, reference: Reference, controller: PolicyCont
         states.append(q)
     states_array = np.array(states)
     positions = np.array([sim.model.fk(s).position for s in states_array])
-    name = "replay" if isinstance(controller, ReplayController) else controller.name
     return Rollout(q=states_array, targets=np.array(targets), positions=positions, peak_speed=sim.peak_speed.copy(),
-                   fps=sim.params.fps, controller=name)  # fmt: skip
+                   fps=sim.params.fps, controller=controller.name)  # fmt: skip
