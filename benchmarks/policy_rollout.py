@@ -5,7 +5,7 @@ and the path's RMS radius and length over the reference's. It also prints the te
 error and the correction gain (policy.rollout). Run:
 
     .venv/bin/python benchmarks/policy_rollout.py [--robot nao] [--steps 300] [--seeds 1000 1 2 3 4 5] \
-        [--sim] [--set state_noise_std=0.005 --set num_negatives=256 ...] [--imk free_joint_inertia=0.01 ...]
+        [--sim] [--set batch_negative_fraction=0.5 --set num_negatives=256 ...] [--imk free_joint_inertia=0.01 ...]
 
 Trains the demo network (128 x 3) in-process on a dataset built from the bundled demo, with the
 trainer's batch of 256 and LeRobot's two-frame observation window, then rolls out from the

@@ -144,7 +144,8 @@ def _batches(dataset, steps: int, size: int, seed: int = 0):  # noqa: ANN001, AN
         yield {"observation.state": torch.stack((states[index], states[index]), 1), "action": actions[index]}
 
 
-def test_ibc_lands_on_the_modes_where_an_mse_regressor_averages(tmp_path: Path) -> None:
+@pytest.mark.parametrize("batch_negative_fraction", [0.0, 0.5])
+def test_ibc_lands_on_the_modes_where_an_mse_regressor_averages(tmp_path: Path, batch_negative_fraction: float) -> None:
     from lerobot.datasets.lerobot_dataset import LeRobotDataset, LeRobotDatasetMetadata
     from lerobot.utils.feature_utils import dataset_to_policy_features
 
@@ -158,7 +159,8 @@ def test_ibc_lands_on_the_modes_where_an_mse_regressor_averages(tmp_path: Path) 
     torch.manual_seed(0)
     config = XekbcIBCConfig(input_features={"observation.state": features["observation.state"]},
                             output_features={"action": features["action"]}, device="cpu", hidden_dim=64,
-                            num_layers=2, num_negatives=64, inference_seed=0)  # fmt: skip
+                            num_layers=2, num_negatives=64, inference_seed=0,
+                            batch_negative_fraction=batch_negative_fraction)  # fmt: skip
     policy = XekbcIBCPolicy(config, dataset_stats=meta.stats, dataset_meta=meta)
     optimiser = torch.optim.Adam(policy.parameters(), lr=1e-3)
     for batch in _batches(dataset, 400, 128):
@@ -186,6 +188,21 @@ def test_ibc_lands_on_the_modes_where_an_mse_regressor_averages(tmp_path: Path) 
     assert on_a_mode > 0.9, ibc_steps
     assert (mse_steps.abs() < 0.1).float().mean() > 0.9, mse_steps  # between the modes
     assert 0.2 < (ibc_steps > 0).float().mean() < 0.8  # both modes are used
+
+
+def test_counter_example_options_that_cannot_work_are_refused() -> None:
+    from lerobot.configs.types import FeatureType, PolicyFeature
+
+    from lerobot_xekbc.policy import XekbcIBCConfig
+
+    features = {"input_features": {"observation.state": PolicyFeature(type=FeatureType.STATE, shape=(3,))},
+                "output_features": {"action": PolicyFeature(type=FeatureType.ACTION, shape=(3,))}}  # fmt: skip
+    with pytest.raises(ValueError, match="cannot both be set"):
+        XekbcIBCConfig(**features, batch_negative_fraction=0.5, local_negative_fraction=0.2)
+    with pytest.raises(ValueError, match="batch_negative_fraction must be in"):
+        XekbcIBCConfig(**features, batch_negative_fraction=1.5)
+    with pytest.raises(ValueError, match="batch_negative_std must be positive"):
+        XekbcIBCConfig(**features, batch_negative_fraction=0.5, batch_negative_std=0.0)
 
 
 def test_state_noise_perturbs_training_states_only() -> None:

@@ -1,6 +1,13 @@
-"""InfoNCE over uniform counter-examples (eqs. 26-28)."""
+"""InfoNCE over counter-examples (eqs. 26-28): uniform ones, and ones drawn where the data's actions lie.
+
+Counter-examples drawn from a proposal q other than the uniform box change what InfoNCE learns
+(log p(a|s) - log q(a)); ``proposal_log_density`` gives log q so that the loss can add it back to
+every candidate's energy (the sampled-softmax correction) and the energy keeps modelling p(a|s).
+"""
 
 from __future__ import annotations
+
+import math
 
 import torch
 import torch.nn.functional as F
@@ -14,11 +21,52 @@ def uniform_counter_examples(
     return low + (high - low) * unit
 
 
-def info_nce_loss(positive_energy: torch.Tensor, negative_energy: torch.Tensor, reduction: str = "mean") -> torch.Tensor:
+def batch_counter_examples(
+    sources: torch.Tensor, batch: int, count: int, std: float, low: torch.Tensor, high: torch.Tensor,
+    generator: torch.Generator | None = None,
+) -> torch.Tensor:  # fmt: skip
+    """(batch, count, A): demonstrated actions picked uniformly among ``sources`` (M, A), each moved by
+    N(0, std^2) and kept inside [low, high]. They lie where the data's actions do, so telling them
+    from a state's own action takes the state; uniform ones mostly lie where no action is."""
+    pick = torch.randint(0, sources.shape[0], (batch, count), generator=generator, device=sources.device)
+    noise = torch.randn((batch, count, sources.shape[-1]), generator=generator, device=sources.device, dtype=sources.dtype)
+    return torch.maximum(torch.minimum(sources[pick] + std * noise, high), low)
+
+
+def proposal_log_density(
+    candidates: torch.Tensor, sources: torch.Tensor, batch_share: float, std: float, low: torch.Tensor, high: torch.Tensor
+) -> torch.Tensor:
+    """log q(a) (B, N) of candidates (B, N, A) under the counter-example proposal: uniform in the box
+    [low, high] with weight 1 - ``batch_share``, and with weight ``batch_share`` a Gaussian (``std``)
+    around one of ``sources`` (M, A), picked uniformly, as ``batch_counter_examples`` draws them."""
+    dim = sources.shape[-1]
+    log_uniform = -torch.log(high - low).sum()
+    if batch_share <= 0.0:
+        return log_uniform.expand(candidates.shape[:-1])
+    # (B, N, M) squared distances from every candidate to every source, |c|^2 + |s|^2 - 2 c.s
+    norms = candidates.pow(2).sum(-1, keepdim=True) + sources.pow(2).sum(-1)
+    squared = torch.baddbmm(norms, candidates, sources.T.expand(candidates.shape[0], -1, -1), alpha=-2.0).clamp_min_(0.0)
+    exponent = squared.mul_(-0.5 / std**2)
+    peak = exponent.amax(dim=-1, keepdim=True)
+    log_kernel = exponent.sub_(peak).exp_().sum(dim=-1).log_() + peak[..., 0]  # logsumexp, in place
+    log_kernel = log_kernel - math.log(sources.shape[0]) - dim * math.log(std * math.sqrt(2 * math.pi))
+    if batch_share >= 1.0:
+        return log_kernel
+    return torch.logaddexp(math.log(1.0 - batch_share) + log_uniform, math.log(batch_share) + log_kernel)
+
+
+def info_nce_loss(
+    positive_energy: torch.Tensor, negative_energy: torch.Tensor, reduction: str = "mean",
+    log_proposal: torch.Tensor | None = None,
+) -> torch.Tensor:  # fmt: skip
     """-log P(a | s, {a~}) with P = exp(-E(s,a)) / (exp(-E(s,a)) + sum_j exp(-E(s,a~_j))).
 
-    positive_energy (B,), negative_energy (B, N_neg).
+    positive_energy (B,), negative_energy (B, N_neg). With ``log_proposal`` (B, 1 + N_neg; the
+    positive first), every logit becomes -E - log q: the energy then models p(a|s) whatever q drew
+    the counter-examples, rather than p(a|s) / q(a).
     """
     logits = -torch.cat((positive_energy.unsqueeze(1), negative_energy), dim=1)
+    if log_proposal is not None:
+        logits = logits - log_proposal
     target = torch.zeros(logits.shape[0], dtype=torch.long, device=logits.device)
     return F.cross_entropy(logits, target, reduction=reduction)

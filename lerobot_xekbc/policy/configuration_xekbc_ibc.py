@@ -23,7 +23,11 @@ class XekbcIBCConfig(PreTrainedConfig):
     on each side) and saved with the checkpoint. ``local_negative_fraction`` of the counter-examples
     can instead be drawn around the demonstrated step (normal, ``local_negative_std`` in the
     normalised [-1, 1] action box): uniform counter-examples in a 5-7-D box lie far from the
-    positive, which leaves the energy blunt near it. ``state_noise_std`` (rad) perturbs
+    positive, which leaves the energy blunt near it. ``batch_negative_fraction`` of them are the
+    demonstrated steps of other frames of the batch (moved by ``batch_negative_std``, normalised),
+    so that telling a state's step from the others' takes the state; InfoNCE then subtracts the log
+    of their proposal density from every logit, so the energy still models p(a|s) and its minimum
+    is not pushed away from the common steps. ``state_noise_std`` (rad) perturbs
     q_t and q_(t-1) independently during training while the target stays the demonstrated q_(t+1),
     so the policy learns the step back toward the demonstration from off-path states and not to
     trust a velocity that disagrees with them; fed its own actions, it drifts away otherwise (the
@@ -48,6 +52,8 @@ class XekbcIBCConfig(PreTrainedConfig):
     bound_margin: float = 0.05
     local_negative_fraction: float = 0.0
     local_negative_std: float = 0.1
+    batch_negative_fraction: float = 0.0
+    batch_negative_std: float = 0.05
     state_noise_std: float = 0.01
     # Inference (Algorithm 2).
     inference: str = "importance_sampling"
@@ -70,6 +76,13 @@ class XekbcIBCConfig(PreTrainedConfig):
             raise ValueError(f"inference must be one of {INFERENCE_METHODS}, got '{self.inference}'")
         if not 0.0 <= self.local_negative_fraction <= 1.0:
             raise ValueError(f"local_negative_fraction must be in [0, 1], got {self.local_negative_fraction}")
+        if not 0.0 <= self.batch_negative_fraction <= 1.0:
+            raise ValueError(f"batch_negative_fraction must be in [0, 1], got {self.batch_negative_fraction}")
+        if self.batch_negative_fraction > 0 and self.local_negative_fraction > 0:
+            raise ValueError("batch_negative_fraction and local_negative_fraction cannot both be set: the InfoNCE "
+                             "correction covers uniform and batch counter-examples only")  # fmt: skip
+        if self.batch_negative_fraction > 0 and self.batch_negative_std <= 0:
+            raise ValueError(f"batch_negative_std must be positive, got {self.batch_negative_std}")
         if self.num_negatives < 1 or self.inference_samples < 2 or self.inference_iterations < 1:
             raise ValueError("num_negatives >= 1, inference_samples >= 2 and inference_iterations >= 1 are required")
 

@@ -14,7 +14,7 @@ from torch import Tensor
 
 from lerobot_xekbc.ebm import EnergyMLP, SamplerConfig, importance_sampling, info_nce_loss, softmax_resampling
 from lerobot_xekbc.ebm.denormals import flush_denormals
-from lerobot_xekbc.ebm.loss import uniform_counter_examples
+from lerobot_xekbc.ebm.loss import batch_counter_examples, proposal_log_density, uniform_counter_examples
 from lerobot_xekbc.policy.configuration_xekbc_ibc import XekbcIBCConfig
 
 logger = logging.getLogger(__name__)
@@ -140,7 +140,7 @@ class XekbcIBCPolicy(PreTrainedPolicy):
 
     # training -----------------------------------------------------------------------------------
     def forward(self, batch: dict[str, Tensor], reduction: str = "mean") -> tuple[Tensor, dict]:
-        """InfoNCE of the demonstrated joint step against uniform counter-examples (eq. 28)."""
+        """InfoNCE of the demonstrated joint step against counter-examples (eq. 28)."""
         if self.training:
             # The trainer runs backward outside this call, so a training process flushes subnormals
             # for good (see lerobot_xekbc.ebm.denormals); evaluation and inference leave it as found.
@@ -157,15 +157,26 @@ class XekbcIBCPolicy(PreTrainedPolicy):
         state = self._state(q, q_previous)
         positive = self._normalise_step(action - q).unsqueeze(1)
         ones = torch.ones_like(positive[0, 0])
-        local = int(round(self.config.local_negative_fraction * self.config.num_negatives))
-        negatives = uniform_counter_examples(q.shape[0], self.config.num_negatives - local, -ones, ones)
+        c = self.config
+        local = int(round(c.local_negative_fraction * c.num_negatives))
+        from_batch = int(round(c.batch_negative_fraction * c.num_negatives))
+        negatives = [uniform_counter_examples(q.shape[0], c.num_negatives - local - from_batch, -ones, ones)]
         if local:
-            near = positive + self.config.local_negative_std * torch.randn(
+            near = positive + c.local_negative_std * torch.randn(
                 (q.shape[0], local, positive.shape[-1]), device=positive.device, dtype=positive.dtype
             )
-            negatives = torch.cat((negatives, torch.maximum(torch.minimum(near, ones), -ones)), dim=1)
-        energies = self.energy(state, torch.cat((positive, negatives), dim=1))
-        loss = info_nce_loss(energies[:, 0], energies[:, 1:], reduction=reduction)
+            negatives.append(torch.maximum(torch.minimum(near, ones), -ones))
+        if from_batch:
+            sources = positive[:, 0]
+            negatives.append(batch_counter_examples(sources, q.shape[0], from_batch, c.batch_negative_std, -ones, ones))
+        candidates = torch.cat((positive, *negatives), dim=1)
+        energies = self.energy(state, candidates)
+        log_proposal = None
+        if from_batch:
+            with torch.no_grad():
+                log_proposal = proposal_log_density(candidates, sources, from_batch / c.num_negatives,
+                                                    c.batch_negative_std, -ones, ones)  # fmt: skip
+        loss = info_nce_loss(energies[:, 0], energies[:, 1:], reduction=reduction, log_proposal=log_proposal)
         value = loss.mean() if reduction == "none" else loss
         return loss, {"info_nce": float(value.detach())}
 
