@@ -5,7 +5,8 @@ and the path's RMS radius and length over the reference's. It also prints the te
 error and the correction gain (policy.rollout). Run:
 
     .venv/bin/python benchmarks/policy_rollout.py [--robot nao] [--steps 300] [--seeds 1000 1 2 3 4 5] \
-        [--sim] [--set batch_negative_fraction=0.5 --set num_negatives=256 ...] [--imk free_joint_inertia=0.01 ...]
+        [--sim] [--set batch_negative_fraction=0.5 --set num_negatives=256 ...] [--imk free_joint_inertia=0.01 ...] \
+        [--smooth HZ]
 
 Trains the demo network (128 x 3) in-process on a dataset built from the bundled demo, with the
 trainer's batch of 256 and LeRobot's two-frame observation window, then rolls out from the
@@ -26,6 +27,7 @@ import torch
 
 from dataset_builders import BuildOptions, build_datasets
 from lerobot_xekbc.cli.retarget_cmd import imk_params
+from lerobot_xekbc.demonstration import DEFAULT_SMOOTHING_HZ, DemonstrationOptions
 from lerobot_xekbc.policy import XekbcIBCConfig, XekbcIBCPolicy
 from lerobot_xekbc.policy.rollout import (
     compare_with_hold,
@@ -117,14 +119,17 @@ def main() -> None:
                         help="xekbc_ibc option (repeatable; default: the demo network 128 x 3)")
     parser.add_argument("--imk", action="append", default=[], metavar="KEY=VALUE",
                         help="imitation-kinematics parameter of the dataset's reference (repeatable)")
+    parser.add_argument("--smooth", type=float, default=DEFAULT_SMOOTHING_HZ, metavar="HZ",
+                        help=f"low-pass cut-off of the demonstration's keypoints (default {DEFAULT_SMOOTHING_HZ})")
     args = parser.parse_args()
     options = overrides(args.set)
     with tempfile.TemporaryDirectory() as tmp:
-        build = BuildOptions(progress=False, params=RetargetParams(imk=imk_params(args.imk)))
+        build = BuildOptions(progress=False, params=RetargetParams(imk=imk_params(args.imk)),
+                             demo_options=DemonstrationOptions(smoothing_hz=args.smooth or None))
         root = build_datasets([bundled_demo()], [args.robot], Path(tmp), build).datasets[args.robot]
         results = [rollout_ratio(root, f"local/xekbc_{args.robot}", args.steps, seed, options, args.sim) for seed in args.seeds]
     ratios = [r for r, _, _, _, _ in results]
-    print(f"{args.robot}, {args.steps} steps, {options}: rollout / hold = "
+    print(f"{args.robot}, {args.steps} steps, {options}, smoothing {args.smooth:g} Hz: rollout / hold = "
           + " / ".join(f"{r:.2f}" for r in ratios) + f" (seeds {args.seeds}; median {np.median(ratios):.2f}; goal < {GOAL_RATIO}); "
           f"{np.mean([s for _, s, _, _, _ in results]):.1f} s training per seed; teacher-forced step error / step "
           + " / ".join(f"{e:.2f}" for _, _, _, e, _ in results)

@@ -1,0 +1,176 @@
+"""What a mean-squared-error regressor learns from the data xekbc_ibc trains on: the same input
+(q_t, q_t - q_(t-1)), normalisation, state noise, network size, batch and steps, but the joint step
+fitted by least squares instead of an energy. Prints, per training seed, the teacher-forced step
+error, the correction gain (policy.rollout.correction_gain), the gain per joint (+-0.01 rad on that
+joint alone, both frames) and the own-action ratio, beside the same figures for xekbc_ibc; with
+``--sim`` also the closed-loop PyBullet measures of benchmarks/policy_rollout.py. Run:
+
+    .venv/bin/python benchmarks/step_regression.py [--robot nao] [--steps 300] [--seeds 1000 1 2] \
+        [--noise 0.01] [--imk free_joint_inertia=0.01 ...] [--sim]
+
+A conditional-mean policy is the yardstick for how much correction the noise-augmented data holds:
+where the regressor corrects and the energy does not, the energy's minimum is the limit; where
+neither corrects, the data is.
+"""
+
+from __future__ import annotations
+
+import argparse
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import torch
+from lerobot.utils.constants import OBS_STATE
+from torch import Tensor, nn
+
+from dataset_builders import BuildOptions, build_datasets
+from lerobot_xekbc.cli.retarget_cmd import imk_params
+from lerobot_xekbc.policy import XekbcIBCConfig, XekbcIBCPolicy
+from lerobot_xekbc.policy.rollout import (
+    compare_with_hold,
+    correction_gain,
+    dataset_frames,
+    own_action_rollout,
+    teacher_forced_error,
+    train_in_process,
+)
+from lerobot_xekbc.resources import bundled_demo
+from lerobot_xekbc.retarget.retarget import RetargetParams
+from policy_rollout import simulated_follow
+
+PER_JOINT_OFFSET = 0.01
+
+
+class StepRegressor(nn.Module):
+    """The next joint target q_t + f(s_t), f an MLP fitted to the demonstrated step; it borrows the
+    policy's input and step normalisation so that only the learning rule differs."""
+
+    def __init__(self, policy: XekbcIBCPolicy) -> None:
+        super().__init__()
+        dof = policy.state_low.shape[0]
+        c = policy.config
+        layers: list[nn.Module] = []
+        width = 2 * dof
+        for _ in range(c.num_layers):
+            layers += [nn.Linear(width, c.hidden_dim), nn.LeakyReLU(c.leaky_relu_slope)]
+            width = c.hidden_dim
+        self.net = nn.Sequential(*layers, nn.Linear(width, dof))
+        self.policy = policy
+        self.config = c
+        self._previous: Tensor | None = None
+
+    def loss(self, window: Tensor, action: Tensor) -> Tensor:
+        """Squared error of the normalised step under the policy's state noise (both frames, target q_(t+1))."""
+        q, q_previous = window[:, -1], window[:, 0]
+        sigma = self.config.state_noise_std
+        q, q_previous = q + sigma * torch.randn_like(q), q_previous + sigma * torch.randn_like(q_previous)
+        target = self.policy._normalise_step(action - q)
+        return ((self.net(self.policy._state(q, q_previous)) - target) ** 2).mean()
+
+    def reset(self) -> None:
+        self._previous = None
+
+    @torch.no_grad()
+    def select_action(self, batch: dict[str, Tensor]) -> Tensor:
+        state = batch[OBS_STATE]
+        if state.ndim == 3:
+            q, q_previous = state[:, -1], state[:, 0]
+        else:
+            q, q_previous = state, self._previous if self._previous is not None else state
+            self._previous = q.clone()
+        return q + self.policy._denormalise_step(self.net(self.policy._state(q, q_previous)))
+
+
+def train_regressor(regressor: StepRegressor, states: Tensor, actions: Tensor, steps: int, seed: int) -> None:
+    """``steps`` Adam updates on the two-frame windows, drawn as train_in_process draws them."""
+    optimiser = torch.optim.Adam(regressor.net.parameters(), lr=regressor.config.optimizer_lr)
+    generator = torch.Generator().manual_seed(seed)
+    regressor.train()
+    for _ in range(steps):
+        index = torch.randint(1, len(states), (256,), generator=generator)
+        loss = regressor.loss(torch.stack((states[index - 1], states[index]), 1), actions[index])
+        optimiser.zero_grad()
+        loss.backward()
+        optimiser.step()
+    regressor.eval()
+
+
+@torch.no_grad()
+def per_joint_gain(controller, states: Tensor, offset: float = PER_JOINT_OFFSET) -> list[float]:  # noqa: ANN001
+    """For each joint: the share of a +-offset on that joint alone (both frames) that the next step undoes."""
+    q, q_previous = states[1:], states[:-1]
+    gains = []
+    for joint in range(states.shape[1]):
+        shift = torch.zeros(states.shape[1])
+        shift[joint] = offset
+        steps = []
+        for sign in (1.0, -1.0):
+            controller.reset()
+            window = torch.stack((q_previous + sign * shift, q + sign * shift), 1)
+            steps.append(controller.select_action({OBS_STATE: window})[:, joint] - (q[:, joint] + sign * offset))
+        gains.append(float(-(steps[0] - steps[1]).mean() / (2 * offset)))
+    return gains
+
+
+def measure(controller, states: Tensor, actions: Tensor, root: Path | None) -> dict:  # noqa: ANN001
+    """The figures printed per seed; ``root`` (the dataset) also runs the closed loop in PyBullet."""
+    return {
+        "step error": teacher_forced_error(controller, states, actions),
+        "gain": correction_gain(controller, states),
+        "per joint": per_joint_gain(controller, states),
+        "own / hold": compare_with_hold(own_action_rollout(controller, states).numpy(), states.numpy()).ratio,
+        "sim": simulated_follow(controller, root) if root is not None else None,
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--robot", default="nao")
+    parser.add_argument("--steps", type=int, default=300)
+    parser.add_argument("--seeds", type=int, nargs="+", default=[1000, 1, 2])
+    parser.add_argument("--noise", type=float, default=0.01, help="state_noise_std (rad; the demo's 0.01)")
+    parser.add_argument("--imk", action="append", default=[], metavar="KEY=VALUE",
+                        help="imitation-kinematics parameter of the dataset's reference (repeatable)")  # fmt: skip
+    parser.add_argument("--sim", action="store_true", help="also roll both out closed loop in PyBullet")
+    args = parser.parse_args()
+    from lerobot.datasets.lerobot_dataset import LeRobotDatasetMetadata
+    from lerobot.utils.feature_utils import dataset_to_policy_features
+
+    with tempfile.TemporaryDirectory() as tmp:
+        build = BuildOptions(progress=False, params=RetargetParams(imk=imk_params(args.imk)))
+        root = build_datasets([bundled_demo()], [args.robot], Path(tmp), build).datasets[args.robot]
+        repo_id = f"local/xekbc_{args.robot}"
+        meta = LeRobotDatasetMetadata(repo_id, root=root)
+        states, actions = dataset_frames(repo_id, root)
+        features = dataset_to_policy_features(meta.features)
+        rows = {"xekbc_ibc": [], "regressor": []}
+        for seed in args.seeds:
+            torch.manual_seed(seed)
+            config = XekbcIBCConfig(input_features={"observation.state": features["observation.state"]},
+                                    output_features={"action": features["action"]}, device="cpu", inference_seed=0,
+                                    hidden_dim=128, num_layers=3, state_noise_std=args.noise)  # fmt: skip
+            policy = XekbcIBCPolicy(config, dataset_stats=meta.stats, dataset_meta=meta)
+            train_in_process(policy, states, actions, args.steps, batch_size=256, seed=seed)
+            sim_root = root if args.sim else None
+            rows["xekbc_ibc"].append(measure(policy, states, actions, sim_root))
+            torch.manual_seed(seed)
+            regressor = StepRegressor(policy)
+            train_regressor(regressor, states, actions, args.steps, seed)
+            rows["regressor"].append(measure(regressor, states, actions, sim_root))
+    print(f"{args.robot}, {args.steps} steps, state noise {args.noise:g} rad, seeds {args.seeds}, imk {args.imk or 'default'}:")
+    for name, results in rows.items():
+        joints = np.mean([r["per joint"] for r in results], axis=0)
+        print(f"{args.robot} {name:<10} step error " + " / ".join(f"{r['step error']:.2f}" for r in results)
+              + "; correction gain " + " / ".join(f"{r['gain']:.3f}" for r in results)
+              + "; per-joint gain (mean over seeds) " + " ".join(f"{g:.2f}" for g in joints)
+              + "; own / hold " + " / ".join(f"{r['own / hold']:.2f}" for r in results))  # fmt: skip
+        if args.sim:
+            follows = [r["sim"] for r in results]
+            print(f"{args.robot} {name:<10} closed loop: aligned distance / path size " + " / ".join(f"{f.aligned:.2f}" for f in follows)
+                  + "; RMS radius / reference's " + " / ".join(f"{f.radius:.2f}" for f in follows)
+                  + "; path length / reference's " + " / ".join(f"{f.length:.2f}" for f in follows))  # fmt: skip
+
+
+if __name__ == "__main__":
+    main()
