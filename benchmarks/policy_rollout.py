@@ -86,10 +86,16 @@ def simulated_follow(policy: XekbcIBCPolicy, root: Path) -> SimulatedFollow:
     return SimulatedFollow(aligned, path_size(path) / path_size(target), length(path) / length(target))
 
 
-def rollout_ratio(root: Path, repo_id: str, steps: int, seed: int, options: dict,
-                  sim: bool = False) -> tuple[float, float, SimulatedFollow | None, float, float]:  # fmt: skip
-    """(rollout RMSE / hold RMSE, training seconds, the simulated rollout's measures or None,
-    teacher-forced step error, correction gain) for one training seed."""
+def demo_dataset(robot: str, out: Path, imk: list[str], smoothing_hz: float | None = DEFAULT_SMOOTHING_HZ) -> Path:
+    """The bundled demo's dataset for one robot under ``out``, with the given IMK parameters and smoothing."""
+    build = BuildOptions(progress=False, params=RetargetParams(imk=imk_params(imk)),
+                         demo_options=DemonstrationOptions(smoothing_hz=smoothing_hz or None))  # fmt: skip
+    return build_datasets([bundled_demo()], [robot], out, build).datasets[robot]
+
+
+def untrained_policy(root: Path, repo_id: str, seed: int, options: dict) -> tuple[XekbcIBCPolicy, torch.Tensor, torch.Tensor]:
+    """A new xekbc_ibc policy on the dataset's statistics (torch seeded with ``seed`` first), and the
+    dataset's states and actions."""
     from lerobot.datasets.lerobot_dataset import LeRobotDatasetMetadata
     from lerobot.utils.feature_utils import dataset_to_policy_features
 
@@ -99,7 +105,14 @@ def rollout_ratio(root: Path, repo_id: str, steps: int, seed: int, options: dict
     torch.manual_seed(seed)
     config = XekbcIBCConfig(input_features={"observation.state": features["observation.state"]},
                             output_features={"action": features["action"]}, device="cpu", inference_seed=0, **options)  # fmt: skip
-    policy = XekbcIBCPolicy(config, dataset_stats=meta.stats, dataset_meta=meta)
+    return XekbcIBCPolicy(config, dataset_stats=meta.stats, dataset_meta=meta), states, actions
+
+
+def rollout_ratio(root: Path, repo_id: str, steps: int, seed: int, options: dict,
+                  sim: bool = False) -> tuple[float, float, SimulatedFollow | None, float, float]:  # fmt: skip
+    """(rollout RMSE / hold RMSE, training seconds, the simulated rollout's measures or None,
+    teacher-forced step error, correction gain) for one training seed."""
+    policy, states, actions = untrained_policy(root, repo_id, seed, options)
     start = time.perf_counter()
     train_in_process(policy, states, actions, steps, batch_size=256, seed=seed)
     seconds = time.perf_counter() - start
@@ -124,9 +137,7 @@ def main() -> None:
     args = parser.parse_args()
     options = overrides(args.set)
     with tempfile.TemporaryDirectory() as tmp:
-        build = BuildOptions(progress=False, params=RetargetParams(imk=imk_params(args.imk)),
-                             demo_options=DemonstrationOptions(smoothing_hz=args.smooth or None))
-        root = build_datasets([bundled_demo()], [args.robot], Path(tmp), build).datasets[args.robot]
+        root = demo_dataset(args.robot, Path(tmp), args.imk, args.smooth)
         results = [rollout_ratio(root, f"local/xekbc_{args.robot}", args.steps, seed, options, args.sim) for seed in args.seeds]
     ratios = [r for r, _, _, _, _ in results]
     print(f"{args.robot}, {args.steps} steps, {options}, smoothing {args.smooth:g} Hz: rollout / hold = "

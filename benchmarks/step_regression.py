@@ -24,20 +24,15 @@ import torch
 from lerobot.utils.constants import OBS_STATE
 from torch import Tensor, nn
 
-from dataset_builders import BuildOptions, build_datasets
-from lerobot_xekbc.cli.retarget_cmd import imk_params
-from lerobot_xekbc.policy import XekbcIBCConfig, XekbcIBCPolicy
+from lerobot_xekbc.policy import XekbcIBCPolicy
 from lerobot_xekbc.policy.rollout import (
     compare_with_hold,
     correction_gain,
-    dataset_frames,
     own_action_rollout,
     teacher_forced_error,
     train_in_process,
 )
-from lerobot_xekbc.resources import bundled_demo
-from lerobot_xekbc.retarget.retarget import RetargetParams
-from policy_rollout import simulated_follow
+from policy_rollout import demo_dataset, simulated_follow, untrained_policy
 
 PER_JOINT_OFFSET = 0.01
 
@@ -134,23 +129,12 @@ def main() -> None:
                         help="imitation-kinematics parameter of the dataset's reference (repeatable)")  # fmt: skip
     parser.add_argument("--sim", action="store_true", help="also roll both out closed loop in PyBullet")
     args = parser.parse_args()
-    from lerobot.datasets.lerobot_dataset import LeRobotDatasetMetadata
-    from lerobot.utils.feature_utils import dataset_to_policy_features
-
+    options = {"hidden_dim": 128, "num_layers": 3, "state_noise_std": args.noise}
     with tempfile.TemporaryDirectory() as tmp:
-        build = BuildOptions(progress=False, params=RetargetParams(imk=imk_params(args.imk)))
-        root = build_datasets([bundled_demo()], [args.robot], Path(tmp), build).datasets[args.robot]
-        repo_id = f"local/xekbc_{args.robot}"
-        meta = LeRobotDatasetMetadata(repo_id, root=root)
-        states, actions = dataset_frames(repo_id, root)
-        features = dataset_to_policy_features(meta.features)
+        root = demo_dataset(args.robot, Path(tmp), args.imk)
         rows = {"xekbc_ibc": [], "regressor": []}
         for seed in args.seeds:
-            torch.manual_seed(seed)
-            config = XekbcIBCConfig(input_features={"observation.state": features["observation.state"]},
-                                    output_features={"action": features["action"]}, device="cpu", inference_seed=0,
-                                    hidden_dim=128, num_layers=3, state_noise_std=args.noise)  # fmt: skip
-            policy = XekbcIBCPolicy(config, dataset_stats=meta.stats, dataset_meta=meta)
+            policy, states, actions = untrained_policy(root, f"local/xekbc_{args.robot}", seed, options)
             train_in_process(policy, states, actions, args.steps, batch_size=256, seed=seed)
             sim_root = root if args.sim else None
             rows["xekbc_ibc"].append(measure(policy, states, actions, sim_root))
