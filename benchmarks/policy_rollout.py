@@ -65,8 +65,10 @@ class SimulatedFollow(NamedTuple):
     length: float  # path length, over the reference's
 
 
-def simulated_follow(policy: XekbcIBCPolicy, root: Path) -> SimulatedFollow:
-    """Closed loop in PyBullet from the episode's first frame, measured against the IMK reference."""
+def simulated_follow(policy, root: Path) -> SimulatedFollow:  # noqa: ANN001
+    """Closed loop in PyBullet from the episode's first frame, measured against the IMK reference;
+    ``policy`` is anything with ``reset()`` and ``select_action`` on the raw joint state (xekbc_ibc,
+    or step_regression.py's regressor)."""
     from lerobot_xekbc.kinematics.cards import load_card
     from lerobot_xekbc.sim.metrics import path_size, reference_positions, rollout_metrics
     from lerobot_xekbc.sim.reference import load_reference
