@@ -4,19 +4,21 @@ PyBullet: the aligned distance to the IMK end-effector path over the path size (
 and the path's RMS radius and length over the reference's. It also prints the teacher-forced step
 error and the correction gain (policy.rollout). Run:
 
-    .venv/bin/python benchmarks/policy_rollout.py [--robot nao] [--steps 300] [--seeds 1000 1 2 3 4 5] \
-        [--sim] [--set batch_negative_fraction=0.5 --set num_negatives=256 ...] [--imk free_joint_inertia=0.01 ...] \
+    .venv/bin/python benchmarks/policy_rollout.py [--robot nao] [--steps 600] [--batch-size 299] [--seeds 1000 1 2 3 4 5] \
+        [--sim] [--set energy=mlp --set model_negative_fraction=0 ...] [--imk free_joint_inertia=0.01 ...] \
         [--smooth HZ]
 
-Trains the demo network (128 x 3) in-process on a dataset built from the bundled demo, with the
-trainer's batch of 256 and LeRobot's two-frame observation window, then rolls out from the
-episode's first state.
+Trains the demo's policy (the options of configs/train/xekbc_ibc_demo.json, each ``--set`` changing
+one) in-process on a dataset built from the bundled demo, with the demo's steps and batch size,
+LeRobot's loader's batches and its two-frame observation window, then rolls out from the episode's
+first state.
 """
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
+import json
 import tempfile
 import time
 from pathlib import Path
@@ -37,11 +39,19 @@ from lerobot_xekbc.policy.rollout import (
     teacher_forced_error,
     train_in_process,
 )
-from lerobot_xekbc.resources import bundled_demo
+from lerobot_xekbc.resources import bundled_demo, configs_dir
 from lerobot_xekbc.retarget.retarget import RetargetParams
 from lerobot_xekbc.sim.metrics import FOLLOW_FRACTION
 
 GOAL_RATIO = 0.5
+
+
+DEMO = json.loads((configs_dir() / "train" / "xekbc_ibc_demo.json").read_text())
+
+
+def demo_options() -> dict:
+    """The policy options of the main job's schedule (configs/train/xekbc_ibc_demo.json)."""
+    return {k: v for k, v in DEMO["policy"].items() if k not in ("type", "device", "push_to_hub")}
 
 
 def overrides(pairs: list[str]) -> dict:
@@ -111,12 +121,12 @@ def untrained_policy(root: Path, repo_id: str, seed: int, options: dict) -> tupl
 
 
 def rollout_ratio(root: Path, repo_id: str, steps: int, seed: int, options: dict,
-                  sim: bool = False) -> tuple[float, float, SimulatedFollow | None, float, float]:  # fmt: skip
+                  sim: bool = False, batch_size: int = 256) -> tuple[float, float, SimulatedFollow | None, float, float]:  # fmt: skip
     """(rollout RMSE / hold RMSE, training seconds, the simulated rollout's measures or None,
     teacher-forced step error, correction gain) for one training seed."""
     policy, states, actions = untrained_policy(root, repo_id, seed, options)
     start = time.perf_counter()
-    train_in_process(policy, states, actions, steps, batch_size=256, seed=seed)
+    train_in_process(policy, states, actions, steps, batch_size=batch_size, seed=seed)
     seconds = time.perf_counter() - start
     comparison = compare_with_hold(own_action_rollout(policy, states).numpy(), states.numpy())
     one_step = teacher_forced_error(policy, states, actions)
@@ -127,22 +137,24 @@ def rollout_ratio(root: Path, repo_id: str, steps: int, seed: int, options: dict
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--robot", default="nao")
-    parser.add_argument("--steps", type=int, default=300)
+    parser.add_argument("--steps", type=int, default=DEMO["steps"])
+    parser.add_argument("--batch-size", type=int, default=DEMO["batch_size"])
     parser.add_argument("--seeds", type=int, nargs="+", default=[1000, 1, 2, 3, 4, 5])
     parser.add_argument("--sim", action="store_true", help="also roll each policy out closed loop in PyBullet")
-    parser.add_argument("--set", action="append", default=["hidden_dim=128", "num_layers=3"], metavar="KEY=VALUE",
-                        help="xekbc_ibc option (repeatable; default: the demo network 128 x 3)")
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                        help="xekbc_ibc option over the demo's (repeatable)")
     parser.add_argument("--imk", action="append", default=[], metavar="KEY=VALUE",
                         help="imitation-kinematics parameter of the dataset's reference (repeatable)")
     parser.add_argument("--smooth", type=float, default=DEFAULT_SMOOTHING_HZ, metavar="HZ",
                         help=f"low-pass cut-off of the demonstration's keypoints (default {DEFAULT_SMOOTHING_HZ})")
     args = parser.parse_args()
-    options = overrides(args.set)
+    changed = overrides(args.set)
+    options = demo_options() | changed
     with tempfile.TemporaryDirectory() as tmp:
         root = demo_dataset(args.robot, Path(tmp), args.imk, args.smooth)
-        results = [rollout_ratio(root, f"local/xekbc_{args.robot}", args.steps, seed, options, args.sim) for seed in args.seeds]
+        results = [rollout_ratio(root, f"local/xekbc_{args.robot}", args.steps, seed, options, args.sim, args.batch_size) for seed in args.seeds]
     ratios = [r for r, _, _, _, _ in results]
-    print(f"{args.robot}, {args.steps} steps, {options}, smoothing {args.smooth:g} Hz: rollout / hold = "
+    print(f"{args.robot}, {args.steps} steps of {args.batch_size}, demo options{f' with {changed}' if changed else ''}, smoothing {args.smooth:g} Hz: rollout / hold = "
           + " / ".join(f"{r:.2f}" for r in ratios) + f" (seeds {args.seeds}; median {np.median(ratios):.2f}; goal < {GOAL_RATIO}); "
           f"{np.mean([s for _, s, _, _, _ in results]):.1f} s training per seed; teacher-forced step error / step "
           + " / ".join(f"{e:.2f}" for _, _, _, e, _ in results)

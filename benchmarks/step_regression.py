@@ -5,8 +5,11 @@ error, the correction gain (policy.rollout.correction_gain), the gain per joint 
 joint alone, both frames) and the own-action ratio, beside the same figures for xekbc_ibc; with
 ``--sim`` also the closed-loop PyBullet measures of benchmarks/policy_rollout.py. Run:
 
-    .venv/bin/python benchmarks/step_regression.py [--robot nao] [--steps 300] [--seeds 1000 1 2] \
-        [--noise 0.01] [--imk free_joint_inertia=0.01 ...] [--sim]
+    .venv/bin/python benchmarks/step_regression.py [--robot nao] [--steps 600] [--batch-size 299] \
+        [--seeds 1000 1 2] [--noise 0.01] [--set energy=mlp ...] [--imk free_joint_inertia=0.01 ...] [--sim]
+
+xekbc_ibc is trained with the demo's options (configs/train/xekbc_ibc_demo.json; ``--set`` changes
+one), the regressor with the same network, steps and batches.
 
 A conditional-mean policy is the yardstick for how much correction the noise-augmented data holds:
 where the regressor corrects and the energy does not, the energy's minimum is the limit; where
@@ -28,11 +31,12 @@ from lerobot_xekbc.policy import XekbcIBCPolicy
 from lerobot_xekbc.policy.rollout import (
     compare_with_hold,
     correction_gain,
+    epoch_batches,
     own_action_rollout,
     teacher_forced_error,
     train_in_process,
 )
-from policy_rollout import demo_dataset, simulated_follow, untrained_policy
+from policy_rollout import DEMO, demo_dataset, demo_options, overrides, simulated_follow, untrained_policy
 
 PER_JOINT_OFFSET = 0.01
 
@@ -77,14 +81,15 @@ class StepRegressor(nn.Module):
         return q + self.policy._denormalise_step(self.net(self.policy._state(q, q_previous)))
 
 
-def train_regressor(regressor: StepRegressor, states: Tensor, actions: Tensor, steps: int, seed: int) -> None:
+def train_regressor(regressor: StepRegressor, states: Tensor, actions: Tensor, steps: int, batch_size: int, seed: int) -> None:
     """``steps`` Adam updates on the two-frame windows, drawn as train_in_process draws them."""
     optimiser = torch.optim.Adam(regressor.net.parameters(), lr=regressor.config.optimizer_lr)
     generator = torch.Generator().manual_seed(seed)
+    batches = epoch_batches(len(states), batch_size, generator)
     regressor.train()
     for _ in range(steps):
-        index = torch.randint(1, len(states), (256,), generator=generator)
-        loss = regressor.loss(torch.stack((states[index - 1], states[index]), 1), actions[index])
+        index = next(batches)
+        loss = regressor.loss(torch.stack((states[(index - 1).clamp_min(0)], states[index]), 1), actions[index])
         optimiser.zero_grad()
         loss.backward()
         optimiser.step()
@@ -122,27 +127,30 @@ def measure(controller, states: Tensor, actions: Tensor, root: Path | None) -> d
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--robot", default="nao")
-    parser.add_argument("--steps", type=int, default=300)
+    parser.add_argument("--steps", type=int, default=DEMO["steps"])
+    parser.add_argument("--batch-size", type=int, default=DEMO["batch_size"])
     parser.add_argument("--seeds", type=int, nargs="+", default=[1000, 1, 2])
     parser.add_argument("--noise", type=float, default=0.01, help="state_noise_std (rad; the demo's 0.01)")
     parser.add_argument("--imk", action="append", default=[], metavar="KEY=VALUE",
                         help="imitation-kinematics parameter of the dataset's reference (repeatable)")  # fmt: skip
     parser.add_argument("--sim", action="store_true", help="also roll both out closed loop in PyBullet")
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                        help="xekbc_ibc option over the demo's (repeatable)")
     args = parser.parse_args()
-    options = {"hidden_dim": 128, "num_layers": 3, "state_noise_std": args.noise}
+    options = demo_options() | {"state_noise_std": args.noise} | overrides(args.set)
     with tempfile.TemporaryDirectory() as tmp:
         root = demo_dataset(args.robot, Path(tmp), args.imk)
         rows = {"xekbc_ibc": [], "regressor": []}
         for seed in args.seeds:
             policy, states, actions = untrained_policy(root, f"local/xekbc_{args.robot}", seed, options)
-            train_in_process(policy, states, actions, args.steps, batch_size=256, seed=seed)
+            train_in_process(policy, states, actions, args.steps, batch_size=args.batch_size, seed=seed)
             sim_root = root if args.sim else None
             rows["xekbc_ibc"].append(measure(policy, states, actions, sim_root))
             torch.manual_seed(seed)
             regressor = StepRegressor(policy)
-            train_regressor(regressor, states, actions, args.steps, seed)
+            train_regressor(regressor, states, actions, args.steps, args.batch_size, seed)
             rows["regressor"].append(measure(regressor, states, actions, sim_root))
-    print(f"{args.robot}, {args.steps} steps, state noise {args.noise:g} rad, seeds {args.seeds}, imk {args.imk or 'default'}:")
+    print(f"{args.robot}, {args.steps} steps of {args.batch_size}, state noise {args.noise:g} rad, seeds {args.seeds}, imk {args.imk or 'default'}:")
     for name, results in rows.items():
         joints = np.mean([r["per joint"] for r in results], axis=0)
         print(f"{args.robot} {name:<10} step error " + " / ".join(f"{r['step error']:.2f}" for r in results)

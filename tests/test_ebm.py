@@ -1,4 +1,5 @@
-"""The InfoNCE counter-example proposals and the correction that keeps the energy a model of p(a|s)."""
+"""The InfoNCE counter-example proposals, the correction that keeps the energy a model of p(a|s), and
+what counter-examples around the model's own minimum change."""
 
 from __future__ import annotations
 
@@ -6,7 +7,15 @@ import math
 
 import torch
 
-from lerobot_xekbc.ebm import batch_counter_examples, info_nce_loss, proposal_log_density, uniform_counter_examples
+from lerobot_xekbc.ebm import (
+    QuadraticEnergy,
+    batch_counter_examples,
+    centred_counter_examples,
+    centred_proposal_log_density,
+    info_nce_loss,
+    proposal_log_density,
+    uniform_counter_examples,
+)
 
 
 def test_the_proposal_density_is_a_density_and_the_one_batch_counter_examples_are_drawn_from() -> None:
@@ -55,3 +64,67 @@ def test_the_proposal_correction_recovers_the_distribution_batch_counter_example
     # Uncorrected, InfoNCE learns p(a) / q(a): with q piled up where the positives are, far too wide.
     _, flat_std = _fit_gaussian_energy(correct=False)
     assert flat_std > 1.25 * std, (flat_std, std)
+
+
+def test_the_centred_proposal_density_is_a_density_and_the_one_centred_counter_examples_are_drawn_from() -> None:
+    generator = torch.Generator().manual_seed(0)
+    low, high = -torch.ones(2), torch.ones(2)
+    centre = torch.tensor([[0.2, -0.1], [-0.4, 0.3]])
+    points = uniform_counter_examples(2, 200_000, low, high, generator)
+    density = centred_proposal_log_density(points, centre, 0.5, 0.1, low, high).exp()
+    assert torch.allclose(density.mean(dim=1) * 4.0, torch.ones(2), atol=0.02)
+    # Its centred part is the law of centred_counter_examples, per state.
+    draws = centred_counter_examples(centre, 100_000, 0.1, low, high, generator)
+    for b in range(2):
+        inside = ((draws[b] - centre[b]).norm(dim=1) < 0.1).float().mean()
+        share = (centred_proposal_log_density(points, centre, 1.0, 0.1, low, high)[b].exp()
+                 * ((points[b] - centre[b]).norm(dim=1) < 0.1)).mean() * 4.0  # fmt: skip
+        assert abs(float(inside - share)) < 0.01
+        assert abs(float(draws[b].mean(dim=0).sub(centre[b]).abs().max())) < 0.005
+    with_no_share = centred_proposal_log_density(points[:, :10], centre, 0.0, 0.1, low, high)
+    assert torch.allclose(with_no_share, torch.tensor(-math.log(4.0)))
+
+
+def _fit_quadratic_energy(model_share: float, seed: int = 0) -> float:
+    """RMS error (normalised units) of the minimum of a quadratic energy trained by InfoNCE on
+    a+ = m(s) + N(0, 0.03^2) in 6-D, against the true conditional mean m(s), with ``model_share``
+    of 128 counter-examples drawn around the energy's current minimum (the rest uniform)."""
+    generator = torch.Generator().manual_seed(seed)
+    torch.manual_seed(seed)
+    energy = QuadraticEnergy(1, 6, hidden_dim=32, layers=2)
+    optimiser = torch.optim.Adam(energy.parameters(), lr=3e-3)
+    low, high = -torch.ones(6), torch.ones(6)
+    direction = torch.linspace(-0.5, 0.5, 6)
+
+    def mean_action(state: torch.Tensor) -> torch.Tensor:
+        return torch.sin(2 * state) * direction
+
+    model = int(128 * model_share)
+    for _ in range(400):
+        state = 2 * torch.rand((256, 1), generator=generator) - 1
+        positive = (mean_action(state) + 0.03 * torch.randn((256, 6), generator=generator)).unsqueeze(1)
+        with torch.no_grad():
+            centre = energy.minimum(state).clamp(-1, 1)
+        negatives = [uniform_counter_examples(256, 128 - model, low, high, generator)]
+        if model:
+            negatives.append(centred_counter_examples(centre, model, 0.1, low, high, generator))
+        candidates = torch.cat((positive, *negatives), dim=1)
+        log_q = centred_proposal_log_density(candidates, centre, model_share, 0.1, low, high) if model else None
+        scores = energy(state, candidates)
+        loss = info_nce_loss(scores[:, 0], scores[:, 1:], log_proposal=log_q)
+        optimiser.zero_grad()
+        loss.backward()
+        optimiser.step()
+    state = torch.linspace(-1, 1, 101).unsqueeze(1)
+    with torch.no_grad():
+        return float((energy.minimum(state) - mean_action(state)).square().mean().sqrt())
+
+
+def test_counter_examples_around_the_model_minimum_place_it_where_uniform_ones_cannot() -> None:
+    """In 6-D, 128 uniform counter-examples all lie far outside a well of width 0.03, so InfoNCE
+    saturates and the minimum stays where chance puts it; drawn around the current minimum (and
+    corrected for), they keep the loss informative and the minimum lands on the conditional mean."""
+    uniform = sum(_fit_quadratic_energy(0.0, seed) for seed in (0, 1)) / 2
+    centred = sum(_fit_quadratic_energy(0.5, seed) for seed in (0, 1)) / 2
+    assert centred < 0.015, centred
+    assert uniform > 2 * centred, (uniform, centred)

@@ -115,6 +115,7 @@ def test_every_training_config_parses_with_lerobot(tmp_path: Path, nao_dataset: 
     assert result.returncode == 0, result.stderr[-3000:]
     saved = json.loads((tmp_path / "run" / "checkpoints" / "last" / "pretrained_model" / "config.json").read_text())
     assert saved["hidden_dim"] == 128 and saved["num_negatives"] == 128
+    assert saved["energy"] == "quadratic" and saved["model_negative_fraction"] == 0.5
 
 
 def _toy_dataset(root: Path) -> Path:
@@ -203,6 +204,41 @@ def test_counter_example_options_that_cannot_work_are_refused() -> None:
         XekbcIBCConfig(**features, batch_negative_fraction=1.5)
     with pytest.raises(ValueError, match="batch_negative_std must be positive"):
         XekbcIBCConfig(**features, batch_negative_fraction=0.5, batch_negative_std=0.0)
+    with pytest.raises(ValueError, match="batch_negative_fraction and model_negative_fraction cannot both be set"):
+        XekbcIBCConfig(**features, batch_negative_fraction=0.5, model_negative_fraction=0.5)
+    with pytest.raises(ValueError, match="model_negative_std must be positive"):
+        XekbcIBCConfig(**features, model_negative_fraction=0.5, model_negative_std=-0.1)
+    with pytest.raises(ValueError, match="energy must be one of"):
+        XekbcIBCConfig(**features, energy="gaussian")
+
+
+@pytest.mark.parametrize("energy", ["mlp", "quadratic"])
+def test_model_counter_examples_lie_around_the_energys_minimum(energy: str) -> None:
+    from lerobot.configs.types import FeatureType, PolicyFeature
+
+    from lerobot_xekbc.policy import XekbcIBCConfig, XekbcIBCPolicy
+
+    features = {"input_features": {"observation.state": PolicyFeature(type=FeatureType.STATE, shape=(3,))},
+                "output_features": {"action": PolicyFeature(type=FeatureType.ACTION, shape=(3,))}}  # fmt: skip
+    torch.manual_seed(0)
+    policy = XekbcIBCPolicy(XekbcIBCConfig(**features, device="cpu", energy=energy, model_negative_fraction=0.5,
+                                           hidden_dim=16, num_layers=2))  # fmt: skip
+    state, ones = torch.rand(64, 6) * 2 - 1, torch.ones(3)
+    centre = policy._energy_minimum(state, ones)
+    assert centre.shape == (64, 3) and (centre.abs() <= 1).all()
+    if energy == "quadratic":
+        assert torch.allclose(centre, policy.energy.minimum(state).clamp(-1, 1))
+    # Lower than where the search starts (the mean step) and than uniform draws, for every state.
+    start = policy._normalise_step(policy.action_mean).expand(64, 1, 3)
+    with torch.no_grad():
+        at_centre = policy.energy(state, centre.unsqueeze(1))[:, 0]
+        assert (at_centre <= policy.energy(state, start)[:, 0] + 1e-6).all()
+        uniform = policy.energy(state, torch.rand(64, 32, 3) * 2 - 1).min(dim=1).values
+        assert (at_centre <= uniform + 1e-6).float().mean() > 0.9
+    policy.train()
+    loss, _ = policy.forward({"observation.state": torch.rand(64, 2, 3), "action": torch.rand(64, 3)})
+    loss.backward()
+    assert torch.isfinite(loss) and all(p.grad is not None and torch.isfinite(p.grad).all() for p in policy.parameters())
 
 
 def test_state_noise_perturbs_training_states_only() -> None:

@@ -36,8 +36,8 @@ def nao_checkpoint(nao_dataset: Path, tmp_path_factory) -> Path:  # noqa: ANN001
     result = subprocess.run(
         [str(LEROBOT_BIN / "lerobot-train"), "--policy.type=xekbc_ibc", "--dataset.repo_id=local/xekbc_nao",
          f"--dataset.root={nao_dataset}", "--steps=3", "--save_freq=3", "--batch_size=32", "--policy.hidden_dim=32",
-         "--policy.num_layers=2", "--policy.push_to_hub=false", "--policy.device=cpu", "--num_workers=0",
-         f"--output_dir={out}"],
+         "--policy.num_layers=2", "--policy.energy=quadratic", "--policy.model_negative_fraction=0.5",
+         "--policy.push_to_hub=false", "--policy.device=cpu", "--num_workers=0", f"--output_dir={out}"],
         capture_output=True, text=True, env=ENV, cwd=out.parent,
     )  # fmt: skip
     assert result.returncode == 0, result.stderr[-3000:]

@@ -5,8 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import torch
-
-from lerobot_xekbc.ebm.energy import EnergyMLP
+from torch import nn
 
 
 @dataclass(frozen=True)
@@ -26,7 +25,7 @@ def _clamp(actions: torch.Tensor, low: torch.Tensor, high: torch.Tensor) -> torc
 
 @torch.no_grad()
 def importance_sampling(
-    energy: EnergyMLP,
+    energy: nn.Module,
     state: torch.Tensor,
     candidates: torch.Tensor,
     low: torch.Tensor,
@@ -53,7 +52,7 @@ def importance_sampling(
 
 @torch.no_grad()
 def softmax_resampling(
-    energy: EnergyMLP,
+    energy: nn.Module,
     state: torch.Tensor,
     candidates: torch.Tensor,
     low: torch.Tensor,

@@ -1,4 +1,5 @@
-"""InfoNCE over counter-examples (eqs. 26-28): uniform ones, and ones drawn where the data's actions lie.
+"""InfoNCE over counter-examples (eqs. 26-28): uniform ones, ones drawn where the data's actions lie,
+and ones drawn around where the energy is lowest now.
 
 Counter-examples drawn from a proposal q other than the uniform box change what InfoNCE learns
 (log p(a|s) - log q(a)); ``proposal_log_density`` gives log q so that the loss can add it back to
@@ -53,6 +54,34 @@ def proposal_log_density(
     if batch_share >= 1.0:
         return log_kernel
     return torch.logaddexp(math.log(1.0 - batch_share) + log_uniform, math.log(batch_share) + log_kernel)
+
+
+def centred_counter_examples(
+    centre: torch.Tensor, count: int, std: float, low: torch.Tensor, high: torch.Tensor,
+    generator: torch.Generator | None = None,
+) -> torch.Tensor:  # fmt: skip
+    """(B, count, A): each state's ``centre`` (B, A) moved by N(0, std^2), kept inside [low, high].
+    Centred on the energy's current minimum they sample where the model puts its mass, so InfoNCE
+    keeps a gradient near the demonstrated action once the uniform ones all score far above it."""
+    noise = torch.randn((centre.shape[0], count, centre.shape[-1]), generator=generator, device=centre.device, dtype=centre.dtype)
+    return torch.maximum(torch.minimum(centre.unsqueeze(1) + std * noise, high), low)
+
+
+def centred_proposal_log_density(
+    candidates: torch.Tensor, centre: torch.Tensor, centred_share: float, std: float, low: torch.Tensor, high: torch.Tensor
+) -> torch.Tensor:
+    """log q(a) (B, N) of candidates (B, N, A): uniform in the box [low, high] with weight
+    1 - ``centred_share``, and with weight ``centred_share`` a Gaussian (``std``) around each
+    state's ``centre`` (B, A), as ``centred_counter_examples`` draws them."""
+    dim = candidates.shape[-1]
+    log_uniform = -torch.log(high - low).sum()
+    if centred_share <= 0.0:
+        return log_uniform.expand(candidates.shape[:-1])
+    squared = (candidates - centre.unsqueeze(1)).square().sum(dim=-1)
+    log_gauss = -0.5 * squared / std**2 - dim * math.log(std * math.sqrt(2 * math.pi))
+    if centred_share >= 1.0:
+        return log_gauss
+    return torch.logaddexp(math.log(1.0 - centred_share) + log_uniform, math.log(centred_share) + log_gauss)
 
 
 def info_nce_loss(

@@ -9,6 +9,7 @@ from lerobot.optim import AdamConfig
 from lerobot.utils.constants import ACTION, OBS_STATE
 
 INFERENCE_METHODS = ("importance_sampling", "softmax_resampling")
+ENERGY_FORMS = ("mlp", "quadratic")
 
 
 @PreTrainedConfig.register_subclass("xekbc_ibc")
@@ -27,11 +28,18 @@ class XekbcIBCConfig(PreTrainedConfig):
     demonstrated steps of other frames of the batch (moved by ``batch_negative_std``, normalised),
     so that telling a state's step from the others' takes the state; InfoNCE then subtracts the log
     of their proposal density from every logit, so the energy still models p(a|s) and its minimum
-    is not pushed away from the common steps. ``state_noise_std`` (rad) perturbs
+    is not pushed away from the common steps. ``model_negative_fraction`` of them are drawn around
+    the energy's current minimum for the state (normal, ``model_negative_std``, normalised), with
+    the same correction: where the model puts its mass, so the loss does not saturate once the
+    uniform ones all score far above the demonstrated step. ``state_noise_std`` (rad) perturbs
     q_t and q_(t-1) independently during training while the target stays the demonstrated q_(t+1),
     so the policy learns the step back toward the demonstration from off-path states and not to
     trust a velocity that disagrees with them; fed its own actions, it drifts away otherwise (the
-    action bounds widen by three standard deviations to hold those steps). Inference minimises E by Algorithm 2
+    action bounds widen by three standard deviations to hold those steps). ``energy`` is the paper's
+    ``"mlp"`` over (s, a) (eq. 32), or ``"quadratic"``: 1/2 sum_j exp(l_j) (a_j - mu_j(s))^2 with mu
+    the same MLP over s alone and learned log-precisions l (initial value
+    ``quadratic_log_precision``), whose minimum follows the state as a network output does, with one
+    mode per state. Inference minimises E by Algorithm 2
     (``importance_sampling``) or IBC's ``softmax_resampling``. Paper values: lr 1e-3, batch 256,
     128 negatives, sigma 0.3, k 0.4.
 
@@ -44,9 +52,11 @@ class XekbcIBCConfig(PreTrainedConfig):
         default_factory=lambda: {"STATE": NormalizationMode.IDENTITY, "ACTION": NormalizationMode.IDENTITY}
     )
     # Energy network.
+    energy: str = "mlp"
     hidden_dim: int = 256
     num_layers: int = 4
     leaky_relu_slope: float = 0.01
+    quadratic_log_precision: float = 3.0
     # InfoNCE.
     num_negatives: int = 128
     bound_margin: float = 0.05
@@ -54,6 +64,8 @@ class XekbcIBCConfig(PreTrainedConfig):
     local_negative_std: float = 0.1
     batch_negative_fraction: float = 0.0
     batch_negative_std: float = 0.05
+    model_negative_fraction: float = 0.0
+    model_negative_std: float = 0.15
     state_noise_std: float = 0.01
     # Inference (Algorithm 2).
     inference: str = "importance_sampling"
@@ -74,15 +86,22 @@ class XekbcIBCConfig(PreTrainedConfig):
             raise ValueError(f"xekbc_ibc uses a two-frame observation window (q_t, q_t - q_(t-1)); n_obs_steps={self.n_obs_steps}")
         if self.inference not in INFERENCE_METHODS:
             raise ValueError(f"inference must be one of {INFERENCE_METHODS}, got '{self.inference}'")
-        if not 0.0 <= self.local_negative_fraction <= 1.0:
-            raise ValueError(f"local_negative_fraction must be in [0, 1], got {self.local_negative_fraction}")
-        if not 0.0 <= self.batch_negative_fraction <= 1.0:
-            raise ValueError(f"batch_negative_fraction must be in [0, 1], got {self.batch_negative_fraction}")
-        if self.batch_negative_fraction > 0 and self.local_negative_fraction > 0:
-            raise ValueError("batch_negative_fraction and local_negative_fraction cannot both be set: the InfoNCE "
-                             "correction covers uniform and batch counter-examples only")  # fmt: skip
+        if self.energy not in ENERGY_FORMS:
+            raise ValueError(f"energy must be one of {ENERGY_FORMS}, got '{self.energy}'")
+        fractions = {"local_negative_fraction": self.local_negative_fraction,
+                     "batch_negative_fraction": self.batch_negative_fraction,
+                     "model_negative_fraction": self.model_negative_fraction}  # fmt: skip
+        for name, value in fractions.items():
+            if not 0.0 <= value <= 1.0:
+                raise ValueError(f"{name} must be in [0, 1], got {value}")
+        chosen = [name for name, value in fractions.items() if value > 0]
+        if len(chosen) > 1:
+            raise ValueError(f"{' and '.join(chosen)} cannot both be set: each InfoNCE correction covers uniform "
+                             "counter-examples and one other kind")  # fmt: skip
         if self.batch_negative_fraction > 0 and self.batch_negative_std <= 0:
             raise ValueError(f"batch_negative_std must be positive, got {self.batch_negative_std}")
+        if self.model_negative_fraction > 0 and self.model_negative_std <= 0:
+            raise ValueError(f"model_negative_std must be positive, got {self.model_negative_std}")
         if self.num_negatives < 1 or self.inference_samples < 2 or self.inference_iterations < 1:
             raise ValueError("num_negatives >= 1, inference_samples >= 2 and inference_iterations >= 1 are required")
 

@@ -12,14 +12,22 @@ from lerobot.policies.pretrained import PreTrainedPolicy
 from lerobot.utils.constants import ACTION, OBS_STATE
 from torch import Tensor
 
-from lerobot_xekbc.ebm import EnergyMLP, SamplerConfig, importance_sampling, info_nce_loss, softmax_resampling
+from lerobot_xekbc.ebm import EnergyMLP, QuadraticEnergy, SamplerConfig, importance_sampling, info_nce_loss, softmax_resampling
 from lerobot_xekbc.ebm.denormals import flush_denormals
-from lerobot_xekbc.ebm.loss import batch_counter_examples, proposal_log_density, uniform_counter_examples
+from lerobot_xekbc.ebm.loss import (
+    batch_counter_examples,
+    centred_counter_examples,
+    centred_proposal_log_density,
+    proposal_log_density,
+    uniform_counter_examples,
+)
 from lerobot_xekbc.policy.configuration_xekbc_ibc import XekbcIBCConfig
 
 logger = logging.getLogger(__name__)
 PROVENANCE_FILE = "meta/xekbc.json"
 NOISE_BOUND_SIGMAS = 3.0
+# Algorithm 2 as it finds the centre of the model counter-examples of an MLP energy during training.
+MODEL_SEARCH = SamplerConfig(samples=64, iterations=2)
 
 
 def _episode_arrays(root: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
@@ -49,7 +57,11 @@ class XekbcIBCPolicy(PreTrainedPolicy):
         config.validate_features()
         self.config = config
         dof = config.robot_state_feature.shape[0]
-        self.energy = EnergyMLP(2 * dof, dof, config.hidden_dim, config.num_layers, config.leaky_relu_slope)
+        if config.energy == "quadratic":
+            self.energy = QuadraticEnergy(2 * dof, dof, config.hidden_dim, config.num_layers, config.leaky_relu_slope,
+                                          config.quadratic_log_precision)  # fmt: skip
+        else:
+            self.energy = EnergyMLP(2 * dof, dof, config.hidden_dim, config.num_layers, config.leaky_relu_slope)
         # Statistics of the training data (saved with the checkpoint).
         self.register_buffer("state_low", -torch.ones(dof))
         self.register_buffer("state_high", torch.ones(dof))
@@ -160,7 +172,8 @@ class XekbcIBCPolicy(PreTrainedPolicy):
         c = self.config
         local = int(round(c.local_negative_fraction * c.num_negatives))
         from_batch = int(round(c.batch_negative_fraction * c.num_negatives))
-        negatives = [uniform_counter_examples(q.shape[0], c.num_negatives - local - from_batch, -ones, ones)]
+        from_model = int(round(c.model_negative_fraction * c.num_negatives))
+        negatives = [uniform_counter_examples(q.shape[0], c.num_negatives - local - from_batch - from_model, -ones, ones)]
         if local:
             near = positive + c.local_negative_std * torch.randn(
                 (q.shape[0], local, positive.shape[-1]), device=positive.device, dtype=positive.dtype
@@ -169,6 +182,9 @@ class XekbcIBCPolicy(PreTrainedPolicy):
         if from_batch:
             sources = positive[:, 0]
             negatives.append(batch_counter_examples(sources, q.shape[0], from_batch, c.batch_negative_std, -ones, ones))
+        if from_model:
+            centre = self._energy_minimum(state, ones)
+            negatives.append(centred_counter_examples(centre, from_model, c.model_negative_std, -ones, ones))
         candidates = torch.cat((positive, *negatives), dim=1)
         energies = self.energy(state, candidates)
         log_proposal = None
@@ -176,9 +192,24 @@ class XekbcIBCPolicy(PreTrainedPolicy):
             with torch.no_grad():
                 log_proposal = proposal_log_density(candidates, sources, from_batch / c.num_negatives,
                                                     c.batch_negative_std, -ones, ones)  # fmt: skip
+        elif from_model:
+            log_proposal = centred_proposal_log_density(candidates, centre, from_model / c.num_negatives,
+                                                        c.model_negative_std, -ones, ones)  # fmt: skip
         loss = info_nce_loss(energies[:, 0], energies[:, 1:], reduction=reduction, log_proposal=log_proposal)
         value = loss.mean() if reduction == "none" else loss
         return loss, {"info_nce": float(value.detach())}
+
+    @torch.no_grad()
+    def _energy_minimum(self, state: Tensor, ones: Tensor) -> Tensor:
+        """Where E(s, .) is lowest now (B, A), normalised: mu(s) of the quadratic energy, or a short
+        Algorithm 2 (``MODEL_SEARCH``) over the MLP energy from the mean step and uniform candidates."""
+        if isinstance(self.energy, QuadraticEnergy):
+            return torch.maximum(torch.minimum(self.energy.minimum(state), ones), -ones)
+        start = uniform_counter_examples(state.shape[0], MODEL_SEARCH.samples, -ones, ones)
+        start[:, 0] = self._normalise_step(self.action_mean)
+        c = self.config
+        search = SamplerConfig(MODEL_SEARCH.samples, MODEL_SEARCH.iterations, c.sigma, c.sigma_shrink)
+        return importance_sampling(self.energy, state, start, -ones, ones, search)
 
     # inference ----------------------------------------------------------------------------------
     def reset(self) -> None:

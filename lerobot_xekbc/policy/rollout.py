@@ -89,16 +89,26 @@ def compare_with_hold(rollout: np.ndarray, reference: np.ndarray) -> RolloutComp
     return RolloutComparison(path_rmse(rollout, reference), path_rmse(np.broadcast_to(reference[0], reference.shape), reference))
 
 
+def epoch_batches(frames: int, batch_size: int, generator: torch.Generator):  # noqa: ANN201
+    """Frame indices batch by batch, as ``lerobot-train``'s loader draws them: every epoch a new
+    shuffle of all frames, cut into batches of ``batch_size`` and a last, smaller one (no drop_last)."""
+    while True:
+        yield from torch.randperm(frames, generator=generator).split(batch_size)
+
+
 def train_in_process(policy, states: torch.Tensor, actions: torch.Tensor, steps: int, batch_size: int, seed: int) -> None:  # noqa: ANN001
     """``steps`` Adam updates of ``policy`` on one episode's frames with LeRobot's two-frame window
-    (frame t-1, t), as ``lerobot-train`` would feed it; a quick path for benchmarks and tests."""
+    (frame t-1, t; frame 0 padded with itself) and its loader's batches (``epoch_batches``), as
+    ``lerobot-train`` feeds them; a quick path for benchmarks and tests."""
     optimiser = torch.optim.Adam(policy.parameters(), lr=policy.config.optimizer_lr)
     generator = torch.Generator().manual_seed(seed)
+    batches = epoch_batches(len(states), batch_size, generator)
     with flush_denormals():
         policy.train()
         for _ in range(steps):
-            index = torch.randint(1, len(states), (batch_size,), generator=generator)
-            batch = {OBS_STATE: torch.stack((states[index - 1], states[index]), 1), "action": actions[index]}
+            index = next(batches)
+            previous = (index - 1).clamp_min(0)
+            batch = {OBS_STATE: torch.stack((states[previous], states[index]), 1), "action": actions[index]}
             loss, _ = policy.forward(batch)
             optimiser.zero_grad()
             loss.backward()
