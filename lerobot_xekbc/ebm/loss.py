@@ -9,6 +9,7 @@ every candidate's energy (the sampled-softmax correction) and the energy keeps m
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import torch
 import torch.nn.functional as F
@@ -34,26 +35,42 @@ def batch_counter_examples(
     return torch.maximum(torch.minimum(sources[pick] + std * noise, high), low)
 
 
+def _gaussian_log_normaliser(std: float, dim: int) -> float:
+    """The log of the peak density of an isotropic normal with ``std`` in ``dim`` dimensions."""
+    return -dim * math.log(std * math.sqrt(2 * math.pi))
+
+
+def _mixed_with_uniform(
+    candidates: torch.Tensor, low: torch.Tensor, high: torch.Tensor, share: float, log_kernel: Callable[[], torch.Tensor]
+) -> torch.Tensor:
+    """log((1 - share) U(a) + share K(a)) (B, N), U uniform in [low, high], log K from ``log_kernel``
+    (computed only when ``share`` > 0)."""
+    log_uniform = -torch.log(high - low).sum()
+    if share <= 0.0:
+        return log_uniform.expand(candidates.shape[:-1])
+    kernel = log_kernel()
+    if share >= 1.0:
+        return kernel
+    return torch.logaddexp(math.log(1.0 - share) + log_uniform, math.log(share) + kernel)
+
+
 def proposal_log_density(
     candidates: torch.Tensor, sources: torch.Tensor, batch_share: float, std: float, low: torch.Tensor, high: torch.Tensor
 ) -> torch.Tensor:
     """log q(a) (B, N) of candidates (B, N, A) under the counter-example proposal: uniform in the box
     [low, high] with weight 1 - ``batch_share``, and with weight ``batch_share`` a Gaussian (``std``)
     around one of ``sources`` (M, A), picked uniformly, as ``batch_counter_examples`` draws them."""
-    dim = sources.shape[-1]
-    log_uniform = -torch.log(high - low).sum()
-    if batch_share <= 0.0:
-        return log_uniform.expand(candidates.shape[:-1])
-    # (B, N, M) squared distances from every candidate to every source, |c|^2 + |s|^2 - 2 c.s
-    norms = candidates.pow(2).sum(-1, keepdim=True) + sources.pow(2).sum(-1)
-    squared = torch.baddbmm(norms, candidates, sources.T.expand(candidates.shape[0], -1, -1), alpha=-2.0).clamp_min_(0.0)
-    exponent = squared.mul_(-0.5 / std**2)
-    peak = exponent.amax(dim=-1, keepdim=True)
-    log_kernel = exponent.sub_(peak).exp_().sum(dim=-1).log_() + peak[..., 0]  # logsumexp, in place
-    log_kernel = log_kernel - math.log(sources.shape[0]) - dim * math.log(std * math.sqrt(2 * math.pi))
-    if batch_share >= 1.0:
-        return log_kernel
-    return torch.logaddexp(math.log(1.0 - batch_share) + log_uniform, math.log(batch_share) + log_kernel)
+
+    def log_kernel() -> torch.Tensor:
+        # (B, N, M) squared distances from every candidate to every source, |c|^2 + |s|^2 - 2 c.s
+        norms = candidates.pow(2).sum(-1, keepdim=True) + sources.pow(2).sum(-1)
+        squared = torch.baddbmm(norms, candidates, sources.T.expand(candidates.shape[0], -1, -1), alpha=-2.0).clamp_min_(0.0)
+        exponent = squared.mul_(-0.5 / std**2)
+        peak = exponent.amax(dim=-1, keepdim=True)
+        log_sum = exponent.sub_(peak).exp_().sum(dim=-1).log_() + peak[..., 0]  # logsumexp, in place
+        return log_sum - math.log(sources.shape[0]) + _gaussian_log_normaliser(std, sources.shape[-1])
+
+    return _mixed_with_uniform(candidates, low, high, batch_share, log_kernel)
 
 
 def centred_counter_examples(
@@ -73,15 +90,12 @@ def centred_proposal_log_density(
     """log q(a) (B, N) of candidates (B, N, A): uniform in the box [low, high] with weight
     1 - ``centred_share``, and with weight ``centred_share`` a Gaussian (``std``) around each
     state's ``centre`` (B, A), as ``centred_counter_examples`` draws them."""
-    dim = candidates.shape[-1]
-    log_uniform = -torch.log(high - low).sum()
-    if centred_share <= 0.0:
-        return log_uniform.expand(candidates.shape[:-1])
-    squared = (candidates - centre.unsqueeze(1)).square().sum(dim=-1)
-    log_gauss = -0.5 * squared / std**2 - dim * math.log(std * math.sqrt(2 * math.pi))
-    if centred_share >= 1.0:
-        return log_gauss
-    return torch.logaddexp(math.log(1.0 - centred_share) + log_uniform, math.log(centred_share) + log_gauss)
+
+    def log_kernel() -> torch.Tensor:
+        squared = (candidates - centre.unsqueeze(1)).square().sum(dim=-1)
+        return -0.5 * squared / std**2 + _gaussian_log_normaliser(std, candidates.shape[-1])
+
+    return _mixed_with_uniform(candidates, low, high, centred_share, log_kernel)
 
 
 def info_nce_loss(
