@@ -4,7 +4,7 @@ PyBullet: the aligned distance to the IMK end-effector path over the path size (
 and the path's RMS radius and length over the reference's. It also prints the teacher-forced step
 error and the correction gain (policy.rollout). Run:
 
-    .venv/bin/python benchmarks/policy_rollout.py [--robot nao] [--steps 600] [--batch-size 299] [--seeds 1000 1 2 3 4 5] \
+    .venv/bin/python benchmarks/policy_rollout.py [--robot nao] [--steps 600] [--batch-size 150] [--seeds 1000 1 2 3 4 5] \
         [--sim] [--set energy=mlp --set model_negative_fraction=0 ...] [--imk free_joint_inertia=0.01 ...] \
         [--smooth HZ]
 

@@ -5,7 +5,7 @@ error, the correction gain (policy.rollout.correction_gain), the gain per joint 
 joint alone, both frames) and the own-action ratio, beside the same figures for xekbc_ibc; with
 ``--sim`` also the closed-loop PyBullet measures of benchmarks/policy_rollout.py. Run:
 
-    .venv/bin/python benchmarks/step_regression.py [--robot nao] [--steps 600] [--batch-size 299] \
+    .venv/bin/python benchmarks/step_regression.py [--robot nao] [--steps 600] [--batch-size 150] \
         [--seeds 1000 1 2] [--noise 0.01] [--set energy=mlp ...] [--imk free_joint_inertia=0.01 ...] [--sim]
 
 xekbc_ibc is trained with the demo's options (configs/train/xekbc_ibc_demo.json; ``--set`` changes
