@@ -1,7 +1,8 @@
 """xekbc_ibc speed on this CPU: select_action latency (batch 1, default sampler) and training
 throughput (samples/s at the paper's batch 256 and 128 negatives). Run:
 
-    .venv/bin/python benchmarks/policy_speed.py [--dof 7] [--calls 300] [--steps 20]
+    .venv/bin/python benchmarks/policy_speed.py [--dof 7] [--calls 300] [--steps 20] \
+        [--set energy=quadratic --set model_negative_fraction=0.5 --set inference_iterations=6 ...]
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ import torch
 from lerobot.configs.types import FeatureType, PolicyFeature
 
 from lerobot_xekbc.policy import XekbcIBCConfig, XekbcIBCPolicy
+from policy_rollout import overrides
 
 GOAL_P50_MS = 5.0
 
@@ -23,14 +25,16 @@ def main() -> None:
     parser.add_argument("--dof", type=int, default=7)
     parser.add_argument("--calls", type=int, default=300)
     parser.add_argument("--steps", type=int, default=20)
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                        help="xekbc_ibc option over the defaults (repeatable)")
     args = parser.parse_args()
     torch.manual_seed(0)
     feature = PolicyFeature(type=FeatureType.STATE, shape=(args.dof,))
     config = XekbcIBCConfig(input_features={"observation.state": feature},
                             output_features={"action": PolicyFeature(type=FeatureType.ACTION, shape=(args.dof,))},
-                            device="cpu")  # fmt: skip
+                            device="cpu", **overrides(args.set))  # fmt: skip
     policy = XekbcIBCPolicy(config)
-    print(f"torch {torch.__version__}, {torch.get_num_threads()} threads; energy MLP {config.num_layers} x "
+    print(f"torch {torch.__version__}, {torch.get_num_threads()} threads; {config.energy} energy, MLP {config.num_layers} x "
           f"{config.hidden_dim}, {args.dof} joints; sampler {config.inference_samples} samples x "
           f"{config.inference_iterations} iterations ({config.inference})")  # fmt: skip
     policy.eval()
@@ -61,7 +65,8 @@ def main() -> None:
         loss.backward()
         optimiser.step()
     seconds = time.perf_counter() - start
-    print(f"training (batch 256, {config.num_negatives} negatives): {args.steps * 256 / seconds:,.0f} samples/s, "
+    print(f"training (batch 256, {config.num_negatives} negatives, {config.model_negative_fraction:g} of them around the "
+          f"minimum): {args.steps * 256 / seconds:,.0f} samples/s, "
           f"{1000 * seconds / args.steps:.0f} ms per step")  # fmt: skip
 
 
