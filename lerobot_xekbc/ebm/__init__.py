@@ -1,8 +1,8 @@
 """The energy-based model core shared by the IBC policy and the human embodiment model (§3.4.1).
 
-An energy E(s, a) (the paper's MLP, or a quadratic well around an MLP of the state), trained with InfoNCE against counter-examples (eqs. 25-28), and the
-two derivative-free minimisers of E over a: the paper's iterative importance sampling (Algorithm 2)
-and IBC's softmax-resampling optimiser.
+An energy E(s, a) (the paper's MLP, or a quadratic well around an MLP of the state), trained with
+InfoNCE against counter-examples (eqs. 25-28), and the two derivative-free minimisers of E over a:
+the paper's iterative importance sampling (Algorithm 2) and IBC's softmax-resampling optimiser.
 """
 
 from lerobot_xekbc.ebm.energy import EnergyMLP, QuadraticEnergy

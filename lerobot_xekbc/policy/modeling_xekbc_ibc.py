@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import logging
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -175,10 +176,7 @@ class XekbcIBCPolicy(PreTrainedPolicy):
         from_model = int(round(c.model_negative_fraction * c.num_negatives))
         negatives = [uniform_counter_examples(q.shape[0], c.num_negatives - local - from_batch - from_model, -ones, ones)]
         if local:
-            near = positive + c.local_negative_std * torch.randn(
-                (q.shape[0], local, positive.shape[-1]), device=positive.device, dtype=positive.dtype
-            )
-            negatives.append(torch.maximum(torch.minimum(near, ones), -ones))
+            negatives.append(centred_counter_examples(positive[:, 0], local, c.local_negative_std, -ones, ones))
         if from_batch:
             sources = positive[:, 0]
             negatives.append(batch_counter_examples(sources, q.shape[0], from_batch, c.batch_negative_std, -ones, ones))
@@ -205,11 +203,15 @@ class XekbcIBCPolicy(PreTrainedPolicy):
         Algorithm 2 (``MODEL_SEARCH``) over the MLP energy from the mean step and uniform candidates."""
         if isinstance(self.energy, QuadraticEnergy):
             return torch.maximum(torch.minimum(self.energy.minimum(state), ones), -ones)
-        start = uniform_counter_examples(state.shape[0], MODEL_SEARCH.samples, -ones, ones)
-        start[:, 0] = self._normalise_step(self.action_mean)
-        c = self.config
-        search = SamplerConfig(MODEL_SEARCH.samples, MODEL_SEARCH.iterations, c.sigma, c.sigma_shrink)
+        start = self._first_population(state.shape[0], MODEL_SEARCH.samples, ones)
+        search = replace(MODEL_SEARCH, sigma=self.config.sigma, shrink=self.config.sigma_shrink)
         return importance_sampling(self.energy, state, start, -ones, ones, search)
+
+    def _first_population(self, batch: int, count: int, ones: Tensor, generator: torch.Generator | None = None) -> Tensor:
+        """Algorithm 2's starting candidates (batch, count, A): the mean demonstrated step, then uniform ones."""
+        candidates = uniform_counter_examples(batch, count, -ones, ones, generator)
+        candidates[:, 0] = self._normalise_step(self.action_mean)
+        return candidates
 
     # inference ----------------------------------------------------------------------------------
     def reset(self) -> None:
@@ -240,8 +242,7 @@ class XekbcIBCPolicy(PreTrainedPolicy):
             self._previous_state = q.clone()
         s = self._state(q, q_previous)
         ones = torch.ones(q.shape[-1], device=q.device, dtype=q.dtype)
-        candidates = uniform_counter_examples(q.shape[0], self.config.inference_samples, -ones, ones, self._generator)
-        candidates[:, 0] = self._normalise_step(self.action_mean)
+        candidates = self._first_population(q.shape[0], self.config.inference_samples, ones, self._generator)
         minimise = importance_sampling if self.config.inference == "importance_sampling" else softmax_resampling
         step_n = minimise(self.energy, s, candidates, -ones, ones, self._sampler(), self._generator)
         target = q + self._denormalise_step(step_n)
