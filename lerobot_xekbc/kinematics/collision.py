@@ -1,0 +1,139 @@
+"""Self-collision and floor clearance of a chain, from the URDF's collision geometry (Pinocchio + coal).
+
+The chain's collision objects are paired with each other (links not joined by one joint) and with
+the floor plane the card declares (a half-space below ``z = floor`` in the base frame). Pairs that
+already touch at the card's home pose are modelling overlaps (a shoulder cap inside the torso) and
+are not checked; every other pair must keep a positive distance on every frame.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import coal
+import numpy as np
+import pinocchio as pin
+
+from lerobot_xekbc.kinematics.robot_model import RobotModel
+from lerobot_xekbc.kinematics.urdf import pinocchio_ready_xml, read_urdf
+
+FLOOR_NAME = "floor"
+
+
+@dataclass(frozen=True)
+class ClearanceReport:
+    """Per frame: the smallest distance (m) between checked pairs, and which frames collide."""
+
+    self_distance: np.ndarray  # (T,) smallest distance between two links (inf without pairs)
+    floor_distance: np.ndarray  # (T,) smallest distance of a link to the floor (inf without a floor)
+
+    @property
+    def self_collision_frames(self) -> int:
+        return int((self.self_distance < 0.0).sum())
+
+    @property
+    def floor_frames(self) -> int:
+        return int((self.floor_distance < 0.0).sum())
+
+    @property
+    def min_clearance(self) -> float:
+        return float(min(self.self_distance.min(initial=np.inf), self.floor_distance.min(initial=np.inf)))
+
+
+class CollisionModel:
+    """The chain's collision objects and the pairs that must stay apart."""
+
+    def __init__(self, robot: RobotModel, floor: float | None = None, reference_q: np.ndarray | None = None) -> None:
+        description = read_urdf(robot.source)
+        xml = pinocchio_ready_xml(description)
+        full = pin.buildModelFromXML(xml)
+        geometry = pin.buildGeomFromUrdfString(full, xml, pin.GeometryType.COLLISION)
+        to_lock = [jid for jid in range(1, full.njoints) if full.names[jid] not in robot.joint_names]
+        model, geometry = pin.buildReducedModel(full, geometry, to_lock, pin.neutral(full)) if to_lock else (full, geometry)
+        self.robot = robot
+        self.model = robot.pinocchio_model
+        if tuple(model.names[1:]) != robot.joint_names:
+            raise ValueError(f"{robot.source}: the collision model's joints differ from the chain's")
+        data = self.model.createData()
+        pin.framesForwardKinematics(self.model, data, np.zeros(robot.dof))
+        base = data.oMf[robot.base_frame_id]
+        # Only the objects carried by the chain's joints, or fixed before them, take part.
+        self.floor_id: int | None = None
+        if floor is not None:
+            normal = base.rotation @ np.array([0.0, 0.0, 1.0])
+            offset = float(normal @ (base.translation + base.rotation @ np.array([0.0, 0.0, floor])))
+            plane = pin.GeometryObject(FLOOR_NAME, 0, 0, pin.SE3.Identity(), coal.Halfspace(normal, offset))
+            self.floor_id = geometry.addGeometryObject(plane)
+        self.geometry = geometry
+        self.parents = np.array([obj.parentJoint for obj in geometry.geometryObjects])
+        reference = np.zeros(robot.dof) if reference_q is None else np.asarray(reference_q, float)
+        candidates = []
+        for a in range(geometry.ngeoms):
+            for b in range(a + 1, geometry.ngeoms):
+                if self.floor_id in (a, b):
+                    other = b if a == self.floor_id else a
+                    if self.parents[other] >= 1:
+                        candidates.append((a, b))
+                elif abs(int(self.parents[a]) - int(self.parents[b])) > 1:
+                    candidates.append((a, b))
+        for a, b in candidates:
+            geometry.addCollisionPair(pin.CollisionPair(a, b))
+        self.data = self.model.createData()
+        self.geometry_data = pin.GeometryData(geometry)
+        at_reference = self._distances(reference)
+        for index in reversed(range(len(candidates))):
+            if at_reference[index] <= 0.0:
+                geometry.removeCollisionPair(pin.CollisionPair(*candidates[index]))
+        self.geometry_data = pin.GeometryData(geometry)
+        self.pairs = [(int(p.first), int(p.second)) for p in geometry.collisionPairs]
+        self.is_floor_pair = np.array([self.floor_id in pair for pair in self.pairs], dtype=bool)
+
+    @property
+    def num_pairs(self) -> int:
+        return len(self.pairs)
+
+    def _distances(self, q: np.ndarray) -> np.ndarray:
+        pin.computeDistances(self.model, self.data, self.geometry, self.geometry_data, q)
+        return np.array([result.min_distance for result in self.geometry_data.distanceResults])
+
+    def distances(self, q: np.ndarray) -> np.ndarray:
+        """Signed distance (m) of every checked pair at one configuration (negative = penetration)."""
+        return self._distances(np.asarray(q, float))
+
+    def clearance(self, trajectory: np.ndarray) -> ClearanceReport:
+        """The smallest self and floor distances on every frame of a joint trajectory."""
+        frames = len(trajectory)
+        self_distance = np.full(frames, np.inf)
+        floor_distance = np.full(frames, np.inf)
+        if self.num_pairs:
+            for t, q in enumerate(np.asarray(trajectory, float)):
+                d = self._distances(q)
+                if (~self.is_floor_pair).any():
+                    self_distance[t] = d[~self.is_floor_pair].min()
+                if self.is_floor_pair.any():
+                    floor_distance[t] = d[self.is_floor_pair].min()
+        return ClearanceReport(self_distance, floor_distance)
+
+    def active_rows(self, q: np.ndarray, margin: float) -> tuple[np.ndarray, np.ndarray]:
+        """Distances below ``margin`` at one configuration and their gradients d(distance)/dq: (m,), (m, n)."""
+        q = np.asarray(q, float)
+        d = self._distances(q)
+        close = np.flatnonzero(d < margin)
+        if not close.size:
+            return np.zeros(0), np.zeros((0, self.robot.dof))
+        pin.computeJointJacobians(self.model, self.data, q)
+        gradients = np.zeros((close.size, self.robot.dof))
+        for row, index in enumerate(close):
+            first, second = self.pairs[index]
+            result = self.geometry_data.distanceResults[index]
+            normal = np.asarray(result.normal)
+            gradient = np.zeros(self.robot.dof)
+            for obj, point, sign in ((first, result.getNearestPoint1(), -1.0), (second, result.getNearestPoint2(), 1.0)):
+                joint = int(self.parents[obj])
+                if joint == 0:
+                    continue
+                J = pin.getJointJacobian(self.model, self.data, joint, pin.LOCAL_WORLD_ALIGNED)
+                arm = np.asarray(point) - self.data.oMi[joint].translation
+                gradient += sign * normal @ (J[:3] - pin.skew(arm) @ J[3:])
+            gradients[row] = gradient
+        return d[close], gradients

@@ -1,0 +1,288 @@
+"""Trajectory imitation kinematics: the paper's two targets solved for a whole episode at once.
+
+One least-squares objective over every frame's joints: the placed pose target (eq. 21), the joint
+target of the joint matrix on the corresponding joints (eq. 22, zero-masked joints free), joint
+velocity and acceleration (one motion, not T separate answers), stiff penalties at the position and
+speed limits and at the collision margins, and a prior on the placement of the target path (a
+uniform scale about its centre and a rigid offset, free so that a path the robot cannot draw where
+the scaling put it is drawn where it can). Levenberg-Marquardt on the block-banded normal
+equations; a last projection makes the limits exact.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+from threadpoolctl import threadpool_limits
+
+from lerobot_xekbc.errors import XekbcError
+from lerobot_xekbc.kinematics.robot_model import RobotModel
+from lerobot_xekbc.kinematics.trajectory.costs import (
+    ConfigurationLimit,
+    JointTargetCost,
+    PlacementPrior,
+    PoseCost,
+    PostureCost,
+    SmoothnessCost,
+    VelocityLimit,
+)
+from lerobot_xekbc.kinematics.trajectory.normal_equations import NormalEquations
+from lerobot_xekbc.kinematics.trajectory.state import ChainKinematics, Placement, TrajectoryState
+
+
+@dataclass(frozen=True)
+class TrajectoryIMKParams:
+    """Weights of the trajectory objective (squared residuals; docs/retargeting.md says why).
+
+    Pose: position per metre and orientation per radian, only ``roll_weight`` of the rotation
+    about the tool axis kept, as in Algorithm 1. ``joint_weight`` (per rad^2) is the paper's
+    trade-off between the pose and joint targets. Velocity and acceleration weights are per
+    (rad/s)^2 and (rad/s^2)^2. ``free_placement`` lets the solve scale and move the target path."""
+
+    position_weight: float = 1.0
+    orientation_weight: float = 0.05
+    roll_weight: float = 0.1
+    joint_weight: float = 0.01
+    posture_weight: float = 1e-4
+    velocity_weight: float = 1e-6
+    acceleration_weight: float = 1e-8
+    limit_weight: float = 1e3
+    limit_margin: float = 1e-3
+    velocity_fraction: float = 0.97
+    free_placement: bool = True
+    offset_weight: float = 1.0
+    scale_weight: float = 1.0
+    reach_ratio: float = 0.85
+    floor_clearance: float = 0.05
+    max_iterations: int = 40
+    tolerance: float = 1e-7
+    step_tolerance: float = 1e-3
+
+    def __post_init__(self) -> None:
+        for name, value in self.__dict__.items():
+            if isinstance(value, bool):
+                continue
+            if not math.isfinite(value) or value < 0:
+                raise XekbcError(f"trajectory IMK option {name}={value}: must be a finite number >= 0")
+        if self.max_iterations < 1:
+            raise XekbcError(f"trajectory IMK option max_iterations={self.max_iterations}: must be at least 1")
+        if not 0 < self.velocity_fraction <= 1:
+            raise XekbcError(f"trajectory IMK option velocity_fraction={self.velocity_fraction}: must be in (0, 1]")
+
+
+@dataclass(frozen=True)
+class TrajectorySolution:
+    """q_IMK for the episode and how it was reached."""
+
+    q: np.ndarray  # (T, n)
+    scale: float  # placement of the target path: uniform scale about its centre
+    offset: np.ndarray  # (3,) and rigid offset, robot base frame (m)
+    iterations: int
+    converged: bool  # before max_iterations, the cost stopped decreasing or no joint moved step_tolerance
+    cost: float
+    projection: float  # largest joint change (rad) made by the final projection into the limits
+    seconds: float
+
+
+def rotation_weights(rotations: np.ndarray, tool_axis: np.ndarray, orientation_weight: float, roll_weight: float) -> np.ndarray:
+    """Per-frame weighting (T, 3, 3) of the rotation error: the roll about the tool axis keeps
+    sqrt(roll_weight) of the orientation weight (a 5-DoF arm cannot match a full orientation)."""
+    axes = rotations @ tool_axis
+    outer = np.einsum("ti,tj->tij", axes, axes)
+    return orientation_weight * (np.eye(3) - (1.0 - math.sqrt(roll_weight)) * outer)
+
+
+def project_into_limits(q: np.ndarray, lower: np.ndarray, upper: np.ndarray, max_step: np.ndarray) -> np.ndarray:
+    """The nearest-in-time feasible trajectory: each frame clipped into the position limits and
+    within ``max_step`` of the previous (always possible, since the previous frame is inside)."""
+    out = np.clip(q, lower, upper)
+    for t in range(1, len(out)):
+        out[t] = np.clip(out[t], np.maximum(out[t - 1] - max_step, lower), np.minimum(out[t - 1] + max_step, upper))
+    return out
+
+
+def reachable_offset(positions: np.ndarray, shoulder: np.ndarray, reach: float, ratio: float, floor: float | None, clearance: float) -> np.ndarray:
+    """The shortest shift of a path (base frame) that puts every point within ``ratio`` of the arm's
+    reach from its shoulder (along the line from the path's centre to the shoulder) and, with a
+    floor, ``clearance`` above it."""
+    offset = np.zeros(3)
+    centre = positions.mean(axis=0)
+    inward = shoulder - centre
+    if np.linalg.norm(inward) > 1e-9:
+        inward = inward / np.linalg.norm(inward)
+        limit = ratio * reach
+        for _ in range(60):
+            distances = np.linalg.norm(positions + offset - shoulder, axis=1)
+            excess = float(distances.max() - limit)
+            if excess <= 1e-4:
+                break
+            offset = offset + excess * inward
+    if floor is not None:
+        lowest = float((positions + offset)[:, 2].min())
+        offset[2] += max(floor + clearance - lowest, 0.0)
+    return offset
+
+
+def tracking_start(
+    kinematics: ChainKinematics,
+    pose: PoseCost,
+    joints: JointTargetCost,
+    posture: PostureCost,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    max_step: np.ndarray,
+    damping: float = 1e-4,
+    first_iterations: int = 60,
+    steps_per_frame: int = 6,
+    tolerance: float = 1e-6,
+) -> np.ndarray:
+    """A feasible first guess: the per-frame objective (pose, joint target, posture) minimised by
+    damped Gauss-Newton steps, many on the first frame, then a few per frame from the previous
+    frame's answer, each frame kept inside the limits and within ``max_step`` of the previous."""
+    model, data, tip = kinematics.model, kinematics.data, kinematics.tip
+    frames, dof = joints.q_target.shape
+    out = np.empty((frames, dof))
+    regulariser = np.diag(joints.weights + posture.weights)
+    q = np.clip(np.where(joints.weights > 0, joints.q_target[0], posture.rest), lower, upper)
+    W = np.zeros((6, 6))
+    W[:3, :3] = pose.position_weight * np.eye(3)
+    eye = damping * np.eye(dof)
+    for t in range(frames):
+        W[3:, 3:] = pose.rotation_weights[t]
+        goal = joints.weights * joints.q_target[t] + posture.weights * posture.rest
+        low, high = (lower, upper) if t == 0 else (np.maximum(out[t - 1] - max_step, lower), np.minimum(out[t - 1] + max_step, upper))
+        for _ in range(first_iterations if t == 0 else steps_per_frame):
+            J = pin.computeFrameJacobian(model, data, q, tip, pin.LOCAL_WORLD_ALIGNED)
+            current = data.oMf[tip]
+            error = np.concatenate((pose.positions[t] - current.translation, pin.log3(pose.rotations[t] @ current.rotation.T)))
+            WJ, We = W @ J, W @ error
+            rhs = WJ.T @ We + goal - regulariser @ q
+            if rhs @ rhs < tolerance**2:
+                break
+            q = np.clip(q + np.linalg.solve(WJ.T @ WJ + regulariser + eye, rhs), low, high)
+        out[t] = q
+    return out
+
+
+class TrajectoryIMK:
+    """Solves one robot's episode; targets are given in the chain's base frame."""
+
+    def __init__(self, robot: RobotModel, params: TrajectoryIMKParams = TrajectoryIMKParams(), tool_axis: np.ndarray | None = None) -> None:
+        self.robot = robot
+        self.params = params
+        self.kinematics = ChainKinematics(robot.pinocchio_model, robot.tip_frame_id)
+        data = robot.pinocchio_model.createData()
+        pin.framesForwardKinematics(robot.pinocchio_model, data, np.zeros(robot.dof))
+        self.base = pin.SE3(data.oMf[robot.base_frame_id])
+        self.tool_axis = np.array([1.0, 0.0, 0.0]) if tool_axis is None else np.asarray(tool_axis, float) / np.linalg.norm(tool_axis)
+        self.lower = np.where(np.isfinite(robot.lower), robot.lower, -1e3)
+        self.upper = np.where(np.isfinite(robot.upper), robot.upper, 1e3)
+
+    def costs(
+        self, positions: np.ndarray, rotations: np.ndarray, q_target: np.ndarray, mask: np.ndarray, rest: np.ndarray, dt: float,
+        reference_offset: np.ndarray | None = None,
+    ) -> list:
+        """The objective's terms for world-frame targets."""
+        p = self.params
+        mask = np.asarray(mask, bool)
+        terms: list = [
+            PoseCost(positions, rotations, p.position_weight, rotation_weights(rotations, self.tool_axis, p.orientation_weight, p.roll_weight)),
+            JointTargetCost(q_target, np.where(mask, p.joint_weight, 0.0)),
+            PostureCost(rest, np.where(mask, 0.0, p.posture_weight)),
+            SmoothnessCost(1, p.velocity_weight, dt),
+            SmoothnessCost(2, p.acceleration_weight, dt),
+            ConfigurationLimit(self.lower, self.upper, p.limit_weight, p.limit_margin),
+            VelocityLimit(self.robot.velocity_limit, dt, p.limit_weight, p.velocity_fraction),
+        ]
+        if p.free_placement:
+            radius = float(np.sqrt(((positions - positions.mean(axis=0)) ** 2).sum(axis=1).mean()))
+            reference = np.zeros(3) if reference_offset is None else reference_offset
+            terms.append(PlacementPrior(p.offset_weight, p.scale_weight, len(positions), radius, reference))
+        return terms
+
+    def solve(
+        self,
+        target_positions: np.ndarray,
+        target_rotations: np.ndarray,
+        q_target: np.ndarray,
+        mask: np.ndarray,
+        fps: float,
+        rest: np.ndarray,
+        shoulder: np.ndarray | None = None,
+        reach: float | None = None,
+        floor: float | None = None,
+        q_init: np.ndarray | None = None,
+    ) -> TrajectorySolution:
+        """q_IMK (T, n) for base-frame pose targets, the joint target with its mask, the episode's
+        frame rate and a rest posture for the free joints. With ``free_placement``, the robot's
+        shoulder and reach (base frame) and the floor height place the path where the arm can draw
+        it before the solve refines the placement. Starts from ``q_init`` or a tracking pass."""
+        # The banded factorisations are small: BLAS threads only contend with each other on them.
+        with threadpool_limits(limits=1, user_api="blas"):
+            return self._solve(target_positions, target_rotations, q_target, mask, fps, rest, shoulder, reach, floor, q_init)
+
+    def _solve(self, target_positions, target_rotations, q_target, mask, fps, rest, shoulder, reach, floor, q_init) -> TrajectorySolution:  # noqa: ANN001
+        start = time.perf_counter()
+        p = self.params
+        mask = np.asarray(mask, bool)
+        R, t = self.base.rotation, self.base.translation
+        positions = np.asarray(target_positions, float) @ R.T + t
+        rotations = R @ np.asarray(target_rotations, float)
+        dt = 1.0 / float(fps)
+        offset = np.zeros(3)
+        if p.free_placement and shoulder is not None and reach is not None:
+            offset = R @ reachable_offset(np.asarray(target_positions, float), np.asarray(shoulder, float), reach, p.reach_ratio, floor, p.floor_clearance)
+        terms = self.costs(positions, rotations, np.asarray(q_target, float), mask, np.asarray(rest, float), dt, offset)
+        if q_init is None:
+            placed = dataclasses.replace(terms[0], positions=positions + offset)
+            q_init = tracking_start(self.kinematics, placed, terms[1], terms[2], self.lower, self.upper, self.robot.velocity_limit * dt * p.velocity_fraction)
+        q = np.clip(np.asarray(q_init, float), self.lower, self.upper)
+        placement = Placement(positions.mean(axis=0), offset=offset, free=p.free_placement)
+        state = TrajectoryState.at(self.kinematics, q, placement)
+        cost = total_cost(terms, state)
+        damping, converged, iteration = 1e-3, False, 0
+        frames, dof = q.shape
+        for iteration in range(1, p.max_iterations + 1):
+            equations = NormalEquations(frames, dof, placement.size)
+            for term in terms:
+                term.add_to(equations, state)
+            improved = False
+            while damping < 1e10:
+                dq, dp = equations.solve(damping)
+                trial = TrajectoryState.at(self.kinematics, state.q + dq, state.placement.stepped(dp))
+                trial_cost = total_cost(terms, trial)
+                if trial_cost < cost:
+                    improved = True
+                    break
+                damping *= 10.0
+            if not improved:
+                converged = True
+                break
+            gain = (cost - trial_cost) / max(cost, 1e-300)
+            moved = float(np.abs(trial.q - state.q).max())
+            state, cost = trial, trial_cost
+            damping = max(damping * 0.2, 1e-9)
+            if gain < p.tolerance or moved < p.step_tolerance:
+                converged = True
+                break
+        final = project_into_limits(state.q, self.lower, self.upper, self.robot.velocity_limit * dt)
+        return TrajectorySolution(
+            q=final,
+            scale=float(state.placement.scale),
+            offset=R.T @ state.placement.offset,
+            iterations=iteration,
+            converged=converged,
+            cost=cost,
+            projection=float(np.abs(final - state.q).max()),
+            seconds=time.perf_counter() - start,
+        )
+
+
+def total_cost(terms: list, state: TrajectoryState) -> float:
+    """1/2 the sum of every term's squared residuals."""
+    return 0.5 * sum(float(np.sum(term.residuals(state) ** 2)) for term in terms)
