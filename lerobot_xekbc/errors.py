@@ -20,3 +20,16 @@ class RobotModelError(XekbcError, ValueError):
 
 class JointMatrixError(XekbcError, ValueError):
     """A kinematic chain cannot be written as a joint matrix, or two matrices do not align."""
+
+
+class ParameterError(XekbcError, ValueError):
+    """A parameter or option value has the wrong type or lies outside its range.
+
+    ``field`` names the parameter and ``reason`` says what it must be, so a command line can
+    restate the error in terms of its own option names.
+    """
+
+    def __init__(self, message: str, field: str = "", reason: str = "") -> None:
+        super().__init__(message)
+        self.field = field
+        self.reason = reason
