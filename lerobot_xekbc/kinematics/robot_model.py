@@ -2,7 +2,8 @@
 
 The chain from ``base_link`` to ``tip_link`` is extracted; every other joint of the file is locked,
 so full-body descriptions work the same as single-arm ones. Poses, Jacobians and joint origins are
-expressed in the base link's frame.
+expressed in the base link's frame. Links are looked up by name and type (a link and a joint may
+share a name, as in full-body NAO descriptions).
 """
 
 from __future__ import annotations
@@ -23,6 +24,28 @@ from lerobot_xekbc.kinematics.urdf import (
     pinocchio_ready_xml,
     read_urdf,
 )
+
+
+# Below this summed link length (m) a chain cannot scale a demonstration (d of eq. 1 would be ~0).
+MIN_CHAIN_LENGTH = 1e-6
+# Pinocchio's model reduction looks frames up by name alone; joint frames that share a link's name
+# get this suffix so that every lookup of a link stays unambiguous.
+JOINT_FRAME_SUFFIX = " (joint)"
+
+
+def full_pinocchio_model(description: UrdfDescription) -> pin.Model:
+    """Pinocchio model of the whole file, joint frames renamed where a link has the same name."""
+    model = pin.buildModelFromXML(pinocchio_ready_xml(description))
+    names = [frame.name for frame in model.frames]
+    links = {frame.name for frame in model.frames if frame.type == pin.FrameType.BODY}
+    for frame in model.frames:
+        if frame.type != pin.FrameType.BODY and frame.name in links:
+            renamed = frame.name + JOINT_FRAME_SUFFIX
+            while renamed in names:
+                renamed += "'"
+            names.append(renamed)
+            frame.name = renamed
+    return model
 
 
 @dataclass(frozen=True)
@@ -69,7 +92,7 @@ class RobotModel:
         self.urdf_axes = np.array([joint.axis for joint in moving])
         self.visuals = tuple(link_visuals(description))
 
-        full = pin.buildModelFromXML(pinocchio_ready_xml(description))
+        full = full_pinocchio_model(description)
         unknown = set(locked_positions or {}) - {j.name for j in description.joints}
         if unknown:
             raise RobotModelError(f"{description.source}: locked joints {sorted(unknown)} do not exist")
@@ -91,6 +114,11 @@ class RobotModel:
         self._tip_frame = self._frame_id(tip_link)
         origins = self.joint_origins(np.zeros(self.dof))
         self.link_lengths: np.ndarray = np.linalg.norm(np.diff(origins, axis=0), axis=1)
+        if not self.scale_constant > MIN_CHAIN_LENGTH:
+            raise RobotModelError(
+                f"{description.source}: the chain '{base_link}' -> '{tip_link}' has links of zero length only "
+                f"(joints {list(self.joint_names)} and the tip coincide), so its scale d would be 0"
+            )
 
     # construction -----------------------------------------------------------------------------
     @classmethod

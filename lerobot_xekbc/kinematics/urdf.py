@@ -2,18 +2,23 @@
 
 Pinocchio builds the kinematics; this module only checks the file, finds the chain between two
 links and rewrites continuous joints as revolute ones so every chain joint has one coordinate.
+The checks refuse, naming the link or joint, what Pinocchio would accept and compute nonsense from:
+duplicate names, zero joint axes, non-finite origins, axes and limits (docs/errors.md lists them).
 """
 
 from __future__ import annotations
 
 import math
 import xml.etree.ElementTree as ET
+from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
 
 from lerobot_xekbc.errors import RobotModelError
 
 SUPPORTED_CHAIN_JOINTS = ("revolute", "continuous")
+# Joint types whose <axis> sets the motion (a zero axis leaves it undefined).
+AXIS_JOINTS = ("revolute", "continuous", "prismatic", "planar")
 
 
 @dataclass(frozen=True)
@@ -30,6 +35,8 @@ class UrdfJoint:
     velocity: float
     effort: float
     mimic: bool
+    xyz: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    rpy: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
 
 @dataclass(frozen=True)
@@ -99,9 +106,46 @@ def _limit(element: ET.Element | None, key: str, default: float, where: str) -> 
     if element is None or element.get(key) is None:
         return default
     try:
-        return float(element.get(key))
+        value = float(element.get(key))
     except ValueError:
         raise RobotModelError(f"{where}: limit {key}='{element.get(key)}' is not a number") from None
+    if not math.isfinite(value):
+        raise RobotModelError(f"{where}: limit {key}='{element.get(key)}' is not a finite number")
+    return value
+
+
+def _origin(element: ET.Element, where: str) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """The ``xyz`` and ``rpy`` of an element's ``<origin>`` (zeros when absent), finite."""
+    origin = element.find("origin")
+    if origin is None:
+        return (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)
+    return (
+        _floats(origin.get("xyz"), 3, (0.0, 0.0, 0.0), f"{where} origin xyz"),
+        _floats(origin.get("rpy"), 3, (0.0, 0.0, 0.0), f"{where} origin rpy"),
+    )
+
+
+def _duplicates(names: list[str]) -> list[str]:
+    return sorted(name for name, count in Counter(names).items() if count > 1)
+
+
+def _check_links(root: ET.Element, source: str) -> tuple[str, ...]:
+    """Link names, each present and used once; the origins inside every link finite."""
+    links = []
+    for element in root.findall("link"):
+        name = element.get("name", "")
+        if not name:
+            raise RobotModelError(f"{source}: a <link> has no name")
+        for part in ("inertial", "visual", "collision"):
+            for child in element.findall(part):
+                _origin(child, f"{source}: link '{name}' {part}")
+        links.append(name)
+    if not links:
+        raise RobotModelError(f"{source}: the URDF has no <link>")
+    twice = _duplicates(links)
+    if twice:
+        raise RobotModelError(f"{source}: link name{'s' if len(twice) > 1 else ''} {', '.join(map(repr, twice))} used more than once")
+    return tuple(links)
 
 
 def parse_urdf(xml: str, source: str) -> UrdfDescription:
@@ -113,12 +157,12 @@ def parse_urdf(xml: str, source: str) -> UrdfDescription:
         raise RobotModelError(f"{source}: not valid XML (line {line}, column {column}): {err}") from None
     if root.tag != "robot":
         raise RobotModelError(f"{source}: the root element is <{root.tag}>, a URDF has <robot>")
-    links = tuple(link.get("name", "") for link in root.findall("link"))
-    if not links:
-        raise RobotModelError(f"{source}: the URDF has no <link>")
+    links = _check_links(root, source)
     joints = []
     for element in root.findall("joint"):
         name = element.get("name", "")
+        if not name:
+            raise RobotModelError(f"{source}: a <joint> has no name")
         where = f"{source}: joint '{name}'"
         parent, child = element.find("parent"), element.find("child")
         if parent is None or child is None:
@@ -126,6 +170,9 @@ def parse_urdf(xml: str, source: str) -> UrdfDescription:
         jtype = element.get("type", "")
         axis = _floats(element.find("axis").get("xyz") if element.find("axis") is not None else None,
                        3, (1.0, 0.0, 0.0), f"{where} axis")
+        if jtype in AXIS_JOINTS and math.hypot(*axis) < 1e-12:
+            raise RobotModelError(f"{where} has the zero axis '{element.find('axis').get('xyz')}'; a {jtype} joint needs a direction")  # type: ignore[union-attr]
+        xyz, rpy = _origin(element, where)
         limit = element.find("limit")
         if jtype == "revolute" and limit is None:
             raise RobotModelError(f"{where} is revolute but has no <limit lower upper velocity effort>")
@@ -142,8 +189,13 @@ def parse_urdf(xml: str, source: str) -> UrdfDescription:
                 velocity=_limit(limit, "velocity", math.inf, where),
                 effort=_limit(limit, "effort", math.inf, where),
                 mimic=element.find("mimic") is not None,
+                xyz=xyz,  # type: ignore[arg-type]
+                rpy=rpy,  # type: ignore[arg-type]
             )
         )
+    twice = _duplicates([joint.name for joint in joints])
+    if twice:
+        raise RobotModelError(f"{source}: joint name{'s' if len(twice) > 1 else ''} {', '.join(map(repr, twice))} used more than once")
     for joint in joints:
         for link in (joint.parent, joint.child):
             if link not in links:
@@ -216,7 +268,8 @@ def link_visuals(description: UrdfDescription) -> list[UrdfVisual]:
 
 
 def check_chain_joints(description: UrdfDescription, chain: list[UrdfJoint]) -> None:
-    """Refuse chain joints a joint matrix cannot represent (prismatic, planar, floating, mimic)."""
+    """Refuse chain joints a joint matrix cannot represent (prismatic, planar, floating, mimic) and
+    limits no motion can meet (lower above upper, velocity not positive, negative effort)."""
     for joint in chain:
         if joint.type == "fixed":
             continue
@@ -234,6 +287,12 @@ def check_chain_joints(description: UrdfDescription, chain: list[UrdfJoint]) -> 
             raise RobotModelError(
                 f"{description.source}: joint '{joint.name}' has lower limit {joint.lower} above upper {joint.upper}"
             )
+        if joint.velocity <= 0:
+            raise RobotModelError(
+                f"{description.source}: joint '{joint.name}' has velocity limit {joint.velocity}; it must be positive"
+            )
+        if joint.effort < 0:
+            raise RobotModelError(f"{description.source}: joint '{joint.name}' has negative effort limit {joint.effort}")
 
 
 def pinocchio_ready_xml(description: UrdfDescription) -> str:
