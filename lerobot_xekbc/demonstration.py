@@ -61,7 +61,7 @@ def prepare(raw: Body25Sequence, options: DemonstrationOptions = DemonstrationOp
 
 def load_demonstration(path: str | Path, options: DemonstrationOptions = DemonstrationOptions()) -> Demonstration:
     """Read a demonstration file or folder of any supported format and prepare it."""
-    raw = load_demo(path, format=options.format, **options.reader_options)
+    raw = load_demo(path, format=options.format, max_gap_frames=options.max_gap_frames, **options.reader_options)
     return prepare(raw, options, str(path))
 
 

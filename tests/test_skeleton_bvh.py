@@ -86,9 +86,11 @@ def test_3ds_max_scheme_reads_the_same_body(tmp_path):
 def test_units_scale_and_up(tmp_path):
     path, truth = _write(tmp_path, fx.MB_HIERARCHY)
     wrist_cm = truth["RightHand"]
-    np.testing.assert_allclose(read_bvh(path, units="m").positions("RWrist"), fx.world_from_bvh(wrist_cm) * 100, atol=1e-9)
-    np.testing.assert_allclose(read_bvh(path, units="mm").positions("RWrist"), fx.world_from_bvh(wrist_cm) / 10, atol=1e-12)
-    np.testing.assert_allclose(read_bvh(path, units="inch").positions("RWrist"), fx.world_from_bvh(wrist_cm) * 2.54, atol=1e-9)
+    for units, scale in (("m", 0.01), ("mm", 10.0), ("inch", 1 / 2.54)):  # each scale makes the file centimetres again
+        np.testing.assert_allclose(read_bvh(path, units=units, scale=scale).positions("RWrist"), fx.world_from_bvh(wrist_cm), atol=1e-9)
+        with pytest.raises(DemoFormatError, match=rf"with units {units} \(the units option, default cm\) are not human.*"
+                                                  r"in cm they read as 0.3 m, 0.25 m"):  # fmt: skip
+            read_bvh(path, units=units)
     np.testing.assert_allclose(read_bvh(path, scale=0.5).positions("RWrist"), fx.world_from_bvh(wrist_cm) * 0.5, atol=1e-12)
     auto = read_bvh(path, units="auto", up="auto", fps=50)
     np.testing.assert_allclose(auto.positions("RWrist"), fx.world_from_bvh(wrist_cm), atol=1e-9)

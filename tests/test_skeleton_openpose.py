@@ -34,8 +34,8 @@ def test_explicit_units_up_and_fps(tmp_path):
     np.testing.assert_allclose(seq.keypoints[..., :3], fx.world_body(), atol=1e-9)
     assert seq.fps == 60.0 and seq.hand_right is None
     assert not any("guessed" in n or "detected as -y" in n for n in seq.source.notes)
-    wrong = read_openpose_folder(tmp_path / "op", units="m", up="-y")
-    np.testing.assert_allclose(wrong.keypoints[..., :3], fx.world_body() * 1000, rtol=1e-9)
+    with pytest.raises(DemoFormatError, match=r"right upper arm 300 m.* with units m \(given\) are not human.*in mm they read as 0.3 m"):
+        read_openpose_folder(tmp_path / "op", units="m", up="-y")
 
 
 def test_frames_follow_the_number_in_the_name_not_the_lexical_order(tmp_path):
@@ -143,7 +143,15 @@ def test_ambiguous_25_keypoint_geometry_is_refused(tmp_path):
     fx.write_openpose_frames(tmp_path / "op", [[fx.openpose_person(r)] for r in raw])
     with pytest.raises(DemoFormatError, match="neither BODY_25 .* nor BODY_25B .*pass model='BODY_25' or model='BODY_25B'"):
         read_openpose_folder(tmp_path / "op")
-    assert read_openpose_folder(tmp_path / "op", model="BODY_25", units="mm", up="z").num_frames == 4
+    with pytest.raises(DemoFormatError, match=r"do not form a human skeleton as BODY_25 \(given\): .*, nor as BODY_25B$"):
+        read_openpose_folder(tmp_path / "op", model="BODY_25", units="mm", up="z")
+    body = _cam(fx.world_body(4))
+    body[:, [Keypoint.Neck, Keypoint.MidHip]] = 0.0  # a human whose Neck and MidHip are never seen: no residual to go by
+    fx.write_openpose_frames(tmp_path / "human", [[fx.openpose_person(b)] for b in body])
+    with pytest.raises(DemoFormatError, match="neither BODY_25"):
+        read_openpose_folder(tmp_path / "human")
+    seq = read_openpose_folder(tmp_path / "human", model="BODY_25", units="mm", up="-y")
+    np.testing.assert_allclose(seq.positions("RWrist"), fx.world_body(4)[:, Keypoint.RWrist], atol=1e-9)
 
 
 def test_coco_18_is_mapped_with_derived_mid_hip(tmp_path):

@@ -89,7 +89,9 @@ def test_units_from_the_header_and_overrides(tmp_path):
     assert seq.fps == 120.0 and "units cm from the header" in seq.source.notes
     guessed = read_trc(path, units="auto", fps=60)
     assert guessed.fps == 60.0 and any("units guessed as cm" in n for n in guessed.source.notes)
-    np.testing.assert_allclose(read_trc(path, units="mm").positions("RWrist"), seq.positions("RWrist") / 10, atol=1e-12)
+    with pytest.raises(DemoFormatError, match=r"right forearm 0.025 m.* with units mm \(given\) are not human.*"
+                                              r"in cm they read as 0.3 m, 0.25 m, 0.36 m"):  # fmt: skip
+        read_trc(path, units="mm")
     path.write_text(fx.trc_text(names, pts, units="furlong"))
     with pytest.raises(DemoFormatError, match="header Units 'furlong' is not one of m, cm, mm, inch"):
         read_trc(path)

@@ -8,7 +8,7 @@ map to BODY25 by :data:`BODY25_FROM_AZURE`; small toes and heels have no Azure c
 from __future__ import annotations
 
 import json
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -61,17 +61,25 @@ def _body_points(body: Any, joints: int, where: str) -> tuple[int | None, np.nda
     if not isinstance(body, dict):
         raise DemoFormatError(f"{where}: a body must be a JSON object")
     body_id = body.get("body_id")
+    if body_id is not None and (isinstance(body_id, bool) or not isinstance(body_id, int)):
+        raise DemoFormatError(f"{where}: body_id must be an integer, got {body_id!r:.40}")
+    positions = body.get("joint_positions")
+    if not isinstance(positions, list) or not all(
+        isinstance(p, list) and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in p) for p in positions
+    ):
+        raise DemoFormatError(f"{where}: joint_positions must be {joints} [x, y, z] number lists")
     try:
-        xyz = np.asarray(body.get("joint_positions"), dtype=np.float64)
-    except (TypeError, ValueError):
-        raise DemoFormatError(f"{where}: joint_positions must be {joints} [x, y, z] number lists") from None
+        xyz = np.asarray(positions, dtype=np.float64)
+    except (ValueError, OverflowError):
+        raise DemoFormatError(f"{where}: joint_positions must be {joints} [x, y, z] lists of floats") from None
     if xyz.shape != (joints, 3):
-        raise DemoFormatError(f"{where}: joint_positions has shape {xyz.shape}, expected ({joints}, 3)")
+        why = f"{len(positions)} joints, joint_names lists {joints}" if len(positions) != joints else f"expected ({joints}, 3)"
+        raise DemoFormatError(f"{where}: joint_positions has shape {xyz.shape}: {why}")
     conf = np.ones(joints)
     if body.get("confidence_level") is not None:
         try:
             levels = np.asarray(body["confidence_level"], dtype=np.float64)
-        except (TypeError, ValueError):
+        except (TypeError, ValueError, OverflowError):
             raise DemoFormatError(f"{where}: confidence_level must be a list of integers 0..3") from None
         if levels.shape != (joints,) or not np.isin(levels, np.arange(len(CONFIDENCE_FROM_LEVEL))).all():
             raise DemoFormatError(f"{where}: confidence_level must be {joints} integers 0..3 (NONE, LOW, MEDIUM, HIGH)")
@@ -79,35 +87,66 @@ def _body_points(body: Any, joints: int, where: str) -> tuple[int | None, np.nda
     return body_id, np.concatenate([xyz, conf[:, None]], axis=1)
 
 
-def _slots(timestamps: list[Any], fps: float | None) -> tuple[list[int], float, list[str]]:
-    """Frame slot of each frame entry, the frame rate and notes (dropped frames become missing slots)."""
+MAX_INSERTED_FRAMES = 100_000
+"""Most dropped frames timestamp gaps may insert, whatever the gap option."""
+
+
+def _slots(timestamps: list[Any], fps: float | None, max_gap_frames: int | None, where: Callable[[int], str]
+           ) -> tuple[list[int], float, list[str]]:  # fmt: skip
+    """Frame slot of each frame entry, the frame rate and notes (dropped frames become missing slots).
+
+    A timestamp gap of more than ``max_gap_frames`` frames (None: no limit but
+    :data:`MAX_INSERTED_FRAMES` in all) is refused before anything is allocated.
+    """
     if fps is not None:
         return list(range(len(timestamps))), float(fps), [f"fps {float(fps):g} from the fps option"]
+    in_file_order = list(range(len(timestamps)))
     try:
         stamps = np.asarray(timestamps, dtype=np.float64)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         stamps = np.full(len(timestamps), np.nan)
-    steps = np.diff(stamps)
+    if stamps.ndim != 1:
+        stamps = np.full(len(timestamps), np.nan)
+    with np.errstate(over="ignore", invalid="ignore"):
+        steps = np.diff(stamps)
     if len(stamps) < 2 or not np.isfinite(stamps).all() or not (steps > 0).all():
         why = "fewer than two frames" if len(stamps) < 2 else "timestamps absent or not increasing"
-        return list(range(len(timestamps))), 30.0, [f"fps 30 assumed ({why}); pass fps="]
+        return in_file_order, 30.0, [f"fps 30 assumed ({why}); pass fps="]
     step = float(np.median(steps))
     rate = 1e6 / step
     near = min(_STANDARD_RATES, key=lambda r: abs(r - rate))
     if abs(near - rate) <= 0.02 * near:
         rate, step = near, 1e6 / near
-    slots = np.rint((stamps - stamps[0]) / step).astype(int)
-    if (np.diff(slots) <= 0).any():
-        return list(range(len(timestamps))), rate, [f"fps {rate:g} from timestamps; irregular timestamps, frames kept in file order"]
+    with np.errstate(over="ignore", invalid="ignore"):
+        position = np.rint((stamps - stamps[0]) / step)
+    if not np.isfinite(position).all() or (np.diff(position) <= 0).any():
+        return in_file_order, rate, [f"fps {rate:g} from timestamps; irregular timestamps, frames kept in file order"]
+    dropped = float(position[-1]) + 1 - len(position)
+    jumps = np.diff(position) - 1
+    worst = int(np.argmax(jumps))
+    if max_gap_frames is not None and jumps[worst] > max_gap_frames:
+        raise DemoFormatError(
+            f"{where(worst + 1)}: timestamp {timestamps[worst + 1]} leaves {jumps[worst]:.0f} dropped frames after the "
+            f"previous one at {rate:g} fps, more than max_gap_frames {max_gap_frames} can fill"
+        )
+    if dropped > MAX_INSERTED_FRAMES:
+        raise DemoFormatError(
+            f"{where(worst + 1)}: the timestamps leave {dropped:.0f} dropped frames at {rate:g} fps "
+            f"(at most {MAX_INSERTED_FRAMES}); the largest gap, {jumps[worst]:.0f} frames, ends here"
+        )
     notes = [f"fps {rate:g} from the median timestamp interval ({step:.0f} us)"]
-    dropped = int(slots[-1]) + 1 - len(slots)
     if dropped:
-        notes.append(f"{dropped} dropped frames (timestamp gaps) inserted as missing")
-    return slots.tolist(), rate, notes
+        notes.append(f"{dropped:.0f} dropped frames (timestamp gaps) inserted as missing")
+    return position.astype(int).tolist(), rate, notes
 
 
 def azure_kinect_from_dict(
-    doc: Any, *, source: str = "<azure kinect json>", body: str | int = "first", fps: float | None = None
+    doc: Any,
+    *,
+    source: str = "<azure kinect json>",
+    body: str | int = "first",
+    fps: float | None = None,
+    max_gap_frames: int | None = None,
 ) -> Body25Sequence:
     """Convert an already parsed Azure Kinect body tracking document (see :func:`read_azure_kinect`)."""
     if not isinstance(doc, dict) or not isinstance(doc.get("frames"), list):
@@ -158,7 +197,13 @@ def azure_kinect_from_dict(
         absent_frames = sum(c is None for c in chosen)
         notes.append(f"body_id {wanted} selected" + (f", absent in {absent_frames} frames (missing)" if absent_frames else ""))
 
-    slots, rate, rate_notes = _slots([f.get("timestamp_usec") for f in frames], fps)
+    if max_gap_frames is not None and (isinstance(max_gap_frames, bool) or not isinstance(max_gap_frames, int) or max_gap_frames < 0):
+        raise DemoFormatError(f"max_gap_frames must be a non-negative integer or None, got {max_gap_frames!r}")
+
+    def where(i: int) -> str:
+        return f"{source}: frames[{i}] (frame_id {frames[i].get('frame_id', '?')!r:.20})"
+
+    slots, rate, rate_notes = _slots([f.get("timestamp_usec") for f in frames], fps, max_gap_frames, where)
     notes += rate_notes
     raw = missing_points(slots[-1] + 1, len(names))
     for slot, points in zip(slots, chosen):
@@ -173,19 +218,24 @@ def azure_kinect_from_dict(
     ]
     options = {"body": body, "fps": fps}
     return build_sequence(
-        kp, fps=rate, units="mm", up="-y", fmt="azure_kinect", files=[source], options=options, notes=notes, hand_right=hand
-    )
+        kp, fps=rate, units="mm", up="-y", fmt="azure_kinect", files=[source], options=options, notes=notes, hand_right=hand,
+        units_from="the Azure Kinect format",
+    )  # fmt: skip
 
 
-def read_azure_kinect(path: str | Path, *, body: str | int = "first", fps: float | None = None) -> Body25Sequence:
+def read_azure_kinect(
+    path: str | Path, *, body: str | int = "first", fps: float | None = None, max_gap_frames: int | None = None
+) -> Body25Sequence:
     """Read an Azure Kinect body tracking JSON file.
 
     ``body``: 'first' (the first body id in the file, followed by id), 'largest' (per frame) or a
     body_id. ``fps``: default from the median timestamp interval (snapped to 5/15/30 within 2%).
+    ``max_gap_frames``: longest timestamp gap (in frames) to insert as missing frames (None: any up
+    to :data:`MAX_INSERTED_FRAMES`).
     """
     path = Path(path)
     try:
         doc = json.loads(path.read_text(encoding="utf-8"))
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
         raise DemoFormatError(f"{path}: not a readable JSON file ({exc})") from None
-    return azure_kinect_from_dict(doc, source=str(path), body=body, fps=fps)
+    return azure_kinect_from_dict(doc, source=str(path), body=body, fps=fps, max_gap_frames=max_gap_frames)

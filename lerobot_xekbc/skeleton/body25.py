@@ -318,8 +318,9 @@ def guess_units(keypoints: np.ndarray, source: str) -> tuple[str, str]:
     both = _valid(keypoints, "RShoulder") & _valid(keypoints, "LShoulder")
     if not both.any():
         raise DemoFormatError(f"{source}: cannot guess the units, no frame has both shoulders; pass units='mm' or similar")
-    width = float(np.median(np.linalg.norm(
-        keypoints[both, Keypoint.RShoulder, :3] - keypoints[both, Keypoint.LShoulder, :3], axis=1)))  # fmt: skip
+    with np.errstate(over="ignore", invalid="ignore"):
+        width = float(np.median(np.linalg.norm(
+            keypoints[both, Keypoint.RShoulder, :3] - keypoints[both, Keypoint.LShoulder, :3], axis=1)))  # fmt: skip
     low, high = PLAUSIBLE_SHOULDER_WIDTH_M
     for units in _GUESSABLE_UNITS:
         if low <= width * UNIT_SCALES[units] <= high:
@@ -334,15 +335,17 @@ def guess_units(keypoints: np.ndarray, source: str) -> tuple[str, str]:
 def detect_up_axis(keypoints: np.ndarray, source: str) -> tuple[str, str]:
     """Pick the file axis neck − mid-hip points along most consistently; returns (axis, note)."""
     both = _valid(keypoints, "Neck") & _valid(keypoints, "MidHip")
-    vec = keypoints[both, Keypoint.Neck, :3] - keypoints[both, Keypoint.MidHip, :3]
-    norm = np.linalg.norm(vec, axis=1)
-    vec = vec[norm > 0] / norm[norm > 0, None]
+    with np.errstate(over="ignore", invalid="ignore"):
+        vec = keypoints[both, Keypoint.Neck, :3] - keypoints[both, Keypoint.MidHip, :3]
+        norm = np.linalg.norm(vec, axis=1)
+    usable = np.isfinite(norm) & (norm > 0)
+    vec = vec[usable] / norm[usable, None]
     if len(vec) == 0:
         raise DemoFormatError(f"{source}: cannot detect the up axis, no frame has both Neck and MidHip; pass up='y' or similar")
     mean = vec.mean(axis=0)
     axis = int(np.argmax(np.abs(mean)))
     alignment = float(abs(mean[axis]))
-    if alignment < 0.7:
+    if not alignment >= 0.7:
         raise DemoFormatError(
             f"{source}: cannot detect the up axis, the neck-minus-mid-hip direction has no dominant axis "
             f"(mean direction {np.round(mean, 3).tolist()}); pass up='y', up='z', up='-y' or similar"
@@ -410,6 +413,10 @@ def largest_candidate(candidates: Sequence[np.ndarray]) -> int:
     return best
 
 
+FRAME_RATE_RANGE = (0.1, 100_000.0)
+"""Frame rates (Hz) a reader accepts; outside it, resampling or timing would be meaningless or huge."""
+
+
 def build_sequence(
     keypoints: np.ndarray,
     *,
@@ -422,31 +429,57 @@ def build_sequence(
     notes: Iterable[str] = (),
     hand_right: np.ndarray | None = None,
     scale: float = 1.0,
+    units_from: str = "given",
 ) -> Body25Sequence:
     """Convert reader output (file units, file axes) to metres and Z-up, and wrap it with provenance.
 
     ``units`` and ``up`` may be 'auto' (guessed from shoulder width / neck-minus-mid-hip, noted);
-    ``scale`` multiplies lengths after the unit conversion.
+    ``scale`` multiplies lengths after the unit conversion; ``units_from`` says where given units
+    came from. The result's segment lengths are checked against the human range
+    (:mod:`lerobot_xekbc.skeleton.plausibility`): a skeleton that is not human-sized in these units
+    is refused, frames outside the range are noted.
     """
+    from lerobot_xekbc.skeleton.plausibility import check_segment_lengths
+
     notes = list(notes)
     files = [str(f) for f in files]
     source = ", ".join(files) or fmt
+    try:
+        rate = float(fps)
+    except (TypeError, ValueError):
+        raise DemoFormatError(f"{source}: fps must be a number, got {fps!r}") from None
+    if not FRAME_RATE_RANGE[0] <= rate <= FRAME_RATE_RANGE[1]:
+        raise DemoFormatError(
+            f"{source}: frame rate {fps!r} Hz is outside {FRAME_RATE_RANGE[0]:g}-{FRAME_RATE_RANGE[1]:g} Hz; pass fps="
+        )
     units = normalise_units(units)
     up = up.strip().lower() if isinstance(up, str) else up
+    how = units_from
     if units == "auto":
-        units, note = guess_units(keypoints, source)
-        notes.append(note)
-    factor = unit_scale(units) * float(scale)
+        units, how = guess_units(keypoints, source)
+        notes.append(how)
+    try:
+        factor = unit_scale(units) * float(scale)
+    except (TypeError, ValueError):
+        raise DemoFormatError(f"{source}: scale must be a number, got {scale!r}") from None
+    if not np.isfinite(factor) or factor <= 0:
+        raise DemoFormatError(f"{source}: scale must be a positive finite number, got {scale!r}")
+    if float(scale) != 1.0:
+        how += f", scale {float(scale):g}"
     if up == "auto":
         up, note = detect_up_axis(keypoints, source)
         notes.append(note)
     rot = up_rotation(up) * factor
 
-    def convert(points: np.ndarray) -> np.ndarray:
+    def convert(points: np.ndarray, names: Sequence[str]) -> np.ndarray:
         out = points.copy()
-        out[..., :3] = points[..., :3] @ rot.T
+        with np.errstate(over="ignore", invalid="ignore"):
+            out[..., :3] = points[..., :3] @ rot.T
+        require_finite(out, names, lambda f: f"{source}: frame {f}, in metres")
         return out
 
-    hand = None if hand_right is None else convert(hand_right)
+    body = convert(keypoints, BODY25_NAMES)
+    hand = None if hand_right is None else convert(hand_right, HAND_NAMES)
+    notes += check_segment_lengths(body, source, units, how)
     provenance = Provenance(format=fmt, files=files, options=options, notes=notes)
-    return Body25Sequence(keypoints=convert(keypoints), fps=fps, hand_right=hand, source=provenance)
+    return Body25Sequence(keypoints=body, fps=rate, hand_right=hand, source=provenance)

@@ -4,6 +4,9 @@ Each joint's local transform is translate(OFFSET + position channels) followed b
 channels composed in the order listed (R = R_first · R_second · R_third, degrees). Joint names are
 mapped to BODY25 by the MotionBuilder or the 3ds Max naming scheme of the CMU conversions, or by a
 user ``name_map``.
+
+Every motion row must hold exactly as many numbers as the HIERARCHY declares channels, and there
+must be as many rows as ``Frames:`` says; OFFSETs and channel values must be finite.
 """
 
 from __future__ import annotations
@@ -82,14 +85,17 @@ def _numbers(tokens: list[str], count: int, source: str, line: int, what: str) -
     if len(tokens) != count:
         raise DemoFormatError(f"{source}: line {line}: {what} needs {count} numbers, got {len(tokens)}")
     try:
-        return np.array([float(t) for t in tokens])
+        values = np.array([float(t) for t in tokens])
     except ValueError:
         raise DemoFormatError(f"{source}: line {line}: {what} values {tokens} are not numbers") from None
+    if not np.isfinite(values).all():
+        raise DemoFormatError(f"{source}: line {line}: {what} values {tokens} must be finite")
+    return values
 
 
 def parse_bvh(text: str, source: str = "<bvh>") -> BvhMotion:
     """Parse BVH text (HIERARCHY with ROOT/JOINT/End Site, then MOTION); ``source`` names it in errors."""
-    lines = text.splitlines()
+    lines = re.split(r"\r\n|\r|\n", text)
     n = 0
     while n < len(lines) and not lines[n].strip():
         n += 1
@@ -143,7 +149,7 @@ def parse_bvh(text: str, source: str = "<bvh>") -> BvhMotion:
                 joints[stack[-1]]["offset"] = offset
         elif keyword == "CHANNELS":
             parts = rest.split()
-            if not parts or not parts[0].isdigit() or len(parts) != int(parts[0]) + 1:
+            if not parts or not (parts[0].isascii() and parts[0].isdigit()) or len(parts) != int(parts[0]) + 1:
                 raise DemoFormatError(f"{source}: line {lineno}: CHANNELS must be a count followed by that many names")
             if not stack or stack[-1] is None:
                 raise DemoFormatError(f"{source}: line {lineno}: CHANNELS outside a joint")
@@ -170,7 +176,7 @@ def parse_bvh(text: str, source: str = "<bvh>") -> BvhMotion:
 
 def _parse_motion(lines: list[str], start: int, joints: list[dict], source: str) -> BvhMotion:
     body = [(i + 1, ln) for i, ln in enumerate(lines[start:], start=start) if ln.strip()]
-    frames_match = re.match(r"frames:\s*(\d+)\s*$", body[0][1].strip(), re.IGNORECASE) if body else None
+    frames_match = re.match(r"frames:\s*([0-9]{1,15})\s*$", body[0][1].strip(), re.IGNORECASE) if body else None
     time_match = re.match(r"frame\s+time:\s*(\S+)\s*$", body[1][1].strip(), re.IGNORECASE) if len(body) > 1 else None
     if not frames_match or not time_match:
         raise DemoFormatError(f"{source}: MOTION must be followed by 'Frames: <n>' and 'Frame Time: <seconds>' lines")
@@ -185,22 +191,20 @@ def _parse_motion(lines: list[str], start: int, joints: list[dict], source: str)
     width = sum(len(j["channels"]) for j in joints)
     if len(rows) != frames:
         raise DemoFormatError(f"{source}: 'Frames: {frames}' but {len(rows)} motion rows follow")
-    tokens = " ".join(ln for _, ln in rows).split()
+    for k, (lineno, ln) in enumerate(rows):
+        count = len(ln.split())
+        if count != width:
+            raise DemoFormatError(f"{source}: line {lineno} (frame {k}): {count} values, the HIERARCHY has {width} channels")
     try:
-        values = np.array(tokens, dtype=np.float64)
+        values = np.array(" ".join(ln for _, ln in rows).split(), dtype=np.float64)
     except ValueError:
-        values = None
-    if values is None or values.size != frames * width:
         for k, (lineno, ln) in enumerate(rows):
-            parts = ln.split()
-            if len(parts) != width:
-                raise DemoFormatError(f"{source}: line {lineno} (frame {k}): {len(parts)} values, the HIERARCHY has {width} channels")
-            for p in parts:
+            for p in ln.split():
                 try:
                     float(p)
                 except ValueError:
                     raise DemoFormatError(f"{source}: line {lineno} (frame {k}): {p!r} is not a number") from None
-        raise DemoFormatError(f"{source}: the motion rows do not hold {frames} x {width} numbers")
+        raise DemoFormatError(f"{source}: the motion rows do not hold {frames} x {width} numbers") from None
     values = values.reshape(frames, width)
     bad = ~np.isfinite(values)
     if bad.any():
@@ -322,7 +326,8 @@ def read_bvh(
             f"{path}: no BVH joint for {', '.join(lacking)}, needed for the right arm and the torso frame; "
             f"joints in the file: {', '.join(names)}"
         )
-    positions = forward_kinematics(motion)
+    with np.errstate(over="ignore", invalid="ignore"):
+        positions = forward_kinematics(motion)
     kp = missing_points(len(positions))
     for body, joint in mapping.items():
         kp[:, index(body), :3] = positions[:, names.index(joint)]
@@ -342,5 +347,6 @@ def read_bvh(
     notes.append(f"units {units} (option), scale {float(scale):g}")
     options = {"units": units, "scale": scale, "up": up, "fps": fps, "name_map": dict(name_map) if name_map else None}
     return build_sequence(
-        kp, fps=fps, units=units, up=up, fmt="bvh", files=[str(path)], options=options, notes=notes, scale=scale
-    )
+        kp, fps=fps, units=units, up=up, fmt="bvh", files=[str(path)], options=options, notes=notes, scale=scale,
+        units_from="the units option, default cm",
+    )  # fmt: skip

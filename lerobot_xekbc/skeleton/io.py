@@ -74,8 +74,13 @@ def detect_format(path: str | Path) -> str:
     return _detect(Path(path))[0]
 
 
-def load_demo(path: str | Path, format: str | None = None, **options: Any) -> Body25Sequence:
-    """Read any supported demonstration into a :class:`Body25Sequence`; options go to the reader."""
+def load_demo(path: str | Path, format: str | None = None, *, max_gap_frames: int | None = None, **options: Any) -> Body25Sequence:
+    """Read any supported demonstration into a :class:`Body25Sequence`; options go to the reader.
+
+    ``max_gap_frames`` (the gap-filling limit) goes to the readers that insert missing frames for
+    absent frame numbers or timestamp gaps (OpenPose, Azure Kinect): longer gaps are refused before
+    anything is allocated. The other readers have no such gaps and ignore it.
+    """
     path = Path(path)
     doc = None
     if format is None:
@@ -91,6 +96,8 @@ def load_demo(path: str | Path, format: str | None = None, **options: Any) -> Bo
         raise DemoFormatError(
             f"the {format} reader does not take option(s) {', '.join(unknown)}; it accepts {', '.join(accepted)}"
         )
+    if max_gap_frames is not None and "max_gap_frames" in accepted:
+        options["max_gap_frames"] = max_gap_frames
     if doc is not None:
         return azure_kinect_from_dict(doc, source=str(path), **options)
     return reader(path, **options)

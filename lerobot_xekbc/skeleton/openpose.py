@@ -30,6 +30,7 @@ from lerobot_xekbc.skeleton.body25 import (
     unit_scale,
     up_rotation,
 )
+from lerobot_xekbc.skeleton.plausibility import shape_faults
 
 OPENPOSE_MODELS: tuple[str, ...] = ("BODY_25", "BODY_25B", "COCO")
 
@@ -44,6 +45,9 @@ COCO_NAMES: tuple[str, ...] = (
 )  # fmt: skip
 
 _MODEL_NAMES = {"BODY_25": BODY25_NAMES, "BODY_25B": BODY_25B_NAMES, "COCO": COCO_NAMES}
+_COUNTS = {len(names) for names in _MODEL_NAMES.values()}
+MAX_INSERTED_FRAMES = 100_000
+"""Most missing frames the absent frame numbers of a folder may insert (about 150 MB), whatever the gap option."""
 _FRAME_NUMBER = re.compile(r"(\d+)(?!.*\d)")
 _SUFFIX = "_keypoints.json"
 
@@ -73,15 +77,23 @@ def keypoint_files(folder: str | Path) -> list[Path]:
 def _keypoint_array(value: object, path: Path, where: str, per_point: int = 4) -> np.ndarray | None:
     if value is None or (isinstance(value, list) and len(value) == 0):
         return None
+    if not isinstance(value, list) or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value):
+        raise DemoFormatError(f"{path}: {where} must be a flat list of numbers")
     try:
         arr = np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise DemoFormatError(f"{path}: {where} must be a flat list of numbers") from None
-    if arr.ndim != 1 or arr.size % per_point:
-        raise DemoFormatError(
-            f"{path}: {where} has {arr.size} numbers, not a multiple of {per_point} (x, y, z, score per keypoint)"
-        )
+    except OverflowError:
+        raise DemoFormatError(f"{path}: {where} holds a number too large for a float") from None
+    if arr.size % per_point:
+        what = "x, y, z, score" if per_point == 4 else "x, y, score"
+        raise DemoFormatError(f"{path}: {where} has {arr.size} numbers, not a multiple of {per_point} ({what} per keypoint)")
     return arr.reshape(-1, per_point)
+
+
+def _check_count(count: int, path: Path, where: str) -> None:
+    if count not in _COUNTS:
+        raise DemoFormatError(
+            f"{path}: {where}: {count} keypoints per person; supported are 25 (BODY_25, BODY_25B) and 18 (COCO)"
+        )
 
 
 def _person_id(value: object, path: Path, i: int) -> int:
@@ -117,6 +129,14 @@ def _read_frame_file(path: Path, model: str) -> list[_Person]:
         if not isinstance(person, dict):
             raise DemoFormatError(f"{path}: people[{i}] is not a JSON object")
         pose = _keypoint_array(person.get("pose_keypoints_3d"), path, f"people[{i}].pose_keypoints_3d")
+        pose_2d = _keypoint_array(person.get("pose_keypoints_2d"), path, f"people[{i}].pose_keypoints_2d", per_point=3)
+        for arr, name in ((pose, "pose_keypoints_3d"), (pose_2d, "pose_keypoints_2d")):
+            if arr is not None:
+                _check_count(len(arr), path, f"people[{i}].{name}")
+        if pose is not None and pose_2d is not None and len(pose) != len(pose_2d):
+            raise DemoFormatError(
+                f"{path}: people[{i}] has {len(pose_2d)} keypoints in pose_keypoints_2d but {len(pose)} in pose_keypoints_3d"
+            )
         hand = _keypoint_array(person.get("hand_right_keypoints_3d"), path, f"people[{i}].hand_right_keypoints_3d")
         if hand is not None and len(hand) != NUM_HAND_KEYPOINTS:
             raise DemoFormatError(
@@ -127,13 +147,17 @@ def _read_frame_file(path: Path, model: str) -> list[_Person]:
                 labels = names if names is not None else _labels(len(arr), model)
                 require_finite(arr[None], labels, lambda _f, fn=field_name: f"{path}: people[{i}].{fn}")
                 mark_missing(arr)
-        has_2d = bool(person.get("pose_keypoints_2d"))
+        has_2d = pose_2d is not None
         out.append(_Person(_person_id(person.get("person_id"), path, i), pose, hand, has_2d))
     return out
 
 
-def _frame_indices(files: list[Path]) -> tuple[list[int], list[str]]:
-    """Frame slot of each file from the number in its name; gaps in the numbering become missing frames."""
+def _frame_indices(files: list[Path], max_gap_frames: int | None) -> tuple[list[int], list[str]]:
+    """Frame slot of each file from the number in its name; gaps in the numbering become missing frames.
+
+    Refuses, before anything is allocated, a run of absent numbers longer than ``max_gap_frames``
+    (None: no limit) and more than :data:`MAX_INSERTED_FRAMES` absent numbers in all.
+    """
     numbers = []
     for f in files:
         match = _FRAME_NUMBER.search(f.name[: -len(_SUFFIX)])
@@ -147,11 +171,24 @@ def _frame_indices(files: list[Path]) -> tuple[list[int], list[str]]:
                 f"{f.parent}: {seen[n].name} and {f.name} carry the same frame number {n}; one folder must hold one recording"
             )
         seen[n] = f
-    first = min(numbers)
-    slots = [n - first for n in numbers]
-    gaps = max(slots) + 1 - len(slots)
-    notes = [f"{gaps} frame numbers absent from the folder were inserted as missing frames"] if gaps else []
-    return slots, notes
+    order = sorted(seen.items())
+    first, last = order[0], order[-1]
+    gaps = last[0] - first[0] + 1 - len(files)
+    if not gaps:
+        return [n - first[0] for n in numbers], []
+    (before, before_file), (after, after_file) = max(zip(order, order[1:]), key=lambda pair: pair[1][0] - pair[0][0])
+    run = after - before - 1
+    if max_gap_frames is not None and run > max_gap_frames:
+        raise DemoFormatError(
+            f"{after_file}: frame number {after} follows {before} ({before_file.name}), {run} absent frames, more "
+            f"than max_gap_frames {max_gap_frames} can fill; is a file misnamed or from another recording?"
+        )
+    if gaps > MAX_INSERTED_FRAMES:
+        raise DemoFormatError(
+            f"{after_file}: the frame numbers {first[0]}..{last[0]} of {len(files)} files leave {gaps} absent frames "
+            f"(at most {MAX_INSERTED_FRAMES}); the largest jump is {before} ({before_file.name}) to {after}"
+        )
+    return [n - first[0] for n in numbers], [f"{gaps} frame numbers absent from the folder were inserted as missing frames"]
 
 
 def _select(frames: list[list[_Person]], person: str | int, folder: Path, files: list[Path]) -> tuple[list, list[str]]:
@@ -221,7 +258,22 @@ def _normalise_model(model: str) -> str:
     return key.lower() if key == "AUTO" else key
 
 
+def _mapped(raw: np.ndarray, model: str) -> tuple[np.ndarray, list[str]]:
+    """The keypoints of ``model`` in BODY25 slots (Neck, MidHip derived where the model has none)."""
+    if model == "BODY_25":
+        return raw, []
+    kp = remap(raw, _mapping_to_body25(_MODEL_NAMES[model]))
+    if model == "BODY_25B":
+        notes = ["BODY_25B mapped to BODY25 by name; UpperNeck and HeadTop dropped",
+                 derive_midpoint(kp, "Neck", "RShoulder", "LShoulder")]  # fmt: skip
+    else:
+        notes = ["COCO mapped to BODY25 by name; feet (toes, heels) missing"]
+    notes.append(derive_midpoint(kp, "MidHip", "RHip", "LHip"))
+    return kp, notes
+
+
 def _to_body25(raw: np.ndarray, model: str, source: str) -> tuple[np.ndarray, list[str]]:
+    """Map the raw keypoints by the given or detected model, and refuse a model the shape does not fit."""
     count = raw.shape[1]
     expected = {name: len(names) for name, names in _MODEL_NAMES.items()}
     if count not in expected.values():
@@ -231,7 +283,9 @@ def _to_body25(raw: np.ndarray, model: str, source: str) -> tuple[np.ndarray, li
     if model != "auto" and expected[model] != count:
         raise DemoFormatError(f"{source}: model={model!r} has {expected[model]} keypoints but the files hold {count}")
     notes = []
+    how = "given"
     if model == "auto":
+        how = "detected"
         if count == len(COCO_NAMES):
             model = "COCO"
             notes.append("model detected as COCO (18 keypoints)")
@@ -240,15 +294,23 @@ def _to_body25(raw: np.ndarray, model: str, source: str) -> tuple[np.ndarray, li
             notes.append(note)
     else:
         notes.append(f"model {model} (given)")
-    if model == "BODY_25":
-        return raw, notes
-    kp = remap(raw, _mapping_to_body25(_MODEL_NAMES[model]))
-    if model == "BODY_25B":
-        notes += ["BODY_25B mapped to BODY25 by name; UpperNeck and HeadTop dropped",
-                  derive_midpoint(kp, "Neck", "RShoulder", "LShoulder")]  # fmt: skip
-    else:
-        notes.append("COCO mapped to BODY25 by name; feet (toes, heels) missing")
-    notes.append(derive_midpoint(kp, "MidHip", "RHip", "LHip"))
+    kp, map_notes = _mapped(raw, model)
+    faults = shape_faults(kp)
+    if faults:
+        same_count = [m for m, n in expected.items() if n == count and m != model]
+        fitting = [m for m in same_count if not shape_faults(_mapped(raw, m)[0])]
+        if fitting:
+            raise DemoFormatError(
+                f"{source}: the keypoints do not form a human skeleton as {model} ({how}): {'; '.join(faults)}; "
+                f"they do as {fitting[0]}: pass model='{fitting[0]}'" + (" or 'auto'" if how == "given" else "")
+            )
+        others = f", nor as {' or '.join(same_count)}" if same_count else ""
+        raise DemoFormatError(
+            f"{source}: the keypoints do not form a human skeleton as {model} ({how}): {'; '.join(faults)}{others}"
+        )
+    notes += map_notes
+    notes.append(f"skeleton shape fits {model} (limbs alike left and right and in proportion, Neck and MidHip centred, "
+                 f"hips below the shoulders)")  # fmt: skip
     return kp, notes
 
 
@@ -260,10 +322,13 @@ def read_openpose_folder(
     units: str = "auto",
     up: str = "auto",
     fps: float = 30.0,
+    max_gap_frames: int | None = None,
 ) -> Body25Sequence:
     """Read a folder of OpenPose ``*_keypoints.json`` files holding 3D keypoints (``--3d``).
 
     Frames follow the number in the file names; an empty ``people`` list is a frame with nobody.
+    Absent frame numbers become missing frames; a run of more than ``max_gap_frames`` of them (None:
+    no limit but :data:`MAX_INSERTED_FRAMES` in all) is refused before anything is read.
     ``person``: 'largest' or a person_id. ``model``: 'auto', 'BODY_25', 'BODY_25B' or 'COCO'.
     ``units``/``up``: 'auto' (guessed, noted) or given. ``fps``: the files carry none (default 30).
     """
@@ -274,7 +339,9 @@ def read_openpose_folder(
     files = keypoint_files(folder)
     if not files:
         raise DemoFormatError(f"{folder}: no *{_SUFFIX} files in this folder")
-    slots, notes = _frame_indices(files)
+    if max_gap_frames is not None and (isinstance(max_gap_frames, bool) or not isinstance(max_gap_frames, int) or max_gap_frames < 0):
+        raise DemoFormatError(f"max_gap_frames must be a non-negative integer or None, got {max_gap_frames!r}")
+    slots, notes = _frame_indices(files, max_gap_frames)
     parsed = [_read_frame_file(f, model) for f in files]
     if not any(p.pose is not None for people in parsed for p in people):
         if not any(parsed):
@@ -310,7 +377,7 @@ def read_openpose_folder(
     options = {"person": person, "model": model, "units": units, "up": up, "fps": fps}
     return build_sequence(
         kp, fps=fps, units=units, up=up, fmt="openpose", files=[str(folder)], options=options,
-        notes=notes, hand_right=hand if has_hand else None,
+        notes=notes, hand_right=hand if has_hand else None, units_from="given",
     )  # fmt: skip
 
 

@@ -3,6 +3,10 @@
 Layout: five header lines (PathFileType; header keys; their values; ``Frame#  Time  <marker> ...``;
 ``X1 Y1 Z1 ...``), an optional blank line, then one tab-separated row per frame. An empty field or
 NaN is a missing marker. Units come from the header, the frame rate from DataRate.
+
+Every data row must have the column count line 4 implies (Frame#, Time, three per marker): rows
+may stop early only where trailing markers are missing; a short last row in a file without a
+final newline is a truncated frame and is dropped (noted).
 """
 
 from __future__ import annotations
@@ -18,6 +22,7 @@ import numpy as np
 from lerobot_xekbc.errors import DemoFormatError
 from lerobot_xekbc.skeleton.body25 import (
     BODY25_NAMES,
+    FRAME_RATE_RANGE,
     UNIT_SCALES,
     Body25Sequence,
     Keypoint,
@@ -72,7 +77,53 @@ def _header(lines: list[str], path: Path) -> tuple[dict[str, str], list[tuple[st
         markers = [(name.strip(), col) for col, name in enumerate(fields) if col >= 2 and name.strip()]
     if not markers:
         raise DemoFormatError(f"{path}: line 4 names no markers")
+    for (a, col_a), (b, col_b) in zip(markers, markers[1:]):
+        if col_b - col_a < 3:
+            raise DemoFormatError(
+                f"{path}: line 4: markers {a!r} (column {col_a + 1}) and {b!r} (column {col_b + 1}) overlap; "
+                f"each marker needs 3 columns (X, Y, Z)"
+            )
     return header, markers, sep
+
+
+def _split_lines(text: str) -> list[str]:
+    """Lines split at \\n, \\r\\n or \\r only, so line numbers match what an editor shows."""
+    lines = re.split(r"\r\n|\r|\n", text)
+    return lines[:-1] if lines and lines[-1] == "" else lines
+
+
+def _fit_rows(data: list[tuple[int, str]], markers: list[tuple[str, int]], sep: str | None, path: Path,
+              ends_with_newline: bool) -> tuple[list[tuple[int, str]], list[str]]:  # fmt: skip
+    """Check each data row's column count against line 4's markers; returns the rows kept and notes.
+
+    A row may end early only just before a marker's columns (writers that drop trailing empty
+    fields), and only if some row has the full width; trailing empty fields beyond it are ignored.
+    A short last row in a file without a final newline is a truncated frame: dropped, and noted.
+    """
+    width = max(col for _, col in markers) + 3
+    starts = {col for _, col in markers}
+    counts = [len(ln.split(sep)) for _, ln in data]
+    notes = []
+
+    def where(k: int) -> str:
+        line, text = data[k]
+        return f"{path}: line {line} (frame {text.split(sep)[0].strip()[:20]})"
+
+    expected = f"line 4 names {len(markers)} markers, so a row holds {width} (Frame#, Time, then X, Y, Z per marker)"
+    if counts[-1] < width and not ends_with_newline:
+        if len(data) == 1:
+            raise DemoFormatError(f"{where(0)}: the only data row holds {counts[0]} columns and the file ends there; {expected}")
+        notes.append(f"{where(len(data) - 1)} holds {counts[-1]} of {width} columns and ends the file without a "
+                     f"newline: a truncated last frame, dropped")  # fmt: skip
+        data, counts = data[:-1], counts[:-1]
+    full = max(counts) >= width
+    for k, count in enumerate(counts):
+        if count > width and any(f.strip() for f in data[k][1].split(sep)[width:]):
+            raise DemoFormatError(f"{where(k)}: {count} columns, but {expected}")
+        if count < width and not (full and sep is not None and count in starts):
+            why = "" if full else "; no data row has that width"
+            raise DemoFormatError(f"{where(k)}: {count} columns, but {expected}{why}")
+    return data, notes
 
 
 def _number_table(rows: list[str], line_numbers: list[int], width: int, sep: str | None, path: Path,
@@ -100,17 +151,24 @@ def _number_table(rows: list[str], line_numbers: list[int], width: int, sep: str
 
 
 def _frame_rate(header: dict[str, str], times: np.ndarray, path: Path) -> tuple[float, str]:
+    """The DataRate header, else 1 / the median Time step; either must lie in FRAME_RATE_RANGE."""
+    low, high = FRAME_RATE_RANGE
     try:
         rate = float(header.get("datarate", "nan"))
     except ValueError:
         rate = float("nan")
-    if np.isfinite(rate) and rate > 0:
+    if low <= rate <= high:
         return rate, f"fps {rate:g} from the DataRate header"
-    steps = np.diff(times[np.isfinite(times)])
-    if len(steps) and np.median(steps) > 0:
-        rate = float(1.0 / np.median(steps))
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+        steps = np.diff(times[np.isfinite(times)])
+        step = float(np.median(steps)) if len(steps) else float("nan")
+        rate = 1.0 / step if step > 0 else float("nan")
+    if low <= rate <= high:
         return rate, f"fps {rate:g} from the Time column (DataRate missing or invalid)"
-    raise DemoFormatError(f"{path}: no usable DataRate header nor Time column; pass fps=")
+    raise DemoFormatError(
+        f"{path}: no usable DataRate header ({header.get('datarate', 'absent')!r}) nor Time column "
+        f"(frame rates {low:g}-{high:g} Hz); pass fps="
+    )
 
 
 def read_trc(path: str | Path, *, units: str | None = None, up: str = "auto", fps: float | None = None) -> Body25Sequence:
@@ -121,9 +179,10 @@ def read_trc(path: str | Path, *, units: str | None = None, up: str = "auto", fp
     """
     path = Path(path)
     try:
-        lines = path.read_text(encoding="utf-8-sig").splitlines()
+        text = path.read_text(encoding="utf-8-sig")
     except (OSError, UnicodeDecodeError) as exc:
         raise DemoFormatError(f"{path}: cannot read the TRC file ({exc})") from None
+    lines = _split_lines(text)
     header, markers, sep = _header(lines, path)
     notes: list[str] = []
 
@@ -155,6 +214,8 @@ def read_trc(path: str | Path, *, units: str | None = None, up: str = "auto", fp
     data = [(i + 1, ln) for i, ln in enumerate(lines[first_row:], start=first_row) if ln.strip()]
     if not data:
         raise DemoFormatError(f"{path}: the TRC file has no data rows")
+    data, row_notes = _fit_rows(data, markers, sep, path, text.endswith(("\n", "\r")))
+    notes += row_notes
     width = max(col for _, col in markers) + 3
     table = _number_table([ln for _, ln in data], [n for n, _ in data], width, sep, path, markers)
     cols = np.array([markers[j][1] for j in body_of.values()])
@@ -172,7 +233,7 @@ def read_trc(path: str | Path, *, units: str | None = None, up: str = "auto", fp
         notes.append(derive_midpoint(kp, "Neck", "RShoulder", "LShoulder"))
 
     declared = header.get("numframes", "")
-    if declared.isdigit() and int(declared) != len(table):
+    if declared.isascii() and declared.isdigit() and int(declared) != len(table):
         notes.append(f"header NumFrames {declared} but {len(table)} data rows read")
     if fps is None:
         fps, note = _frame_rate(header, table[:, 1], path)
@@ -190,7 +251,11 @@ def read_trc(path: str | Path, *, units: str | None = None, up: str = "auto", fp
                 f"{path}: header Units {header.get('units', '<absent>')!r} is not one of {', '.join(UNIT_SCALES)}; pass units="
             )
         notes.append(f"units {units} from the header")
-    return build_sequence(kp, fps=fps, units=units, up=up, fmt="trc", files=[str(path)], options=options, notes=notes)
+        units_from = "from the header"
+    else:
+        units_from = "given"
+    return build_sequence(kp, fps=fps, units=units, up=up, fmt="trc", files=[str(path)], options=options, notes=notes,
+                          units_from=units_from)  # fmt: skip
 
 
 def write_trc(seq: Body25Sequence, path: str | Path, units: str = "m", up: str = "y") -> Path:
