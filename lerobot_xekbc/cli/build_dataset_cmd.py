@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import argparse
+import math
 from pathlib import Path
 
 from lerobot_xekbc.cli.demo_options import add_demo_arguments, demo_options
 from lerobot_xekbc.errors import XekbcError
+from lerobot_xekbc.validation import AT_LEAST_1, check_option
 
 
 def _segment(text: str) -> tuple[float, float]:
@@ -15,7 +17,7 @@ def _segment(text: str) -> tuple[float, float]:
         span = (float(start), float(stop))
     except ValueError:
         raise argparse.ArgumentTypeError(f"'{text}' is not START:STOP in seconds") from None
-    if not sep or span[1] <= span[0]:
+    if not sep or not all(math.isfinite(t) for t in span) or span[1] <= span[0]:
         raise argparse.ArgumentTypeError(f"'{text}' is not START:STOP with STOP > START")
     return span
 
@@ -56,6 +58,8 @@ def run(args: argparse.Namespace) -> int:
     from lerobot_xekbc.cli.retarget_cmd import imk_params
     from lerobot_xekbc.retarget.retarget import RetargetParams
 
+    check_option("--target-fps", args.target_fps, AT_LEAST_1, integer=True)
+    check_option("--num-workers", args.num_workers, AT_LEAST_1, integer=True)
     if args.push_to_hub and args.repo_id.startswith("local/"):
         raise XekbcError("--push-to-hub needs a --repo-id with your Hub user or organisation, e.g. 'me/xekbc_{robot}'")
     options = BuildOptions(

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 
 from lerobot_xekbc.demonstration import DEFAULT_MAX_GAP_FRAMES, DEFAULT_SMOOTHING_HZ, DemonstrationOptions
+from lerobot_xekbc.validation import AT_LEAST_0, POSITIVE, check_option
 
 
 def add_demo_arguments(parser: argparse.ArgumentParser) -> None:
@@ -26,7 +27,13 @@ def add_demo_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def demo_options(args: argparse.Namespace) -> DemonstrationOptions:
-    """Options from parsed arguments; only reader options the user gave are passed on."""
+    """Options from parsed arguments; only reader options the user gave are passed on.
+
+    Out-of-range numbers are refused by option name: ``--fps`` must be positive, ``--max-gap`` and
+    ``--smooth`` at least 0 (every number finite)."""
+    check_option("--fps", getattr(args, "fps", None), POSITIVE)
+    check_option("--max-gap", args.max_gap, AT_LEAST_0, integer=True)
+    check_option("--smooth", args.smooth, AT_LEAST_0)
     reader: dict[str, object] = {}
     for key in ("fps", "units", "up", "model"):
         if getattr(args, key, None) is not None:

@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 
 from lerobot_xekbc.cli.demo_options import add_demo_arguments, demo_options
-from lerobot_xekbc.errors import XekbcError
+from lerobot_xekbc.errors import ParameterError, XekbcError
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
@@ -40,11 +40,27 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser.set_defaults(run=run)
 
 
-def run(args: argparse.Namespace) -> int:
+# EmbodimentConfig fields set from the command line, and their options.
+_CONFIG_OPTIONS = {"epochs": "--epochs", "hidden_dim": "--hidden-dim", "num_layers": "--layers",
+                   "max_units": "--max-units", "seed": "--seed"}  # fmt: skip
+
+
+def training_config(args: argparse.Namespace):  # noqa: ANN201
+    """The embodiment model's settings from the options; a value out of range is refused by option name."""
     from dataclasses import replace
 
-    from lerobot_xekbc.demonstration import load_demonstration
     from lerobot_xekbc.embodiment.config import EmbodimentConfig
+
+    values = {field: getattr(args, option[2:].replace("-", "_")) for field, option in _CONFIG_OPTIONS.items()}
+    try:
+        return replace(EmbodimentConfig(), **values)
+    except ParameterError as err:
+        option = _CONFIG_OPTIONS.get(err.field, err.field)
+        raise ParameterError(f"{option} {values.get(err.field)}: {err.reason}", option, err.reason) from None
+
+
+def run(args: argparse.Namespace) -> int:
+    from lerobot_xekbc.demonstration import load_demonstration
     from lerobot_xekbc.embodiment.model import EmbodimentModel
     from lerobot_xekbc.embodiment.run import run_gap
     from lerobot_xekbc.kinematics import load_card
@@ -52,9 +68,8 @@ def run(args: argparse.Namespace) -> int:
 
     if not args.robots and not args.dataset:
         raise XekbcError("give at least one --robot or --dataset to compare with the demonstrator")
+    config = training_config(args)
     cards = {card.name: card for card in (load_card(robot) for robot in args.robots)}  # unknown robots fail first
-    config = replace(EmbodimentConfig(), epochs=args.epochs, hidden_dim=args.hidden_dim, num_layers=args.layers,
-                     max_units=args.max_units, seed=args.seed)  # fmt: skip
     model = None
     if args.embodiment_model is not None:
         try:

@@ -9,6 +9,7 @@ import tempfile
 from pathlib import Path
 
 from lerobot_xekbc.errors import XekbcError
+from lerobot_xekbc.validation import AT_LEAST_0, POSITIVE, Bound, check_option
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
@@ -38,6 +39,13 @@ def run(args: argparse.Namespace) -> int:
     from lerobot_xekbc.skeleton import write_openpose_folder, write_trc
     from lerobot_xekbc.skeleton.synthetic import synthesize_demo
 
+    for option, value, bound, integer in (("--frames", args.frames, Bound(minimum=2), True),
+                                          ("--fps", args.fps, POSITIVE, False), ("--laps", args.laps, POSITIVE, False),
+                                          ("--height", args.height, POSITIVE, False),
+                                          ("--jitter", args.jitter, AT_LEAST_0, False),
+                                          ("--dropped", args.dropped, AT_LEAST_0, True),
+                                          ("--decimals", args.decimals, AT_LEAST_0, True)):  # fmt: skip
+        check_option(option, value, bound, integer)
     out: Path = args.out
     if out.exists():
         raise XekbcError(f"{out} already exists; choose a new path")

@@ -7,7 +7,7 @@ import dataclasses
 from pathlib import Path
 
 from lerobot_xekbc.cli.demo_options import add_demo_arguments, demo_options
-from lerobot_xekbc.errors import XekbcError
+from lerobot_xekbc.errors import ParameterError
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
@@ -31,22 +31,47 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser.set_defaults(run=run)
 
 
-def imk_params(pairs: list[str]):  # noqa: ANN201
-    """IMKParams with ``KEY=VALUE`` overrides, each converted to the field's type."""
-    from lerobot_xekbc.kinematics.imk import IMKParams
+_TRUE, _FALSE = ("1", "true", "yes", "on"), ("0", "false", "no", "off")
 
-    fields = {f.name: f for f in dataclasses.fields(IMKParams)}
-    values = {}
+
+def _option_value(pair: str, key: str, text: str, annotation: str) -> object:
+    """``text`` as a value of the field type ``annotation`` (float, int, bool or str)."""
+    try:
+        if annotation == "bool":
+            if text.lower() not in _TRUE + _FALSE:
+                raise ValueError
+            return text.lower() in _TRUE
+        if annotation in ("float", "int"):
+            return float(text) if annotation == "float" else int(text)
+        if annotation == "str":
+            return text
+    except ValueError:
+        need = {"bool": "true or false", "int": "an integer", "float": "a number"}[annotation]
+        raise ParameterError(f"--imk {pair}: {key} must be {need}, not {text!r}", key, f"must be {need}") from None
+    raise ParameterError(f"--imk {pair}: {key} cannot be set from the command line", key, "cannot be set here")
+
+
+def imk_params(pairs: list[str]):  # noqa: ANN201
+    """IMKParams with ``KEY=VALUE`` overrides: unknown keys, unparsable and out-of-range values refused by name."""
+    from lerobot_xekbc.kinematics.imk import IMKParams
+    from lerobot_xekbc.validation import unknown_key_reason
+
+    fields = {f.name: (f.type if isinstance(f.type, str) else f.type.__name__) for f in dataclasses.fields(IMKParams)}
+    values: dict[str, object] = {}
+    texts: dict[str, str] = {}
     for pair in pairs:
-        key, _, text = pair.partition("=")
-        if key not in fields or not text:
-            raise XekbcError(f"--imk {pair!r}: expected KEY=VALUE with KEY one of {', '.join(fields)}")
-        kind = type(getattr(IMKParams(), key))
-        try:
-            values[key] = (text.lower() in ("1", "true", "yes")) if kind is bool else kind(text)
-        except ValueError:
-            raise XekbcError(f"--imk {pair!r}: {text!r} is not a {kind.__name__}") from None
-    return IMKParams(**values)
+        key, sep, text = (part.strip() for part in pair.partition("="))
+        if not sep or not key or not text:
+            raise ParameterError(f"--imk {pair}: expected KEY=VALUE, e.g. eta_q=0.2", "--imk", "expected KEY=VALUE")
+        if key not in fields:
+            raise ParameterError(f"--imk {pair}: {unknown_key_reason(key, fields)}", key, "unknown key")
+        values[key] = _option_value(pair, key, text, fields[key])
+        texts[key] = text
+    try:
+        return IMKParams(**values)
+    except ParameterError as err:
+        given = f" {err.field}={texts[err.field]}" if err.field in texts else ""
+        raise ParameterError(f"--imk{given}: {err.reason}", err.field, err.reason) from None
 
 
 def run(args: argparse.Namespace) -> int:

@@ -38,9 +38,11 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     from lerobot_xekbc.errors import XekbcError
     from lerobot_xekbc.sim.evaluate import SimEvalOptions, sim_eval
+    from lerobot_xekbc.validation import AT_LEAST_0, AT_LEAST_1, POSITIVE, check_option
 
-    if args.tolerance <= 0 or args.substeps < 1:
-        raise XekbcError("--tolerance must be positive and --substeps at least 1")
+    check_option("--tolerance", args.tolerance, POSITIVE)
+    check_option("--substeps", args.substeps, AT_LEAST_1, integer=True)
+    check_option("--episode", args.episode, AT_LEAST_0, integer=True)
     if args.replay and args.dataset is None:
         raise XekbcError("--replay needs --dataset ROOT")
     options = SimEvalOptions(episode=args.episode, substeps=args.substeps, tolerance_m=args.tolerance, seed=args.seed,

@@ -59,6 +59,22 @@ class IMKParams:
     null_space_pull: bool = True
     free_joint_inertia: float = 0.0
 
+    def __post_init__(self) -> None:
+        """Refuse wrong types and out-of-range values by field name (a ``ParameterError``)."""
+        from lerobot_xekbc.errors import ParameterError
+        from lerobot_xekbc.validation import AT_LEAST_0, AT_LEAST_1, POSITIVE, check_fields
+
+        # Weights, dampings and tolerances >= 0; step sizes > 0; every float finite.
+        bounds = {name: AT_LEAST_0 for name in ("position_weight", "orientation_weight", "roll_weight", "lambda_x",
+                                                "lambda_q", "adam_above", "tol_x", "tol_step", "tol_improvement",
+                                                "tol_q", "free_joint_inertia", "adam_steps", "max_outer",
+                                                "max_backtracks")}  # fmt: skip
+        bounds |= {"eta_x": POSITIVE, "eta_q": POSITIVE, "adam_lr": POSITIVE, "max_inner": AT_LEAST_1}
+        check_fields(self, bounds)
+        if self.position_weight == 0 and self.orientation_weight == 0:
+            reason = "position_weight and orientation_weight are both 0, which leaves no pose error to solve for"
+            raise ParameterError(f"IMKParams: {reason}", "position_weight", reason)
+
 
 @dataclass
 class FrameSolution:
