@@ -392,6 +392,25 @@ def test_a_link_and_a_joint_may_share_a_name(base: str, tip: str) -> None:
     np.testing.assert_allclose(shared.link_lengths, renamed.link_lengths, atol=1e-12)
 
 
+def test_the_collision_model_of_a_chain_with_a_shared_name(tmp_path: Path) -> None:
+    from lerobot_xekbc.kinematics.collision import CollisionModel
+
+    sphere = '<collision><origin xyz="0 0 0.05"/><geometry><sphere radius="0.03"/></geometry></collision>'
+    models = []
+    for joint, fixed in (("HeadPitch", "CameraTop"), ("HeadPitchJoint", "CameraFixed")):
+        xml = _same_name_urdf(joint, fixed)
+        for link in ("torso", "Neck", "HeadPitch", "CameraTop"):
+            xml = xml.replace(f'<link name="{link}"/>', f'<link name="{link}">{sphere}</link>')
+        path = tmp_path / f"{joint}.urdf"
+        path.write_text(xml)
+        models.append(CollisionModel(RobotModel.from_urdf(path, "torso", "CameraTop"), floor=-0.05))
+    shared, renamed = models
+    assert shared.num_pairs == renamed.num_pairs > 0
+    q = np.random.default_rng(3).uniform(-1.5, 1.5, (6, 2))
+    np.testing.assert_allclose(shared.clearance(q).self_distance, renamed.clearance(q).self_distance, atol=1e-12)
+    np.testing.assert_allclose(shared.clearance(q).floor_distance, renamed.clearance(q).floor_distance, atol=1e-12)
+
+
 # ----------------------------------------------------------------------------- parameters from Python
 def _numeric_fields(cls: type) -> list[tuple[str, str]]:
     return [(f.name, f.type) for f in dataclasses.fields(cls) if f.type in ("int", "float")]

@@ -14,7 +14,7 @@ import coal
 import numpy as np
 import pinocchio as pin
 
-from lerobot_xekbc.kinematics.robot_model import RobotModel
+from lerobot_xekbc.kinematics.robot_model import RobotModel, full_pinocchio_model
 from lerobot_xekbc.kinematics.urdf import pinocchio_ready_xml, read_urdf
 
 FLOOR_NAME = "floor"
@@ -46,7 +46,7 @@ class CollisionModel:
     def __init__(self, robot: RobotModel, floor: float | None = None, reference_q: np.ndarray | None = None) -> None:
         description = read_urdf(robot.source)
         xml = pinocchio_ready_xml(description)
-        full = pin.buildModelFromXML(xml)
+        full = full_pinocchio_model(description)  # joint frames renamed where a link shares the name
         geometry = pin.buildGeomFromUrdfString(full, xml, pin.GeometryType.COLLISION)
         to_lock = [jid for jid in range(1, full.njoints) if full.names[jid] not in robot.joint_names]
         model, geometry = pin.buildReducedModel(full, geometry, to_lock, pin.neutral(full)) if to_lock else (full, geometry)
