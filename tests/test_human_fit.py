@@ -65,16 +65,20 @@ def test_the_fitted_arm_reproduces_the_keypoint_directions() -> None:
         np.testing.assert_allclose(fore, observed, atol=1e-9)
 
 
-def test_straight_elbow_holds_the_previous_humeral_rotation() -> None:
+def test_straight_elbow_interpolates_the_humeral_rotation_from_its_neighbours() -> None:
     truth = synthesize_demo("circle", frames=40, jitter_m=0.0, dropped=0)
     kp = np.array(truth.sequence.keypoints)
     # Frame 20: move the wrist onto the shoulder-elbow line (straight arm).
     shoulder, elbow = kp[20, 2, :3], kp[20, 3, :3]
     kp[20, 4, :3] = elbow + (elbow - shoulder) * 0.8
     motion = fit_human_arm(truth.sequence.with_keypoints(kp), dof=5)
-    assert motion.held_frames[20] and not motion.held_frames[19]
-    assert motion.q[20, 3] == motion.q[19, 3]
+    assert motion.held_frames[20] and not motion.held_frames[19] and not motion.held_frames[21]
+    others = np.arange(40) != 20
+    np.testing.assert_allclose(motion.q[others], truth.q[others], atol=1e-6)  # the bent frames stay exact
+    low, high = sorted((motion.q[19, 3], motion.q[21, 3]))
+    assert low < motion.q[20, 3] < high  # humeral rotation: between its neighbours
     assert motion.q[20, 4] == pytest.approx(0.0, abs=1e-6)
+    assert any("straight elbow" in note for note in motion.notes)
 
 
 def test_a_frame_without_the_arm_is_named() -> None:

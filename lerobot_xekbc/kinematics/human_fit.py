@@ -5,24 +5,55 @@ in the torso frame: the upper-arm direction gives shoulder pitch and yaw (should
 rest value, see the model), the forearm direction in the upper-arm frame gives humeral rotation and
 elbow flexion, and with hand keypoints the hand direction in the forearm frame gives the wrist.
 Directions, not positions, are matched, so segment-length jitter does not leak into the angles.
-Where an angle is undetermined (straight elbow, arm along the shoulder's yaw axis) it keeps its
-previous value. Angles are projected into the model's joint limits; projected frames are counted.
+
+The fit is continuous through the singular postures. Shoulder pitch is undetermined with the upper
+arm along the pitch axis (out to the side or across the chest), humeral rotation with a straight
+elbow, wrist pitch with the hand along the wrist-pitch axis; near them the closed form swings with
+the keypoint noise. There the angle is blended with, or interpolated from, the neighbouring frames
+(``angle_continuity``), and the angles after it in the chain are solved for the directions given
+it, so the fit stays a fit. Pitch is continued modulo pi: the arm can pass through the pitch axis,
+yaw then going beyond 90 degrees, instead of flipping pitch by 180 degrees. Each angle is unwrapped
+along time and shifted by whole turns (and pitch by half turns, with yaw and humeral rotation
+following) to lie inside the joint limits where it can; what remains outside is projected into
+them, and projected frames are counted. :func:`unexplained_jumps` flags any frame whose joint step
+is larger than the keypoints' motion explains.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from lerobot_xekbc.errors import DemoFormatError
+from lerobot_xekbc.kinematics.angle_continuity import (
+    best_turn,
+    continuous_angle,
+    limit_distance,
+    wrapped_limit_distance,
+)
 from lerobot_xekbc.kinematics.human_arm import HUMAN_JOINT_LIMITS, HumanArmSpec, human_arm_model
 from lerobot_xekbc.skeleton.body25 import Body25Sequence, Keypoint, hand_index, torso_frames, points_in_torso_frame
 
-# Below these sines an angle is undetermined and holds its previous value.
-STRAIGHT_ELBOW_SIN = np.sin(np.radians(2.0))
-ALIGNED_UPPER_ARM_COS = np.cos(np.radians(88.0))
 HAND_DIRECTION_KEYPOINT = "MiddleMCP"
+# Conditioning bands (sines of the angle to the singular posture): below the first value a frame's
+# own value of the angle is noise and the angle is interpolated from its neighbours; from the second
+# value on the frame's closed-form value is kept exactly; in between the two are blended.
+SHOULDER_BAND = (float(np.sin(np.radians(5.0))), float(np.sin(np.radians(25.0))))  # upper arm to pitch axis
+ELBOW_BAND = (float(np.sin(np.radians(3.0))), float(np.sin(np.radians(25.0))))  # elbow flexion
+WRIST_BAND = (float(np.sin(np.radians(5.0))), float(np.sin(np.radians(20.0))))  # hand to wrist-pitch axis
+# Weight of a squared joint step (rad^2) against a frame's squared direction error: a blended angle
+# tracking its frames alone would move at most 1 / (2 sqrt(STEP_WEIGHT)) = 3 times as fast as the
+# segment direction it is fitted to, about the rate of an exact fit at the top of the bands.
+STEP_WEIGHT = 1.0 / 36.0
+# A joint step is explained by the keypoints when it is at most JUMP_GAIN times the elbow and wrist
+# displacement over the shortest segment, plus JUMP_FLOOR_RAD (see explained_steps).
+JUMP_GAIN = 4.0
+JUMP_FLOOR_RAD = 0.05
+# The fit's bound on the step of a blended angle, as a share of the explained step.
+FIT_STEP_SHARE = 0.75
+_CLAMP_TOLERANCE = 1e-9
 
 
 @dataclass(frozen=True)
@@ -41,8 +72,9 @@ class HumanArmMotion:
     forearm_lengths: np.ndarray
     elbow_flexion: np.ndarray  # (T,) rad, from the keypoints: 0 = straight arm
     clamped_frames: np.ndarray  # (T,) bool: a fitted angle was projected into the limits
-    held_frames: np.ndarray  # (T,) bool: an undetermined angle kept its previous value
+    held_frames: np.ndarray  # (T,) bool: an angle near its singular posture was blended with its neighbours
     notes: tuple[str, ...] = field(default=())
+    hand: np.ndarray | None = None  # (T, 3) hand keypoint (MiddleMCP) in the torso frame, 7-DoF fits
 
     @property
     def joint_names(self) -> tuple[str, ...]:
@@ -90,37 +122,91 @@ def _unit(v: np.ndarray) -> np.ndarray:
     return v / np.linalg.norm(v, axis=-1, keepdims=True)
 
 
-def _wrap_near(angle: np.ndarray, reference: float) -> np.ndarray:
-    return reference + (angle - reference + np.pi) % (2 * np.pi) - np.pi
+def _in_frame(rotation: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """(T, 3) vectors ``v`` expressed in the frames ``rotation`` (T, 3, 3)."""
+    return np.einsum("tji,tj->ti", rotation, v)
 
 
-def _pitch_yaw(direction: np.ndarray, limits: tuple[tuple[float, float], tuple[float, float]]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(pitch, yaw, undetermined) with Ry(pitch) Rz(yaw) e_x = direction, in joint limits if possible."""
-    yaw = np.arcsin(np.clip(direction[:, 1], -1.0, 1.0))
-    pitch = np.arctan2(-direction[:, 2], direction[:, 0])
-    # The other branch (pitch + pi, -pi - yaw) reaches yaw beyond +-90 deg.
-    alt_yaw = np.where(yaw >= 0, np.pi - yaw, -np.pi - yaw)
-    alt_pitch = _wrap_near(pitch + np.pi, np.mean(limits[0]))
-    pitch = _wrap_near(pitch, np.mean(limits[0]))
-
-    def inside(p: np.ndarray, y: np.ndarray) -> np.ndarray:
-        return (limits[0][0] <= p) & (p <= limits[0][1]) & (limits[1][0] <= y) & (y <= limits[1][1])
-
-    use_alt = ~inside(pitch, yaw) & inside(alt_pitch, alt_yaw)
-    undetermined = np.abs(np.cos(yaw)) < ALIGNED_UPPER_ARM_COS
-    return np.where(use_alt, alt_pitch, pitch), np.where(use_alt, alt_yaw, yaw), undetermined
+def _yaw_given_pitch(direction: np.ndarray, pitch: np.ndarray) -> np.ndarray:
+    """Yaw (unwrapped along time) nearest to Ry(pitch) Rz(yaw) e_x = direction, for a given pitch."""
+    along = direction[:, 0] * np.cos(pitch) - direction[:, 2] * np.sin(pitch)
+    return np.unwrap(np.arctan2(direction[:, 1], along))
 
 
-def _hold(values: np.ndarray, undetermined: np.ndarray, rest: float) -> np.ndarray:
-    """Replace undetermined entries by the last determined value (``rest`` before the first)."""
-    out = values.copy()
-    last = rest
-    for t in range(out.shape[0]):
-        if undetermined[t] or not np.isfinite(out[t]):
-            out[t] = last
-        else:
-            last = out[t]
-    return out
+def _pitch_candidates(direction: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(pitch, conditioning): the closed-form pitch of Ry(pitch) Rz(yaw) e_x = direction (defined up
+    to the half turn that takes yaw to pi - yaw) and the distance sine of direction to the y axis."""
+    return np.arctan2(-direction[:, 2], direction[:, 0]), np.hypot(direction[:, 0], direction[:, 2])
+
+
+def _clip(values: np.ndarray, name: str) -> np.ndarray:
+    low, high = HUMAN_JOINT_LIMITS[name]
+    return np.clip(values, low, high)
+
+
+def _shoulder_penalty(
+    raw_pitch: np.ndarray, direction: np.ndarray, raw_roll: np.ndarray, elbow_conditioning: np.ndarray
+) -> Callable[[np.ndarray], np.ndarray]:
+    """Per-frame distance outside the limits of a pitch sequence (copies of the closed-form pitch
+    by half turns), with the yaw and humeral rotation that go with it; humeral rotation counts in
+    proportion to how well the bent elbow determines it."""
+    lim = HUMAN_JOINT_LIMITS
+    raw_yaw = np.arcsin(np.clip(direction[:, 1], -1.0, 1.0))
+    roll_share = np.minimum(elbow_conditioning / ELBOW_BAND[1], 1.0)
+
+    def penalty(pitch: np.ndarray) -> np.ndarray:
+        half_turns = np.round((pitch - raw_pitch) / np.pi)
+        yaw = np.where(half_turns % 2 == 0, raw_yaw, np.pi - raw_yaw)
+        roll = raw_roll + half_turns * np.pi
+        return (
+            limit_distance(pitch, lim["shoulder_pitch"])
+            + wrapped_limit_distance(yaw, lim["shoulder_yaw"])
+            + roll_share * wrapped_limit_distance(roll, lim["elbow_roll"])
+        )
+
+    return penalty
+
+
+def _limit_penalty(name: str) -> Callable[[np.ndarray], np.ndarray]:
+    return lambda angles: limit_distance(angles, HUMAN_JOINT_LIMITS[name])
+
+
+def _fit_shoulder(
+    upper: np.ndarray, fore: np.ndarray, max_step: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(pitch, yaw, conditioning) before the limits: pitch continued modulo pi through the pitch
+    axis (half turns chosen with the joint limits), yaw fitted to the upper arm given it."""
+    raw_pitch, conditioning = _pitch_candidates(upper)
+    primary = _in_frame(_rot_y(raw_pitch) @ _rot_z(np.arcsin(np.clip(upper[:, 1], -1.0, 1.0))), fore)
+    primary_roll, elbow_conditioning = np.arctan2(primary[:, 2], primary[:, 1]), np.hypot(primary[:, 1], primary[:, 2])
+    penalty = _shoulder_penalty(raw_pitch, upper, primary_roll, elbow_conditioning)
+    pitch = continuous_angle(raw_pitch, conditioning, SHOULDER_BAND, STEP_WEIGHT, True, 1.2, max_step, penalty)
+    return pitch, best_turn(_yaw_given_pitch(upper, pitch), HUMAN_JOINT_LIMITS["shoulder_yaw"]), conditioning
+
+
+def _fit_elbow(fore: np.ndarray, max_step: np.ndarray, rest_roll: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(humeral rotation, flexion, conditioning) before the limits, from the forearm direction in the
+    upper-arm frame: humeral rotation continued through the straight arm, flexion fitted given it."""
+    conditioning = np.hypot(fore[:, 1], fore[:, 2])
+    roll = continuous_angle(
+        np.arctan2(fore[:, 2], fore[:, 1]), conditioning, ELBOW_BAND, STEP_WEIGHT, False, rest_roll, max_step,
+        _limit_penalty("elbow_roll"),
+    )
+    held_roll = _clip(roll, "elbow_roll")
+    in_plane = fore[:, 1] * np.cos(held_roll) + fore[:, 2] * np.sin(held_roll)
+    flexion = best_turn(np.unwrap(np.arctan2(in_plane, fore[:, 0])), HUMAN_JOINT_LIMITS["elbow_yaw"])
+    return roll, flexion, conditioning
+
+
+def _fit_wrist(hand: np.ndarray, max_step: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(wrist pitch, wrist yaw, conditioning) before the limits, from the hand direction in the
+    forearm frame."""
+    raw_pitch, conditioning = _pitch_candidates(hand)
+    pitch = continuous_angle(
+        raw_pitch, conditioning, WRIST_BAND, STEP_WEIGHT, False, 0.0, max_step, _limit_penalty("wrist_pitch")
+    )
+    yaw = best_turn(_yaw_given_pitch(hand, _clip(pitch, "wrist_pitch")), HUMAN_JOINT_LIMITS["wrist_yaw"])
+    return pitch, yaw, conditioning
 
 
 def _median_length(lengths: np.ndarray, name: str, seq: Body25Sequence) -> float:
@@ -134,12 +220,26 @@ def _where(seq: Body25Sequence) -> str:
     return ", ".join(seq.source.files[:1]) or seq.source.format
 
 
+def _band_note(conditioning: np.ndarray, band: tuple[float, float], what: str, angle: str) -> str | None:
+    blended = int((conditioning < band[1]).sum())
+    if not blended:
+        return None
+    undetermined = int((conditioning < band[0]).sum())
+    low, high = (float(np.degrees(np.arcsin(b))) for b in band)
+    return (
+        f"{blended} frames near {what} (within {high:.0f} deg; {undetermined} within {low:.0f} deg, where {angle} is "
+        f"undetermined) took a {angle} blended by least squares with their neighbours' (interpolated where "
+        f"undetermined), and the later angles fitted to the keypoints given it"
+    )
+
+
 def fit_human_arm(seq: Body25Sequence, dof: int | None = None, rest_elbow_roll: float = 0.8) -> HumanArmMotion:
     """Joint angles of the demonstrator's right arm in every frame of ``seq``.
 
     ``dof``: 5 (body keypoints) or 7 (needs right-hand keypoints); None picks 7 when the sequence
     carries hand keypoints for every frame, else 5. Frames must have the torso and right-arm
     keypoints (fill gaps first); a frame without them is an error that names it.
+    ``rest_elbow_roll`` is taken only where no frame determines humeral rotation.
     """
     frames = torso_frames(seq)
     body = points_in_torso_frame(frames, seq.keypoints[:, :, :3])
@@ -167,46 +267,54 @@ def fit_human_arm(seq: Body25Sequence, dof: int | None = None, rest_elbow_roll: 
         raise DemoFormatError(f"{_where(seq)}: frame {frame}: elbow coincides with the shoulder or the wrist")
     u, f_world = upper / upper_len[:, None], fore / fore_len[:, None]
     elbow_flexion = np.arccos(np.clip(np.sum(u * f_world, axis=1), -1.0, 1.0))
-
-    lim = HUMAN_JOINT_LIMITS
-    pitch, yaw, arm_undetermined = _pitch_yaw(u, (lim["shoulder_pitch"], lim["shoulder_yaw"]))
-    pitch = _hold(pitch, arm_undetermined, 1.2)
-    yaw = _hold(yaw, arm_undetermined, 0.0)
-    r_upper = _rot_y(pitch) @ _rot_z(yaw)
-    f = np.einsum("tji,tj->ti", r_upper, f_world)
-    flexion = np.arccos(np.clip(f[:, 0], -1.0, 1.0))
-    straight = np.sin(flexion) < STRAIGHT_ELBOW_SIN
-    humeral = _wrap_near(np.arctan2(f[:, 2], f[:, 1]), np.mean(lim["elbow_roll"]))
-    humeral = _hold(humeral, straight, rest_elbow_roll)
-    columns = [np.zeros(seq.num_frames), pitch, yaw, humeral, flexion]
-    held = arm_undetermined | straight
-    notes = [
-        "shoulder_roll held at its rest value 0: with shoulder, elbow and wrist keypoints it is not "
-        "separable from elbow_roll (humeral rotation)"
-    ]
-    if dof == 7:
-        r_fore = r_upper @ _rot_x(humeral) @ _rot_z(flexion)
-        h = _unit(np.einsum("tji,tj->ti", r_fore, hand - wrist))
-        w_pitch, w_yaw, wrist_undetermined = _pitch_yaw(h, (lim["wrist_pitch"], lim["wrist_yaw"]))
-        columns += [_hold(w_pitch, wrist_undetermined, 0.0), _hold(w_yaw, wrist_undetermined, 0.0)]
-        held |= wrist_undetermined
-    q = np.column_stack(columns)
     spec = HumanArmSpec(
         upper_arm=_median_length(upper_len, "upper arm", seq),
         forearm=_median_length(fore_len, "forearm", seq),
         hand=_median_length(np.linalg.norm(hand - wrist, axis=1), "hand", seq) if dof == 7 else HumanArmSpec.hand,
         dof=dof,
     )
+    hand_used = hand if dof == 7 else None
+    arm_allowance, hand_allowance = _allowances(elbow, wrist, hand_used, spec, JUMP_GAIN, JUMP_FLOOR_RAD)
+    pitch_raw, yaw_raw, shoulder_conditioning = _fit_shoulder(u, f_world, FIT_STEP_SHARE * arm_allowance)
+    pitch, yaw = _clip(pitch_raw, "shoulder_pitch"), _clip(yaw_raw, "shoulder_yaw")
+    r_upper = _rot_y(pitch) @ _rot_z(yaw)
+    humeral_raw, flexion_raw, elbow_conditioning = _fit_elbow(
+        _in_frame(r_upper, f_world), FIT_STEP_SHARE * arm_allowance, rest_elbow_roll
+    )
+    humeral, flexion = _clip(humeral_raw, "elbow_roll"), _clip(flexion_raw, "elbow_yaw")
+    raw = [pitch_raw, yaw_raw, humeral_raw, flexion_raw]
+    clipped = [pitch, yaw, humeral, flexion]
+    held = (shoulder_conditioning < SHOULDER_BAND[1]) | (elbow_conditioning < ELBOW_BAND[1])
+    notes = [
+        "shoulder_roll held at its rest value 0: with shoulder, elbow and wrist keypoints it is not "
+        "separable from elbow_roll (humeral rotation)"
+    ]
+    shoulder_singularity = (
+        "the shoulder singularity (upper arm along the shoulder pitch axis: out to the side or across the chest)"
+    )
+    band_notes = [
+        _band_note(shoulder_conditioning, SHOULDER_BAND, shoulder_singularity, "shoulder_pitch"),
+        _band_note(elbow_conditioning, ELBOW_BAND, "a straight elbow", "elbow_roll"),
+    ]
+    if dof == 7:
+        r_fore = r_upper @ _rot_x(humeral) @ _rot_z(flexion)
+        w_pitch_raw, w_yaw_raw, wrist_conditioning = _fit_wrist(
+            _unit(_in_frame(r_fore, hand - wrist)), FIT_STEP_SHARE * (arm_allowance + hand_allowance)
+        )
+        raw += [w_pitch_raw, w_yaw_raw]
+        clipped += [_clip(w_pitch_raw, "wrist_pitch"), _clip(w_yaw_raw, "wrist_yaw")]
+        held |= wrist_conditioning < WRIST_BAND[1]
+        wrist_singularity = "the wrist singularity (hand along the wrist pitch axis)"
+        band_notes.append(_band_note(wrist_conditioning, WRIST_BAND, wrist_singularity, "wrist_pitch"))
+    q = np.column_stack([np.zeros(seq.num_frames)] + clipped)
+    clamped = np.any(np.abs(np.column_stack(raw) - q[:, 1:]) > _CLAMP_TOLERANCE, axis=1)
     model = human_arm_model(spec)
-    q_clipped = model.clip(q)
-    clamped = np.any(np.abs(q_clipped - q) > 1e-12, axis=1)
     if clamped.any():
         notes.append(f"{int(clamped.sum())} of {seq.num_frames} frames had an angle projected into the joint limits")
-    if held.any():
-        notes.append(f"{int(held.sum())} frames had an undetermined angle (straight elbow or arm along the yaw axis) held")
-    poses = [model.fk(qt) for qt in q_clipped]
+    notes += [note for note in band_notes if note]
+    poses = [model.fk(qt) for qt in q]
     return HumanArmMotion(
-        q=q_clipped,
+        q=q,
         spec=spec,
         fps=seq.fps,
         ee_position=np.array([p.position for p in poses]),
@@ -220,4 +328,54 @@ def fit_human_arm(seq: Body25Sequence, dof: int | None = None, rest_elbow_roll: 
         clamped_frames=clamped,
         held_frames=held,
         notes=tuple(notes),
+        hand=hand_used,
     )
+
+
+def _displacement(points: np.ndarray) -> np.ndarray:
+    """(T - 1,) distance each point moves into the next frame."""
+    return np.linalg.norm(np.diff(points, axis=0), axis=1)
+
+
+def _allowances(
+    elbow: np.ndarray, wrist: np.ndarray, hand: np.ndarray | None, spec: HumanArmSpec, gain: float, floor: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """(T - 1,) joint steps the keypoints' motion explains (see explained_steps): for the arm
+    joints, and the extra for the wrist joints (zero without a hand)."""
+    arm = gain * (_displacement(elbow) + _displacement(wrist)) / min(spec.upper_arm, spec.forearm) + floor
+    extra = np.zeros_like(arm) if hand is None else gain * (_displacement(wrist) + _displacement(hand)) / spec.hand
+    return arm, extra
+
+
+def explained_steps(motion: HumanArmMotion, gain: float = JUMP_GAIN, floor: float = JUMP_FLOOR_RAD) -> np.ndarray:
+    """(T, dof) largest joint step (rad) into each frame that the keypoints' motion explains.
+
+    Shoulder and elbow joints: ``gain`` x (|d elbow| + |d wrist|) / the shorter arm segment +
+    ``floor``; wrist joints add the same term for the wrist and hand keypoints over the hand length.
+    A step this large is what a fit conditioned no worse than 1 / ``gain`` needs; frame 0 is inf.
+    """
+    hand = motion.hand if motion.q.shape[1] == 7 else None
+    arm, extra = _allowances(motion.elbow, motion.wrist, hand, motion.spec, gain, floor)
+    allowed = np.repeat(arm[:, None], motion.q.shape[1], axis=1)
+    allowed[:, 5:] += extra[:, None]
+    return np.vstack([np.full((1, allowed.shape[1]), np.inf), allowed])
+
+
+def unexplained_jumps(
+    motion: HumanArmMotion, q: np.ndarray | None = None, gain: float = JUMP_GAIN, floor: float = JUMP_FLOOR_RAD
+) -> np.ndarray:
+    """Frames whose joint step is larger than the keypoints' motion explains (:func:`explained_steps`).
+
+    ``q`` defaults to the fit's ``motion.q``; another (T, n) joint sequence made from it (a robot's
+    q_target) is held to the largest allowance of each frame.
+    """
+    allowed = explained_steps(motion, gain, floor)
+    if q is None:
+        steps = np.abs(np.diff(motion.q, axis=0))
+        over = (steps > allowed[1:]).any(axis=1)
+    else:
+        q = np.asarray(q, dtype=float)
+        if q.shape[0] != motion.num_frames:
+            raise ValueError(f"q has {q.shape[0]} frames, the motion {motion.num_frames}")
+        over = np.abs(np.diff(q, axis=0)).max(axis=1, initial=0.0) > allowed[1:].max(axis=1)
+    return np.flatnonzero(over) + 1
