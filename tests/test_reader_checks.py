@@ -288,3 +288,24 @@ def test_eighteen_keypoints_that_are_not_coco_are_refused(tmp_path):
     shuffled = raw[:, [0, 1, 8, 9, 10, 11, 12, 13, 2, 3, 4, 5, 6, 7, 14, 15, 16, 17]]  # arms and legs swapped
     with pytest.raises(DemoFormatError, match=r"do not form a human skeleton as COCO \(detected\): .*shoulder widths"):
         read_openpose_folder(_folder(tmp_path, shuffled, "shuffled"))
+
+
+def test_corrupt_far_coordinates_are_refused_naming_frame_and_keypoint(tmp_path):
+    path = _trc(tmp_path, units="mm", scale=1000.0)
+    lines, first = _rows(path)
+    cells = lines[first + 2].split("\t")
+    cells[2 + 3 * Keypoint.RWrist] = "1e9"  # a kilometre-scale wrist in millimetres
+    lines[first + 2] = "\t".join(cells)
+    path.write_text("\n".join(lines) + "\n")
+    with pytest.raises(DemoFormatError, match=r"demo.trc: frame 2: keypoint RWrist at .* m, farther than 10000 m from the origin"):
+        read_trc(path)
+
+
+def test_resampling_refuses_outputs_too_long_to_hold():
+    from lerobot_xekbc.skeleton.resample import MAX_RESAMPLED_FRAMES, resample
+
+    seq = fx.synthetic_sequence(20, hand=False)
+    slow = type(seq)(seq.keypoints, 0.01, None, seq.source)  # 20 frames over 1900 s
+    with pytest.raises(DemoFormatError, match=rf"to 1000 fps would make 1.9e\+06 frames \(at most {MAX_RESAMPLED_FRAMES}\)"):
+        resample(slow, 1000.0)
+    assert resample(slow, 1.0).num_frames == 1901

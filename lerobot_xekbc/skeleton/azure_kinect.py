@@ -236,6 +236,6 @@ def read_azure_kinect(
     path = Path(path)
     try:
         doc = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+    except (OSError, ValueError, RecursionError) as exc:  # ValueError: bad UTF-8, bad JSON, 4300+ digit integers
         raise DemoFormatError(f"{path}: not a readable JSON file ({exc})") from None
     return azure_kinect_from_dict(doc, source=str(path), body=body, fps=fps, max_gap_frames=max_gap_frames)

@@ -217,7 +217,7 @@ def torso_frames(seq: Body25Sequence) -> np.ndarray:
     kp = seq.keypoints
     r_sh, l_sh = kp[:, Keypoint.RShoulder, :3], kp[:, Keypoint.LShoulder, :3]
     neck, mid_hip = kp[:, Keypoint.Neck, :3], kp[:, Keypoint.MidHip, :3]
-    with np.errstate(invalid="ignore", divide="ignore"):
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
         y = l_sh - r_sh
         y_len = np.linalg.norm(y, axis=1, keepdims=True)
         y = y / y_len
@@ -396,7 +396,8 @@ def remap(points: np.ndarray, mapping: Mapping[int, int], count: int = NUM_KEYPO
 def derive_midpoint(keypoints: np.ndarray, target: str, a: str, b: str) -> str:
     """In place: keypoint ``target`` = mean of ``a`` and ``b`` (confidence = the lower one); returns the note."""
     ia, ib = Keypoint[a], Keypoint[b]
-    keypoints[:, Keypoint[target], :3] = (keypoints[:, ia, :3] + keypoints[:, ib, :3]) / 2
+    with np.errstate(over="ignore", invalid="ignore"):
+        keypoints[:, Keypoint[target], :3] = keypoints[:, ia, :3] / 2 + keypoints[:, ib, :3] / 2
     keypoints[:, Keypoint[target], 3] = np.minimum(keypoints[:, ia, 3], keypoints[:, ib, 3])
     mark_missing(keypoints[:, Keypoint[target]])
     return f"{target} derived as the mean of {a} and {b}"
@@ -407,11 +408,15 @@ def largest_candidate(candidates: Sequence[np.ndarray]) -> int:
     best, best_size = 0, -1.0
     for i, pts in enumerate(candidates):
         valid = pts[(pts[:, 3] > 0) & np.isfinite(pts[:, :3]).all(axis=1), :3]
-        size = float(np.linalg.norm(valid.max(axis=0) - valid.min(axis=0))) if len(valid) else -1.0
+        with np.errstate(over="ignore", invalid="ignore"):
+            size = float(np.linalg.norm(valid.max(axis=0) - valid.min(axis=0))) if len(valid) else -1.0
         if size > best_size:
             best, best_size = i, size
     return best
 
+
+MAX_COORDINATE_M = 10_000.0
+"""Largest accepted |x|, |y| or |z| of an observed keypoint, in metres: farther is a corrupt value."""
 
 FRAME_RATE_RANGE = (0.1, 100_000.0)
 """Frame rates (Hz) a reader accepts; outside it, resampling or timing would be meaningless or huge."""
@@ -476,6 +481,14 @@ def build_sequence(
         with np.errstate(over="ignore", invalid="ignore"):
             out[..., :3] = points[..., :3] @ rot.T
         require_finite(out, names, lambda f: f"{source}: frame {f}, in metres")
+        far = (out[..., 3] > 0) & (np.abs(out[..., :3]) > MAX_COORDINATE_M).any(axis=-1)
+        if far.any():
+            frame, k = (int(i) for i in np.argwhere(far)[0])
+            raise DemoFormatError(
+                f"{source}: frame {frame}: keypoint {names[k]} at {', '.join(f'{v:.3g}' for v in out[frame, k, :3])} m, "
+                f"farther than {MAX_COORDINATE_M:g} m from the origin (in file units "
+                f"{', '.join(f'{v:.3g}' for v in points[frame, k, :3])}); a corrupt value?"
+            )
         return out
 
     body = convert(keypoints, BODY25_NAMES)

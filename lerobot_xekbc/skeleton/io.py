@@ -40,7 +40,7 @@ def _supported() -> str:
 def _load_json(path: Path) -> Any:
     try:
         return json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+    except (OSError, ValueError, RecursionError) as exc:  # ValueError: bad UTF-8, bad JSON, 4300+ digit integers
         raise DemoFormatError(f"{path}: not a readable JSON file ({exc})") from None
 
 

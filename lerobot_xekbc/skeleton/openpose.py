@@ -101,7 +101,9 @@ def _person_id(value: object, path: Path, i: int) -> int:
         value = value[0]
     if value is None or value == []:
         return -1
-    if isinstance(value, (int, float)) and not isinstance(value, bool) and float(value).is_integer():
+    if isinstance(value, int) and not isinstance(value, bool):
+        return value
+    if isinstance(value, float) and value.is_integer():
         return int(value)
     raise DemoFormatError(f"{path}: people[{i}].person_id must be an integer or [integer], got {value!r}")
 
@@ -119,7 +121,7 @@ def _labels(count: int, model: str) -> list[str]:
 def _read_frame_file(path: Path, model: str) -> list[_Person]:
     try:
         doc = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+    except (OSError, ValueError, RecursionError) as exc:  # ValueError: bad UTF-8, bad JSON, 4300+ digit integers
         raise DemoFormatError(f"{path}: not a readable OpenPose JSON file ({exc})") from None
     people = doc.get("people") if isinstance(doc, dict) else None
     if not isinstance(people, list):
@@ -220,7 +222,7 @@ def _select(frames: list[list[_Person]], person: str | int, folder: Path, files:
 
 def _ratio(raw: np.ndarray, c: int, a: int, b: int) -> np.ndarray:
     """|c - (a+b)/2| / |a - b| per frame (NaN when a point is missing)."""
-    with np.errstate(invalid="ignore", divide="ignore"):
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
         mid = (raw[:, a, :3] + raw[:, b, :3]) / 2
         return np.linalg.norm(raw[:, c, :3] - mid, axis=1) / np.linalg.norm(raw[:, a, :3] - raw[:, b, :3], axis=1)
 
@@ -237,7 +239,7 @@ def detect_25_keypoint_model(raw: np.ndarray, source: str) -> tuple[str, str]:
     BODY_25B: eyes (1, 2) close together relative to the shoulders (5, 6), UpperNeck (17) near their midpoint.
     """
     r25 = _median(np.fmax(_ratio(raw, 1, 2, 5), _ratio(raw, 8, 9, 12)))
-    with np.errstate(invalid="ignore", divide="ignore"):
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
         eyes = np.linalg.norm(raw[:, 1, :3] - raw[:, 2, :3], axis=1) / np.linalg.norm(raw[:, 5, :3] - raw[:, 6, :3], axis=1)
     r25b = _median(np.fmax(eyes, _ratio(raw, 17, 5, 6)))
     if r25 < 0.25 and not r25b < 0.5:

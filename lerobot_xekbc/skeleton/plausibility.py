@@ -60,14 +60,14 @@ def segment_lengths(keypoints: np.ndarray) -> dict[str, np.ndarray]:
         for name, (a, b) in SEGMENTS.items():
             ia, ib = Keypoint[a], Keypoint[b]
             length = np.linalg.norm(kp[:, ia, :3] - kp[:, ib, :3], axis=1)
-            length[(kp[:, ia, 3] <= 0) | (kp[:, ib, 3] <= 0) | ~np.isfinite(length)] = np.nan
+            length[(kp[:, ia, 3] <= 0) | (kp[:, ib, 3] <= 0) | np.isnan(length)] = np.nan  # inf (overflow) stays
             out[name] = length
     return out
 
 
 def median_lengths(keypoints: np.ndarray) -> dict[str, float]:
     """Median length of each segment observed in at least one frame."""
-    return {name: float(np.nanmedian(v)) for name, v in segment_lengths(keypoints).items() if np.isfinite(v).any()}
+    return {name: float(np.nanmedian(v)) for name, v in segment_lengths(keypoints).items() if not np.isnan(v).all()}
 
 
 def _in_range(lengths: Mapping[str, float]) -> bool:
@@ -114,7 +114,7 @@ def check_segment_lengths(keypoints_m: np.ndarray, source: str, units: str, how:
     for name, values in per_frame.items():
         low, high = human_range(name)
         with np.errstate(invalid="ignore"):
-            bad = np.isfinite(values) & ((values < low) | (values > high))
+            bad = ~np.isnan(values) & ((values < low) | (values > high))
         if bad.any():
             frame = int(np.flatnonzero(bad)[0])
             if first is None or frame < first[0]:

@@ -19,8 +19,16 @@ def _interpolate(points: np.ndarray, source_t: np.ndarray, target_t: np.ndarray)
     return out
 
 
+MAX_RESAMPLED_FRAMES = 1_000_000
+"""Most frames a resampled sequence may have (about 9 hours at 30 fps, 200 MB of keypoints)."""
+
+
 def resample(seq: Body25Sequence, fps: float) -> Body25Sequence:
     """The sequence at ``fps`` over the same duration (frames at k / fps, k = 0, 1, ...)."""
+    try:
+        fps = float(fps)
+    except (TypeError, ValueError):
+        raise DemoFormatError(f"target fps must be a number, got {fps!r}") from None
     if not np.isfinite(fps) or fps <= 0:
         raise DemoFormatError(f"target fps must be positive, got {fps}")
     if abs(fps - seq.fps) < 1e-9:
@@ -28,6 +36,12 @@ def resample(seq: Body25Sequence, fps: float) -> Body25Sequence:
     if seq.num_frames < 2:
         raise DemoFormatError("a single-frame sequence cannot be resampled")
     source_t = seq.times
+    frames = source_t[-1] * fps + 1
+    if not frames <= MAX_RESAMPLED_FRAMES:
+        raise DemoFormatError(
+            f"resampling {seq.num_frames} frames at {seq.fps:g} fps ({source_t[-1]:g} s) to {fps:g} fps would make "
+            f"{frames:.3g} frames (at most {MAX_RESAMPLED_FRAMES})"
+        )
     target_t = np.arange(0.0, source_t[-1] + 1e-9, 1.0 / fps)
     keypoints = _interpolate(seq.keypoints, source_t, target_t)
     hand = None if seq.hand_right is None else _interpolate(seq.hand_right, source_t, target_t)

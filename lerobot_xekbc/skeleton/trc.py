@@ -233,7 +233,7 @@ def read_trc(path: str | Path, *, units: str | None = None, up: str = "auto", fp
         notes.append(derive_midpoint(kp, "Neck", "RShoulder", "LShoulder"))
 
     declared = header.get("numframes", "")
-    if declared.isascii() and declared.isdigit() and int(declared) != len(table):
+    if declared.isascii() and declared.isdigit() and declared.lstrip("0") != str(len(table)):
         notes.append(f"header NumFrames {declared} but {len(table)} data rows read")
     if fps is None:
         fps, note = _frame_rate(header, table[:, 1], path)
