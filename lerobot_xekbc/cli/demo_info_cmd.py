@@ -31,7 +31,9 @@ def run(args: argparse.Namespace) -> int:
     if args.rrd:
         from lerobot_xekbc.viz.demonstration import record_demonstration
 
-        summary["rrd"] = str(record_demonstration(demo, args.rrd))
+        from lerobot_xekbc.outputs import write_with
+
+        summary["rrd"] = str(write_with(args.rrd, lambda tmp: record_demonstration(demo, tmp)))
     if args.json:
         print(json.dumps(summary, indent=2))
     else:

@@ -4,11 +4,10 @@ from __future__ import annotations
 
 import argparse
 import json
-import shutil
-import tempfile
 from pathlib import Path
 
 from lerobot_xekbc.errors import XekbcError
+from lerobot_xekbc.outputs import atomic_output, write_text
 from lerobot_xekbc.validation import AT_LEAST_0, POSITIVE, Bound, check_option
 
 
@@ -54,14 +53,11 @@ def run(args: argparse.Namespace) -> int:
                                args.dropped, args.hand, args.seed)  # fmt: skip
     except ValueError as err:
         raise XekbcError(str(err)) from None
-    out.parent.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(dir=out.parent, prefix=f".{out.name}.") as staging:
-        target = Path(staging) / out.name
+    with atomic_output(out) as target:
         if args.format == "openpose":
             write_openpose_folder(demo.sequence, target, prefix=args.motion, units="mm", decimals=args.decimals)
         else:
             write_trc(demo.sequence, target)
-        target.rename(out)
     if args.truth:
         truth = {
             "joint_names": list(demo.spec.joint_names),
@@ -71,6 +67,6 @@ def run(args: argparse.Namespace) -> int:
             "hand_m": demo.spec.hand,
             "fps": args.fps,
         }
-        args.truth.write_text(json.dumps(truth))
+        write_text(args.truth, json.dumps(truth))
     print(f"wrote {demo.sequence.num_frames} frames of a synthetic {args.motion} to {out}")
     return 0

@@ -4,7 +4,6 @@
 from __future__ import annotations
 
 import json
-import shutil
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -21,6 +20,7 @@ from lerobot_xekbc.embodiment.report import report_dict, report_markdown
 from lerobot_xekbc.embodiment.train import train_embodiment_model
 from lerobot_xekbc.errors import XekbcError
 from lerobot_xekbc.kinematics.cards import RobotCard, load_card
+from lerobot_xekbc.outputs import atomic_output, write_text, write_with
 from lerobot_xekbc.retarget.result import METHODS, RetargetResult
 
 MODEL_DIR = "embodiment_model"
@@ -37,22 +37,11 @@ class GapRun:
     files: list[Path]
 
 
-def _write_text(path: Path, text: str) -> Path:
-    tmp = path.with_name(path.name + ".partial")
-    tmp.write_text(text)
-    tmp.replace(path)
-    return path
-
-
 def save_model(model: EmbodimentModel, path: Path, info: dict) -> Path:
-    """``save_pretrained`` into a staging folder, then moved into place."""
-    staging = path.with_name(path.name + ".partial")
-    shutil.rmtree(staging, ignore_errors=True)
-    model.save_pretrained(staging)
-    (staging / "training.json").write_text(json.dumps(info, indent=2))
-    if path.exists():
-        shutil.rmtree(path)
-    staging.replace(path)
+    """``save_pretrained`` into a staging folder, then moved into place (replacing an older model only then)."""
+    with atomic_output(path) as staging:
+        model.save_pretrained(staging)
+        (staging / "training.json").write_text(json.dumps(info, indent=2))
     return path
 
 
@@ -118,14 +107,15 @@ def run_gap(
         for name, q in episodes:
             evaluation.add(model, robot_features(card, q, max_units, fps), card.name, f"dataset:{Path(root).name}", name)
     report = report_dict(evaluation, info | {"path": str(model_path)})
-    files = [_write_text(out / "report.json", json.dumps(report, indent=1)), _write_text(out / "report.md", report_markdown(evaluation))]
+    files = [write_text(out / "report.json", json.dumps(report, indent=1)), write_text(out / "report.md", report_markdown(evaluation))]
     method = "imk" if all("imk" in evaluation.methods(r) for r in evaluation.robots()) else None
     if method:
         for ablation in ABLATIONS:
-            files.append(plot_energy(evaluation, method, ablation, out / FIGURE_FILES[ablation]))
-        files.append(plot_candidates(evaluation, out / "energy_candidates.png"))
+            files.append(write_with(out / FIGURE_FILES[ablation], lambda tmp: plot_energy(evaluation, method, ablation, tmp)))
+        files.append(write_with(out / "energy_candidates.png", lambda tmp: plot_candidates(evaluation, tmp)))
     if record and demos:
         from lerobot_xekbc.viz.gap import record_gap
 
-        files.append(record_gap(demos[0], results.get(demos[0].path, []), evaluation, out / "embodiment_gap.rrd", cards))
+        files.append(write_with(out / "embodiment_gap.rrd",
+                                lambda tmp: record_gap(demos[0], results.get(demos[0].path, []), evaluation, tmp, cards)))  # fmt: skip
     return GapRun(evaluation, report, model, model_path, files)

@@ -100,10 +100,13 @@ class RetargetResult:
             "params": self.params,
         }
         arrays["meta"] = np.array(json.dumps(meta))
-        tmp = path.with_name(path.name + ".partial.npz")
-        np.savez_compressed(tmp, **arrays)
-        tmp.replace(path)
-        return path
+        from lerobot_xekbc.outputs import write_with
+
+        def write(tmp: Path) -> None:
+            with tmp.open("wb") as stream:  # a file object: numpy appends no '.npz' to the name
+                np.savez_compressed(stream, **arrays)
+
+        return write_with(path, write)
 
     @classmethod
     def load(cls, path: str | Path) -> RetargetResult:

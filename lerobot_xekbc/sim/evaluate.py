@@ -12,7 +12,7 @@ from lerobot_xekbc.kinematics.cards import load_card
 from lerobot_xekbc.sim.checkpoint import read_checkpoint
 from lerobot_xekbc.sim.figures import plot_ee_paths, plot_energy
 from lerobot_xekbc.sim.metrics import reference_positions, rollout_metrics
-from lerobot_xekbc.sim.outputs import write_json
+from lerobot_xekbc.sim.outputs import write_json, write_with
 from lerobot_xekbc.sim.reference import load_reference
 from lerobot_xekbc.sim.rollout import PolicyController, ReplayController, Rollout, run_rollout
 from lerobot_xekbc.sim.simulation import ArmSimulation, SimParams
@@ -101,9 +101,8 @@ def sim_eval(policy: Path | None, dataset: Path | None, out: Path, options: SimE
         from lerobot_xekbc.sim.recording import record_rollout
 
         files.append(record_rollout(out / "sim_eval.rrd", card.model, rollout, ref_path, energy, reference_energy))
-    np.savez(out / "rollout.npz", q=rollout.q, targets=rollout.targets, positions=rollout.positions,
-             reference_q=reference.q, reference_positions=ref_path,
-             **({"energy": energy} if energy is not None else {}))  # fmt: skip
-    files.append(out / "rollout.npz")
+    arrays = {"q": rollout.q, "targets": rollout.targets, "positions": rollout.positions, "reference_q": reference.q,
+              "reference_positions": ref_path, **({"energy": energy} if energy is not None else {})}  # fmt: skip
+    files.append(write_with(out / "rollout.npz", lambda tmp: np.savez(tmp, **arrays)))
     files.insert(0, write_json(out / "metrics.json", metrics))
     return SimEvalReport(metrics=metrics, rollout=rollout, files=files)
