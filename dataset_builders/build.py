@@ -1,16 +1,15 @@
-"""Build one LeRobotDataset per robot from many demonstrations, atomically.
+"""Build one LeRobotDataset per robot from many demonstrations, all or nothing.
 
-All demos are converted first (in parallel processes when asked); only then is each dataset
-written, into a temporary folder beside its destination that is renamed into place when complete.
-An error or an interruption leaves no dataset folder behind, and an existing dataset is kept
-unless ``force``.
+Repo ids are checked (exactly 'owner/name', inside ``out``, one per robot) before any work. All demos
+are converted first (in parallel processes when asked); then every robot's dataset is written into a
+hidden staging folder beside its destination, and only when all are complete are they moved into place
+(``lerobot_xekbc.outputs``). An error or an interruption leaves no dataset behind, and an existing
+dataset is kept unless ``force``, in which case it is replaced only by a complete new one.
 """
 
 from __future__ import annotations
 
 import json
-import shutil
-import tempfile
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -19,6 +18,7 @@ from lerobot_xekbc import __version__
 from lerobot_xekbc.demonstration import DemonstrationOptions
 from lerobot_xekbc.errors import XekbcError
 from lerobot_xekbc.kinematics.cards import RobotCard, load_card
+from lerobot_xekbc.outputs import OutputSet, clean_stale, first_collision, repo_id_parts, safe_child
 from lerobot_xekbc.retarget.result import METHODS
 from lerobot_xekbc.retarget.retarget import RetargetParams
 
@@ -66,11 +66,15 @@ class BuildReport:
 
 
 def repo_id_for(pattern: str, robot: str) -> str:
-    """The repo id of one robot's dataset; it must look like 'owner/name'."""
-    repo_id = pattern.format(robot=robot)
-    owner, _, name = repo_id.partition("/")
-    if not owner or not name or "/" in name:
-        raise XekbcError(f"repo id '{repo_id}' (from '{pattern}') must look like 'owner/name'")
+    """The repo id of one robot's dataset: ``pattern`` with ``{robot}`` filled in, exactly 'owner/name'."""
+    try:
+        repo_id = pattern.format(robot=robot)
+    except KeyError as error:
+        raise XekbcError(f"repo id pattern '{pattern}': unknown field {{{error.args[0]}}}; the only field is {{robot}}") from None
+    except (IndexError, ValueError) as error:
+        reason = "positional fields are not allowed" if isinstance(error, IndexError) else str(error)
+        raise XekbcError(f"repo id pattern '{pattern}': {reason}; the only field is {{robot}}") from None
+    repo_id_parts(repo_id, "repo id", f"from the pattern '{pattern}'")
     return repo_id
 
 
@@ -164,11 +168,20 @@ def _write_dataset(card: RobotCard, repo_id: str, outputs: list[EpisodeOutput], 
     return frames
 
 
+def _card_names(cards: list[tuple[str, str]]) -> dict[str, str]:
+    """Card name -> how it was given; two robots given with the same card name are refused."""
+    collision = first_collision(cards)
+    if collision:
+        first, second, name = collision
+        raise XekbcError(f"robots '{first}' and '{second}' are both the robot card '{name}'; give each robot once")
+    return {name: spec for spec, name in cards}
+
+
 def build_datasets(inputs: list[str | Path], robots: list[str], out: Path, options: BuildOptions = BuildOptions()) -> BuildReport:
     """Convert every demo in ``inputs`` for every robot into ``out/<repo_id>``."""
     if options.motion not in METHODS:
         raise XekbcError(f"motion must be one of {', '.join(METHODS)}, not '{options.motion}'")
-    specs = {load_card(robot).name: str(robot) for robot in robots}  # unknown robots fail before any work
+    specs = _card_names([(str(robot), load_card(robot).name) for robot in robots])  # bad robots fail before any work
     _check_destinations(list(specs), out, options)
     demos = expand_inputs(inputs)
     jobs = [EpisodeJob(str(d), tuple(specs.values()), options.fps, options.segments, options.demo_options, options.params)
@@ -182,12 +195,21 @@ def build_datasets(inputs: list[str | Path], robots: list[str], out: Path, optio
 
 
 def _destinations(names: list[str], out: Path, options: BuildOptions) -> tuple[dict[str, str], dict[str, Path]]:
+    """Each robot's repo id and dataset folder inside ``out``; two robots sharing one are refused."""
     repo_ids = {name: repo_id_for(options.repo_id, name) for name in names}
-    return repo_ids, {name: Path(out) / repo_ids[name] for name in names}
+    collision = first_collision(repo_ids.items())
+    if collision:
+        first, second, repo_id = collision
+        raise XekbcError(f"robots '{first}' and '{second}' would both be written to the dataset {repo_id} "
+                         f"(repo id pattern '{options.repo_id}'); put {{robot}} in the pattern")  # fmt: skip
+    return repo_ids, {name: safe_child(out, repo_ids[name], "repo id", parts=2) for name in names}
 
 
 def _check_destinations(names: list[str], out: Path, options: BuildOptions) -> None:
-    existing = [str(path) for path in _destinations(names, out, options)[1].values() if path.exists()]
+    destinations = _destinations(names, out, options)[1].values()
+    for parent in {path.parent for path in destinations}:
+        clean_stale(parent)  # a dataset a killed run had moved aside is put back before it is looked for
+    existing = [str(path) for path in destinations if path.exists()]
     if existing and not options.force:
         raise DatasetExistsError(f"{', '.join(existing)} already exist; pass force (--force) to replace them")
 
@@ -195,22 +217,17 @@ def _check_destinations(names: list[str], out: Path, options: BuildOptions) -> N
 def write_datasets(
     outputs: list[EpisodeOutput], robots: list[str | Path | RobotCard], out: Path, options: BuildOptions = BuildOptions()
 ) -> BuildReport:
-    """Write one dataset per robot (card, card name or .toml path) from converted episodes, each
-    atomically into ``out/<repo_id>``."""
-    cards = {card.name: card for card in (r if isinstance(r, RobotCard) else load_card(r) for r in robots)}
+    """Write one dataset per robot (card, card name or .toml path) from converted episodes into
+    ``out/<repo_id>``: all staged first, then all moved into place, or none."""
+    loaded = [r if isinstance(r, RobotCard) else load_card(r) for r in robots]
+    names = _card_names([(str(r.name if isinstance(r, RobotCard) else r), card.name) for r, card in zip(robots, loaded)])
+    cards = {name: card for name, card in zip(names, loaded)}
     _check_destinations(list(cards), out, options)
     repo_ids, destinations = _destinations(list(cards), out, options)
     report = BuildReport(repo_ids=repo_ids, episodes=sum(len(o.segment_frames) for o in outputs))
-    for name, card in cards.items():
-        destination = destinations[name]
-        destination.parent.mkdir(parents=True, exist_ok=True)
-        staging = Path(tempfile.mkdtemp(prefix=f".{destination.name}.partial-", dir=destination.parent))
-        try:
-            report.frames[name] = _write_dataset(card, repo_ids[name], outputs, staging / "dataset", options)
-            if destination.exists():
-                shutil.rmtree(destination)
-            (staging / "dataset").rename(destination)
-        finally:
-            shutil.rmtree(staging, ignore_errors=True)
-        report.datasets[name] = destination
+    with OutputSet() as staged:
+        for name, card in cards.items():
+            report.frames[name] = _write_dataset(card, repo_ids[name], outputs, staged.stage(destinations[name]), options)
+        staged.commit()
+    report.datasets = dict(destinations)
     return report
