@@ -56,10 +56,12 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     from dataset_builders.build import BuildOptions, build_datasets
     from lerobot_xekbc.cli.retarget_cmd import imk_params
+    from lerobot_xekbc.outputs import output_folder
     from lerobot_xekbc.retarget.retarget import RetargetParams
 
     check_option("--target-fps", args.target_fps, AT_LEAST_1, integer=True)
     check_option("--num-workers", args.num_workers, AT_LEAST_1, integer=True)
+    output_folder(args.out)
     if args.push_to_hub and args.repo_id.startswith("local/"):
         raise XekbcError("--push-to-hub needs a --repo-id with your Hub user or organisation, e.g. 'me/xekbc_{robot}'")
     options = BuildOptions(

@@ -7,6 +7,7 @@ import json
 from pathlib import Path
 
 from lerobot_xekbc.errors import XekbcError
+from lerobot_xekbc.outputs import atomic_output, output_folder, safe_child, write_text, write_with
 
 PAPER_ROBOTS = ("nao", "amir", "mh5", "lbr")
 # The paper's embodiment network (8 x 256) with a short CPU schedule; `xekbc gap` defaults to 500 epochs.
@@ -45,7 +46,7 @@ def joint_matrix_stage(robots: list[str], out: Path) -> dict:
         report[name] = entry
         rows = [r + 1 for r in entry["alignment"]["virtual_rows"]]
         print(f"{name:<6} {card.model.dof:>3}  {str(entry['K']):<40} {str(rows):<13} {entry['alignment']['G_joint']}")
-    (out / "joint_matrices.json").write_text(json.dumps(report, indent=2))
+    write_text(out / "joint_matrices.json", json.dumps(report, indent=2))
     return report
 
 
@@ -58,8 +59,8 @@ def demonstration_stage(out: Path):  # noqa: ANN201
 
     demo = load_demonstration(bundled_demo())
     summary = summarize(demo)
-    summary["rrd"] = str(record_demonstration(demo, out / "demonstration.rrd"))
-    (out / "demonstration.json").write_text(json.dumps(summary, indent=2))
+    summary["rrd"] = str(write_with(out / "demonstration.rrd", lambda tmp: record_demonstration(demo, tmp)))
+    write_text(out / "demonstration.json", json.dumps(summary, indent=2))
     print(format_summary(summary))
     return demo
 
@@ -88,7 +89,6 @@ def datasets_stage(demo, results: list, out: Path) -> dict:  # noqa: ANN001
 
 def policies_stage(datasets: dict, out: Path) -> dict:
     """Train one xekbc_ibc policy per robot with lerobot-train and the short CPU schedule."""
-    import shutil
     import subprocess
     import sys
 
@@ -98,14 +98,13 @@ def policies_stage(datasets: dict, out: Path) -> dict:
     config = configs_dir() / "train" / "xekbc_ibc_demo.json"
     checkpoints = {}
     for robot, root in datasets.items():
-        run_dir = out / "policies" / robot
-        if run_dir.exists():
-            shutil.rmtree(run_dir)
-        command = [str(trainer), f"--config_path={config}", f"--dataset.repo_id=local/xekbc_{robot}",
-                   f"--dataset.root={root}", f"--output_dir={run_dir}", f"--job_name=xekbc_ibc_{robot}"]  # fmt: skip
-        result = subprocess.run(command, capture_output=True, text=True)
-        if result.returncode != 0:
-            raise XekbcError(f"lerobot-train failed for {robot}:\n{result.stderr[-2000:]}")
+        run_dir = safe_child(out / "policies", robot, "robot card name", parts=1)
+        with atomic_output(run_dir) as staging:  # a previous run's policy stays until the new one is trained
+            command = [str(trainer), f"--config_path={config}", f"--dataset.repo_id=local/xekbc_{robot}",
+                       f"--dataset.root={root}", f"--output_dir={staging}", f"--job_name=xekbc_ibc_{robot}"]  # fmt: skip
+            result = subprocess.run(command, capture_output=True, text=True)
+            if result.returncode != 0:
+                raise XekbcError(f"lerobot-train failed for {robot}:\n{result.stderr[-2000:]}")
         losses = [line.split("info_nce:")[1].split()[0] for line in (result.stdout + result.stderr).splitlines()
                   if "info_nce:" in line]  # fmt: skip
         checkpoints[robot] = run_dir / "checkpoints" / "last" / "pretrained_model"
@@ -130,7 +129,8 @@ def simulation_stage(policies: dict, datasets: dict, gap, out: Path) -> dict:  #
 
     metrics = {}
     for robot, checkpoint in policies.items():
-        report = sim_eval(checkpoint, datasets[robot], out / "sim" / robot, SimEvalOptions(embodiment_model=gap.model_path))
+        sim_out = safe_child(out / "sim", robot, "robot card name", parts=1)
+        report = sim_eval(checkpoint, datasets[robot], sim_out, SimEvalOptions(embodiment_model=gap.model_path))
         m = metrics[robot] = report.metrics
         print(f"{robot:<6} EE RMSE {1000 * m['ee_rmse_m']:6.1f} mm  aligned distance {1000 * m['aligned_distance_m']:5.1f} mm "
               f"({m['aligned_distance_normalised']:.2f} of the path size: {'follows' if m['follows'] else 'does not follow'})  "
@@ -171,7 +171,7 @@ def results_table(results: list, gap, sim: dict) -> str:  # noqa: ANN001
 
 
 def run(args: argparse.Namespace) -> int:
-    out: Path = args.out
+    out: Path = output_folder(args.out)
     out.mkdir(parents=True, exist_ok=True)
     robots = args.robots or list(PAPER_ROBOTS)
     _stage("Joint matrices (paper §3.3.2, eq. 33) against the human arm K = [[1,2,3],[1,0,2]]")
@@ -190,7 +190,7 @@ def run(args: argparse.Namespace) -> int:
     sim = simulation_stage(policies, datasets, gap, out)
     _stage("Results (robots ordered as the paper; gap rank 1 = smallest embodiment gap)")
     table = results_table(results, gap, sim)
-    (out / "results.md").write_text(table)
+    write_text(out / "results.md", table)
     print(table)
     print(f"\nresults in {out}/")
     return 0

@@ -64,8 +64,10 @@ def run(args: argparse.Namespace) -> int:
     from lerobot_xekbc.embodiment.model import EmbodimentModel
     from lerobot_xekbc.embodiment.run import run_gap
     from lerobot_xekbc.kinematics import load_card
+    from lerobot_xekbc.outputs import output_folder
     from lerobot_xekbc.retarget.retarget import retarget
 
+    output_folder(args.out)
     if not args.robots and not args.dataset:
         raise XekbcError("give at least one --robot or --dataset to compare with the demonstrator")
     config = training_config(args)

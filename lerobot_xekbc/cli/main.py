@@ -42,8 +42,19 @@ def _show_warning(message, category, filename, lineno, file=None, line=None) -> 
     print(f"warning: {message}", file=sys.stderr)
 
 
+def describe_os_error(error: OSError) -> str:
+    """'PATH: reason' (or 'PATH -> PATH2: reason') of a failed file-system call."""
+    reason = error.strerror or str(error)
+    if error.filename is not None and error.filename2 is not None:
+        return f"{error.filename} -> {error.filename2}: {reason}"
+    if error.filename is not None:
+        return f"{error.filename}: {reason}"
+    return reason
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run one subcommand; input errors print one line on stderr and exit with status 2."""
+    """Run one subcommand; input errors and failed file-system calls (read-only or full disk, no
+    permission, a file where a folder is needed) print one line on stderr and exit with status 2."""
     parser = build_parser()
     args = parser.parse_args(argv)
     # Our datasets hold no video; LeRobot's warning that its video decoder cannot load is noise here.
@@ -53,6 +64,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         return int(args.run(args) or 0)
     except XekbcError as err:
         print(f"xekbc {args.command}: error: {err}", file=sys.stderr)
+        return 2
+    except OSError as err:  # outputs are staged, so nothing half-written is left behind
+        print(f"xekbc {args.command}: error: {describe_os_error(err)}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print(f"xekbc {args.command}: interrupted", file=sys.stderr)

@@ -78,8 +78,10 @@ def run(args: argparse.Namespace) -> int:
     from lerobot_xekbc.demonstration import load_demonstration
     from lerobot_xekbc.kinematics import load_card
     from lerobot_xekbc.retarget.retarget import RetargetParams
+    from lerobot_xekbc.outputs import output_folder
     from lerobot_xekbc.retarget.run import metrics_table, retarget_all
 
+    output_folder(args.out)
     params = RetargetParams(imk=imk_params(args.imk), match_axis_signs=not args.no_axis_signs)
     for robot in args.robots:
         load_card(robot)  # unknown robots fail before any work

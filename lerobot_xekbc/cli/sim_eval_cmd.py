@@ -37,9 +37,11 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from lerobot_xekbc.errors import XekbcError
+    from lerobot_xekbc.outputs import output_folder
     from lerobot_xekbc.sim.evaluate import SimEvalOptions, sim_eval
     from lerobot_xekbc.validation import AT_LEAST_0, AT_LEAST_1, POSITIVE, check_option
 
+    output_folder(args.out)
     check_option("--tolerance", args.tolerance, POSITIVE)
     check_option("--substeps", args.substeps, AT_LEAST_1, integer=True)
     check_option("--episode", args.episode, AT_LEAST_0, integer=True)

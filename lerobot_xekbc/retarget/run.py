@@ -7,7 +7,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from lerobot_xekbc.demonstration import Demonstration
+from lerobot_xekbc.errors import XekbcError
 from lerobot_xekbc.kinematics.cards import load_card
+from lerobot_xekbc.outputs import OutputSet, first_collision, safe_child
 from lerobot_xekbc.retarget.figures import plot_joint_angles, plot_trajectories
 from lerobot_xekbc.retarget.result import RetargetResult
 from lerobot_xekbc.retarget.retarget import RetargetParams, retarget
@@ -32,12 +34,15 @@ def retarget_all(
     progress: bool = True,
 ) -> RetargetRun:
     """Retarget ``demo`` to every robot; write ``<robot>.npz``, ``metrics.json``, the figures and
-    ``retargeting.rrd`` into ``out``."""
-    out.mkdir(parents=True, exist_ok=True)
-    cards = {card.name: card for card in (load_card(robot) for robot in robots)}
+    ``retargeting.rrd`` into ``out``, all moved into place together once complete."""
+    loaded = [(str(robot), load_card(robot)) for robot in robots]
+    collision = first_collision((spec, card.name) for spec, card in loaded)
+    if collision:
+        raise XekbcError(f"robots '{collision[0]}' and '{collision[1]}' are both the robot card '{collision[2]}'; "
+                         "give each robot once")  # fmt: skip
+    cards = {card.name: card for _, card in loaded}
+    npz = {name: safe_child(out, name, "robot card name", parts=1, suffix=".npz") for name in cards}
     results = [retarget(demo, card, params, progress=progress) for card in cards.values()]
-    for result in results:
-        result.save(out / f"{result.robot}.npz")
     metrics = {
         "demo": demo.path,
         "frames": demo.motion.num_frames,
@@ -45,14 +50,18 @@ def retarget_all(
         "params": params.to_dict(),
         "robots": {r.robot: {"scale": r.scale, **r.metrics()} for r in results},
     }
-    metrics_path = out / "metrics.json"
-    metrics_path.write_text(json.dumps(metrics, indent=2))
-    figures = [plot_trajectories(results, out / "ee_trajectories.png"), plot_joint_angles(results, out / "joint_angles.png")]
-    recording = None
-    if record:
-        from lerobot_xekbc.viz.retargeting import record_retargeting
+    metrics_path, figures = out / "metrics.json", [out / "ee_trajectories.png", out / "joint_angles.png"]
+    recording = out / "retargeting.rrd" if record else None
+    with OutputSet() as staged:
+        for result in results:
+            result.save(staged.stage(npz[result.robot]))
+        staged.stage(metrics_path).write_text(json.dumps(metrics, indent=2))
+        plot_trajectories(results, staged.stage(figures[0]))
+        plot_joint_angles(results, staged.stage(figures[1]))
+        if recording is not None:
+            from lerobot_xekbc.viz.retargeting import record_retargeting
 
-        recording = record_retargeting(demo, results, out / "retargeting.rrd", cards)
+            record_retargeting(demo, results, staged.stage(recording), cards)
     return RetargetRun(results, metrics_path, figures, recording)
 
 
