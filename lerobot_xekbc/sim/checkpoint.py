@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -10,8 +11,15 @@ from dataset_builders.reading import STATE, dataset_identity, read_json
 from lerobot_xekbc.sim.reference import ENVIRONMENT_STATE
 
 
+WEIGHTS_FILE = "model.safetensors"
+
+
 class RobotMismatchError(XekbcError, ValueError):
     """A policy is asked to drive a robot it was not trained for."""
+
+
+class CheckpointError(XekbcError, ValueError):
+    """A checkpoint folder lacks its weights or holds a damaged weights file."""
 
 
 @dataclass(frozen=True)
@@ -46,12 +54,35 @@ def _resolve_root(root: str, checkpoint: Path) -> Path | None:
     return None
 
 
+def check_weights(folder: Path) -> Path:
+    """``folder/model.safetensors`` if it is a whole safetensors file: its header must parse and the
+    tensors it lists must end exactly at the end of the file (a truncated copy is refused by name)."""
+    file = folder / WEIGHTS_FILE
+    if not file.is_file():
+        raise CheckpointError(f"{file}: not found; a policy checkpoint keeps its weights in {WEIGHTS_FILE}")
+    size = file.stat().st_size
+    with file.open("rb") as stream:
+        head = stream.read(8)
+        length = int.from_bytes(head, "little") if len(head) == 8 else -1
+        if not 0 < length <= size - 8:
+            raise CheckpointError(f"{file}: truncated or not a safetensors file ({size} bytes, no complete header)")
+        try:
+            header = json.loads(stream.read(length))
+            end = max((int(t["data_offsets"][1]) for k, t in header.items() if k != "__metadata__"), default=0)
+        except (ValueError, TypeError, KeyError, IndexError, AttributeError):
+            raise CheckpointError(f"{file}: not a safetensors file (its header does not parse)") from None
+    if 8 + length + end != size:
+        raise CheckpointError(f"{file}: truncated or damaged ({size} bytes; its header describes {8 + length + end})")
+    return file
+
+
 def read_checkpoint(path: str | Path) -> CheckpointInfo:
-    """Read config.json and train_config.json of a ``pretrained_model`` folder."""
+    """Read config.json and train_config.json of a ``pretrained_model`` folder and check its weights file."""
     path = Path(path)
     if path.is_dir() and not (path / "config.json").is_file() and (path / "pretrained_model" / "config.json").is_file():
         path = path / "pretrained_model"
     config = read_json(path / "config.json", "policy config")
+    check_weights(path)
     inputs = config.get("input_features") or {}
     state = inputs.get(STATE, {}).get("shape")
     root = None

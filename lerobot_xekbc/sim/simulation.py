@@ -9,16 +9,50 @@ limit as its speed cap, toward a target clipped into the position limits. Joints
 
 from __future__ import annotations
 
+import os
+import sys
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 
 import numpy as np
-import pybullet as p
 
 from lerobot_xekbc.errors import RobotModelError
 from lerobot_xekbc.kinematics.cards import RobotCard
 from lerobot_xekbc.kinematics.robot_model import Pose
 
 LOCK_FORCE_N = 1e4
+
+
+@contextmanager
+def native_output_silenced() -> Iterator[None]:
+    """Send what C code prints to file descriptors 1 and 2 to /dev/null (PyBullet's build banner
+    would otherwise precede every message of the command line on stderr)."""
+    for stream in (sys.stdout, sys.stderr):
+        stream.flush()
+    saved = []
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+    except OSError:
+        yield
+        return
+    try:
+        for fd in (1, 2):
+            try:
+                saved.append((fd, os.dup(fd)))
+                os.dup2(devnull, fd)
+            except OSError:
+                pass
+        yield
+    finally:
+        for fd, copy in saved:
+            os.dup2(copy, fd)
+            os.close(copy)
+        os.close(devnull)
+
+
+with native_output_silenced():
+    import pybullet as p
 
 
 @dataclass(frozen=True)
@@ -56,7 +90,8 @@ class ArmSimulation:
         self.card = card
         self.model = card.model
         self.params = params
-        self.client = p.connect(p.DIRECT)
+        with native_output_silenced():
+            self.client = p.connect(p.DIRECT)
         try:
             self._load()
         except Exception:
