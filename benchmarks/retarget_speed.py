@@ -1,7 +1,9 @@
-"""Retargeting speed: imitation kinematics against a plain damped-least-squares Pinocchio IK.
+"""Retargeting speed: the trajectory IMK, the paper's per-frame IMK (Algorithm 1) and a plain
+damped-least-squares Pinocchio IK, in one run on the same CPU.
 
-Both solve the same per-frame pose targets of the bundled demo (the IMK run's scaled human poses,
-with the same pose weights and tolerance), warm-started from the previous frame. Run:
+All three solve the bundled demo's per-frame pose targets (the scaled human poses, with the same
+pose weights); the two IMKs also follow the joint target. The per-frame solvers warm-start from
+the previous frame. The trajectory IMK's time includes its collision checks. Run:
 
     .venv/bin/python benchmarks/retarget_speed.py [--robot NAME ...] [--repeats N]
 """
@@ -18,11 +20,10 @@ from lerobot_xekbc.demonstration import load_demonstration
 from lerobot_xekbc.kinematics import load_card
 from lerobot_xekbc.kinematics.imk import IMKParams, IMKSolver
 from lerobot_xekbc.resources import bundled_demo
-from lerobot_xekbc.retarget import retarget
+from lerobot_xekbc.retarget import RetargetParams, retarget
 from lerobot_xekbc.retarget.targets import robot_targets
 
 GOAL_FPS = 1000.0
-GOAL_RATIO = 5.0
 
 
 def dls_ik(solver: IMKSolver, targets, q0: np.ndarray, params: IMKParams) -> float:  # noqa: ANN001
@@ -53,23 +54,33 @@ def main() -> None:
     demo = load_demonstration(bundled_demo())
     frames = demo.motion.num_frames
     params = IMKParams()
-    print(f"bundled demo: {frames} frames; {args.repeats} repeats, best run reported")
-    print(f"| robot | IMK frames/s | IK (Alg. 1 inner loop) frames/s | plain DLS IK frames/s | IMK / DLS time | goal met |")
+    print(f"bundled demo: {frames} frames; {args.repeats} repeats, best run reported; CPU: {cpu_model()}")
+    print("| robot | trajectory IMK frames/s | paper IMK (Alg. 1) frames/s | plain DLS IK frames/s | trajectory / DLS speed | goal met |")
     print("|---|---:|---:|---:|---:|---|")
     for name in args.robots or ["nao", "amir", "mh5", "lbr"]:
         card = load_card(name)
         targets = robot_targets(demo.motion, card)
         solver = IMKSolver(card.model, params, targets.tool_axis)
-        imk_s = ik_s = dls_s = np.inf
+        trajectory_s = paper_s = dls_s = np.inf
         for _ in range(args.repeats):
-            result = retarget(demo, card)
-            imk_s, ik_s = min(imk_s, result.imk.seconds), min(ik_s, result.ik.seconds)
+            trajectory_s = min(trajectory_s, retarget(demo, card).imk.seconds)
+            paper_s = min(paper_s, retarget(demo, card, RetargetParams(solver="paper")).imk.seconds)
             dls_s = min(dls_s, dls_ik(solver, targets, card.home_q, params))
-        imk_fps, ik_fps, dls_fps = frames / imk_s, frames / ik_s, frames / dls_s
-        ratio = imk_s / dls_s
-        ok = "yes" if imk_fps >= GOAL_FPS and ratio <= GOAL_RATIO else "no"
-        print(f"| {name} | {imk_fps:,.0f} | {ik_fps:,.0f} | {dls_fps:,.0f} | {ratio:.1f}x | {ok} |")
-    print(f"\ngoal: IMK above {GOAL_FPS:,.0f} frames/s per robot and within {GOAL_RATIO:g}x of plain IK")
+        trajectory_fps, paper_fps, dls_fps = frames / trajectory_s, frames / paper_s, frames / dls_s
+        ok = "yes" if trajectory_fps >= GOAL_FPS and trajectory_fps > dls_fps else "no"
+        print(f"| {name} | {trajectory_fps:,.0f} | {paper_fps:,.0f} | {dls_fps:,.0f} | {trajectory_fps / dls_fps:.2f}x | {ok} |")
+    print(f"\ngoal: the trajectory IMK above {GOAL_FPS:,.0f} frames/s per robot and faster than plain DLS IK")
+
+
+def cpu_model() -> str:
+    """The CPU's model name as lscpu reports it (speeds compare only within one run on one CPU)."""
+    try:
+        for line in open("/proc/cpuinfo", encoding="utf-8"):
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return "unknown"
 
 
 if __name__ == "__main__":

@@ -19,6 +19,7 @@ from lerobot_xekbc.demonstration import DemonstrationOptions
 from lerobot_xekbc.errors import XekbcError
 from lerobot_xekbc.kinematics.cards import RobotCard, load_card
 from lerobot_xekbc.outputs import OutputSet, clean_stale, first_collision, repo_id_parts, safe_child
+from lerobot_xekbc.retarget.executability import infeasibilities
 from lerobot_xekbc.retarget.result import METHODS
 from lerobot_xekbc.retarget.retarget import RetargetParams
 
@@ -49,6 +50,7 @@ class BuildOptions:
     num_workers: int = 1
     force: bool = False
     skip_bad: bool = False
+    allow_infeasible: bool = False  # write motions a robot cannot execute (limits, speed, collisions)
     progress: bool = True
     demo_options: DemonstrationOptions = field(default_factory=DemonstrationOptions)
     params: RetargetParams = field(default_factory=RetargetParams)
@@ -162,6 +164,8 @@ def _write_dataset(card: RobotCard, repo_id: str, outputs: list[EpisodeOutput], 
         "metrics": [
             {method: result.metrics()[method] for method in METHODS} for o in outputs for result in o.results[robot]
         ],
+        "executability": {"motion": options.motion, "allowed_infeasible": options.allow_infeasible,
+                          "episodes": executability(outputs, robot, options.motion)},
     }  # fmt: skip
     (root / META_FILE).write_text(json.dumps(meta, indent=2))
     write_card(root, dataset_description(meta, frames, fps))
@@ -214,6 +218,29 @@ def _check_destinations(names: list[str], out: Path, options: BuildOptions) -> N
         raise DatasetExistsError(f"{', '.join(existing)} already exist; pass force (--force) to replace them")
 
 
+def executability(outputs: list[EpisodeOutput], robot: str, motion: str) -> list[list[str]]:
+    """Per episode of ``robot``, what its ``motion`` asks that the robot cannot do (empty: executable)."""
+    return [[str(problem) for problem in infeasibilities(result, motion)] for o in outputs for result in o.results[robot]]
+
+
+def check_executable(outputs: list[EpisodeOutput], robots: list[str], options: BuildOptions) -> None:
+    """Refuse, before anything is written, a motion that breaks a robot's limits, speeds or collisions."""
+    if options.allow_infeasible:
+        return
+    for robot in robots:
+        episode = 0
+        for output in outputs:
+            for (start, _), result in zip(output.segment_frames, output.results[robot]):
+                problems = infeasibilities(result, options.motion)
+                if problems:
+                    raise XekbcError(
+                        f"{output.demo}: episode {episode} (from frame {start}), robot '{robot}', motion '{options.motion}': "
+                        f"{problems[0]}{f' (and {len(problems) - 1} more checks)' if len(problems) > 1 else ''}; "
+                        "the robot cannot execute it (pass --allow-infeasible to write it anyway)"
+                    )
+                episode += 1
+
+
 def write_datasets(
     outputs: list[EpisodeOutput], robots: list[str | Path | RobotCard], out: Path, options: BuildOptions = BuildOptions()
 ) -> BuildReport:
@@ -224,6 +251,7 @@ def write_datasets(
     cards = {name: card for name, card in zip(names, loaded)}
     _check_destinations(list(cards), out, options)
     repo_ids, destinations = _destinations(list(cards), out, options)
+    check_executable(outputs, list(cards), options)
     report = BuildReport(repo_ids=repo_ids, episodes=sum(len(o.segment_frames) for o in outputs))
     with OutputSet() as staged:
         for name, card in cards.items():

@@ -52,10 +52,12 @@ def test_a_robot_identical_to_the_human_reproduces_path_and_angles(short_demo) -
     np.testing.assert_allclose(result.jam.q, short_demo.motion.q, atol=1e-12)
     np.testing.assert_allclose(result.jam.positions, short_demo.motion.ee_position, atol=1e-9)
     np.testing.assert_allclose(result.ik.positions, short_demo.motion.ee_position, atol=1e-4)
-    np.testing.assert_allclose(result.imk.positions, short_demo.motion.ee_position, atol=1e-4)
+    # The trajectory solver stops once no joint moves 1e-3 rad in an iteration: within a millimetre.
+    np.testing.assert_allclose(result.imk.positions, short_demo.motion.ee_position, atol=1e-3)
     np.testing.assert_allclose(result.imk.q, short_demo.motion.q, atol=0.02)  # 1.1 deg: IK leaks along the two rolls
-    for method in ("ik", "jam", "imk"):
+    for method in ("ik", "jam"):
         assert result.metrics()[method]["shape_error"] < 1e-3
+    assert result.metrics()["imk"]["shape_error"] < 5e-3
 
 
 @pytest.mark.parametrize("robot", ROBOTS)
@@ -111,19 +113,25 @@ def test_zero_mask_and_axis_signs(short_results) -> None:  # noqa: ANN001
     assert mh5.signs[mh5.joint_names.index("joint_r")] == -1.0  # axis (-1, 0, 0) against the human's +x
 
 
-def test_imk_lies_between_ik_and_jam_in_joint_space(short_results) -> None:  # noqa: ANN001
-    for robot, result in short_results.items():
+@pytest.fixture(scope="module")
+def paper_results(short_demo):  # noqa: ANN001, ANN201
+    return {robot: retarget(short_demo, robot, RetargetParams(solver="paper")) for robot in ROBOTS}
+
+
+def test_imk_lies_between_ik_and_jam_in_joint_space(paper_results) -> None:  # noqa: ANN001
+    """Algorithm 1 moves from q_IK toward q_target and stops short of it (the paper's solver)."""
+    for robot, result in paper_results.items():
         m = result.metrics()
         assert m["jam"]["joint_error"] <= m["imk"]["joint_error"] + 1e-9 <= m["ik"]["joint_error"] + 1e-6, robot
 
 
 @pytest.mark.parametrize("robot", ["amir", "lbr"])
-def test_free_joint_inertia_stops_the_free_joints_jumping(short_demo, short_results, robot: str) -> None:  # noqa: ANN001
+def test_free_joint_inertia_stops_the_free_joints_jumping(short_demo, paper_results, robot: str) -> None:  # noqa: ANN001
     """Without it, AMIR's wrist and the iiwa's A5/A7 (aligned at the wrist singularity) jump by more
     than 0.2 rad between frames of a smooth circle; pulled toward the previous frame they move less
     than 0.05 rad per frame, every frame converges and the path keeps more shape than JAM's."""
-    loose = short_results[robot]
-    held = retarget(short_demo, robot, RetargetParams(imk=IMKParams(free_joint_inertia=0.01)))
+    loose = paper_results[robot]
+    held = retarget(short_demo, robot, RetargetParams(imk=IMKParams(free_joint_inertia=0.01), solver="paper"))
     free = ~held.mask
     assert np.abs(np.diff(loose.imk.q[:, free], axis=0)).max() > 0.2
     assert np.abs(np.diff(held.imk.q[:, free], axis=0)).max() < 0.05
@@ -137,8 +145,8 @@ def test_free_joint_inertia_stops_the_free_joints_jumping(short_demo, short_resu
 def test_free_joint_inertia_leaves_a_fully_corresponding_chain_alone(short_demo) -> None:  # noqa: ANN001
     """Every joint of the human twin corresponds to a human joint, so there is nothing to hold."""
     twin = RobotCard("human_twin", Path("human_arm_5dof.urdf"), "torso", "wrist", kind="human", human_spec=short_demo.motion.spec)
-    plain = retarget(short_demo, twin)
-    held = retarget(short_demo, twin, RetargetParams(imk=IMKParams(free_joint_inertia=0.01)))
+    plain = retarget(short_demo, twin, RetargetParams(solver="paper"))
+    held = retarget(short_demo, twin, RetargetParams(imk=IMKParams(free_joint_inertia=0.01), solver="paper"))
     np.testing.assert_array_equal(held.imk.q, plain.imk.q)
 
 
@@ -155,7 +163,7 @@ def test_retarget_command_writes_results_metrics_figures_and_recording(tmp_path:
     out = tmp_path / "out"
     result = subprocess.run(
         [sys.executable, "-m", "lerobot_xekbc.cli.main", "retarget", str(demo), "--robot", "nao", "--robot", "lbr",
-         "--out", str(out), "--imk", "max_outer=5"],
+         "--out", str(out), "--imk-solver", "paper", "--imk", "max_outer=5"],
         capture_output=True, text=True,
     )  # fmt: skip
     assert result.returncode == 0, result.stderr
@@ -178,8 +186,42 @@ def test_retarget_command_writes_results_metrics_figures_and_recording(tmp_path:
 
 
 @pytest.mark.parametrize(("args", "message"), [(("--robot", "walle"), "unknown robot 'walle'"),
-                                               (("--robot", "nao", "--imk", "eta=1"), "expected KEY=VALUE")])
+                                               (("--robot", "nao", "--imk", "eta=1"), "unknown key 'eta'"),
+                                               (("--robot", "nao", "--imk", "eta"), "expected KEY=VALUE")])
 def test_retarget_command_refuses_bad_arguments(tmp_path: Path, args: tuple[str, ...], message: str) -> None:
     result = subprocess.run([sys.executable, "-m", "lerobot_xekbc.cli.main", "retarget", str(bundled_demo()),
                              "--out", str(tmp_path / "o"), *args], capture_output=True, text=True)  # fmt: skip
     assert result.returncode == 2 and message in result.stderr and "Traceback" not in result.stderr
+
+
+@pytest.fixture(scope="module")
+def demo_results():  # noqa: ANN201
+    demo = load_demonstration(bundled_demo(), DemonstrationOptions())
+    return {robot: retarget(demo, robot) for robot in ROBOTS}
+
+
+@pytest.mark.parametrize("robot", ["amir", "mh5", "lbr"])
+def test_trajectory_imk_keeps_the_circle_and_moves_toward_the_human_angles(demo_results, robot: str) -> None:  # noqa: ANN001
+    """On the bundled circle the trajectory solver draws a circle (similarity-invariant shape error
+    at most 0.1, where JAM's is above 0.4), closer to the human's angles than IK (the joint terms)
+    on the arms whose joint targets lie inside their limits."""
+    m = demo_results[robot].metrics()
+    assert m["imk"]["similarity_shape_error"] <= 0.10
+    assert m["jam"]["similarity_shape_error"] > 0.4
+    if robot != "amir":  # AMIR's joint targets lie beyond its limits: its joint error is level with IK's
+        assert m["imk"]["joint_error"] < m["ik"]["joint_error"]
+
+
+@pytest.mark.parametrize("robot", ROBOTS)
+def test_trajectory_imk_motion_is_executable(demo_results, robot: str) -> None:  # noqa: ANN001
+    """Inside the position and speed limits, no self-collision, no floor, every frame converged."""
+    from lerobot_xekbc.retarget.executability import infeasibilities
+
+    result = demo_results[robot]
+    m = result.metrics()["imk"]
+    assert infeasibilities(result, "imk") == []
+    assert m["limit_violations"] == 0 and m["unconverged_frames"] == 0
+    assert m["peak_speed_over_limit"] <= 1.0 + 1e-6
+    assert m["self_collision_frames"] == 0 and m.get("floor_frames", 0) == 0
+    # No per-frame jump: no joint moves more than its speed limit allows in one frame.
+    assert m["largest_step_rad"] <= float(result.velocity_limit.max()) / result.fps + 1e-9

@@ -114,7 +114,7 @@ FACTS = {
 }
 NAMES = list(FACTS)
 CARD_KEYS = {"name", "title", "urdf", "base_link", "tip_link", "home", "source", "paper_joint_matrix"}
-CARD_OPTIONAL = {"joint_matrix"}
+CARD_OPTIONAL = {"joint_matrix", "floor"}
 
 
 # ----------------------------------------------------------------------------- helpers

@@ -7,6 +7,7 @@ import math
 from pathlib import Path
 
 from lerobot_xekbc.cli.demo_options import add_demo_arguments, demo_options
+from lerobot_xekbc.cli.retarget_cmd import add_imk_arguments
 from lerobot_xekbc.errors import XekbcError
 from lerobot_xekbc.validation import AT_LEAST_1, check_option
 
@@ -48,14 +49,17 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--skip-bad", action="store_true", help="report demos that fail and convert the rest")
     parser.add_argument("--push-to-hub", action="store_true", help="publish each dataset with LeRobot's push_to_hub")
     parser.add_argument("--private", action="store_true", help="with --push-to-hub: private repositories")
-    parser.add_argument("--imk", action="append", default=[], metavar="KEY=VALUE", help="imitation-kinematics parameter")
+    add_imk_arguments(parser)
+    parser.add_argument("--allow-infeasible", action="store_true",
+                        help="write motions the robot cannot execute (outside its limits or speeds, in collision); "
+                        "by default they are refused")  # fmt: skip
     add_demo_arguments(parser)
     parser.set_defaults(run=run)
 
 
 def run(args: argparse.Namespace) -> int:
     from dataset_builders.build import BuildOptions, build_datasets
-    from lerobot_xekbc.cli.retarget_cmd import imk_params
+    from lerobot_xekbc.cli.retarget_cmd import retarget_params
     from lerobot_xekbc.outputs import output_folder
     from lerobot_xekbc.retarget.retarget import RetargetParams
 
@@ -67,7 +71,8 @@ def run(args: argparse.Namespace) -> int:
     options = BuildOptions(
         repo_id=args.repo_id, fps=args.target_fps, task=args.task, motion=args.motion, segments=tuple(args.segment),
         environment_state=args.environment_state, num_workers=args.num_workers, force=args.force, skip_bad=args.skip_bad,
-        demo_options=demo_options(args), params=RetargetParams(imk=imk_params(args.imk)),
+        allow_infeasible=args.allow_infeasible,
+        demo_options=demo_options(args), params=retarget_params(args),
     )  # fmt: skip
     report = build_datasets(args.paths, args.robots, args.out, options)
     for demo, reason in report.skipped.items():

@@ -22,8 +22,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--robot", action="append", dest="robots", required=True, metavar="NAME",
                         help="robot card name or .toml path (repeatable)")
     parser.add_argument("--out", type=Path, required=True, help="output folder")
-    parser.add_argument("--imk", action="append", default=[], metavar="KEY=VALUE",
-                        help="an imitation-kinematics parameter, e.g. eta_q=0.2 or max_outer=20 (repeatable)")
+    add_imk_arguments(parser)
     parser.add_argument("--no-axis-signs", action="store_true",
                         help="copy human angles without following the joint axes' directions")
     parser.add_argument("--no-rrd", action="store_true", help="skip the Rerun recording")
@@ -51,12 +50,36 @@ def _option_value(pair: str, key: str, text: str, annotation: str) -> object:
     raise ParameterError(f"--imk {pair}: {key} cannot be set from the command line", key, "cannot be set here")
 
 
-def imk_params(pairs: list[str]):  # noqa: ANN201
-    """IMKParams with ``KEY=VALUE`` overrides: unknown keys, unparsable and out-of-range values refused by name."""
+def add_imk_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--imk-solver`` and the repeatable ``--imk KEY=VALUE`` of the chosen solver."""
+    parser.add_argument("--imk-solver", choices=["trajectory", "paper"], default="trajectory",
+                        help="trajectory: the whole episode at once, inside the robot's limits (default); "
+                        "paper: Algorithm 1 frame by frame, as the paper")  # fmt: skip
+    parser.add_argument("--imk", action="append", default=[], metavar="KEY=VALUE",
+                        help="a parameter of the chosen IMK solver, e.g. joint_weight=0.02 (trajectory) or "
+                        "eta_q=0.2 (paper) (repeatable)")  # fmt: skip
+
+
+def retarget_params(args: argparse.Namespace):  # noqa: ANN201
+    """RetargetParams from ``--imk-solver``, ``--imk`` and ``--no-axis-signs``."""
+    from lerobot_xekbc.kinematics.trajectory import TrajectoryIMKParams
+    from lerobot_xekbc.retarget.retarget import RetargetParams
+
+    solver = getattr(args, "imk_solver", "trajectory")
+    signs = not getattr(args, "no_axis_signs", False)
+    if solver == "paper":
+        return RetargetParams(imk=imk_params(args.imk), solver=solver, match_axis_signs=signs)
+    return RetargetParams(trajectory=imk_params(args.imk, TrajectoryIMKParams), solver=solver, match_axis_signs=signs)
+
+
+def imk_params(pairs: list[str], kind: type | None = None):  # noqa: ANN201
+    """IMKParams (or ``kind``) with ``KEY=VALUE`` overrides: unknown keys, unparsable and
+    out-of-range values refused by name."""
     from lerobot_xekbc.kinematics.imk import IMKParams
     from lerobot_xekbc.validation import unknown_key_reason
 
-    fields = {f.name: (f.type if isinstance(f.type, str) else f.type.__name__) for f in dataclasses.fields(IMKParams)}
+    kind = IMKParams if kind is None else kind
+    fields = {f.name: (f.type if isinstance(f.type, str) else f.type.__name__) for f in dataclasses.fields(kind)}
     values: dict[str, object] = {}
     texts: dict[str, str] = {}
     for pair in pairs:
@@ -68,7 +91,7 @@ def imk_params(pairs: list[str]):  # noqa: ANN201
         values[key] = _option_value(pair, key, text, fields[key])
         texts[key] = text
     try:
-        return IMKParams(**values)
+        return kind(**values)
     except ParameterError as err:
         given = f" {err.field}={texts[err.field]}" if err.field in texts else ""
         raise ParameterError(f"--imk{given}: {err.reason}", err.field, err.reason) from None
@@ -77,12 +100,12 @@ def imk_params(pairs: list[str]):  # noqa: ANN201
 def run(args: argparse.Namespace) -> int:
     from lerobot_xekbc.demonstration import load_demonstration
     from lerobot_xekbc.kinematics import load_card
-    from lerobot_xekbc.retarget.retarget import RetargetParams
     from lerobot_xekbc.outputs import output_folder
+    from lerobot_xekbc.retarget.retarget import RetargetParams
     from lerobot_xekbc.retarget.run import metrics_table, retarget_all
 
     output_folder(args.out)
-    params = RetargetParams(imk=imk_params(args.imk), match_axis_signs=not args.no_axis_signs)
+    params = retarget_params(args)
     for robot in args.robots:
         load_card(robot)  # unknown robots fail before any work
     demo = load_demonstration(args.path, demo_options(args))

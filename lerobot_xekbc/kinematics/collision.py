@@ -10,14 +10,30 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from pathlib import Path
+
 import coal
 import numpy as np
 import pinocchio as pin
 
+from lerobot_xekbc.errors import RobotModelError
 from lerobot_xekbc.kinematics.robot_model import RobotModel, full_pinocchio_model
+from lerobot_xekbc.resources import example_robot_data_dir
 from lerobot_xekbc.kinematics.urdf import pinocchio_ready_xml, read_urdf
 
 FLOOR_NAME = "floor"
+
+
+def mesh_folders(urdf: str | Path) -> list[str]:
+    """Where ``package://`` meshes are looked for: the URDF's folder and its parents, and the share
+    folder of example-robot-data (whose URDFs name their meshes that way)."""
+    folders = [str(parent) for parent in list(Path(urdf).resolve().parents)[:4]]
+    try:
+        share = example_robot_data_dir().parent
+        folders += [str(share.parent), str(share)]
+    except FileNotFoundError:
+        pass
+    return folders
 
 
 @dataclass(frozen=True)
@@ -47,7 +63,10 @@ class CollisionModel:
         description = read_urdf(robot.source)
         xml = pinocchio_ready_xml(description)
         full = full_pinocchio_model(description)  # joint frames renamed where a link shares the name
-        geometry = pin.buildGeomFromUrdfString(full, xml, pin.GeometryType.COLLISION)
+        try:
+            geometry = pin.buildGeomFromUrdfString(full, xml, pin.GeometryType.COLLISION, package_dirs=mesh_folders(robot.source))
+        except (RuntimeError, ValueError, OSError) as err:
+            raise RobotModelError(f"{robot.source}: cannot load the collision geometry ({str(err).splitlines()[0]})") from None
         to_lock = [jid for jid in range(1, full.njoints) if full.names[jid] not in robot.joint_names]
         model, geometry = pin.buildReducedModel(full, geometry, to_lock, pin.neutral(full)) if to_lock else (full, geometry)
         self.robot = robot
@@ -125,7 +144,7 @@ class CollisionModel:
         gradients = np.zeros((close.size, self.robot.dof))
         for row, index in enumerate(close):
             first, second = self.pairs[index]
-            result = self.geometry_data.distanceResults[index]
+            result = self.geometry_data.distanceResults[int(index)]
             normal = np.asarray(result.normal)
             gradient = np.zeros(self.robot.dof)
             for obj, point, sign in ((first, result.getNearestPoint1(), -1.0), (second, result.getNearestPoint2(), 1.0)):

@@ -9,7 +9,15 @@ from typing import Any
 
 import numpy as np
 
-from lerobot_xekbc.retarget.metrics import joint_error, limit_violations, path_rmse, shape_error
+from lerobot_xekbc.retarget.metrics import (
+    joint_error,
+    largest_step,
+    limit_violations,
+    path_rmse,
+    peak_speed_ratio,
+    shape_error,
+    similarity_shape_error,
+)
 
 METHODS = ("ik", "jam", "imk")
 
@@ -23,6 +31,8 @@ class Reconstruction:
     rotations: np.ndarray  # (T, 3, 3)
     unconverged: np.ndarray  # (T,) bool
     seconds: float  # solve time for all frames
+    self_distance: np.ndarray | None = None  # (T,) smallest distance between two links (m)
+    floor_distance: np.ndarray | None = None  # (T,) smallest distance of a link to the floor (m)
 
 
 @dataclass(frozen=True)
@@ -53,6 +63,9 @@ class RetargetResult:
     ik_reached: np.ndarray
     correspondence: tuple[tuple[str, str | None], ...]
     params: dict[str, Any] = field(default_factory=dict)
+    velocity_limit: np.ndarray | None = None  # (dof,) rad/s
+    placement_scale: float = 1.0  # IMK's placement of the target path: scale about its centre
+    placement_offset: np.ndarray | None = None  # (3,) and offset (m, base frame)
 
     @property
     def num_frames(self) -> int:
@@ -65,18 +78,35 @@ class RetargetResult:
         return getattr(self, name)
 
     def metrics(self) -> dict[str, dict[str, float | int]]:
-        """Per method: shape_error, joint_error, limit_violations, unconverged_frames, ms_per_frame, ..."""
+        """Per method: how close to the targets (shape errors, joint error, position RMSE) and
+        whether a robot can execute it (limits, peak speed over the limit, largest step, frames
+        in self-collision or below the floor, clearance, unconverged frames)."""
         out: dict[str, dict[str, float | int]] = {}
         for name in METHODS:
             rec = self.method(name)
-            out[name] = {
+            entry: dict[str, float | int] = {
                 "shape_error": shape_error(rec.positions, self.target_positions),
+                "similarity_shape_error": similarity_shape_error(rec.positions, self.target_positions),
                 "joint_error": joint_error(rec.q, self.q_target, self.mask),
                 "limit_violations": limit_violations(rec.q, self.lower, self.upper),
                 "unconverged_frames": int(rec.unconverged.sum()),
                 "ms_per_frame": 1000.0 * rec.seconds / max(self.num_frames, 1),
                 "position_rmse_m": path_rmse(rec.positions, self.target_positions),
+                "largest_step_rad": largest_step(rec.q),
             }
+            if self.velocity_limit is not None:
+                entry["peak_speed_over_limit"] = peak_speed_ratio(rec.q, self.velocity_limit, self.fps)
+            for key, distances in (("self_collision_frames", rec.self_distance), ("floor_frames", rec.floor_distance)):
+                if distances is not None:
+                    entry[key] = int((np.asarray(distances) < 0.0).sum())
+            finite = [np.asarray(d)[np.isfinite(d)] for d in (rec.self_distance, rec.floor_distance) if d is not None]
+            finite = [d for d in finite if d.size]
+            if finite:
+                entry["min_clearance_m"] = float(min(d.min() for d in finite))
+            if name == "imk" and self.placement_offset is not None:
+                entry["placement_scale"] = self.placement_scale
+                entry["placement_offset_m"] = [float(v) for v in self.placement_offset]
+            out[name] = entry
         return out
 
     # persistence -------------------------------------------------------------------------------
@@ -87,7 +117,8 @@ class RetargetResult:
         for key, value in asdict(self).items():
             if isinstance(value, dict) and key in METHODS:
                 for sub, array in value.items():
-                    arrays[f"{key}.{sub}"] = np.asarray(array)
+                    if array is not None:
+                        arrays[f"{key}.{sub}"] = np.asarray(array)
             elif isinstance(value, np.ndarray):
                 arrays[key] = value
         meta = {
@@ -98,6 +129,7 @@ class RetargetResult:
             "scale": self.scale,
             "correspondence": [list(pair) for pair in self.correspondence],
             "params": self.params,
+            "placement_scale": self.placement_scale,
         }
         arrays["meta"] = np.array(json.dumps(meta))
         from lerobot_xekbc.outputs import write_with
@@ -117,6 +149,7 @@ class RetargetResult:
                 name: Reconstruction(
                     data[f"{name}.q"], data[f"{name}.positions"], data[f"{name}.rotations"],
                     data[f"{name}.unconverged"], float(data[f"{name}.seconds"]),
+                    *(data[f"{name}.{sub}"] if f"{name}.{sub}" in data.files else None for sub in ("self_distance", "floor_distance")),
                 )  # fmt: skip
                 for name in METHODS
             }
@@ -129,6 +162,7 @@ class RetargetResult:
             scale=meta["scale"],
             correspondence=tuple((a, b) for a, b in meta["correspondence"]),
             params=meta["params"],
+            placement_scale=float(meta.get("placement_scale", 1.0)),
             **recs,
             **{k: v for k, v in plain.items() if k != "scale"},
         )

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import time
+import warnings
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -12,18 +13,33 @@ import pinocchio as pin
 from lerobot_xekbc.demonstration import Demonstration, DemonstrationOptions, prepare
 from lerobot_xekbc.kinematics.cards import RobotCard, load_card
 from lerobot_xekbc.kinematics.human_fit import HumanArmMotion
+from lerobot_xekbc.errors import RobotModelError, XekbcError
+from lerobot_xekbc.kinematics.collision import CollisionModel
 from lerobot_xekbc.kinematics.imk import IMKParams, IMKSolver
+from lerobot_xekbc.kinematics.trajectory import TrajectoryIMK, TrajectoryIMKParams
 from lerobot_xekbc.retarget.result import Reconstruction, RetargetResult
-from lerobot_xekbc.retarget.targets import robot_targets
+from lerobot_xekbc.retarget.targets import arm_length, robot_targets
 from lerobot_xekbc.skeleton.body25 import Body25Sequence
+
+
+IMK_SOLVERS = ("trajectory", "paper")
 
 
 @dataclass(frozen=True)
 class RetargetParams:
-    """Algorithm 1's parameters and how human angles are carried to the robot."""
+    """Which imitation-kinematics solver makes q_IMK, its parameters, and how human angles are
+    carried to the robot. ``solver="trajectory"`` (the default) solves the whole episode at once
+    inside the robot's limits (``trajectory``); ``"paper"`` runs Algorithm 1 frame by frame
+    (``imk``), as the paper does. The IK baseline is Algorithm 1's inner solve either way."""
 
     imk: IMKParams = field(default_factory=IMKParams)
+    trajectory: TrajectoryIMKParams = field(default_factory=TrajectoryIMKParams)
+    solver: str = "trajectory"
     match_axis_signs: bool = True
+
+    def __post_init__(self) -> None:
+        if self.solver not in IMK_SOLVERS:
+            raise XekbcError(f"IMK solver must be one of {', '.join(IMK_SOLVERS)}, not '{self.solver}'")
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -43,6 +59,24 @@ def _card(robot: str | Path | RobotCard) -> RobotCard:
     return robot if isinstance(robot, RobotCard) else load_card(robot)
 
 
+def collision_model(card: RobotCard) -> CollisionModel | None:
+    """The card's collision model (its URDF's collision geometry and its floor), or None for the
+    human arm models, which have no body to collide with."""
+    if card.human_spec is not None:
+        return None
+    try:
+        return CollisionModel(card.model, card_floor(card), card.home_q)
+    except RobotModelError as err:
+        warnings.warn(f"{card.name}: no collision checks: {err}", stacklevel=2)
+        return None
+
+
+def card_floor(card: RobotCard) -> float | None:
+    """Height (m, base frame) of the floor or table the robot stands on, if its card declares one."""
+    floor = getattr(card, "floor", None)
+    return None if floor is None else float(floor)
+
+
 def _poses(solver: IMKSolver, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     poses = [solver.pose(qt) for qt in q]
     return np.array([p for p, _ in poses]), np.array([r for _, r in poses])
@@ -54,9 +88,11 @@ def retarget(
     params: RetargetParams = RetargetParams(),
     progress: bool = False,
 ) -> RetargetResult:
-    """q_target, q_JAM, q_IK and q_IMK (with poses and convergence) for every frame.
+    """q_target, q_JAM, q_IK and q_IMK (with poses, convergence and clearance) for every frame.
 
-    Both chains warm-start from their own previous frame: the IK baseline from q_IK(t-1) (the first
+    q_IMK comes from the trajectory solver by default (one objective over the episode, inside the
+    position and speed limits, out of the floor and of the robot itself); with ``solver="paper"``
+    from Algorithm 1 frame by frame. Per frame, both chains warm-start from their own previous frame: the IK baseline from q_IK(t-1) (the first
     frame from the card's home pose); imitation kinematics runs Algorithm 1 from q_IMK(t-1), its
     inner IK solve first and then the outer loop, so that q_IMK stays continuous in time (the first
     frame from the joint target, free joints at home); with ``free_joint_inertia`` its zero-masked
@@ -67,6 +103,7 @@ def retarget(
     model = card.model
     targets = robot_targets(motion, card, params.match_axis_signs)
     solver = IMKSolver(model, params.imk, targets.tool_axis)
+    collisions = collision_model(card)
     frames = motion.num_frames
     q_ik = np.zeros((frames, model.dof))
     q_imk = np.zeros((frames, model.dof))
@@ -77,6 +114,7 @@ def retarget(
     ik_reached = np.zeros(frames, dtype=bool)
     imk_ok = np.zeros(frames, dtype=bool)
     ik_seconds = imk_seconds = 0.0
+    per_frame_imk = params.solver == "paper"
     q_prev_ik = card.home_q
     q_prev_imk = model.clip(np.where(targets.mask, targets.q_target[0], card.home_q))
     iterator = range(frames)
@@ -89,14 +127,26 @@ def retarget(
         start = time.perf_counter()
         q_ik[t], ik_error[t], ik_iterations[t], ik_ok[t], ik_reached[t] = solver.ik(target, q_prev_ik)
         middle = time.perf_counter()
-        anchor = solver.free_joint_anchor(q_prev_imk, targets.mask)
-        q_start, _, _, start_ok, _ = solver.ik(target, q_prev_imk, anchor)
-        q_imk[t], imk_iterations[t], imk_ok[t] = solver.imk(target, q_start, targets.q_target[t], targets.mask, anchor)
-        imk_ok[t] &= start_ok
-        end = time.perf_counter()
         ik_seconds += middle - start
-        imk_seconds += end - middle
-        q_prev_ik, q_prev_imk = q_ik[t], q_imk[t]
+        q_prev_ik = q_ik[t]
+        if per_frame_imk:
+            anchor = solver.free_joint_anchor(q_prev_imk, targets.mask)
+            q_start, _, _, start_ok, _ = solver.ik(target, q_prev_imk, anchor)
+            q_imk[t], imk_iterations[t], imk_ok[t] = solver.imk(target, q_start, targets.q_target[t], targets.mask, anchor)
+            imk_ok[t] &= start_ok
+            imk_seconds += time.perf_counter() - middle
+            q_prev_imk = q_imk[t]
+    placement_scale, placement_offset = 1.0, None
+    if not per_frame_imk:
+        trajectory = TrajectoryIMK(model, params.trajectory, targets.tool_axis, collisions)
+        solution = trajectory.solve(
+            targets.positions, targets.rotations, targets.q_target, targets.mask, motion.fps, card.home_q,
+            shoulder=targets.shoulder, reach=arm_length(model, card.K), floor=card_floor(card),
+        )  # fmt: skip
+        q_imk, imk_seconds = solution.q, solution.seconds
+        imk_iterations[:] = solution.iterations
+        imk_ok[:] = solution.converged
+        placement_scale, placement_offset = solution.scale, solution.offset
     start = time.perf_counter()
     q_jam = model.clip(targets.q_target)
     jam_seconds = time.perf_counter() - start
@@ -107,7 +157,11 @@ def retarget(
         ("imk", q_imk, ~imk_ok, imk_seconds),
     ):
         positions, rotations = _poses(solver, q)
-        reconstructions[name] = Reconstruction(q, positions, rotations, unconverged, seconds)
+        clearance = None if collisions is None else collisions.clearance(q)
+        reconstructions[name] = Reconstruction(
+            q, positions, rotations, unconverged, seconds,
+            None if clearance is None else clearance.self_distance, None if clearance is None else clearance.floor_distance,
+        )  # fmt: skip
     return RetargetResult(
         robot=card.name,
         joint_names=model.joint_names,
@@ -130,5 +184,8 @@ def retarget(
         ik_reached=ik_reached,
         correspondence=tuple(targets.alignment.correspondence()),
         params=params.to_dict(),
+        velocity_limit=model.velocity_limit.copy(),
+        placement_scale=placement_scale,
+        placement_offset=placement_offset,
         **reconstructions,
     )

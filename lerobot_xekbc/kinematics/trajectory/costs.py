@@ -178,22 +178,25 @@ class PlacementPrior:
 
 @dataclass(frozen=True)
 class CollisionCost:
-    """A stiff penalty sqrt(w) (margin - d) on every checked pair (self or floor) closer than ``margin``."""
+    """A stiff penalty sqrt(w) (margin - d) on every checked pair (self or floor) closer than
+    ``margin``, on the given frames (the active set: computing distances on every frame of every
+    iteration would cost more than the rest of the solve)."""
 
     model: CollisionModel
     weight: float
     margin: float
+    frames: np.ndarray  # frame indices
 
     def residuals(self, state: TrajectoryState) -> np.ndarray:
-        d = np.array([self.model.distances(q) for q in state.q]).reshape(state.frames, -1)
+        d = np.array([self.model.distances(state.q[t]) for t in self.frames]).reshape(len(self.frames), -1)
         return np.sqrt(self.weight) * np.maximum(self.margin - d, 0.0)
 
     def add_to(self, equations: NormalEquations, state: TrajectoryState) -> None:
         dof = state.q.shape[1]
         blocks = np.zeros((state.frames, dof, dof))
         gradients = np.zeros((state.frames, dof))
-        for t, q in enumerate(state.q):
-            distances, rows = self.model.active_rows(q, self.margin)
+        for t in self.frames:
+            distances, rows = self.model.active_rows(state.q[t], self.margin)
             if distances.size:
                 # residual r = sqrt(w) (margin - d), dr/dq = -sqrt(w) grad d
                 blocks[t] = self.weight * rows.T @ rows

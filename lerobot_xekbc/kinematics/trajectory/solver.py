@@ -20,9 +20,11 @@ import numpy as np
 import pinocchio as pin
 from threadpoolctl import threadpool_limits
 
-from lerobot_xekbc.errors import XekbcError
+from lerobot_xekbc.errors import ParameterError
 from lerobot_xekbc.kinematics.robot_model import RobotModel
+from lerobot_xekbc.kinematics.collision import CollisionModel
 from lerobot_xekbc.kinematics.trajectory.costs import (
+    CollisionCost,
     ConfigurationLimit,
     JointTargetCost,
     PlacementPrior,
@@ -58,8 +60,13 @@ class TrajectoryIMKParams:
     offset_weight: float = 1.0
     scale_weight: float = 1.0
     reach_ratio: float = 0.85
-    floor_clearance: float = 0.05
+    reach_tolerance: float = 0.01
+    unreached_fraction: float = 0.02
+    floor_clearance: float = 0.02
     max_iterations: int = 40
+    collision_margin: float = 0.01
+    collision_weight: float = 1e4
+    collision_rounds: int = 4
     tolerance: float = 1e-7
     step_tolerance: float = 1e-3
 
@@ -68,11 +75,12 @@ class TrajectoryIMKParams:
             if isinstance(value, bool):
                 continue
             if not math.isfinite(value) or value < 0:
-                raise XekbcError(f"trajectory IMK option {name}={value}: must be a finite number >= 0")
-        if self.max_iterations < 1:
-            raise XekbcError(f"trajectory IMK option max_iterations={self.max_iterations}: must be at least 1")
-        if not 0 < self.velocity_fraction <= 1:
-            raise XekbcError(f"trajectory IMK option velocity_fraction={self.velocity_fraction}: must be in (0, 1]")
+                raise ParameterError(f"trajectory IMK option {name}={value}: must be a finite number >= 0", name, "must be a finite number >= 0")
+        for name, low, high in (("max_iterations", 1, math.inf), ("velocity_fraction", 1e-6, 1.0), ("reach_ratio", 1e-6, 1.0)):
+            value = getattr(self, name)
+            if not low <= value <= high:
+                reason = f"must be in [{low:g}, {high:g}]"
+                raise ParameterError(f"trajectory IMK option {name}={value}: {reason}", name, reason)
 
 
 @dataclass(frozen=True)
@@ -87,6 +95,7 @@ class TrajectorySolution:
     cost: float
     projection: float  # largest joint change (rad) made by the final projection into the limits
     seconds: float
+    collision_frames: int = 0  # frames that needed the collision terms (closer than the margin)
 
 
 def rotation_weights(rotations: np.ndarray, tool_axis: np.ndarray, orientation_weight: float, roll_weight: float) -> np.ndarray:
@@ -138,7 +147,7 @@ def tracking_start(
     max_step: np.ndarray,
     damping: float = 1e-4,
     first_iterations: int = 60,
-    steps_per_frame: int = 6,
+    steps_per_frame: int = 3,
     tolerance: float = 1e-6,
 ) -> np.ndarray:
     """A feasible first guess: the per-frame objective (pose, joint target, posture) minimised by
@@ -170,10 +179,19 @@ def tracking_start(
 
 
 class TrajectoryIMK:
-    """Solves one robot's episode; targets are given in the chain's base frame."""
+    """Solves one robot's episode; targets are given in the chain's base frame. With a
+    :class:`CollisionModel`, frames that come closer than the margin to the floor or to the robot
+    itself get collision terms and the episode is solved again (an active set, a few rounds)."""
 
-    def __init__(self, robot: RobotModel, params: TrajectoryIMKParams = TrajectoryIMKParams(), tool_axis: np.ndarray | None = None) -> None:
+    def __init__(
+        self,
+        robot: RobotModel,
+        params: TrajectoryIMKParams = TrajectoryIMKParams(),
+        tool_axis: np.ndarray | None = None,
+        collision: CollisionModel | None = None,
+    ) -> None:
         self.robot = robot
+        self.collision = collision
         self.params = params
         self.kinematics = ChainKinematics(robot.pinocchio_model, robot.tip_frame_id)
         data = robot.pinocchio_model.createData()
@@ -192,7 +210,7 @@ class TrajectoryIMK:
         mask = np.asarray(mask, bool)
         terms: list = [
             PoseCost(positions, rotations, p.position_weight, rotation_weights(rotations, self.tool_axis, p.orientation_weight, p.roll_weight)),
-            JointTargetCost(q_target, np.where(mask, p.joint_weight, 0.0)),
+            JointTargetCost(np.clip(q_target, self.lower, self.upper), np.where(mask, p.joint_weight, 0.0)),
             PostureCost(rest, np.where(mask, 0.0, p.posture_weight)),
             SmoothnessCost(1, p.velocity_weight, dt),
             SmoothnessCost(2, p.acceleration_weight, dt),
@@ -235,20 +253,57 @@ class TrajectoryIMK:
         rotations = R @ np.asarray(target_rotations, float)
         dt = 1.0 / float(fps)
         offset = np.zeros(3)
-        if p.free_placement and shoulder is not None and reach is not None:
-            offset = R @ reachable_offset(np.asarray(target_positions, float), np.asarray(shoulder, float), reach, p.reach_ratio, floor, p.floor_clearance)
         terms = self.costs(positions, rotations, np.asarray(q_target, float), mask, np.asarray(rest, float), dt, offset)
+        max_step = self.robot.velocity_limit * dt
         if q_init is None:
-            placed = dataclasses.replace(terms[0], positions=positions + offset)
-            q_init = tracking_start(self.kinematics, placed, terms[1], terms[2], self.lower, self.upper, self.robot.velocity_limit * dt * p.velocity_fraction)
+            q_init = tracking_start(self.kinematics, terms[0], terms[1], terms[2], self.lower, self.upper, max_step * p.velocity_fraction)
+            if p.free_placement and shoulder is not None and reach is not None:
+                missed = np.linalg.norm(self.kinematics.evaluate(q_init)[0] - positions, axis=1) > p.reach_tolerance
+                below = floor is not None and float(np.asarray(target_positions)[:, 2].min()) < floor + p.floor_clearance
+                if missed.mean() > p.unreached_fraction or below:
+                    # The path leaves the arm's reach (or enters the floor) where the scaling put it: move it.
+                    offset = R @ reachable_offset(np.asarray(target_positions, float), np.asarray(shoulder, float), reach,
+                                                  p.reach_ratio, floor, p.floor_clearance)  # fmt: skip
+                    terms = self.costs(positions, rotations, np.asarray(q_target, float), mask, np.asarray(rest, float), dt, offset)
+                    placed = dataclasses.replace(terms[0], positions=positions + offset)
+                    q_init = tracking_start(self.kinematics, placed, terms[1], terms[2], self.lower, self.upper, max_step * p.velocity_fraction)
         q = np.clip(np.asarray(q_init, float), self.lower, self.upper)
-        placement = Placement(positions.mean(axis=0), offset=offset, free=p.free_placement)
-        state = TrajectoryState.at(self.kinematics, q, placement)
+        state = TrajectoryState.at(self.kinematics, q, Placement(positions.mean(axis=0), offset=offset, free=p.free_placement))
+        state, cost, iterations, converged = self._minimise(terms, state)
+        final = project_into_limits(state.q, self.lower, self.upper, max_step)
+        guarded = np.zeros(len(final), dtype=bool)
+        for _ in range(p.collision_rounds if self.collision is not None and self.collision.num_pairs else 0):
+            clearance = self.collision.clearance(final)
+            distance = np.minimum(clearance.self_distance, clearance.floor_distance)
+            close = distance < p.collision_margin
+            if not (close & ~guarded).any() and (distance >= 0.0).all():
+                break
+            guarded |= np.convolve(close, np.ones(5), mode="same") > 0  # the frames and two either side
+            terms = [term for term in terms if not isinstance(term, CollisionCost)]
+            terms.append(CollisionCost(self.collision, p.collision_weight, p.collision_margin, np.flatnonzero(guarded)))
+            state, cost, more, converged = self._minimise(terms, state)
+            iterations += more
+            final = project_into_limits(state.q, self.lower, self.upper, max_step)
+        return TrajectorySolution(
+            q=final,
+            scale=float(state.placement.scale),
+            offset=R.T @ state.placement.offset,
+            iterations=iterations,
+            converged=converged,
+            cost=cost,
+            projection=float(np.abs(final - state.q).max()),
+            seconds=time.perf_counter() - start,
+            collision_frames=int(guarded.sum()),
+        )
+
+    def _minimise(self, terms: list, state: TrajectoryState) -> tuple[TrajectoryState, float, int, bool]:
+        """Levenberg-Marquardt on the banded normal equations: (state, cost, iterations, converged)."""
+        p = self.params
         cost = total_cost(terms, state)
         damping, converged, iteration = 1e-3, False, 0
-        frames, dof = q.shape
+        frames, dof = state.q.shape
         for iteration in range(1, p.max_iterations + 1):
-            equations = NormalEquations(frames, dof, placement.size)
+            equations = NormalEquations(frames, dof, state.placement.size)
             for term in terms:
                 term.add_to(equations, state)
             improved = False
@@ -261,26 +316,14 @@ class TrajectoryIMK:
                     break
                 damping *= 10.0
             if not improved:
-                converged = True
-                break
+                return state, cost, iteration, True
             gain = (cost - trial_cost) / max(cost, 1e-300)
             moved = float(np.abs(trial.q - state.q).max())
             state, cost = trial, trial_cost
             damping = max(damping * 0.2, 1e-9)
             if gain < p.tolerance or moved < p.step_tolerance:
-                converged = True
-                break
-        final = project_into_limits(state.q, self.lower, self.upper, self.robot.velocity_limit * dt)
-        return TrajectorySolution(
-            q=final,
-            scale=float(state.placement.scale),
-            offset=R.T @ state.placement.offset,
-            iterations=iteration,
-            converged=converged,
-            cost=cost,
-            projection=float(np.abs(final - state.q).max()),
-            seconds=time.perf_counter() - start,
-        )
+                return state, cost, iteration, True
+        return state, cost, iteration, converged
 
 
 def total_cost(terms: list, state: TrajectoryState) -> float:

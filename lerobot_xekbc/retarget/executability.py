@@ -1,0 +1,58 @@
+"""Whether a robot can execute a reconstructed motion: position and speed limits, self-collision, floor.
+
+Each check names its first offending frame and joint (or link pair), so that a dataset that would
+ask the robot for something it cannot do is refused with a message a user can act on.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from lerobot_xekbc.retarget.result import RetargetResult
+
+SPEED_TOLERANCE = 1e-6  # relative: a joint at exactly its speed limit is executable
+
+
+@dataclass(frozen=True)
+class Infeasibility:
+    """One way a motion breaks what the robot can do, at its first frame."""
+
+    check: str  # "position limit", "speed limit", "self-collision", "floor"
+    frame: int
+    frames: int  # how many frames break it
+    detail: str
+
+    def __str__(self) -> str:
+        return f"{self.check} on {self.frames} frame(s), first at frame {self.frame}: {self.detail}"
+
+
+def infeasibilities(result: RetargetResult, method: str) -> list[Infeasibility]:
+    """Every check the ``method`` reconstruction of ``result`` fails (empty: executable)."""
+    rec = result.method(method)
+    q = np.asarray(rec.q, float)
+    names = result.joint_names
+    out: list[Infeasibility] = []
+    outside = (q < result.lower - 1e-9) | (q > result.upper + 1e-9)
+    if outside.any():
+        t, j = np.argwhere(outside)[0]
+        bound = result.lower[j] if q[t, j] < result.lower[j] else result.upper[j]
+        out.append(Infeasibility("position limit", int(t), int(outside.any(axis=1).sum()),
+                                 f"{names[j]} at {q[t, j]:.4f} rad, limit {bound:.4f}"))  # fmt: skip
+    if result.velocity_limit is not None and len(q) > 1:
+        ratio = np.abs(np.diff(q, axis=0)) * result.fps / np.asarray(result.velocity_limit, float)
+        fast = ratio > 1.0 + SPEED_TOLERANCE
+        if fast.any():
+            t, j = np.argwhere(fast)[0]
+            out.append(Infeasibility("speed limit", int(t) + 1, int(fast.any(axis=1).sum()),
+                                     f"{names[j]} at {ratio[t, j]:.2f}x its limit of {result.velocity_limit[j]:g} rad/s "
+                                     f"(peak {ratio.max():.2f}x)"))  # fmt: skip
+    for check, distances in (("self-collision", rec.self_distance), ("floor", rec.floor_distance)):
+        if distances is None:
+            continue
+        hit = np.asarray(distances) < 0.0
+        if hit.any():
+            t = int(np.argmax(hit))
+            out.append(Infeasibility(check, t, int(hit.sum()), f"penetration {-float(np.asarray(distances)[t]) * 1000:.1f} mm"))
+    return out
