@@ -8,6 +8,7 @@ are not checked; every other pair must keep a positive distance on every frame.
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass
 
 from pathlib import Path
@@ -99,13 +100,31 @@ class CollisionModel:
             geometry.addCollisionPair(pin.CollisionPair(a, b))
         self.data = self.model.createData()
         self.geometry_data = pin.GeometryData(geometry)
+        self._indices = list(range(len(candidates)))
         at_reference = self._distances(reference)
         for index in reversed(range(len(candidates))):
             if at_reference[index] <= 0.0:
                 geometry.removeCollisionPair(pin.CollisionPair(*candidates[index]))
         self.geometry_data = pin.GeometryData(geometry)
         self.pairs = [(int(p.first), int(p.second)) for p in geometry.collisionPairs]
+        self._margin = 0.0
         self.is_floor_pair = np.array([self.floor_id in pair for pair in self.pairs], dtype=bool)
+        self._indices = list(range(len(self.pairs)))  # the pairs this view reads (all of them)
+
+    def restricted(self, indices: list[int]) -> CollisionModel:
+        """A view that computes and reads only the given pairs (indices into :attr:`pairs`), for
+        the solver's few close pairs: reading every pair's result costs more than computing it."""
+        view = copy.copy(self)
+        view.data = self.model.createData()
+        view.geometry_data = pin.GeometryData(self.geometry)
+        view.geometry_data.deactivateAllCollisionPairs()
+        for index in indices:
+            view.geometry_data.activateCollisionPair(int(index))
+        view.pairs = [self.pairs[int(i)] for i in indices]
+        view.is_floor_pair = self.is_floor_pair[list(indices)] if len(indices) else np.zeros(0, dtype=bool)
+        view._indices = [int(i) for i in indices]
+        view._margin = 0.0
+        return view
 
     @property
     def num_pairs(self) -> int:
@@ -113,7 +132,17 @@ class CollisionModel:
 
     def _distances(self, q: np.ndarray) -> np.ndarray:
         pin.computeDistances(self.model, self.data, self.geometry, self.geometry_data, q)
-        return np.array([result.min_distance for result in self.geometry_data.distanceResults])
+        results = self.geometry_data.distanceResults
+        return np.array([results[i].min_distance for i in self._indices])
+
+    def near(self, q: np.ndarray, margin: float) -> bool:
+        """Whether any checked pair is closer than ``margin`` at ``q`` (a collision query with that
+        security margin: much cheaper than reading every pair's distance)."""
+        if self._margin != margin:
+            for request in self.geometry_data.collisionRequests:
+                request.security_margin = margin
+            self._margin = margin
+        return bool(pin.computeCollisions(self.model, self.data, self.geometry, self.geometry_data, np.asarray(q, float), False))
 
     def distances(self, q: np.ndarray) -> np.ndarray:
         """Signed distance (m) of every checked pair at one configuration (negative = penetration)."""
@@ -144,7 +173,7 @@ class CollisionModel:
         gradients = np.zeros((close.size, self.robot.dof))
         for row, index in enumerate(close):
             first, second = self.pairs[index]
-            result = self.geometry_data.distanceResults[int(index)]
+            result = self.geometry_data.distanceResults[self._indices[int(index)]]
             normal = np.asarray(result.normal)
             gradient = np.zeros(self.robot.dof)
             for obj, point, sign in ((first, result.getNearestPoint1(), -1.0), (second, result.getNearestPoint2(), 1.0)):

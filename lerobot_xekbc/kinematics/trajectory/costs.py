@@ -160,6 +160,7 @@ class PlacementPrior:
     frames: int
     radius: float
     reference_offset: np.ndarray  # (3,) where the reach rule put the path (world frame)
+    reference_scale: float = 1.0  # and how it scaled it
 
     def _roots(self) -> np.ndarray:
         return np.sqrt(self.frames * np.array([self.scale_weight * self.radius**2] + [self.offset_weight] * 3))
@@ -168,7 +169,7 @@ class PlacementPrior:
         placement = state.placement
         if not placement.size:
             return np.zeros(0)
-        return self._roots() * np.concatenate(([placement.scale - 1.0], placement.offset - self.reference_offset))
+        return self._roots() * np.concatenate(([placement.scale - self.reference_scale], placement.offset - self.reference_offset))
 
     def add_to(self, equations: NormalEquations, state: TrajectoryState) -> None:
         if not state.placement.size:

@@ -273,14 +273,16 @@ class TrajectoryIMK:
         final = project_into_limits(state.q, self.lower, self.upper, max_step)
         guarded = np.zeros(len(final), dtype=bool)
         for _ in range(p.collision_rounds if self.collision is not None and self.collision.num_pairs else 0):
-            clearance = self.collision.clearance(final)
-            distance = np.minimum(clearance.self_distance, clearance.floor_distance)
-            close = distance < p.collision_margin
-            if not (close & ~guarded).any() and (distance >= 0.0).all():
+            close = np.array([self.collision.near(q, p.collision_margin) for q in final])
+            touching = np.array([self.collision.near(q, 0.0) for q in final[close]], dtype=bool)
+            if not (close & ~guarded).any() and not touching.any():
                 break
             guarded |= np.convolve(close, np.ones(5), mode="same") > 0  # the frames and two either side
+            frames_guarded = np.flatnonzero(guarded)
+            nearest = np.array([self.collision.distances(final[t]) for t in frames_guarded]).min(axis=0)
+            pairs = np.flatnonzero(nearest < 3.0 * p.collision_margin).tolist()
             terms = [term for term in terms if not isinstance(term, CollisionCost)]
-            terms.append(CollisionCost(self.collision, p.collision_weight, p.collision_margin, np.flatnonzero(guarded)))
+            terms.append(CollisionCost(self.collision.restricted(pairs), p.collision_weight, p.collision_margin, frames_guarded))
             state, cost, more, converged = self._minimise(terms, state)
             iterations += more
             final = project_into_limits(state.q, self.lower, self.upper, max_step)
