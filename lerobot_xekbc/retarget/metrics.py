@@ -4,6 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 
+from lerobot_xekbc.kinematics.shape import similarity_shape_error
+
+__all__ = ["joint_error", "largest_step", "limit_violations", "path_rmse", "peak_speed_ratio", "shape_error",
+           "similarity_shape_error"]
+
 
 def shape_error(path: np.ndarray, reference: np.ndarray) -> float:
     """RMS distance between ``path`` and ``reference`` after the best translation and uniform
@@ -36,26 +41,6 @@ def limit_violations(q: np.ndarray, lower: np.ndarray, upper: np.ndarray, tolera
 def path_rmse(path: np.ndarray, reference: np.ndarray) -> float:
     """RMS distance (m) between two paths frame by frame, without any alignment."""
     return float(np.sqrt(((np.asarray(path) - np.asarray(reference)) ** 2).sum(axis=1).mean()))
-
-
-def similarity_shape_error(path: np.ndarray, reference: np.ndarray) -> float:
-    """RMS distance between ``path`` and ``reference`` after the best rotation, translation and
-    uniform scale of ``path`` (Umeyama), over the RMS radius of ``reference``: a displaced, tilted or
-    smaller circle is still a circle (0), a line drawn for a circle is not."""
-    path, reference = np.asarray(path, float), np.asarray(reference, float)
-    P = path - path.mean(axis=0)
-    H = reference - reference.mean(axis=0)
-    size = float(np.sqrt((H**2).sum(axis=1).mean()))
-    spread = float((P**2).sum())
-    if size < 1e-12:
-        return 0.0
-    if spread < 1e-18:
-        return 1.0
-    U, S, Vt = np.linalg.svd(H.T @ P)
-    D = np.diag([1.0, 1.0, float(np.sign(np.linalg.det(U @ Vt)) or 1.0)])
-    rotation = U @ D @ Vt
-    scale = float(np.trace(np.diag(S) @ D)) / spread
-    return float(np.sqrt(((scale * P @ rotation.T - H) ** 2).sum(axis=1).mean()) / size)
 
 
 def peak_speed_ratio(q: np.ndarray, velocity_limit: np.ndarray, fps: float) -> float:

@@ -22,6 +22,7 @@ from threadpoolctl import threadpool_limits
 
 from lerobot_xekbc.errors import ParameterError
 from lerobot_xekbc.kinematics.robot_model import RobotModel
+from lerobot_xekbc.kinematics.shape import similarity_shape_error
 from lerobot_xekbc.kinematics.collision import CollisionModel
 from lerobot_xekbc.kinematics.trajectory.costs import (
     CollisionCost,
@@ -50,6 +51,8 @@ class TrajectoryIMKParams:
     orientation_weight: float = 0.05
     roll_weight: float = 0.1
     joint_weight: float = 0.01
+    joint_weight_doublings: int = 1
+    shape_tolerance: float = 0.10
     posture_weight: float = 1e-4
     velocity_weight: float = 1e-6
     acceleration_weight: float = 1e-8
@@ -96,6 +99,7 @@ class TrajectorySolution:
     projection: float  # largest joint change (rad) made by the final projection into the limits
     seconds: float
     collision_frames: int = 0  # frames that needed the collision terms (closer than the margin)
+    joint_weight: float = 0.0  # the joint weight the trade-off settled on
 
 
 def rotation_weights(rotations: np.ndarray, tool_axis: np.ndarray, orientation_weight: float, roll_weight: float) -> np.ndarray:
@@ -270,6 +274,18 @@ class TrajectoryIMK:
         q = np.clip(np.asarray(q_init, float), self.lower, self.upper)
         state = TrajectoryState.at(self.kinematics, q, Placement(positions.mean(axis=0), offset=offset, free=p.free_placement))
         state, cost, iterations, converged = self._minimise(terms, state)
+        joint_weight = p.joint_weight
+        for _ in range(p.joint_weight_doublings):
+            # The paper's trade-off, by a stated criterion: the heaviest joint weight (doubling) at
+            # which the drawn path keeps the target's shape within shape_tolerance.
+            heavier = dataclasses.replace(terms[1], weights=2.0 * terms[1].weights)
+            trial_terms = [heavier if term is terms[1] else term for term in terms]
+            trial, trial_cost, more, trial_converged = self._minimise(trial_terms, state)
+            iterations += more
+            drawn = self.kinematics.evaluate(project_into_limits(trial.q, self.lower, self.upper, max_step))[0]
+            if similarity_shape_error(drawn, positions) > p.shape_tolerance:
+                break
+            terms, state, cost, converged, joint_weight = trial_terms, trial, trial_cost, trial_converged, 2.0 * joint_weight
         final = project_into_limits(state.q, self.lower, self.upper, max_step)
         guarded = np.zeros(len(final), dtype=bool)
         for _ in range(p.collision_rounds if self.collision is not None and self.collision.num_pairs else 0):
@@ -296,6 +312,7 @@ class TrajectoryIMK:
             projection=float(np.abs(final - state.q).max()),
             seconds=time.perf_counter() - start,
             collision_frames=int(guarded.sum()),
+            joint_weight=joint_weight,
         )
 
     def _minimise(self, terms: list, state: TrajectoryState) -> tuple[TrajectoryState, float, int, bool]:
