@@ -121,20 +121,19 @@ def project_into_limits(q: np.ndarray, lower: np.ndarray, upper: np.ndarray, max
 
 def reachable_offset(positions: np.ndarray, shoulder: np.ndarray, reach: float, ratio: float, floor: float | None, clearance: float) -> np.ndarray:
     """The shortest shift of a path (base frame) that puts every point within ``ratio`` of the arm's
-    reach from its shoulder (along the line from the path's centre to the shoulder) and, with a
-    floor, ``clearance`` above it."""
+    reach from its shoulder (along the line from the path's centre to the shoulder, never past it)
+    and, with a floor, ``clearance`` above it."""
     offset = np.zeros(3)
     centre = positions.mean(axis=0)
-    inward = shoulder - centre
-    if np.linalg.norm(inward) > 1e-9:
-        inward = inward / np.linalg.norm(inward)
-        limit = ratio * reach
-        for _ in range(60):
-            distances = np.linalg.norm(positions + offset - shoulder, axis=1)
-            excess = float(distances.max() - limit)
-            if excess <= 1e-4:
-                break
-            offset = offset + excess * inward
+    limit = ratio * reach
+    for _ in range(60):
+        distances = np.linalg.norm(positions + offset - shoulder, axis=1)
+        excess = float(distances.max() - limit)
+        inward = shoulder - (centre + offset)
+        if excess <= 1e-4 or np.linalg.norm(inward) < 1e-9:
+            break
+        # never past the shoulder: a path too large to fit anywhere stops centred on it
+        offset = offset + min(excess, float(np.linalg.norm(inward))) * inward / np.linalg.norm(inward)
     if floor is not None:
         lowest = float((positions + offset)[:, 2].min())
         offset[2] += max(floor + clearance - lowest, 0.0)
