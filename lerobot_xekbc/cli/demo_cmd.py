@@ -149,16 +149,16 @@ def results_table(results: list, gap, sim: dict) -> str:  # noqa: ANN001
     ranking = evaluation.ranking("imk")
     human = evaluation.human_mean()
     lines = [
-        "| robot | shape error IK / JAM / IMK | gap IMK (energy - human) | gap rank (paper) | selected | "
+        "| robot | shape error IK / JAM / IMK (similarity-invariant) | IMK peak speed / limit | gap IMK (energy - human) | gap rank (paper) | selected | "
         "rollout follows (aligned distance / path size) | rollout EE RMSE (mm) | rollout path distance (mm) | rollout shape error | "
         "rollout joint RMSE (rad) | completed | rollout energy - human |",
-        "|---|---|---:|---|---|---|---:|---:|---:|---:|---|---:|",
+        "|---|---|---:|---:|---|---|---|---:|---:|---:|---:|---|---:|",
     ]
     for result in results:
         robot, m = result.robot, result.metrics()
-        shapes = " / ".join(f"{m[k]['shape_error']:.3f}" for k in ("ik", "jam", "imk"))
+        shapes = " / ".join(f"{m[k]['similarity_shape_error']:.3f}" for k in ("ik", "jam", "imk"))
         paper = PAPER_GAP_RANK.get(robot, "-")
-        row = [robot, shapes, f"{evaluation.mean(robot, 'imk') - human:+.2f}", f"{ranking.index(robot) + 1} ({paper})",
+        row = [robot, shapes, f"{m['imk'].get('peak_speed_over_limit', float('nan')):.2f}", f"{evaluation.mean(robot, 'imk') - human:+.2f}", f"{ranking.index(robot) + 1} ({paper})",
                evaluation.selection()[robot].upper()]  # fmt: skip
         if robot in sim:
             r = sim[robot]
