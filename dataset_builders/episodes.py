@@ -14,8 +14,11 @@ from lerobot_xekbc.demonstration import Demonstration, DemonstrationOptions, pre
 from lerobot_xekbc.kinematics.cards import load_card
 from lerobot_xekbc.retarget.result import RetargetResult
 from lerobot_xekbc.retarget.retarget import RetargetParams, retarget
+from lerobot_xekbc.errors import DemoFormatError
 from lerobot_xekbc.skeleton import load_demo
 from lerobot_xekbc.skeleton.resample import resample
+
+MIN_EPISODE_FRAMES = 3  # a state, its action, and one more frame for the first velocity
 
 
 @dataclass(frozen=True)
@@ -43,18 +46,22 @@ class EpisodeOutput:
 
 def convert(job: EpisodeJob) -> EpisodeOutput:
     """Read, (resample,) prepare and retarget one demo to every robot of the job."""
-    raw = load_demo(job.demo, format=job.demo_options.format, **job.demo_options.reader_options)
+    raw = load_demo(job.demo, format=job.demo_options.format, max_gap_frames=job.demo_options.max_gap_frames,
+                    **job.demo_options.reader_options)  # fmt: skip
     if job.fps:
         raw = resample(raw, job.fps)
     demo = prepare(raw, job.demo_options, job.demo)
     frames = demo.motion.num_frames
+    if frames < MIN_EPISODE_FRAMES:
+        raise DemoFormatError(f"{job.demo}: {frames} frame(s); an episode needs at least {MIN_EPISODE_FRAMES} "
+                              "(a state, its action from the next frame, and a previous frame for its velocity)")  # fmt: skip
     spans = [(0, frames)]
     if job.segments:
         spans = []
         for start_s, stop_s in job.segments:
             start, stop = int(round(start_s * raw.fps)), min(int(round(stop_s * raw.fps)), frames)
             if stop - start < 3:
-                raise ValueError(f"{job.demo}: segment {start_s:g}-{stop_s:g} s has fewer than 3 frames of {frames}")
+                raise DemoFormatError(f"{job.demo}: segment {start_s:g}-{stop_s:g} s has fewer than 3 frames of {frames}")
             spans.append((start, stop))
     out = EpisodeOutput(demo=job.demo, fps=raw.fps, segment_frames=spans, provenance=provenance(demo, spans))
     for robot in job.robots:  # card names or .toml paths; results are keyed by card name

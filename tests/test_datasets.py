@@ -232,3 +232,18 @@ def test_build_dataset_command(tmp_path: Path, small_demos) -> None:  # noqa: AN
     assert again.returncode == 2 and "already exist" in again.stderr and "Traceback" not in again.stderr
     local_push = subprocess.run([*command[:-2], "--push-to-hub", "--force"], capture_output=True, text=True)
     assert local_push.returncode == 2 and "needs a --repo-id" in local_push.stderr
+
+
+def test_build_dataset_refuses_a_one_frame_demo_in_one_line(tmp_path: Path, capsys) -> None:  # noqa: ANN001
+    """A demo too short for one (state, action) episode is a one-line error naming it; nothing is written."""
+    from lerobot_xekbc.cli.main import main
+
+    demo = tmp_path / "one"
+    assert main(["make-demo", str(demo), "--frames", "30"]) == 0
+    for path in sorted(demo.glob("*_keypoints.json"))[1:]:
+        path.unlink()
+    capsys.readouterr()
+    assert main(["build-dataset", str(demo), "--robot", "nao", "--out", str(tmp_path / "out")]) == 2
+    err = [line for line in capsys.readouterr().err.splitlines() if line.startswith("xekbc ")]  # not the progress bar
+    assert len(err) == 1 and "1 frame(s)" in err[0] and str(demo) in err[0]
+    assert not (tmp_path / "out").exists()

@@ -487,7 +487,7 @@ OPTION_CASES = [
     (["retarget", "d.trc", "--robot", "nao", "--imk", "joint_weight=nan"], r"--imk joint_weight=nan: must be a finite number >= 0"),
     (["retarget", "d.trc", "--robot", "nao", "--imk", "joint_weigth=0.1"], r"unknown key 'joint_weigth'; did you mean 'joint_weight'\?"),
     (["retarget", "d.trc", "--robot", "nao", "--imk", "max_iterations=1.5"], r"max_iterations must be an integer, not '1.5'"),
-    (["build-dataset", "d.trc", "--robot", "nao", "--imk", "velocity_fraction=2"], r"--imk velocity_fraction=2: must be in \[1e-06, 1\]"),
+    (["build-dataset", "d.trc", "--robot", "nao", "--imk", "velocity_fraction=2"], r"--imk velocity_fraction=2: must be a finite number > 0 and <= 1"),
     (["build-dataset", "d.trc", "--robot", "nao", "--target-fps", "0"], r"--target-fps 0: must be an integer >= 1"),
     (["build-dataset", "d.trc", "--robot", "nao", "--target-fps", "-30"], r"--target-fps -30: must be an integer >= 1"),
     (["build-dataset", "d.trc", "--robot", "nao", "--num-workers", "0"], r"--num-workers 0: must be an integer >= 1"),

@@ -76,6 +76,7 @@ def imk_params(pairs: list[str], kind: type | None = None):  # noqa: ANN201
     """IMKParams (or ``kind``) with ``KEY=VALUE`` overrides: unknown keys, unparsable and
     out-of-range values refused by name."""
     from lerobot_xekbc.kinematics.imk import IMKParams
+    from lerobot_xekbc.kinematics.trajectory import TrajectoryIMKParams
     from lerobot_xekbc.validation import unknown_key_reason
 
     kind = IMKParams if kind is None else kind
@@ -87,6 +88,10 @@ def imk_params(pairs: list[str], kind: type | None = None):  # noqa: ANN201
         if not sep or not key or not text:
             raise ParameterError(f"--imk {pair}: expected KEY=VALUE, e.g. eta_q=0.2", "--imk", "expected KEY=VALUE")
         if key not in fields:
+            other = "paper" if kind is not IMKParams else "trajectory"
+            other_kind = IMKParams if other == "paper" else TrajectoryIMKParams
+            if key in {f.name for f in dataclasses.fields(other_kind)}:
+                raise ParameterError(f"--imk {pair}: '{key}' is a parameter of --imk-solver {other}", key, "other solver")
             raise ParameterError(f"--imk {pair}: {unknown_key_reason(key, fields)}", key, "unknown key")
         values[key] = _option_value(pair, key, text, fields[key])
         texts[key] = text

@@ -20,7 +20,7 @@ import numpy as np
 import pinocchio as pin
 from threadpoolctl import threadpool_limits
 
-from lerobot_xekbc.errors import ParameterError
+from lerobot_xekbc.validation import AT_LEAST_0, AT_LEAST_1, POSITIVE, Bound, check_fields
 from lerobot_xekbc.kinematics.robot_model import RobotModel
 from lerobot_xekbc.kinematics.shape import similarity_shape_error
 from lerobot_xekbc.kinematics.collision import CollisionModel
@@ -74,16 +74,14 @@ class TrajectoryIMKParams:
     step_tolerance: float = 1e-3
 
     def __post_init__(self) -> None:
-        for name, value in self.__dict__.items():
-            if isinstance(value, bool):
-                continue
-            if not math.isfinite(value) or value < 0:
-                raise ParameterError(f"trajectory IMK option {name}={value}: must be a finite number >= 0", name, "must be a finite number >= 0")
-        for name, low, high in (("max_iterations", 1, math.inf), ("velocity_fraction", 1e-6, 1.0), ("reach_ratio", 1e-6, 1.0)):
-            value = getattr(self, name)
-            if not low <= value <= high:
-                reason = f"must be in [{low:g}, {high:g}]"
-                raise ParameterError(f"trajectory IMK option {name}={value}: {reason}", name, reason)
+        """Refuse wrong types and out-of-range values by field name (a ``ParameterError``)."""
+        bounds = {item.name: AT_LEAST_0 for item in dataclasses.fields(self)}
+        bounds |= {"max_iterations": AT_LEAST_1, "velocity_fraction": UNIT_INTERVAL, "reach_ratio": UNIT_INTERVAL,
+                   "shape_tolerance": POSITIVE, "position_weight": POSITIVE}  # fmt: skip
+        check_fields(self, bounds)
+
+
+UNIT_INTERVAL = Bound(above=0, maximum=1)
 
 
 @dataclass(frozen=True)
