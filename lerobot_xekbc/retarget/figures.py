@@ -12,8 +12,8 @@ import numpy as np  # noqa: E402
 
 from lerobot_xekbc.retarget.result import RetargetResult  # noqa: E402
 
-COLORS = {"target": "tab:red", "ik": "tab:blue", "jam": "tab:orange", "imk": "tab:green"}
-LABELS = {"target": "human (scaled)", "ik": "x_IK", "jam": "x_JAM", "imk": "x_IMK"}
+COLORS = {"target": "tab:red", "placed": "tab:pink", "ik": "tab:blue", "jam": "tab:orange", "imk": "tab:green"}
+LABELS = {"target": "human (scaled)", "placed": "human, placed for IMK", "ik": "x_IK", "jam": "x_JAM", "imk": "x_IMK"}
 
 
 def _grid(count: int) -> tuple[int, int]:
@@ -27,17 +27,22 @@ def plot_trajectories(results: list[RetargetResult], path: str | Path) -> Path:
     fig = plt.figure(figsize=(6 * cols, 5 * rows))
     for i, result in enumerate(results):
         ax = fig.add_subplot(rows, cols, i + 1, projection="3d")
-        paths = {"target": result.target_positions} | {m: result.method(m).positions for m in ("ik", "jam", "imk")}
+        paths = {"target": result.target_positions}
+        placed = result.placed_target()
+        if np.abs(placed - result.target_positions).max() > 1e-3:
+            paths["placed"] = placed
+        paths |= {m: result.method(m).positions for m in ("ik", "jam", "imk")}
         for name, points in paths.items():
             ax.plot(*points.T, color=COLORS[name], label=LABELS[name], lw=2.2 if name == "imk" else 1.4,
-                    ls="--" if name == "target" else "-")  # fmt: skip
+                    ls={"target": "--", "placed": ":"}.get(name, "-"))  # fmt: skip
         stacked = np.concatenate(list(paths.values()))
         centre, half = stacked.mean(axis=0), (stacked.max(axis=0) - stacked.min(axis=0)).max() / 2 + 1e-3
         ax.set(xlim=(centre[0] - half, centre[0] + half), ylim=(centre[1] - half, centre[1] + half),
                zlim=(centre[2] - half, centre[2] + half), xlabel="x (m)", ylabel="y (m)", zlabel="z (m)")  # fmt: skip
         metrics = result.metrics()
-        ax.set_title(f"{result.robot}: shape error IK {metrics['ik']['shape_error']:.2f}, "
-                     f"JAM {metrics['jam']['shape_error']:.2f}, IMK {metrics['imk']['shape_error']:.2f}", fontsize=10)  # fmt: skip
+        shape = {m: metrics[m]["similarity_shape_error"] for m in ("ik", "jam", "imk")}
+        ax.set_title(f"{result.robot}: shape error IK {shape['ik']:.2f}, JAM {shape['jam']:.2f}, IMK {shape['imk']:.2f}",
+                     fontsize=10)  # fmt: skip
         ax.legend(fontsize=8, loc="upper left")
     fig.suptitle("End-effector trajectories (robot base frame)")
     fig.tight_layout()

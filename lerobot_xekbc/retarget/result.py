@@ -71,6 +71,13 @@ class RetargetResult:
     def num_frames(self) -> int:
         return int(self.q_target.shape[0])
 
+    def placed_target(self) -> np.ndarray:
+        """The target path where IMK drew it: scaled about its centre and offset (base frame)."""
+        if self.placement_offset is None:
+            return self.target_positions
+        centre = self.target_positions.mean(axis=0)
+        return centre + self.placement_scale * (self.target_positions - centre) + self.placement_offset
+
     def method(self, name: str) -> Reconstruction:
         """The reconstruction named 'ik', 'jam' or 'imk'."""
         if name not in METHODS:
