@@ -2,8 +2,10 @@
 
 The chain's collision objects are paired with each other (links not joined by one joint) and with
 the floor plane the card declares (a half-space below ``z = floor`` in the base frame). Pairs that
-already touch at the card's home pose are modelling overlaps (a shoulder cap inside the torso) and
-are not checked; every other pair must keep a positive distance on every frame.
+already touch at the card's home pose, or at more than half of the configurations inside the joint
+limits, are modelling overlaps (a shoulder cap inside the torso, two wrist shells around the joint
+between them) and are not checked (:attr:`CollisionModel.skipped`); every other pair must keep a
+positive distance on every frame.
 """
 
 from __future__ import annotations
@@ -23,6 +25,10 @@ from lerobot_xekbc.resources import example_robot_data_dir
 from lerobot_xekbc.kinematics.urdf import pinocchio_ready_xml, read_urdf
 
 FLOOR_NAME = "floor"
+# A pair in contact at more than half of all configurations is two simplified shapes overlapping
+# around the joints between them (the iiwa's links 5 and 7 around its wrist), not a motion to avoid.
+OFTEN_IN_COLLISION = 0.5
+FREQUENCY_SAMPLES = 400
 
 
 def mesh_folders(urdf: str | Path) -> list[str]:
@@ -102,8 +108,10 @@ class CollisionModel:
         self.geometry_data = pin.GeometryData(geometry)
         self._indices = list(range(len(candidates)))
         at_reference = self._distances(reference)
+        often = self._collision_frequency(robot, len(candidates)) > OFTEN_IN_COLLISION
+        self.skipped = [candidates[i] for i in range(len(candidates)) if at_reference[i] <= 0.0 or often[i]]
         for index in reversed(range(len(candidates))):
-            if at_reference[index] <= 0.0:
+            if at_reference[index] <= 0.0 or often[index]:
                 geometry.removeCollisionPair(pin.CollisionPair(*candidates[index]))
         self.geometry_data = pin.GeometryData(geometry)
         self.pairs = [(int(p.first), int(p.second)) for p in geometry.collisionPairs]
@@ -125,6 +133,18 @@ class CollisionModel:
         view._indices = [int(i) for i in indices]
         view._margin = 0.0
         return view
+
+    def _collision_frequency(self, robot: RobotModel, count: int) -> np.ndarray:
+        """Per candidate pair, the fraction of configurations drawn uniformly inside the joint limits
+        (a fixed draw, so the model is the same on every run) at which the pair is in contact."""
+        rng = np.random.default_rng(0)
+        lower = np.where(np.isfinite(robot.lower), robot.lower, -np.pi)
+        upper = np.where(np.isfinite(robot.upper), robot.upper, np.pi)
+        samples = rng.uniform(lower, upper, (FREQUENCY_SAMPLES, robot.dof))
+        hits = np.zeros(count)
+        for q in samples:
+            hits += self._distances(q) <= 0.0
+        return hits / FREQUENCY_SAMPLES
 
     @property
     def num_pairs(self) -> int:

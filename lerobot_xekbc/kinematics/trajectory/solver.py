@@ -70,6 +70,7 @@ class TrajectoryIMKParams:
     collision_margin: float = 0.01
     collision_weight: float = 1e4
     collision_rounds: int = 4
+    feasible_iterates: bool = True  # every trial trajectory projected into the limits before it is scored
     tolerance: float = 1e-7
     step_tolerance: float = 1e-3
 
@@ -270,14 +271,15 @@ class TrajectoryIMK:
                     q_init = tracking_start(self.kinematics, placed, terms[1], terms[2], self.lower, self.upper, max_step * p.velocity_fraction)
         q = np.clip(np.asarray(q_init, float), self.lower, self.upper)
         state = TrajectoryState.at(self.kinematics, q, Placement(positions.mean(axis=0), offset=offset, free=p.free_placement))
-        state, cost, iterations, converged = self._minimise(terms, state)
+        feasible = max_step if p.feasible_iterates else None
+        state, cost, iterations, converged = self._minimise(terms, state, feasible)
         joint_weight = p.joint_weight
         for _ in range(p.joint_weight_doublings):
             # The paper's trade-off, by a stated criterion: the heaviest joint weight (doubling) at
             # which the drawn path keeps the target's shape within shape_tolerance.
             heavier = dataclasses.replace(terms[1], weights=2.0 * terms[1].weights)
             trial_terms = [heavier if term is terms[1] else term for term in terms]
-            trial, trial_cost, more, trial_converged = self._minimise(trial_terms, state)
+            trial, trial_cost, more, trial_converged = self._minimise(trial_terms, state, feasible)
             iterations += more
             drawn = self.kinematics.evaluate(project_into_limits(trial.q, self.lower, self.upper, max_step))[0]
             if similarity_shape_error(drawn, positions) > p.shape_tolerance:
@@ -296,7 +298,7 @@ class TrajectoryIMK:
             pairs = np.flatnonzero(nearest < 3.0 * p.collision_margin).tolist()
             terms = [term for term in terms if not isinstance(term, CollisionCost)]
             terms.append(CollisionCost(self.collision.restricted(pairs), p.collision_weight, p.collision_margin, frames_guarded))
-            state, cost, more, converged = self._minimise(terms, state)
+            state, cost, more, converged = self._minimise(terms, state, feasible)
             iterations += more
             final = project_into_limits(state.q, self.lower, self.upper, max_step)
         return TrajectorySolution(
@@ -312,8 +314,12 @@ class TrajectoryIMK:
             joint_weight=joint_weight,
         )
 
-    def _minimise(self, terms: list, state: TrajectoryState) -> tuple[TrajectoryState, float, int, bool]:
-        """Levenberg-Marquardt on the banded normal equations: (state, cost, iterations, converged)."""
+    def _minimise(
+        self, terms: list, state: TrajectoryState, max_step: np.ndarray | None = None
+    ) -> tuple[TrajectoryState, float, int, bool]:
+        """Levenberg-Marquardt on the banded normal equations: (state, cost, iterations, converged).
+        With ``max_step`` every trial is projected into the position limits and that per-frame step
+        before it is scored, so the collision terms never act on a trajectory the limits would move."""
         p = self.params
         cost = total_cost(terms, state)
         damping, converged, iteration = 1e-3, False, 0
@@ -325,7 +331,8 @@ class TrajectoryIMK:
             improved = False
             while damping < 1e10:
                 dq, dp = equations.solve(damping)
-                trial = TrajectoryState.at(self.kinematics, state.q + dq, state.placement.stepped(dp))
+                stepped = state.q + dq if max_step is None else project_into_limits(state.q + dq, self.lower, self.upper, max_step)
+                trial = TrajectoryState.at(self.kinematics, stepped, state.placement.stepped(dp))
                 trial_cost = total_cost(terms, trial)
                 if trial_cost < cost:
                     improved = True
