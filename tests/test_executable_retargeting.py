@@ -70,7 +70,7 @@ def test_every_robot_can_execute_its_imk_motion(results, robot: str) -> None:  #
     result = results[robot]
     metrics = result.metrics()["imk"]
     assert infeasibilities(result, "imk") == [], robot
-    assert metrics["limit_violations"] == 0
+    assert metrics["limit_violations"] == 0 and metrics["unconverged_frames"] == 0
     assert metrics["peak_speed_over_limit"] <= 1.0 + 1e-6
     assert metrics["self_collision_frames"] == 0 and metrics.get("floor_frames", 0) == 0
 

@@ -66,7 +66,7 @@ class TrajectoryIMKParams:
     reach_tolerance: float = 0.01
     unreached_fraction: float = 0.02
     floor_clearance: float = 0.02
-    max_iterations: int = 40
+    max_iterations: int = 80
     collision_margin: float = 0.01
     collision_weight: float = 1e4
     collision_rounds: int = 4
