@@ -11,11 +11,12 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from lerobot_xekbc.demonstration import DemonstrationOptions, prepare
+from lerobot_xekbc.demonstration import DemonstrationOptions, load_demonstration, prepare
 from lerobot_xekbc.kinematics import load_card
 from lerobot_xekbc.kinematics.human_fit import unexplained_jumps
 from lerobot_xekbc.retarget import retarget
 from lerobot_xekbc.retarget.executability import infeasibilities
+from lerobot_xekbc.skeleton import write_openpose_folder, write_trc
 from lerobot_xekbc.skeleton.body25 import BODY25_NAMES, Body25Sequence, Keypoint, Provenance
 
 from skeleton_fixtures import FOREARM, STANDING, UPPER_ARM
@@ -86,3 +87,24 @@ def test_ik_alone_would_put_the_floor_mounted_arms_into_the_floor(results) -> No
     for robot in ("amir", "mh5", "lbr"):
         assert results[robot].metrics()["ik"]["floor_frames"] > 0, robot
         assert any(problem.check == "floor" for problem in infeasibilities(results[robot], "ik"))
+
+
+@pytest.mark.parametrize("form", ["trc_mm", "openpose"])
+def test_the_capture_read_from_a_file_retargets_the_same_way(tmp_path, capture, form: str) -> None:  # noqa: ANN001
+    """Written as a millimetre TRC (Y up) or an OpenPose 3D folder (mm, rounded to 0.1 mm, Y down) and
+    read back with unstated units and axes,
+    the capture gives every robot an executable IMK motion, as the in-memory one does."""
+    sequence = capture_like()
+    if form == "trc_mm":
+        path = write_trc(sequence, tmp_path / "take.trc", units="mm", up="y")
+    else:
+        write_openpose_folder(sequence, tmp_path / "take", up="-y", decimals=1)  # millimetres, camera-like Y down
+        path = tmp_path / "take"
+    options = DemonstrationOptions(reader_options={} if form == "trc_mm" else {"fps": FPS})  # OpenPose files carry no rate
+    demo = load_demonstration(path, options)
+    assert demo.motion.fps == FPS
+    assert np.median(np.abs(demo.motion.q - capture.motion.q)) < 0.01  # units and axes read right
+    for robot in ROBOTS:
+        result = retarget(demo, load_card(robot))
+        assert infeasibilities(result, "imk") == [], (form, robot)
+        assert result.metrics()["imk"]["unconverged_frames"] == 0
