@@ -25,6 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from lerobot_xekbc.kinematics.pose_weights import rotation_weights
 from lerobot_xekbc.kinematics.robot_model import RobotModel
 
 
@@ -130,11 +131,9 @@ class IMKSolver:
     # pose error ----------------------------------------------------------------------------------
     def _weights(self, target_rotation: np.ndarray) -> np.ndarray:
         p = self.params
-        axis = target_rotation @ self._tool_axis
-        w_rot = p.orientation_weight * (np.eye(3) - (1.0 - math.sqrt(p.roll_weight)) * np.outer(axis, axis))
         W = np.zeros((6, 6))
         W[:3, :3] = p.position_weight * np.eye(3)
-        W[3:, 3:] = w_rot
+        W[3:, 3:] = rotation_weights(target_rotation[None], self._tool_axis, p.orientation_weight, p.roll_weight)[0]
         return W
 
     def _error_and_jacobian(

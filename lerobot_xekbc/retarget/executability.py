@@ -10,6 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from lerobot_xekbc.retarget.metrics import speed_ratios
 from lerobot_xekbc.retarget.result import RetargetResult
 
 SPEED_TOLERANCE = 1e-6  # relative: a joint at exactly its speed limit is executable
@@ -41,7 +42,7 @@ def infeasibilities(result: RetargetResult, method: str) -> list[Infeasibility]:
         out.append(Infeasibility("position limit", int(t), int(outside.any(axis=1).sum()),
                                  f"{names[j]} at {q[t, j]:.4f} rad, limit {bound:.4f}"))  # fmt: skip
     if result.velocity_limit is not None and len(q) > 1:
-        ratio = np.abs(np.diff(q, axis=0)) * result.fps / np.asarray(result.velocity_limit, float)
+        ratio = speed_ratios(q, result.velocity_limit, result.fps)
         fast = ratio > 1.0 + SPEED_TOLERANCE
         if fast.any():
             t, j = np.argwhere(fast)[0]

@@ -6,7 +6,7 @@ import numpy as np
 
 from lerobot_xekbc.kinematics.shape import similarity_shape_error
 
-__all__ = ["joint_error", "largest_step", "limit_violations", "path_rmse", "peak_speed_ratio", "shape_error",
+__all__ = ["joint_error", "largest_step", "limit_violations", "path_rmse", "peak_speed_ratio", "shape_error", "speed_ratios",
            "similarity_shape_error"]
 
 
@@ -43,13 +43,14 @@ def path_rmse(path: np.ndarray, reference: np.ndarray) -> float:
     return float(np.sqrt(((np.asarray(path) - np.asarray(reference)) ** 2).sum(axis=1).mean()))
 
 
+def speed_ratios(q: np.ndarray, velocity_limit: np.ndarray, fps: float) -> np.ndarray:
+    """Each joint's speed between consecutive frames over its limit, (T - 1, n) (1 = at it)."""
+    return np.abs(np.diff(np.asarray(q, float), axis=0)) * fps / np.asarray(velocity_limit, float)
+
+
 def peak_speed_ratio(q: np.ndarray, velocity_limit: np.ndarray, fps: float) -> float:
     """The largest joint speed over the trajectory as a fraction of that joint's limit (1 = at it)."""
-    q = np.asarray(q, float)
-    if len(q) < 2:
-        return 0.0
-    speed = np.abs(np.diff(q, axis=0)) * fps
-    return float((speed / np.asarray(velocity_limit, float)).max())
+    return float(speed_ratios(q, velocity_limit, fps).max()) if len(q) > 1 else 0.0
 
 
 def largest_step(q: np.ndarray) -> float:

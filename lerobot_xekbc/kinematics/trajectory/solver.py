@@ -12,7 +12,6 @@ equations; a last projection makes the limits exact.
 from __future__ import annotations
 
 import dataclasses
-import math
 import time
 from dataclasses import dataclass
 
@@ -21,6 +20,7 @@ import pinocchio as pin
 from threadpoolctl import threadpool_limits
 
 from lerobot_xekbc.validation import AT_LEAST_0, AT_LEAST_1, POSITIVE, Bound, check_fields
+from lerobot_xekbc.kinematics.pose_weights import rotation_weights
 from lerobot_xekbc.kinematics.robot_model import RobotModel
 from lerobot_xekbc.kinematics.shape import similarity_shape_error
 from lerobot_xekbc.kinematics.collision import CollisionModel
@@ -99,14 +99,6 @@ class TrajectorySolution:
     seconds: float
     collision_frames: int = 0  # frames that needed the collision terms (closer than the margin)
     joint_weight: float = 0.0  # the joint weight the trade-off settled on
-
-
-def rotation_weights(rotations: np.ndarray, tool_axis: np.ndarray, orientation_weight: float, roll_weight: float) -> np.ndarray:
-    """Per-frame weighting (T, 3, 3) of the rotation error: the roll about the tool axis keeps
-    sqrt(roll_weight) of the orientation weight (a 5-DoF arm cannot match a full orientation)."""
-    axes = rotations @ tool_axis
-    outer = np.einsum("ti,tj->tij", axes, axes)
-    return orientation_weight * (np.eye(3) - (1.0 - math.sqrt(roll_weight)) * outer)
 
 
 def project_into_limits(q: np.ndarray, lower: np.ndarray, upper: np.ndarray, max_step: np.ndarray) -> np.ndarray:
