@@ -7,6 +7,8 @@ torso sways: 1 cm keypoint noise, runs of missing wrist and elbow keypoints up t
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
@@ -89,10 +91,24 @@ def test_ik_alone_would_put_the_floor_mounted_arms_into_the_floor(results) -> No
         assert any(problem.check == "floor" for problem in infeasibilities(results[robot], "ik"))
 
 
-@pytest.mark.parametrize("form", ["trc_mm", "openpose"])
+def add_spectator(folder) -> None:  # noqa: ANN001
+    """A second, smaller person 2.7 m away in every OpenPose frame, swaying slowly."""
+    for k, path in enumerate(sorted(folder.glob("*_keypoints.json"))):
+        document = json.loads(path.read_text())
+        if not document["people"]:
+            continue
+        points = np.array(document["people"][0]["pose_keypoints_3d"], float).reshape(-1, 4)
+        other = points.copy()
+        other[:, :3] = 0.9 * other[:, :3] + np.array([2500.0, -1200.0, 0.0]) + 30.0 * np.sin(k / 20)
+        other[points[:, 3] == 0] = 0.0
+        document["people"].append({"person_id": [-1], "pose_keypoints_3d": other.ravel().tolist()})
+        path.write_text(json.dumps(document))
+
+
+@pytest.mark.parametrize("form", ["trc_mm", "openpose", "openpose_spectator"])
 def test_the_capture_read_from_a_file_retargets_the_same_way(tmp_path, capture, form: str) -> None:  # noqa: ANN001
     """Written as a millimetre TRC (Y up) or an OpenPose 3D folder (mm, rounded to 0.1 mm, Y down) and
-    read back with unstated units and axes,
+    read back with unstated units and axes (and with another person in view),
     the capture gives every robot an executable IMK motion, as the in-memory one does."""
     sequence = capture_like()
     if form == "trc_mm":
@@ -100,6 +116,8 @@ def test_the_capture_read_from_a_file_retargets_the_same_way(tmp_path, capture, 
     else:
         write_openpose_folder(sequence, tmp_path / "take", up="-y", decimals=1)  # millimetres, camera-like Y down
         path = tmp_path / "take"
+        if form == "openpose_spectator":
+            add_spectator(path)
     options = DemonstrationOptions(reader_options={} if form == "trc_mm" else {"fps": FPS})  # OpenPose files carry no rate
     demo = load_demonstration(path, options)
     assert demo.motion.fps == FPS
