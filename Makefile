@@ -5,7 +5,7 @@ STAMP := $(VENV)/.xekbc-installed
 export HF_HUB_OFFLINE := 1
 export HF_LEROBOT_HOME ?= $(CURDIR)/outputs/hf_lerobot_home
 
-.PHONY: setup demo test bench clean
+.PHONY: setup demo lint test bench clean
 
 setup: $(STAMP)
 
@@ -16,7 +16,11 @@ $(STAMP): pyproject.toml scripts/bootstrap.sh
 demo: setup
 	$(VENV)/bin/xekbc demo --out $(OUT)
 
-test: setup
+lint: setup
+	$(VENV)/bin/ruff check .
+	$(VENV)/bin/ruff format --check .
+
+test: lint
 	$(VENV)/bin/python -m pytest $(PYTEST_ARGS)
 
 bench: setup

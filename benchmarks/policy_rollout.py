@@ -56,7 +56,11 @@ def demo_options() -> dict:
 
 def overrides(pairs: list[str]) -> dict:
     """``KEY=VALUE`` pairs as XekbcIBCConfig fields, each converted to the field's type."""
-    defaults = {f.name: f.default for f in dataclasses.fields(XekbcIBCConfig) if not isinstance(f.default, dataclasses._MISSING_TYPE)}
+    defaults = {
+        f.name: f.default
+        for f in dataclasses.fields(XekbcIBCConfig)
+        if not isinstance(f.default, dataclasses._MISSING_TYPE)
+    }
     values = {}
     for pair in pairs:
         key, _, text = pair.partition("=")
@@ -87,7 +91,9 @@ def simulated_follow(policy, root: Path) -> SimulatedFollow:  # noqa: ANN001
 
     reference = load_reference(root)
     card = load_card(reference.robot)
-    with ArmSimulation(card, SimParams(fps=reference.fps)) as sim:  # one PyBullet client per seed, closed after
+    with ArmSimulation(
+        card, SimParams(fps=reference.fps)
+    ) as sim:  # one PyBullet client per seed, closed after
         rollout = run_rollout(sim, reference, InProcessController(policy), progress=False)
     aligned = rollout_metrics(rollout, reference, card.model, tolerance=0.03)["aligned_distance_normalised"]
     path, target = rollout.positions, reference_positions(reference, card.model)
@@ -98,14 +104,21 @@ def simulated_follow(policy, root: Path) -> SimulatedFollow:  # noqa: ANN001
     return SimulatedFollow(aligned, path_size(path) / path_size(target), length(path) / length(target))
 
 
-def demo_dataset(robot: str, out: Path, imk: list[str], smoothing_hz: float | None = DEFAULT_SMOOTHING_HZ) -> Path:
+def demo_dataset(
+    robot: str, out: Path, imk: list[str], smoothing_hz: float | None = DEFAULT_SMOOTHING_HZ
+) -> Path:
     """The bundled demo's dataset for one robot under ``out``, with the given IMK parameters and smoothing."""
-    build = BuildOptions(progress=False, params=RetargetParams(imk=imk_params(imk)),
-                         demo_options=DemonstrationOptions(smoothing_hz=smoothing_hz or None))  # fmt: skip
+    build = BuildOptions(
+        progress=False,
+        params=RetargetParams(imk=imk_params(imk)),
+        demo_options=DemonstrationOptions(smoothing_hz=smoothing_hz or None),
+    )
     return build_datasets([bundled_demo()], [robot], out, build).datasets[robot]
 
 
-def untrained_policy(root: Path, repo_id: str, seed: int, options: dict) -> tuple[XekbcIBCPolicy, torch.Tensor, torch.Tensor]:
+def untrained_policy(
+    root: Path, repo_id: str, seed: int, options: dict
+) -> tuple[XekbcIBCPolicy, torch.Tensor, torch.Tensor]:
     """A new xekbc_ibc policy on the dataset's statistics (torch seeded with ``seed`` first), and the
     dataset's states and actions."""
     from lerobot.datasets.lerobot_dataset import LeRobotDatasetMetadata
@@ -115,13 +128,19 @@ def untrained_policy(root: Path, repo_id: str, seed: int, options: dict) -> tupl
     states, actions = dataset_frames(repo_id, root)
     features = dataset_to_policy_features(meta.features)
     torch.manual_seed(seed)
-    config = XekbcIBCConfig(input_features={"observation.state": features["observation.state"]},
-                            output_features={"action": features["action"]}, device="cpu", inference_seed=0, **options)  # fmt: skip
+    config = XekbcIBCConfig(
+        input_features={"observation.state": features["observation.state"]},
+        output_features={"action": features["action"]},
+        device="cpu",
+        inference_seed=0,
+        **options,
+    )
     return XekbcIBCPolicy(config, dataset_stats=meta.stats, dataset_meta=meta), states, actions
 
 
-def rollout_ratio(root: Path, repo_id: str, steps: int, seed: int, options: dict,
-                  sim: bool = False, batch_size: int = 256) -> tuple[float, float, SimulatedFollow | None, float, float]:  # fmt: skip
+def rollout_ratio(
+    root: Path, repo_id: str, steps: int, seed: int, options: dict, sim: bool = False, batch_size: int = 256
+) -> tuple[float, float, SimulatedFollow | None, float, float]:
     """(rollout RMSE / hold RMSE, training seconds, the simulated rollout's measures or None,
     teacher-forced step error, correction gain) for one training seed."""
     policy, states, actions = untrained_policy(root, repo_id, seed, options)
@@ -140,32 +159,63 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=DEMO["steps"])
     parser.add_argument("--batch-size", type=int, default=DEMO["batch_size"])
     parser.add_argument("--seeds", type=int, nargs="+", default=[1000, 1, 2, 3, 4, 5])
-    parser.add_argument("--sim", action="store_true", help="also roll each policy out closed loop in PyBullet")
-    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                        help="xekbc_ibc option over the demo's (repeatable)")
-    parser.add_argument("--imk", action="append", default=[], metavar="KEY=VALUE",
-                        help="imitation-kinematics parameter of the dataset's reference (repeatable)")
-    parser.add_argument("--smooth", type=float, default=DEFAULT_SMOOTHING_HZ, metavar="HZ",
-                        help=f"low-pass cut-off of the demonstration's keypoints (default {DEFAULT_SMOOTHING_HZ})")
+    parser.add_argument(
+        "--sim", action="store_true", help="also roll each policy out closed loop in PyBullet"
+    )
+    parser.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="xekbc_ibc option over the demo's (repeatable)",
+    )
+    parser.add_argument(
+        "--imk",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="imitation-kinematics parameter of the dataset's reference (repeatable)",
+    )
+    parser.add_argument(
+        "--smooth",
+        type=float,
+        default=DEFAULT_SMOOTHING_HZ,
+        metavar="HZ",
+        help=f"low-pass cut-off of the demonstration's keypoints (default {DEFAULT_SMOOTHING_HZ})",
+    )
     args = parser.parse_args()
     changed = overrides(args.set)
     options = demo_options() | changed
     with tempfile.TemporaryDirectory() as tmp:
         root = demo_dataset(args.robot, Path(tmp), args.imk, args.smooth)
-        results = [rollout_ratio(root, f"local/xekbc_{args.robot}", args.steps, seed, options, args.sim, args.batch_size) for seed in args.seeds]
+        results = [
+            rollout_ratio(
+                root, f"local/xekbc_{args.robot}", args.steps, seed, options, args.sim, args.batch_size
+            )
+            for seed in args.seeds
+        ]
     ratios = [r for r, _, _, _, _ in results]
-    print(f"{args.robot}, {args.steps} steps of {args.batch_size}, demo options{f' with {changed}' if changed else ''}, smoothing {args.smooth:g} Hz: rollout / hold = "
-          + " / ".join(f"{r:.2f}" for r in ratios) + f" (seeds {args.seeds}; median {np.median(ratios):.2f}; goal < {GOAL_RATIO}); "
-          f"{np.mean([s for _, s, _, _, _ in results]):.1f} s training per seed; teacher-forced step error / step "
-          + " / ".join(f"{e:.2f}" for _, _, _, e, _ in results)
-          + "; correction gain (share of a 0.03 rad offset undone in one step) " + " / ".join(f"{g:.3f}" for *_, g in results))  # fmt: skip
+    print(
+        f"{args.robot}, {args.steps} steps of {args.batch_size}, demo options{f' with {changed}' if changed else ''}, smoothing {args.smooth:g} Hz: rollout / hold = "
+        + " / ".join(f"{r:.2f}" for r in ratios)
+        + f" (seeds {args.seeds}; median {np.median(ratios):.2f}; goal < {GOAL_RATIO}); "
+        f"{np.mean([s for _, s, _, _, _ in results]):.1f} s training per seed; teacher-forced step error / step "
+        + " / ".join(f"{e:.2f}" for _, _, _, e, _ in results)
+        + "; correction gain (share of a 0.03 rad offset undone in one step) "
+        + " / ".join(f"{g:.3f}" for *_, g in results)
+    )
     if args.sim:
         follows = [f for _, _, f, _, _ in results]
         aligned = [f.aligned for f in follows]
-        print(f"{args.robot}, closed loop in PyBullet: aligned distance / path size = " + " / ".join(f"{a:.2f}" for a in aligned)
-              + f" (median {np.median(aligned):.2f}; follows at <= {FOLLOW_FRACTION}: {sum(a <= FOLLOW_FRACTION for a in aligned)} of {len(aligned)}); "
-              "RMS radius / reference's " + " / ".join(f"{f.radius:.2f}" for f in follows)
-              + "; path length / reference's " + " / ".join(f"{f.length:.2f}" for f in follows))  # fmt: skip
+        print(
+            f"{args.robot}, closed loop in PyBullet: aligned distance / path size = "
+            + " / ".join(f"{a:.2f}" for a in aligned)
+            + f" (median {np.median(aligned):.2f}; follows at <= {FOLLOW_FRACTION}: {sum(a <= FOLLOW_FRACTION for a in aligned)} of {len(aligned)}); "
+            "RMS radius / reference's "
+            + " / ".join(f"{f.radius:.2f}" for f in follows)
+            + "; path length / reference's "
+            + " / ".join(f"{f.length:.2f}" for f in follows)
+        )
 
 
 if __name__ == "__main__":

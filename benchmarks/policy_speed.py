@@ -13,9 +13,9 @@ import time
 import numpy as np
 import torch
 from lerobot.configs.types import FeatureType, PolicyFeature
+from policy_rollout import overrides
 
 from lerobot_xekbc.policy import XekbcIBCConfig, XekbcIBCPolicy
-from policy_rollout import overrides
 
 GOAL_P50_MS = 5.0
 
@@ -25,18 +25,28 @@ def main() -> None:
     parser.add_argument("--dof", type=int, default=7)
     parser.add_argument("--calls", type=int, default=300)
     parser.add_argument("--steps", type=int, default=20)
-    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                        help="xekbc_ibc option over the defaults (repeatable)")
+    parser.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="xekbc_ibc option over the defaults (repeatable)",
+    )
     args = parser.parse_args()
     torch.manual_seed(0)
     feature = PolicyFeature(type=FeatureType.STATE, shape=(args.dof,))
-    config = XekbcIBCConfig(input_features={"observation.state": feature},
-                            output_features={"action": PolicyFeature(type=FeatureType.ACTION, shape=(args.dof,))},
-                            device="cpu", **overrides(args.set))  # fmt: skip
+    config = XekbcIBCConfig(
+        input_features={"observation.state": feature},
+        output_features={"action": PolicyFeature(type=FeatureType.ACTION, shape=(args.dof,))},
+        device="cpu",
+        **overrides(args.set),
+    )
     policy = XekbcIBCPolicy(config)
-    print(f"torch {torch.__version__}, {torch.get_num_threads()} threads; {config.energy} energy, MLP {config.num_layers} x "
-          f"{config.hidden_dim}, {args.dof} joints; sampler {config.inference_samples} samples x "
-          f"{config.inference_iterations} iterations ({config.inference})")  # fmt: skip
+    print(
+        f"torch {torch.__version__}, {torch.get_num_threads()} threads; {config.energy} energy, MLP {config.num_layers} x "
+        f"{config.hidden_dim}, {args.dof} joints; sampler {config.inference_samples} samples x "
+        f"{config.inference_iterations} iterations ({config.inference})"
+    )
     policy.eval()
     policy.reset()
     state = torch.zeros(1, args.dof)
@@ -48,8 +58,10 @@ def main() -> None:
         policy.select_action({"observation.state": state + 0.01 * torch.randn(1, args.dof)})
         latencies.append(1000 * (time.perf_counter() - start))
     p50, p95 = np.percentile(latencies, [50, 95])
-    print(f"select_action batch 1: p50 {p50:.2f} ms, p95 {p95:.2f} ms (goal: p50 under {GOAL_P50_MS} ms: "
-          f"{'met' if p50 < GOAL_P50_MS else 'not met'})")  # fmt: skip
+    print(
+        f"select_action batch 1: p50 {p50:.2f} ms, p95 {p95:.2f} ms (goal: p50 under {GOAL_P50_MS} ms: "
+        f"{'met' if p50 < GOAL_P50_MS else 'not met'})"
+    )
     policy.train()
     optimiser = torch.optim.Adam(policy.parameters(), lr=config.optimizer_lr)
     batch = {"observation.state": torch.randn(256, 2, args.dof), "action": torch.randn(256, args.dof)}
@@ -65,9 +77,11 @@ def main() -> None:
         loss.backward()
         optimiser.step()
     seconds = time.perf_counter() - start
-    print(f"training (batch 256, {config.num_negatives} negatives, {config.model_negative_fraction:g} of them around the "
-          f"minimum): {args.steps * 256 / seconds:,.0f} samples/s, "
-          f"{1000 * seconds / args.steps:.0f} ms per step")  # fmt: skip
+    print(
+        f"training (batch 256, {config.num_negatives} negatives, {config.model_negative_fraction:g} of them around the "
+        f"minimum): {args.steps * 256 / seconds:,.0f} samples/s, "
+        f"{1000 * seconds / args.steps:.0f} ms per step"
+    )
 
 
 if __name__ == "__main__":

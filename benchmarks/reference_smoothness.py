@@ -26,8 +26,8 @@ DIRECTION_FRAMES = 3  # the direction of travel at t is q(t+3) - q(t-3)
 def backward_share(q: np.ndarray) -> float:
     """Share of joint steps q(t+1) - q(t) with a negative component along q(t+3) - q(t-3)."""
     k = DIRECTION_FRAMES
-    steps = np.diff(q, axis=0)[k:-k + 1 or None]
-    direction = q[2 * k:] - q[:-2 * k]
+    steps = np.diff(q, axis=0)[k : -k + 1 or None]
+    direction = q[2 * k :] - q[: -2 * k]
     count = min(len(steps), len(direction))
     steps, direction = steps[:count], direction[:count]
     moving = np.linalg.norm(direction, axis=1) > 1e-9
@@ -40,8 +40,10 @@ def main() -> None:
     parser.add_argument("--weights", type=float, nargs="+", default=[0.0, 0.01])
     args = parser.parse_args()
     demo = load_demonstration(bundled_demo())
-    print("| robot | W | IMK shape error | IMK joint error (rad) | largest free-joint step (rad/frame) "
-          "| peak joint speed / limit | steps against the direction of travel | unconverged |")
+    print(
+        "| robot | W | IMK shape error | IMK joint error (rad) | largest free-joint step (rad/frame) "
+        "| peak joint speed / limit | steps against the direction of travel | unconverged |"
+    )
     print("|---|---:|---:|---:|---:|---:|---:|---:|")
     for robot in args.robots or ["nao", "amir", "mh5", "lbr"]:
         limit = load_card(robot).model.velocity_limit
@@ -51,9 +53,11 @@ def main() -> None:
             steps = np.abs(np.diff(q, axis=0))
             free = steps[:, ~result.mask]
             speed = (steps * result.fps / np.where(limit > 0, limit, np.inf)).max()
-            print(f"| {robot} | {weight:g} | {metrics['shape_error']:.3f} | {metrics['joint_error']:.3f} "
-                  f"| {free.max() if free.size else 0.0:.3f} | {speed:.1f} | {100 * backward_share(q):.0f} % "
-                  f"| {metrics['unconverged_frames']} |")
+            print(
+                f"| {robot} | {weight:g} | {metrics['shape_error']:.3f} | {metrics['joint_error']:.3f} "
+                f"| {free.max() if free.size else 0.0:.3f} | {speed:.1f} | {100 * backward_share(q):.0f} % "
+                f"| {metrics['unconverged_frames']} |"
+            )
 
 
 if __name__ == "__main__":

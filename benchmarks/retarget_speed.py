@@ -32,13 +32,15 @@ def dls_ik(solver: IMKSolver, targets, q0: np.ndarray, params: IMKParams) -> flo
     base = solver._base
     q = q0.copy()
     start = time.perf_counter()
-    for position, rotation in zip(targets.positions, targets.rotations):
+    for position, rotation in zip(targets.positions, targets.rotations, strict=True):
         target = base * pin.SE3(rotation, position)
         W = solver._weights(target.rotation)
         for _ in range(params.max_inner):
             J = pin.computeFrameJacobian(model, data, q, tip, pin.LOCAL_WORLD_ALIGNED)
             current = data.oMf[tip]
-            e = W @ np.concatenate((target.translation - current.translation, pin.log3(target.rotation @ current.rotation.T)))
+            e = W @ np.concatenate(
+                (target.translation - current.translation, pin.log3(target.rotation @ current.rotation.T))
+            )
             if e @ e < params.tol_x**2:
                 break
             WJ = W @ J
@@ -55,7 +57,9 @@ def main() -> None:
     frames = demo.motion.num_frames
     params = IMKParams()
     print(f"bundled demo: {frames} frames; {args.repeats} repeats, best run reported; CPU: {cpu_model()}")
-    print("| robot | trajectory IMK frames/s | paper IMK (Alg. 1) frames/s | plain DLS IK frames/s | trajectory / DLS speed | goal met |")
+    print(
+        "| robot | trajectory IMK frames/s | paper IMK (Alg. 1) frames/s | plain DLS IK frames/s | trajectory / DLS speed | goal met |"
+    )
     print("|---|---:|---:|---:|---:|---|")
     for name in args.robots or ["nao", "amir", "mh5", "lbr"]:
         card = load_card(name)
@@ -68,16 +72,19 @@ def main() -> None:
             dls_s = min(dls_s, dls_ik(solver, targets, card.home_q, params))
         trajectory_fps, paper_fps, dls_fps = frames / trajectory_s, frames / paper_s, frames / dls_s
         ok = "yes" if trajectory_fps >= GOAL_FPS and trajectory_fps > dls_fps else "no"
-        print(f"| {name} | {trajectory_fps:,.0f} | {paper_fps:,.0f} | {dls_fps:,.0f} | {trajectory_fps / dls_fps:.2f}x | {ok} |")
+        print(
+            f"| {name} | {trajectory_fps:,.0f} | {paper_fps:,.0f} | {dls_fps:,.0f} | {trajectory_fps / dls_fps:.2f}x | {ok} |"
+        )
     print(f"\ngoal: the trajectory IMK above {GOAL_FPS:,.0f} frames/s per robot and faster than plain DLS IK")
 
 
 def cpu_model() -> str:
     """The CPU's model name as lscpu reports it (speeds compare only within one run on one CPU)."""
     try:
-        for line in open("/proc/cpuinfo", encoding="utf-8"):
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
+        with open("/proc/cpuinfo", encoding="utf-8") as cpuinfo:
+            for line in cpuinfo:
+                if line.startswith("model name"):
+                    return line.split(":", 1)[1].strip()
     except OSError:
         pass
     return "unknown"

@@ -25,6 +25,7 @@ from pathlib import Path
 import numpy as np
 import torch
 from lerobot.utils.constants import OBS_STATE
+from policy_rollout import DEMO, demo_dataset, demo_options, overrides, simulated_follow, untrained_policy
 from torch import Tensor, nn
 
 from lerobot_xekbc.policy import XekbcIBCPolicy
@@ -36,7 +37,6 @@ from lerobot_xekbc.policy.rollout import (
     teacher_forced_error,
     train_in_process,
 )
-from policy_rollout import DEMO, demo_dataset, demo_options, overrides, simulated_follow, untrained_policy
 
 PER_JOINT_OFFSET = 0.01
 
@@ -81,7 +81,9 @@ class StepRegressor(nn.Module):
         return q + self.policy._denormalise_step(self.net(self.policy._state(q, q_previous)))
 
 
-def train_regressor(regressor: StepRegressor, states: Tensor, actions: Tensor, steps: int, batch_size: int, seed: int) -> None:
+def train_regressor(
+    regressor: StepRegressor, states: Tensor, actions: Tensor, steps: int, batch_size: int, seed: int
+) -> None:
     """``steps`` Adam updates on the two-frame windows, drawn as train_in_process draws them."""
     optimiser = torch.optim.Adam(regressor.net.parameters(), lr=regressor.config.optimizer_lr)
     generator = torch.Generator().manual_seed(seed)
@@ -89,7 +91,9 @@ def train_regressor(regressor: StepRegressor, states: Tensor, actions: Tensor, s
     regressor.train()
     for _ in range(steps):
         index = next(batches)
-        loss = regressor.loss(torch.stack((states[(index - 1).clamp_min(0)], states[index]), 1), actions[index])
+        loss = regressor.loss(
+            torch.stack((states[(index - 1).clamp_min(0)], states[index]), 1), actions[index]
+        )
         optimiser.zero_grad()
         loss.backward()
         optimiser.step()
@@ -108,7 +112,9 @@ def per_joint_gain(controller, states: Tensor, offset: float = PER_JOINT_OFFSET)
         for sign in (1.0, -1.0):
             controller.reset()
             window = torch.stack((q_previous + sign * shift, q + sign * shift), 1)
-            steps.append(controller.select_action({OBS_STATE: window})[:, joint] - (q[:, joint] + sign * offset))
+            steps.append(
+                controller.select_action({OBS_STATE: window})[:, joint] - (q[:, joint] + sign * offset)
+            )
         gains.append(float(-(steps[0] - steps[1]).mean() / (2 * offset)))
     return gains
 
@@ -131,11 +137,21 @@ def main() -> None:
     parser.add_argument("--batch-size", type=int, default=DEMO["batch_size"])
     parser.add_argument("--seeds", type=int, nargs="+", default=[1000, 1, 2])
     parser.add_argument("--noise", type=float, default=0.01, help="state_noise_std (rad; the demo's 0.01)")
-    parser.add_argument("--imk", action="append", default=[], metavar="KEY=VALUE",
-                        help="imitation-kinematics parameter of the dataset's reference (repeatable)")  # fmt: skip
+    parser.add_argument(
+        "--imk",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="imitation-kinematics parameter of the dataset's reference (repeatable)",
+    )
     parser.add_argument("--sim", action="store_true", help="also roll both out closed loop in PyBullet")
-    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                        help="xekbc_ibc option over the demo's (repeatable)")
+    parser.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="xekbc_ibc option over the demo's (repeatable)",
+    )
     args = parser.parse_args()
     options = demo_options() | {"state_noise_std": args.noise} | overrides(args.set)
     with tempfile.TemporaryDirectory() as tmp:
@@ -150,18 +166,31 @@ def main() -> None:
             regressor = StepRegressor(policy)
             train_regressor(regressor, states, actions, args.steps, args.batch_size, seed)
             rows["regressor"].append(measure(regressor, states, actions, sim_root))
-    print(f"{args.robot}, {args.steps} steps of {args.batch_size}, state noise {args.noise:g} rad, seeds {args.seeds}, imk {args.imk or 'default'}:")
+    print(
+        f"{args.robot}, {args.steps} steps of {args.batch_size}, state noise {args.noise:g} rad, seeds {args.seeds}, imk {args.imk or 'default'}:"
+    )
     for name, results in rows.items():
         joints = np.mean([r["per joint"] for r in results], axis=0)
-        print(f"{args.robot} {name:<10} step error " + " / ".join(f"{r['step error']:.2f}" for r in results)
-              + "; correction gain " + " / ".join(f"{r['gain']:.3f}" for r in results)
-              + "; per-joint gain (mean over seeds) " + " ".join(f"{g:.2f}" for g in joints)
-              + "; own / hold " + " / ".join(f"{r['own / hold']:.2f}" for r in results))  # fmt: skip
+        print(
+            f"{args.robot} {name:<10} step error "
+            + " / ".join(f"{r['step error']:.2f}" for r in results)
+            + "; correction gain "
+            + " / ".join(f"{r['gain']:.3f}" for r in results)
+            + "; per-joint gain (mean over seeds) "
+            + " ".join(f"{g:.2f}" for g in joints)
+            + "; own / hold "
+            + " / ".join(f"{r['own / hold']:.2f}" for r in results)
+        )
         if args.sim:
             follows = [r["sim"] for r in results]
-            print(f"{args.robot} {name:<10} closed loop: aligned distance / path size " + " / ".join(f"{f.aligned:.2f}" for f in follows)
-                  + "; RMS radius / reference's " + " / ".join(f"{f.radius:.2f}" for f in follows)
-                  + "; path length / reference's " + " / ".join(f"{f.length:.2f}" for f in follows))  # fmt: skip
+            print(
+                f"{args.robot} {name:<10} closed loop: aligned distance / path size "
+                + " / ".join(f"{f.aligned:.2f}" for f in follows)
+                + "; RMS radius / reference's "
+                + " / ".join(f"{f.radius:.2f}" for f in follows)
+                + "; path length / reference's "
+                + " / ".join(f"{f.length:.2f}" for f in follows)
+            )
 
 
 if __name__ == "__main__":

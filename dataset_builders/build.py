@@ -14,6 +14,10 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
+from dataset_builders.card import dataset_description, write_card
+from dataset_builders.episodes import EpisodeJob, EpisodeOutput, convert
+from dataset_builders.inputs import expand_inputs
+from dataset_builders.schema import dataset_features, episode_columns
 from lerobot_xekbc import __version__
 from lerobot_xekbc.demonstration import DemonstrationOptions
 from lerobot_xekbc.errors import XekbcError
@@ -22,11 +26,6 @@ from lerobot_xekbc.outputs import OutputSet, clean_stale, first_collision, repo_
 from lerobot_xekbc.retarget.executability import infeasibilities
 from lerobot_xekbc.retarget.result import METHODS
 from lerobot_xekbc.retarget.retarget import RetargetParams
-
-from dataset_builders.card import dataset_description, write_card
-from dataset_builders.episodes import EpisodeJob, EpisodeOutput, convert
-from dataset_builders.inputs import expand_inputs
-from dataset_builders.schema import dataset_features, episode_columns
 
 DEFAULT_REPO_ID = "local/xekbc_{robot}"
 DEFAULT_TASK = "imitate the demonstrated right-arm motion"
@@ -72,7 +71,9 @@ def repo_id_for(pattern: str, robot: str) -> str:
     try:
         repo_id = pattern.format(robot=robot)
     except KeyError as error:
-        raise XekbcError(f"repo id pattern '{pattern}': unknown field {{{error.args[0]}}}; the only field is {{robot}}") from None
+        raise XekbcError(
+            f"repo id pattern '{pattern}': unknown field {{{error.args[0]}}}; the only field is {{robot}}"
+        ) from None
     except (IndexError, ValueError) as error:
         reason = "positional fields are not allowed" if isinstance(error, IndexError) else str(error)
         raise XekbcError(f"repo id pattern '{pattern}': {reason}; the only field is {{robot}}") from None
@@ -123,7 +124,9 @@ def _convert_all(jobs: list[EpisodeJob], options: BuildOptions) -> tuple[list[Ep
     return [outputs[job.demo] for job in jobs if job.demo in outputs], failures
 
 
-def _write_dataset(card: RobotCard, repo_id: str, outputs: list[EpisodeOutput], root: Path, options: BuildOptions) -> int:
+def _write_dataset(
+    card: RobotCard, repo_id: str, outputs: list[EpisodeOutput], root: Path, options: BuildOptions
+) -> int:
     """Write one robot's dataset into ``root`` (which must not exist); returns its frame count."""
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
@@ -138,7 +141,9 @@ def _write_dataset(card: RobotCard, repo_id: str, outputs: list[EpisodeOutput], 
             for result in output.results[robot]:
                 columns = episode_columns(result, card.K, options.motion, options.environment_state)
                 for t in range(len(columns["action"])):
-                    dataset.add_frame({key: value[t] for key, value in columns.items()} | {"task": options.task})
+                    dataset.add_frame(
+                        {key: value[t] for key, value in columns.items()} | {"task": options.task}
+                    )
                 dataset.save_episode()
                 frames += len(columns["action"])
     finally:
@@ -147,11 +152,20 @@ def _write_dataset(card: RobotCard, repo_id: str, outputs: list[EpisodeOutput], 
         dataset.finalize()
     meta = {
         "lerobot_xekbc_version": __version__,
-        "robot": {"name": card.name, "title": card.title, "urdf": card.urdf.name, "base_link": card.base_link,
-                  "tip_link": card.tip_link, "source": card.source},
+        "robot": {
+            "name": card.name,
+            "title": card.title,
+            "urdf": card.urdf.name,
+            "base_link": card.base_link,
+            "tip_link": card.tip_link,
+            "source": card.source,
+        },
         "joint_names": list(first.joint_names),
-        "joint_limits": {"lower": first.lower.tolist(), "upper": first.upper.tolist(),
-                         "velocity": card.model.velocity_limit.tolist()},
+        "joint_limits": {
+            "lower": first.lower.tolist(),
+            "upper": first.upper.tolist(),
+            "velocity": card.model.velocity_limit.tolist(),
+        },
         "joint_matrix": card.K.K.tolist(),
         "correspondence": [list(pair) for pair in first.correspondence],
         "zero_mask": first.mask.tolist(),
@@ -162,11 +176,16 @@ def _write_dataset(card: RobotCard, repo_id: str, outputs: list[EpisodeOutput], 
         "demonstration_options": asdict(options.demo_options),
         "episodes": [o.provenance for o in outputs],
         "metrics": [
-            {method: result.metrics()[method] for method in METHODS} for o in outputs for result in o.results[robot]
+            {method: result.metrics()[method] for method in METHODS}
+            for o in outputs
+            for result in o.results[robot]
         ],
-        "executability": {"motion": options.motion, "allowed_infeasible": options.allow_infeasible,
-                          "episodes": executability(outputs, robot, options.motion)},
-    }  # fmt: skip
+        "executability": {
+            "motion": options.motion,
+            "allowed_infeasible": options.allow_infeasible,
+            "episodes": executability(outputs, robot, options.motion),
+        },
+    }
     (root / META_FILE).write_text(json.dumps(meta, indent=2))
     write_card(root, dataset_description(meta, frames, fps))
     return frames
@@ -177,35 +196,51 @@ def _card_names(cards: list[tuple[str, str]]) -> dict[str, str]:
     collision = first_collision(cards)
     if collision:
         first, second, name = collision
-        raise XekbcError(f"robots '{first}' and '{second}' are both the robot card '{name}'; give each robot once")
+        raise XekbcError(
+            f"robots '{first}' and '{second}' are both the robot card '{name}'; give each robot once"
+        )
     return {name: spec for spec, name in cards}
 
 
-def build_datasets(inputs: list[str | Path], robots: list[str], out: Path, options: BuildOptions = BuildOptions()) -> BuildReport:
+def build_datasets(
+    inputs: list[str | Path], robots: list[str], out: Path, options: BuildOptions = BuildOptions()
+) -> BuildReport:
     """Convert every demo in ``inputs`` for every robot into ``out/<repo_id>``."""
     if options.motion not in METHODS:
         raise XekbcError(f"motion must be one of {', '.join(METHODS)}, not '{options.motion}'")
-    specs = _card_names([(str(robot), load_card(robot).name) for robot in robots])  # bad robots fail before any work
+    specs = _card_names(
+        [(str(robot), load_card(robot).name) for robot in robots]
+    )  # bad robots fail before any work
     _check_destinations(list(specs), out, options)
     demos = expand_inputs(inputs)
-    jobs = [EpisodeJob(str(d), tuple(specs.values()), options.fps, options.segments, options.demo_options, options.params)
-            for d in demos]  # fmt: skip
+    jobs = [
+        EpisodeJob(
+            str(d), tuple(specs.values()), options.fps, options.segments, options.demo_options, options.params
+        )
+        for d in demos
+    ]
     outputs, skipped = _convert_all(jobs, options)
     if not outputs:
-        raise XekbcError(f"no demonstration could be converted: {'; '.join(f'{d}: {r}' for d, r in skipped.items())}")
+        raise XekbcError(
+            f"no demonstration could be converted: {'; '.join(f'{d}: {r}' for d, r in skipped.items())}"
+        )
     report = write_datasets(outputs, list(specs.values()), out, options)
     report.skipped = skipped
     return report
 
 
-def _destinations(names: list[str], out: Path, options: BuildOptions) -> tuple[dict[str, str], dict[str, Path]]:
+def _destinations(
+    names: list[str], out: Path, options: BuildOptions
+) -> tuple[dict[str, str], dict[str, Path]]:
     """Each robot's repo id and dataset folder inside ``out``; two robots sharing one are refused."""
     repo_ids = {name: repo_id_for(options.repo_id, name) for name in names}
     collision = first_collision(repo_ids.items())
     if collision:
         first, second, repo_id = collision
-        raise XekbcError(f"robots '{first}' and '{second}' would both be written to the dataset {repo_id} "
-                         f"(repo id pattern '{options.repo_id}'); put {{robot}} in the pattern")  # fmt: skip
+        raise XekbcError(
+            f"robots '{first}' and '{second}' would both be written to the dataset {repo_id} "
+            f"(repo id pattern '{options.repo_id}'); put {{robot}} in the pattern"
+        )
     return repo_ids, {name: safe_child(out, repo_ids[name], "repo id", parts=2) for name in names}
 
 
@@ -220,7 +255,11 @@ def _check_destinations(names: list[str], out: Path, options: BuildOptions) -> N
 
 def executability(outputs: list[EpisodeOutput], robot: str, motion: str) -> list[list[str]]:
     """Per episode of ``robot``, what its ``motion`` asks that the robot cannot do (empty: executable)."""
-    return [[str(problem) for problem in infeasibilities(result, motion)] for o in outputs for result in o.results[robot]]
+    return [
+        [str(problem) for problem in infeasibilities(result, motion)]
+        for o in outputs
+        for result in o.results[robot]
+    ]
 
 
 def check_executable(outputs: list[EpisodeOutput], robots: list[str], options: BuildOptions) -> None:
@@ -230,7 +269,7 @@ def check_executable(outputs: list[EpisodeOutput], robots: list[str], options: B
     for robot in robots:
         episode = 0
         for output in outputs:
-            for (start, _), result in zip(output.segment_frames, output.results[robot]):
+            for (start, _), result in zip(output.segment_frames, output.results[robot], strict=True):
                 problems = infeasibilities(result, options.motion)
                 if problems:
                     raise XekbcError(
@@ -242,20 +281,30 @@ def check_executable(outputs: list[EpisodeOutput], robots: list[str], options: B
 
 
 def write_datasets(
-    outputs: list[EpisodeOutput], robots: list[str | Path | RobotCard], out: Path, options: BuildOptions = BuildOptions()
+    outputs: list[EpisodeOutput],
+    robots: list[str | Path | RobotCard],
+    out: Path,
+    options: BuildOptions = BuildOptions(),
 ) -> BuildReport:
     """Write one dataset per robot (card, card name or .toml path) from converted episodes into
     ``out/<repo_id>``: all staged first, then all moved into place, or none."""
     loaded = [r if isinstance(r, RobotCard) else load_card(r) for r in robots]
-    names = _card_names([(str(r.name if isinstance(r, RobotCard) else r), card.name) for r, card in zip(robots, loaded)])
-    cards = {name: card for name, card in zip(names, loaded)}
+    names = _card_names(
+        [
+            (str(r.name if isinstance(r, RobotCard) else r), card.name)
+            for r, card in zip(robots, loaded, strict=True)
+        ]
+    )
+    cards = dict(zip(names, loaded, strict=True))
     _check_destinations(list(cards), out, options)
     repo_ids, destinations = _destinations(list(cards), out, options)
     check_executable(outputs, list(cards), options)
     report = BuildReport(repo_ids=repo_ids, episodes=sum(len(o.segment_frames) for o in outputs))
     with OutputSet() as staged:
         for name, card in cards.items():
-            report.frames[name] = _write_dataset(card, repo_ids[name], outputs, staged.stage(destinations[name]), options)
+            report.frames[name] = _write_dataset(
+                card, repo_ids[name], outputs, staged.stage(destinations[name]), options
+            )
         staged.commit()
     report.datasets = dict(destinations)
     return report

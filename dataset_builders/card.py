@@ -11,20 +11,23 @@ def dataset_description(meta: dict, frames: int, fps: int) -> str:
     """Markdown describing the dataset, from its ``meta/xekbc.json`` content."""
     robot = meta["robot"]
     demos = ", ".join(Path(e["demo"]).name for e in meta["episodes"])
-    pairs = "\n".join(f"| `{joint}` | {source or 'none (free in imitation kinematics)'} |" for joint, source in meta["correspondence"])
-    return f"""Right-arm motion of a human demonstrator retargeted to **{robot['title'] or robot['name']}**
-by imitation kinematics ({PAPER}), written with `lerobot_xekbc` {meta['lerobot_xekbc_version']}.
+    pairs = "\n".join(
+        f"| `{joint}` | {source or 'none (free in imitation kinematics)'} |"
+        for joint, source in meta["correspondence"]
+    )
+    return f"""Right-arm motion of a human demonstrator retargeted to **{robot["title"] or robot["name"]}**
+by imitation kinematics ({PAPER}), written with `lerobot_xekbc` {meta["lerobot_xekbc_version"]}.
 
-- {len(meta['episodes'])} demonstration(s) ({demos}), {frames} frames at {fps} fps; task: "{meta['task']}".
+- {len(meta["episodes"])} demonstration(s) ({demos}), {frames} frames at {fps} fps; task: "{meta["task"]}".
 - `observation.state` is the joint position q_t and `action` the next joint position q_(t+1), in radians,
-  joints named as in the robot's URDF ({robot['urdf']}, chain `{robot['base_link']}` -> `{robot['tip_link']}`),
-  from the **{meta['motion'].upper()}** reconstruction.
+  joints named as in the robot's URDF ({robot["urdf"]}, chain `{robot["base_link"]}` -> `{robot["tip_link"]}`),
+  from the **{meta["motion"].upper()}** reconstruction.
 - Columns starting with `xekbc.` are not policy inputs: the joint target from the human angles
   (`q_target`, zero where the robot has no counterpart), the three reconstructions (`q_ik`, `q_jam`,
   `q_imk`) and their end-effector poses (`x_*`: position in metres in the robot base frame, quaternion
   x y z w), the scaled human pose (`x_target`), the robot's joint angle matrix (`jam_matrix`), and the
   human arm's angles (`human_q`) and wrist position relative to the shoulder (`human_ee`).
-- Joint matrix K = {meta['joint_matrix']}, motion scaled by d_r / d_h = {meta['scale']:.3f}.
+- Joint matrix K = {meta["joint_matrix"]}, motion scaled by d_r / d_h = {meta["scale"]:.3f}.
 
 | robot joint | copies the human joint |
 |---|---|

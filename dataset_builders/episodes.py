@@ -11,10 +11,10 @@ from pathlib import Path
 import numpy as np
 
 from lerobot_xekbc.demonstration import Demonstration, DemonstrationOptions, prepare
+from lerobot_xekbc.errors import DemoFormatError
 from lerobot_xekbc.kinematics.cards import load_card
 from lerobot_xekbc.retarget.result import RetargetResult
 from lerobot_xekbc.retarget.retarget import RetargetParams, retarget
-from lerobot_xekbc.errors import DemoFormatError
 from lerobot_xekbc.skeleton import load_demo
 from lerobot_xekbc.skeleton.resample import resample
 
@@ -46,22 +46,30 @@ class EpisodeOutput:
 
 def convert(job: EpisodeJob) -> EpisodeOutput:
     """Read, (resample,) prepare and retarget one demo to every robot of the job."""
-    raw = load_demo(job.demo, format=job.demo_options.format, max_gap_frames=job.demo_options.max_gap_frames,
-                    **job.demo_options.reader_options)  # fmt: skip
+    raw = load_demo(
+        job.demo,
+        format=job.demo_options.format,
+        max_gap_frames=job.demo_options.max_gap_frames,
+        **job.demo_options.reader_options,
+    )
     if job.fps:
         raw = resample(raw, job.fps)
     demo = prepare(raw, job.demo_options, job.demo)
     frames = demo.motion.num_frames
     if frames < MIN_EPISODE_FRAMES:
-        raise DemoFormatError(f"{job.demo}: {frames} frame(s); an episode needs at least {MIN_EPISODE_FRAMES} "
-                              "(a state, its action from the next frame, and a previous frame for its velocity)")  # fmt: skip
+        raise DemoFormatError(
+            f"{job.demo}: {frames} frame(s); an episode needs at least {MIN_EPISODE_FRAMES} "
+            "(a state, its action from the next frame, and a previous frame for its velocity)"
+        )
     spans = [(0, frames)]
     if job.segments:
         spans = []
         for start_s, stop_s in job.segments:
             start, stop = int(round(start_s * raw.fps)), min(int(round(stop_s * raw.fps)), frames)
             if stop - start < 3:
-                raise DemoFormatError(f"{job.demo}: segment {start_s:g}-{stop_s:g} s has fewer than 3 frames of {frames}")
+                raise DemoFormatError(
+                    f"{job.demo}: segment {start_s:g}-{stop_s:g} s has fewer than 3 frames of {frames}"
+                )
             spans.append((start, stop))
     out = EpisodeOutput(demo=job.demo, fps=raw.fps, segment_frames=spans, provenance=provenance(demo, spans))
     for robot in job.robots:  # card names or .toml paths; results are keyed by card name
@@ -75,17 +83,22 @@ def provenance(demo: Demonstration, spans: list[tuple[int, int]]) -> dict:
     return {
         "demo": str(Path(demo.path)),
         "source": demo.sequence.source.to_dict(),
-        "human_arm": {"upper_arm_m": demo.motion.spec.upper_arm, "forearm_m": demo.motion.spec.forearm,
-                      "dof": demo.motion.spec.dof},
+        "human_arm": {
+            "upper_arm_m": demo.motion.spec.upper_arm,
+            "forearm_m": demo.motion.spec.forearm,
+            "dof": demo.motion.spec.dof,
+        },
         "fit_notes": list(demo.motion.notes),
         "segments_frames": [list(s) for s in spans],
-    }  # fmt: skip
+    }
 
 
 def from_results(demo: Demonstration, results: dict[str, RetargetResult]) -> EpisodeOutput:
     """An episode output from retargeting already done on the whole demo (one episode per robot)."""
     spans = [(0, demo.motion.num_frames)]
-    return EpisodeOutput(demo.path, demo.motion.fps, {r: [res] for r, res in results.items()}, provenance(demo, spans), spans)
+    return EpisodeOutput(
+        demo.path, demo.motion.fps, {r: [res] for r, res in results.items()}, provenance(demo, spans), spans
+    )
 
 
 def _sliced(motion, start: int, stop: int):  # noqa: ANN001, ANN202

@@ -17,9 +17,15 @@ def _is_openpose_folder(path: Path) -> bool:
 def _demos_in_folder(folder: Path) -> list[Path]:
     if _is_openpose_folder(folder):
         return [folder]
-    found = [p for p in sorted(folder.iterdir()) if (p.is_file() and p.suffix.lower() in DEMO_SUFFIXES) or _is_openpose_folder(p)]
+    found = [
+        p
+        for p in sorted(folder.iterdir())
+        if (p.is_file() and p.suffix.lower() in DEMO_SUFFIXES) or _is_openpose_folder(p)
+    ]
     if not found:
-        raise DemoFormatError(f"{folder}: no demonstration inside (OpenPose folders, .trc, .bvh or .json files)")
+        raise DemoFormatError(
+            f"{folder}: no demonstration inside (OpenPose folders, .trc, .bvh or .json files)"
+        )
     return found
 
 

@@ -25,7 +25,9 @@ def _vector(names: list[str]) -> dict:
 ENVIRONMENT_STATE = "observation.environment_state"
 
 
-def dataset_features(result: RetargetResult, matrix: JointMatrix, environment_state: bool = False) -> dict[str, dict]:
+def dataset_features(
+    result: RetargetResult, matrix: JointMatrix, environment_state: bool = False
+) -> dict[str, dict]:
     """LeRobot feature specifications for one robot's dataset.
 
     ``environment_state`` also stores q_t as ``observation.environment_state``: LeRobot's ACT and

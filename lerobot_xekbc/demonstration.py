@@ -50,18 +50,26 @@ class Demonstration:
         return self.sequence.source.notes + self.motion.notes
 
 
-def prepare(raw: Body25Sequence, options: DemonstrationOptions = DemonstrationOptions(), path: str = "") -> Demonstration:
+def prepare(
+    raw: Body25Sequence, options: DemonstrationOptions = DemonstrationOptions(), path: str = ""
+) -> Demonstration:
     """Fill gaps, smooth and fit the arm of an already-read sequence."""
     sequence = fill_gaps(raw, max_gap_frames=options.max_gap_frames)
     if options.smoothing_hz:
         sequence = smooth(sequence, cutoff_hz=options.smoothing_hz)
     motion = fit_human_arm(sequence, dof=options.dof)
-    return Demonstration(path or (raw.source.files[0] if raw.source.files else ""), raw, sequence, motion, options)
+    return Demonstration(
+        path or (raw.source.files[0] if raw.source.files else ""), raw, sequence, motion, options
+    )
 
 
-def load_demonstration(path: str | Path, options: DemonstrationOptions = DemonstrationOptions()) -> Demonstration:
+def load_demonstration(
+    path: str | Path, options: DemonstrationOptions = DemonstrationOptions()
+) -> Demonstration:
     """Read a demonstration file or folder of any supported format and prepare it."""
-    raw = load_demo(path, format=options.format, max_gap_frames=options.max_gap_frames, **options.reader_options)
+    raw = load_demo(
+        path, format=options.format, max_gap_frames=options.max_gap_frames, **options.reader_options
+    )
     return prepare(raw, options, str(path))
 
 
@@ -85,7 +93,10 @@ def summarize(demo: Demonstration) -> dict[str, Any]:
         "dof": motion.spec.dof,
         "joint_names": list(motion.joint_names),
         "joint_range_deg": {
-            name: [round(float(np.degrees(motion.q[:, j].min())), 3), round(float(np.degrees(motion.q[:, j].max())), 3)]
+            name: [
+                round(float(np.degrees(motion.q[:, j].min())), 3),
+                round(float(np.degrees(motion.q[:, j].max())), 3),
+            ]
             for j, name in enumerate(motion.joint_names)
         },
         "clamped_frames": int(motion.clamped_frames.sum()),

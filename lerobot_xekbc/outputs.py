@@ -22,7 +22,6 @@ from collections.abc import Callable, Iterable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TypeVar
 
 try:
     import fcntl
@@ -37,7 +36,6 @@ LEFTOVER = re.compile(r"\.(?P<name>.+)\.(?P<kind>partial|old)-[0-9a-f]{8}")
 STEPS = ("staged", "moved-aside", "moved-in", "old-removed")
 
 Hook = Callable[[str, Path], None]
-T = TypeVar("T")
 
 
 class OutputPathError(XekbcError, ValueError):
@@ -73,7 +71,9 @@ def repo_id_parts(repo_id: object, field: str = "repo id", origin: str = "") -> 
     return parts[0], parts[1]
 
 
-def safe_child(out: str | Path, relpath: str, field: str, *, parts: int | None = None, suffix: str = "") -> Path:
+def safe_child(
+    out: str | Path, relpath: str, field: str, *, parts: int | None = None, suffix: str = ""
+) -> Path:
     """``out/relpath`` (+ ``suffix``) for a path made from a user-given name: every '/'-separated part
     must be a plain name (``parts`` of them when given) and the result must resolve inside ``out``."""
     pieces = relpath.split("/") if isinstance(relpath, str) else [relpath]
@@ -101,7 +101,7 @@ def output_folder(path: str | Path, option: str = "--out") -> Path:
     return path
 
 
-def first_collision(pairs: Iterable[tuple[str, T]]) -> tuple[str, str, T] | None:
+def first_collision[T](pairs: Iterable[tuple[str, T]]) -> tuple[str, str, T] | None:
     """The first two sources mapped to the same target, as ``(first, second, target)``; None if all differ."""
     seen: dict[T, str] = {}
     for source, target in pairs:
@@ -171,8 +171,12 @@ def clean_stale(parent: str | Path) -> list[str]:
         finally:
             _close(fd)
     if restored or removed:
-        done = ([f"put back {', '.join(restored)}"] if restored else []) + ([f"removed {', '.join(removed)}"] if removed else [])
-        warnings.warn(f"{parent}: an earlier run was interrupted; {'; '.join(done)}", StaleOutputWarning, stacklevel=2)
+        done = ([f"put back {', '.join(restored)}"] if restored else []) + (
+            [f"removed {', '.join(removed)}"] if removed else []
+        )
+        warnings.warn(
+            f"{parent}: an earlier run was interrupted; {'; '.join(done)}", StaleOutputWarning, stacklevel=2
+        )
     return restored + removed
 
 
@@ -224,7 +228,11 @@ class OutputSet:
         for item in self._items:
             for prefix in (str(item.new), str(item.staging)):
                 if isinstance(filename, str) and (filename + os.sep).startswith(prefix + os.sep):
-                    return str(item.destination) + filename[len(prefix):] if prefix == str(item.new) else str(item.destination)
+                    return (
+                        str(item.destination) + filename[len(prefix) :]
+                        if prefix == str(item.new)
+                        else str(item.destination)
+                    )
         return filename
 
     def _step(self, step: str, destination: Path) -> None:
@@ -331,8 +339,11 @@ class OutputSet:
                     try:
                         _remove(path)
                     except OSError as error:
-                        warnings.warn(f"{path}: could not remove ({error.strerror}); the next run will", StaleOutputWarning,
-                                      stacklevel=3)  # fmt: skip
+                        warnings.warn(
+                            f"{path}: could not remove ({error.strerror}); the next run will",
+                            StaleOutputWarning,
+                            stacklevel=3,
+                        )
             _close(item.fd)
             _close(item.old_fd)
             item.fd = item.old_fd = None

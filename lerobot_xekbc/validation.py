@@ -35,8 +35,11 @@ class Bound:
 
     def describe(self) -> str:
         """The range as text, e.g. '>= 0 and <= 1'."""
-        parts = [f"{sign} {value if isinstance(value, int) else f'{value:g}'}"
-                 for sign, value in (("> ", self.above), (">=", self.minimum), ("<=", self.maximum)) if value is not None]
+        parts = [
+            f"{sign} {value if isinstance(value, int) else f'{value:g}'}"
+            for sign, value in (("> ", self.above), (">=", self.minimum), ("<=", self.maximum))
+            if value is not None
+        ]
         return " and ".join(part.replace(">  ", "> ") for part in parts)
 
 
@@ -71,7 +74,9 @@ def kind_of(value: object) -> str:
 
 def number_problem(value: object, bound: Bound = ANY, integer: bool = False) -> str | None:
     """Why ``value`` is not a finite number (an integer if ``integer``) in ``bound``; None if it is."""
-    need = ("an integer" if integer else "a finite number") + (f" {bound.describe()}" if bound.describe() else "")
+    need = ("an integer" if integer else "a finite number") + (
+        f" {bound.describe()}" if bound.describe() else ""
+    )
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
         return f"must be {need}, not {kind_of(value)}"
     if integer and not isinstance(value, numbers.Integral):
@@ -84,7 +89,7 @@ def number_problem(value: object, bound: Bound = ANY, integer: bool = False) -> 
 
 
 def closest_hint(key: str, valid: Iterable[str]) -> str:
-    """"; did you mean 'home'?" when one of ``valid`` is close to ``key``, else an empty string."""
+    """ "; did you mean 'home'?" when one of ``valid`` is close to ``key``, else an empty string."""
     match = difflib.get_close_matches(key, list(valid), n=1, cutoff=0.6)
     return f"; did you mean '{match[0]}'?" if match else ""
 

@@ -45,7 +45,9 @@ def chain_urdf(
     types = joint_types or ["revolute"] * n
     frames = [np.eye(3)]
     for axis in axes:
-        frames.append(_frame_aligning_z(axis, rng.uniform(-np.pi, np.pi)) if style == "rotated" else np.eye(3))
+        frames.append(
+            _frame_aligning_z(axis, rng.uniform(-np.pi, np.pi)) if style == "rotated" else np.eye(3)
+        )
     parts = ['<?xml version="1.0"?>\n<robot name="chain">\n  <link name="base"/>\n']
     previous = np.zeros(3)
     for i in range(n):
@@ -56,11 +58,15 @@ def chain_urdf(
         else:
             axis = -axes[i] if style == "negated" else axes[i]
             axis_text = " ".join(f"{v:.12g}" for v in axis)
-        limit = f'<limit lower="{lower}" upper="{upper}" velocity="1" effort="1"/>' if types[i] != "continuous" else ""
+        limit = (
+            f'<limit lower="{lower}" upper="{upper}" velocity="1" effort="1"/>'
+            if types[i] != "continuous"
+            else ""
+        )
         parts.append(
             f'  <link name="link_{i + 1}"/>\n  <joint name="joint_{i + 1}" type="{types[i]}">'
             f'<parent link="{"base" if i == 0 else f"link_{i}"}"/><child link="link_{i + 1}"/>'
-            f"{_origin(xyz, parent_rot.T @ own_rot)}<axis xyz=\"{axis_text}\"/>{limit}</joint>\n"
+            f'{_origin(xyz, parent_rot.T @ own_rot)}<axis xyz="{axis_text}"/>{limit}</joint>\n'
         )
         previous = origins[i]
     last_rot = frames[-1]

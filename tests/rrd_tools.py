@@ -34,5 +34,5 @@ def column_values(path: str | Path, entity: str, component: str) -> list:
         if column is None:
             continue
         frame = batch.column("frame").to_pylist() if "frame" in names else [0] * batch.num_rows
-        rows.extend(zip(frame, batch.column(column).to_pylist()))
+        rows.extend(zip(frame, batch.column(column).to_pylist(), strict=True))
     return [value for _, value in sorted(rows, key=lambda r: r[0])]

@@ -23,16 +23,32 @@ WORLD_YAW_DEG = 35.0
 WORLD_TRANSLATION = np.array([1.2, -0.4, 0.05])
 
 STANDING = {
-    "Nose": (0.10, 0.0, 1.65), "Neck": (0.0, 0.0, 1.50),
-    "RShoulder": (0.0, -0.18, 1.50), "RElbow": (0.0, -0.18, 1.20), "RWrist": (0.0, -0.18, 0.95),
-    "LShoulder": (0.0, 0.18, 1.50), "LElbow": (0.0, 0.20, 1.20), "LWrist": (0.02, 0.22, 0.95),
-    "MidHip": (0.0, 0.0, 1.00), "RHip": (0.0, -0.10, 1.00), "RKnee": (0.02, -0.10, 0.55),
-    "RAnkle": (0.0, -0.10, 0.10), "LHip": (0.0, 0.10, 1.00), "LKnee": (0.02, 0.10, 0.55),
-    "LAnkle": (0.0, 0.10, 0.10), "REye": (0.08, -0.03, 1.68), "LEye": (0.08, 0.03, 1.68),
-    "REar": (0.0, -0.07, 1.66), "LEar": (0.0, 0.07, 1.66), "LBigToe": (0.16, 0.12, 0.02),
-    "LSmallToe": (0.13, 0.16, 0.02), "LHeel": (-0.05, 0.10, 0.02), "RBigToe": (0.16, -0.12, 0.02),
-    "RSmallToe": (0.13, -0.16, 0.02), "RHeel": (-0.05, -0.10, 0.02),
-}  # fmt: skip
+    "Nose": (0.10, 0.0, 1.65),
+    "Neck": (0.0, 0.0, 1.50),
+    "RShoulder": (0.0, -0.18, 1.50),
+    "RElbow": (0.0, -0.18, 1.20),
+    "RWrist": (0.0, -0.18, 0.95),
+    "LShoulder": (0.0, 0.18, 1.50),
+    "LElbow": (0.0, 0.20, 1.20),
+    "LWrist": (0.02, 0.22, 0.95),
+    "MidHip": (0.0, 0.0, 1.00),
+    "RHip": (0.0, -0.10, 1.00),
+    "RKnee": (0.02, -0.10, 0.55),
+    "RAnkle": (0.0, -0.10, 0.10),
+    "LHip": (0.0, 0.10, 1.00),
+    "LKnee": (0.02, 0.10, 0.55),
+    "LAnkle": (0.0, 0.10, 0.10),
+    "REye": (0.08, -0.03, 1.68),
+    "LEye": (0.08, 0.03, 1.68),
+    "REar": (0.0, -0.07, 1.66),
+    "LEar": (0.0, 0.07, 1.66),
+    "LBigToe": (0.16, 0.12, 0.02),
+    "LSmallToe": (0.13, 0.16, 0.02),
+    "LHeel": (-0.05, 0.10, 0.02),
+    "RBigToe": (0.16, -0.12, 0.02),
+    "RSmallToe": (0.13, -0.16, 0.02),
+    "RHeel": (-0.05, -0.10, 0.02),
+}
 
 # hand keypoints as (along the forearm, across to the left) offsets from the wrist, metres
 # (thumb joints start near the wrist, the other fingers at the knuckles; fingers spread across)
@@ -71,7 +87,11 @@ def hand_local(frames: int = FRAMES, fps: float = FPS) -> np.ndarray:
     _, fore = arm_directions(frames, fps)
     along = np.array([a for a, _ in _HAND_OFFSETS])
     across = np.array([c for _, c in _HAND_OFFSETS])
-    return wrist[:, None] + along[None, :, None] * fore[:, None] + across[None, :, None] * np.array([0.0, 1.0, 0.0])
+    return (
+        wrist[:, None]
+        + along[None, :, None] * fore[:, None]
+        + across[None, :, None] * np.array([0.0, 1.0, 0.0])
+    )
 
 
 def world_rotation() -> np.ndarray:
@@ -117,8 +137,12 @@ def camera_from_world(points: np.ndarray, scale: float = 1000.0) -> np.ndarray:
     return np.stack([-points[..., 1], -points[..., 2], points[..., 0]], axis=-1) * scale
 
 
-def openpose_person(points: np.ndarray | None, person_id: int = -1, hand: np.ndarray | None = None,
-                    pose_2d: np.ndarray | None = None) -> dict:  # fmt: skip
+def openpose_person(
+    points: np.ndarray | None,
+    person_id: int = -1,
+    hand: np.ndarray | None = None,
+    pose_2d: np.ndarray | None = None,
+) -> dict:
     """One OpenPose person entry; ``points`` (K, 4) x, y, z, score and ``pose_2d`` (K, 3) x, y, score;
     NaN or score-0 points are written as zeros."""
 
@@ -142,13 +166,14 @@ def openpose_person(points: np.ndarray | None, person_id: int = -1, hand: np.nda
     }
 
 
-def write_openpose_frames(folder: Path, people_per_frame: list[list[dict]], prefix: str = "video",
-                          numbers: list[int] | None = None) -> list[Path]:  # fmt: skip
+def write_openpose_frames(
+    folder: Path, people_per_frame: list[list[dict]], prefix: str = "video", numbers: list[int] | None = None
+) -> list[Path]:
     """Write one ``<prefix>_<number:012d>_keypoints.json`` per frame, in reverse order on disk."""
     folder.mkdir(parents=True, exist_ok=True)
     numbers = list(range(len(people_per_frame))) if numbers is None else numbers
     paths = []
-    for n, people in reversed(list(zip(numbers, people_per_frame))):
+    for n, people in reversed(list(zip(numbers, people_per_frame, strict=True))):
         path = folder / f"{prefix}_{n:012d}_keypoints.json"
         path.write_text(json.dumps({"version": 1.3, "people": people}))
         paths.append(path)
@@ -166,8 +191,17 @@ def openpose_camera_folder(folder: Path, frames: int = FRAMES, hand: bool = True
 # --- TRC ----------------------------------------------------------------------------------------
 
 
-def trc_text(names: list[str], points: np.ndarray, fps: float = FPS, units: str = "m", *, crlf: bool = False,
-             blank_line: bool = True, trailing_tabs: bool = False, short_rows: bool = False) -> str:  # fmt: skip
+def trc_text(
+    names: list[str],
+    points: np.ndarray,
+    fps: float = FPS,
+    units: str = "m",
+    *,
+    crlf: bool = False,
+    blank_line: bool = True,
+    trailing_tabs: bool = False,
+    short_rows: bool = False,
+) -> str:
     """TRC text for (T, M, 3) marker points (NaN -> empty field). ``short_rows`` drops empty fields at the end."""
     frames = len(points)
     lines = [
@@ -226,12 +260,25 @@ MB_HIERARCHY = [
     ("LeftToe_End", "LeftToeBase", (0, 0, 5), ""),
 ]
 MAX_RENAME = {
-    "Spine": "Chest", "Spine1": "Chest2", "RightShoulder": "RightCollar", "RightArm": "RightShoulder",
-    "RightForeArm": "RightElbow", "RightHand": "RightWrist", "LeftShoulder": "LeftCollar",
-    "LeftArm": "LeftShoulder", "LeftForeArm": "LeftElbow", "LeftHand": "LeftWrist", "RightUpLeg": "RightHip",
-    "RightLeg": "RightKnee", "RightFoot": "RightAnkle", "RightToeBase": "RightToe", "LeftUpLeg": "LeftHip",
-    "LeftLeg": "LeftKnee", "LeftFoot": "LeftAnkle", "LeftToeBase": "LeftToe",
-}  # fmt: skip
+    "Spine": "Chest",
+    "Spine1": "Chest2",
+    "RightShoulder": "RightCollar",
+    "RightArm": "RightShoulder",
+    "RightForeArm": "RightElbow",
+    "RightHand": "RightWrist",
+    "LeftShoulder": "LeftCollar",
+    "LeftArm": "LeftShoulder",
+    "LeftForeArm": "LeftElbow",
+    "LeftHand": "LeftWrist",
+    "RightUpLeg": "RightHip",
+    "RightLeg": "RightKnee",
+    "RightFoot": "RightAnkle",
+    "RightToeBase": "RightToe",
+    "LeftUpLeg": "LeftHip",
+    "LeftLeg": "LeftKnee",
+    "LeftFoot": "LeftAnkle",
+    "LeftToeBase": "LeftToe",
+}
 
 
 def max_hierarchy() -> list:
@@ -291,7 +338,7 @@ def bvh_positions(hierarchy: list, motion: np.ndarray) -> dict[str, np.ndarray]:
     col = 0
     for name, parent, offset, channels in hierarchy:
         names = channels.split()
-        values = motion[:, col:col + len(names)]
+        values = motion[:, col : col + len(names)]
         col += len(names)
         trans = np.tile(np.asarray(offset, float), (len(motion), 1))
         order = "".join(c[0] for c in names if c.endswith("rotation"))
@@ -316,19 +363,62 @@ def world_from_bvh(points_cm: np.ndarray) -> np.ndarray:
 # --- Azure Kinect -------------------------------------------------------------------------------
 
 AZURE_NAMES = [
-    "PELVIS", "SPINE_NAVEL", "SPINE_CHEST", "NECK", "CLAVICLE_LEFT", "SHOULDER_LEFT", "ELBOW_LEFT",
-    "WRIST_LEFT", "HAND_LEFT", "HANDTIP_LEFT", "THUMB_LEFT", "CLAVICLE_RIGHT", "SHOULDER_RIGHT",
-    "ELBOW_RIGHT", "WRIST_RIGHT", "HAND_RIGHT", "HANDTIP_RIGHT", "THUMB_RIGHT", "HIP_LEFT", "KNEE_LEFT",
-    "ANKLE_LEFT", "FOOT_LEFT", "HIP_RIGHT", "KNEE_RIGHT", "ANKLE_RIGHT", "FOOT_RIGHT", "HEAD", "NOSE",
-    "EYE_LEFT", "EAR_LEFT", "EYE_RIGHT", "EAR_RIGHT",
-]  # fmt: skip
+    "PELVIS",
+    "SPINE_NAVEL",
+    "SPINE_CHEST",
+    "NECK",
+    "CLAVICLE_LEFT",
+    "SHOULDER_LEFT",
+    "ELBOW_LEFT",
+    "WRIST_LEFT",
+    "HAND_LEFT",
+    "HANDTIP_LEFT",
+    "THUMB_LEFT",
+    "CLAVICLE_RIGHT",
+    "SHOULDER_RIGHT",
+    "ELBOW_RIGHT",
+    "WRIST_RIGHT",
+    "HAND_RIGHT",
+    "HANDTIP_RIGHT",
+    "THUMB_RIGHT",
+    "HIP_LEFT",
+    "KNEE_LEFT",
+    "ANKLE_LEFT",
+    "FOOT_LEFT",
+    "HIP_RIGHT",
+    "KNEE_RIGHT",
+    "ANKLE_RIGHT",
+    "FOOT_RIGHT",
+    "HEAD",
+    "NOSE",
+    "EYE_LEFT",
+    "EAR_LEFT",
+    "EYE_RIGHT",
+    "EAR_RIGHT",
+]
 AZURE_FROM_BODY = {
-    "PELVIS": "MidHip", "NECK": "Neck", "SHOULDER_LEFT": "LShoulder", "ELBOW_LEFT": "LElbow",
-    "WRIST_LEFT": "LWrist", "SHOULDER_RIGHT": "RShoulder", "ELBOW_RIGHT": "RElbow", "WRIST_RIGHT": "RWrist",
-    "HIP_LEFT": "LHip", "KNEE_LEFT": "LKnee", "ANKLE_LEFT": "LAnkle", "FOOT_LEFT": "LBigToe",
-    "HIP_RIGHT": "RHip", "KNEE_RIGHT": "RKnee", "ANKLE_RIGHT": "RAnkle", "FOOT_RIGHT": "RBigToe",
-    "NOSE": "Nose", "EYE_LEFT": "LEye", "EAR_LEFT": "LEar", "EYE_RIGHT": "REye", "EAR_RIGHT": "REar",
-}  # fmt: skip
+    "PELVIS": "MidHip",
+    "NECK": "Neck",
+    "SHOULDER_LEFT": "LShoulder",
+    "ELBOW_LEFT": "LElbow",
+    "WRIST_LEFT": "LWrist",
+    "SHOULDER_RIGHT": "RShoulder",
+    "ELBOW_RIGHT": "RElbow",
+    "WRIST_RIGHT": "RWrist",
+    "HIP_LEFT": "LHip",
+    "KNEE_LEFT": "LKnee",
+    "ANKLE_LEFT": "LAnkle",
+    "FOOT_LEFT": "LBigToe",
+    "HIP_RIGHT": "RHip",
+    "KNEE_RIGHT": "RKnee",
+    "ANKLE_RIGHT": "RAnkle",
+    "FOOT_RIGHT": "RBigToe",
+    "NOSE": "Nose",
+    "EYE_LEFT": "LEye",
+    "EAR_LEFT": "LEar",
+    "EYE_RIGHT": "REye",
+    "EAR_RIGHT": "REar",
+}
 AZURE_FROM_HAND = {"HAND_RIGHT": "MiddleMCP", "HANDTIP_RIGHT": "MiddleTip", "THUMB_RIGHT": "ThumbTip"}
 
 
@@ -346,21 +436,49 @@ def azure_joints_world(frames: int = FRAMES) -> np.ndarray:
     return out
 
 
-def azure_document(frames: int = FRAMES, extra_body_offset_m: float | None = None,
-                   drop_frames: tuple[int, ...] = ()) -> dict:  # fmt: skip
+def azure_document(
+    frames: int = FRAMES, extra_body_offset_m: float | None = None, drop_frames: tuple[int, ...] = ()
+) -> dict:
     """An offline_processor-style document; optionally a second, smaller-looking body far away."""
     cam = camera_from_world(azure_joints_world(frames))
     out_frames = []
     for i in range(frames):
         if i in drop_frames:
             continue
-        bodies = [{"body_id": 1, "joint_positions": cam[i].tolist(),
-                   "joint_orientations": [[1.0, 0.0, 0.0, 0.0]] * len(AZURE_NAMES)}]  # fmt: skip
+        bodies = [
+            {
+                "body_id": 1,
+                "joint_positions": cam[i].tolist(),
+                "joint_orientations": [[1.0, 0.0, 0.0, 0.0]] * len(AZURE_NAMES),
+            }
+        ]
         if extra_body_offset_m is not None:
-            shrunk = (cam[i] - cam[i].mean(axis=0)) * 0.5 + cam[i].mean(axis=0) + [extra_body_offset_m * 1000, 0, 0]
-            bodies.insert(0, {"body_id": 7, "joint_positions": shrunk.tolist(),
-                              "joint_orientations": [[1.0, 0.0, 0.0, 0.0]] * len(AZURE_NAMES)})  # fmt: skip
-        out_frames.append({"frame_id": i, "timestamp_usec": 1_000_000 + i * 33_333, "num_bodies": len(bodies), "bodies": bodies})
+            shrunk = (
+                (cam[i] - cam[i].mean(axis=0)) * 0.5
+                + cam[i].mean(axis=0)
+                + [extra_body_offset_m * 1000, 0, 0]
+            )
+            bodies.insert(
+                0,
+                {
+                    "body_id": 7,
+                    "joint_positions": shrunk.tolist(),
+                    "joint_orientations": [[1.0, 0.0, 0.0, 0.0]] * len(AZURE_NAMES),
+                },
+            )
+        out_frames.append(
+            {
+                "frame_id": i,
+                "timestamp_usec": 1_000_000 + i * 33_333,
+                "num_bodies": len(bodies),
+                "bodies": bodies,
+            }
+        )
     bones = [["PELVIS", "SPINE_NAVEL"], ["SPINE_NAVEL", "SPINE_CHEST"], ["SPINE_CHEST", "NECK"]]
-    return {"k4abt_sdk_version": "1.1.2", "source_file": "demo.mkv", "joint_names": AZURE_NAMES,
-            "bone_list": bones, "frames": out_frames}  # fmt: skip
+    return {
+        "k4abt_sdk_version": "1.1.2",
+        "source_file": "demo.mkv",
+        "joint_names": AZURE_NAMES,
+        "bone_list": bones,
+        "frames": out_frames,
+    }

@@ -9,15 +9,17 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
-from lerobot_xekbc.resources import bundled_demo
-from lerobot_xekbc.skeleton import load_demo, write_trc
 from rrd_tools import column_values, entity_frames
 from skeleton_fixtures import MB_HIERARCHY, azure_document, bvh_motion, bvh_text, synthetic_sequence
 
+from lerobot_xekbc.resources import bundled_demo
+from lerobot_xekbc.skeleton import load_demo, write_trc
+
 
 def xekbc(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "lerobot_xekbc.cli.main", *args], capture_output=True, text=True)
+    return subprocess.run(
+        [sys.executable, "-m", "lerobot_xekbc.cli.main", *args], capture_output=True, text=True
+    )
 
 
 def test_demo_info_on_the_bundled_demo_writes_a_recording(tmp_path: Path) -> None:
@@ -31,8 +33,13 @@ def test_demo_info_on_the_bundled_demo_writes_a_recording(tmp_path: Path) -> Non
     low, high = summary["elbow_flexion_deg"]
     assert 20 < low < high < 100
     frames = entity_frames(rrd)
-    for entity in ("/world/human/skeleton/keypoints", "/world/human/skeleton/bones", "/world/human/arm_model",
-                   "/plots/human/q/elbow_yaw", "/plots/human/elbow_flexion/keypoints"):  # fmt: skip
+    for entity in (
+        "/world/human/skeleton/keypoints",
+        "/world/human/skeleton/bones",
+        "/world/human/arm_model",
+        "/plots/human/q/elbow_yaw",
+        "/plots/human/elbow_flexion/keypoints",
+    ):
         assert entity in frames, entity
         np.testing.assert_array_equal(frames[entity], np.arange(300))
     assert "/world/human/wrist_trail" in frames
@@ -72,7 +79,15 @@ def test_demo_info_reads_a_file_of_each_format(tmp_path: Path) -> None:
         (lambda p: p / "missing", "no such file or folder"),
         (lambda p: (p / "x.txt").write_text("hello") and p / "x.txt", "x.txt"),
         (lambda p: p, "the folder is empty"),
-        (lambda p: (p / "a_keypoints.json").write_text(json.dumps({"people": [{"pose_keypoints_2d": [1.0, 2.0, 0.9] * 25}]})) and p, "3D keypoints (pose_keypoints_3d"),
+        (
+            lambda p: (
+                (p / "a_keypoints.json").write_text(
+                    json.dumps({"people": [{"pose_keypoints_2d": [1.0, 2.0, 0.9] * 25}]})
+                )
+                and p
+            ),
+            "3D keypoints (pose_keypoints_3d",
+        ),
     ],
 )
 def test_demo_info_refuses_unusable_input_on_stderr(tmp_path: Path, make, message: str) -> None:  # noqa: ANN001
@@ -83,13 +98,27 @@ def test_demo_info_refuses_unusable_input_on_stderr(tmp_path: Path, make, messag
 
 def test_make_demo_is_deterministic_and_reproduces_the_bundled_demo(tmp_path: Path) -> None:
     out = tmp_path / "circle"
-    result = xekbc("make-demo", str(out), "--motion", "circle", "--frames", "300", "--fps", "30", "--laps", "2",
-                   "--seed", "0", "--decimals", "3")  # fmt: skip
+    result = xekbc(
+        "make-demo",
+        str(out),
+        "--motion",
+        "circle",
+        "--frames",
+        "300",
+        "--fps",
+        "30",
+        "--laps",
+        "2",
+        "--seed",
+        "0",
+        "--decimals",
+        "3",
+    )
     assert result.returncode == 0, result.stderr
     bundled = sorted(bundled_demo().glob("*_keypoints.json"))
     made = sorted(out.glob("*_keypoints.json"))
     assert [p.name for p in made] == [p.name for p in bundled]
-    assert all(a.read_bytes() == b.read_bytes() for a, b in zip(made, bundled))
+    assert all(a.read_bytes() == b.read_bytes() for a, b in zip(made, bundled, strict=True))
     again = xekbc("make-demo", str(out))
     assert again.returncode == 2 and "already exists" in again.stderr
 
@@ -97,8 +126,22 @@ def test_make_demo_is_deterministic_and_reproduces_the_bundled_demo(tmp_path: Pa
 @pytest.mark.parametrize("motion", ["line", "figure8"])
 def test_make_demo_other_motions_and_truth(tmp_path: Path, motion: str) -> None:
     out, truth = tmp_path / f"{motion}.trc", tmp_path / "truth.json"
-    result = xekbc("make-demo", str(out), "--motion", motion, "--format", "trc", "--frames", "60",
-                   "--jitter", "0", "--dropped", "0", "--truth", str(truth))  # fmt: skip
+    result = xekbc(
+        "make-demo",
+        str(out),
+        "--motion",
+        motion,
+        "--format",
+        "trc",
+        "--frames",
+        "60",
+        "--jitter",
+        "0",
+        "--dropped",
+        "0",
+        "--truth",
+        str(truth),
+    )
     assert result.returncode == 0, result.stderr
     info = json.loads(xekbc("demo-info", str(out), "--json", "--smooth", "0").stdout)
     q_true = np.array(json.loads(truth.read_text())["q"])

@@ -19,7 +19,9 @@ PAPER_K = {
 
 
 def xekbc(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "lerobot_xekbc.cli.main", *args], capture_output=True, text=True)
+    return subprocess.run(
+        [sys.executable, "-m", "lerobot_xekbc.cli.main", *args], capture_output=True, text=True
+    )
 
 
 def test_robots_lists_the_cards() -> None:
@@ -53,7 +55,9 @@ def test_joint_matrix_text_shows_K_and_the_alignment() -> None:
 
 def test_joint_matrix_of_an_arbitrary_urdf() -> None:
     panda = example_robot_data_dir() / "panda_description" / "urdf" / "panda.urdf"
-    result = xekbc("joint-matrix", "--urdf", str(panda), "--base", "panda_link0", "--tip", "panda_hand_tcp", "--json")
+    result = xekbc(
+        "joint-matrix", "--urdf", str(panda), "--base", "panda_link0", "--tip", "panda_hand_tcp", "--json"
+    )
     assert result.returncode == 0, result.stderr
     report = json.loads(result.stdout)
     assert report["joints"] == [f"panda_joint{i}" for i in range(1, 8)]

@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from rrd_tools import entity_frames
 
 from dataset_builders import BuildOptions, build_datasets
 from dataset_builders.build import DatasetExistsError
@@ -19,7 +20,6 @@ from lerobot_xekbc.resources import bundled_demo
 from lerobot_xekbc.retarget import retarget
 from lerobot_xekbc.skeleton import write_openpose_folder, write_trc
 from lerobot_xekbc.skeleton.synthetic import synthesize_demo
-from rrd_tools import entity_frames
 
 ROBOTS = ["nao", "amir", "mh5", "lbr"]
 QUIET = BuildOptions(progress=False)
@@ -65,7 +65,9 @@ def test_the_four_paper_datasets_reload_offline_and_equal_the_retargeting(paper_
         np.testing.assert_allclose(_column(dataset, "action"), result.imk.q[1:], atol=1e-6)
         np.testing.assert_allclose(_column(dataset, "xekbc.q_ik"), result.ik.q[:-1], atol=1e-6)
         np.testing.assert_allclose(_column(dataset, "xekbc.q_target"), result.q_target[:-1], atol=1e-6)
-        np.testing.assert_allclose(_column(dataset, "xekbc.x_imk")[:, :3], result.imk.positions[:-1], atol=1e-6)
+        np.testing.assert_allclose(
+            _column(dataset, "xekbc.x_imk")[:, :3], result.imk.positions[:-1], atol=1e-6
+        )
         np.testing.assert_allclose(_column(dataset, "xekbc.human_q"), result.human_q[:-1], atol=1e-6)
         frame = dataset[10]
         assert frame["task"] == QUIET.task
@@ -90,10 +92,25 @@ def test_lerobot_dataset_viz_writes_a_recording(paper_datasets, tmp_path: Path) 
     root, report = paper_datasets
     repo_id = report.repo_ids["nao"]
     result = subprocess.run(
-        [str(Path(sys.executable).parent / "lerobot-dataset-viz"), "--repo-id", repo_id, "--root",
-         str(root / repo_id), "--episode-index", "0", "--save", "1", "--output-dir", str(tmp_path), "--num-workers", "0"],
-        capture_output=True, text=True, env={"HF_HUB_OFFLINE": "1", "PATH": "/usr/bin:/bin"},
-    )  # fmt: skip
+        [
+            str(Path(sys.executable).parent / "lerobot-dataset-viz"),
+            "--repo-id",
+            repo_id,
+            "--root",
+            str(root / repo_id),
+            "--episode-index",
+            "0",
+            "--save",
+            "1",
+            "--output-dir",
+            str(tmp_path),
+            "--num-workers",
+            "0",
+        ],
+        capture_output=True,
+        text=True,
+        env={"HF_HUB_OFFLINE": "1", "PATH": "/usr/bin:/bin"},
+    )
     assert result.returncode == 0, result.stderr[-3000:]
     frames = entity_frames(tmp_path / "local_xekbc_nao_episode_0.rrd", timeline="frame_index")
     np.testing.assert_array_equal(frames["/state"], np.arange(299))
@@ -105,13 +122,31 @@ def test_a_dataset_trains_with_lerobot_act(tmp_path: Path, small_demos) -> None:
     report = build_datasets(small_demos[:1], ["nao"], tmp_path / "ds", options)
     out = tmp_path / "train"
     result = subprocess.run(
-        [str(Path(sys.executable).parent / "lerobot-train"), "--policy.type=act", "--dataset.repo_id=local/xekbc_nao",
-         f"--dataset.root={report.datasets['nao']}", "--policy.device=cpu", "--policy.push_to_hub=false", "--steps=2",
-         "--save_freq=2", "--batch_size=4", "--num_workers=0", f"--output_dir={out}", "--policy.chunk_size=5",
-         "--policy.n_action_steps=5", "--policy.dim_model=32", "--policy.n_heads=2", "--policy.dim_feedforward=64",
-         "--policy.n_encoder_layers=1", "--policy.n_decoder_layers=1", "--policy.latent_dim=4"],
-        capture_output=True, text=True, env={"HF_HUB_OFFLINE": "1", "PATH": "/usr/bin:/bin"},
-    )  # fmt: skip
+        [
+            str(Path(sys.executable).parent / "lerobot-train"),
+            "--policy.type=act",
+            "--dataset.repo_id=local/xekbc_nao",
+            f"--dataset.root={report.datasets['nao']}",
+            "--policy.device=cpu",
+            "--policy.push_to_hub=false",
+            "--steps=2",
+            "--save_freq=2",
+            "--batch_size=4",
+            "--num_workers=0",
+            f"--output_dir={out}",
+            "--policy.chunk_size=5",
+            "--policy.n_action_steps=5",
+            "--policy.dim_model=32",
+            "--policy.n_heads=2",
+            "--policy.dim_feedforward=64",
+            "--policy.n_encoder_layers=1",
+            "--policy.n_decoder_layers=1",
+            "--policy.latent_dim=4",
+        ],
+        capture_output=True,
+        text=True,
+        env={"HF_HUB_OFFLINE": "1", "PATH": "/usr/bin:/bin"},
+    )
     assert result.returncode == 0, result.stderr[-3000:]
     assert (out / "checkpoints" / "000002" / "pretrained_model" / "model.safetensors").is_file()
 
@@ -120,7 +155,9 @@ def test_segments_resampling_and_parallel_workers(tmp_path: Path, small_demos) -
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
     serial = build_datasets(small_demos, ["mh5"], tmp_path / "serial", BuildOptions(progress=False))
-    parallel = build_datasets(small_demos, ["mh5"], tmp_path / "parallel", BuildOptions(progress=False, num_workers=2))
+    parallel = build_datasets(
+        small_demos, ["mh5"], tmp_path / "parallel", BuildOptions(progress=False, num_workers=2)
+    )
     a = LeRobotDataset("local/xekbc_mh5", root=serial.datasets["mh5"])
     b = LeRobotDataset("local/xekbc_mh5", root=parallel.datasets["mh5"])
     assert a.num_episodes == 2 and a.num_frames == 2 * 39
@@ -129,7 +166,9 @@ def test_segments_resampling_and_parallel_workers(tmp_path: Path, small_demos) -
     segmented = build_datasets(small_demos[:1], ["nao"], tmp_path / "segments", options)
     c = LeRobotDataset("local/xekbc_nao", root=segmented.datasets["nao"])
     assert c.fps == 15 and c.num_episodes == 2
-    assert c.meta.episodes["length"][0] == 14 and c.meta.episodes["length"][1] == 4  # 15 and 5 frames, minus one
+    assert (
+        c.meta.episodes["length"][0] == 14 and c.meta.episodes["length"][1] == 4
+    )  # 15 and 5 frames, minus one
 
 
 def _listing(root: Path) -> list[str]:
@@ -181,7 +220,9 @@ def test_an_interrupted_build_leaves_nothing_behind(tmp_path: Path, small_demos,
     assert _listing(out) in ([], ["local"])  # the parent folder may remain, no dataset or partial folder
 
 
-def test_push_to_hub_goes_through_lerobot_with_the_v3_tag(paper_datasets, monkeypatch, tmp_path: Path) -> None:  # noqa: ANN001
+def test_push_to_hub_goes_through_lerobot_with_the_v3_tag(
+    paper_datasets, monkeypatch, tmp_path: Path
+) -> None:  # noqa: ANN001
     import huggingface_hub
     import lerobot.datasets.lerobot_dataset as lerobot_dataset
 
@@ -203,8 +244,11 @@ def test_push_to_hub_goes_through_lerobot_with_the_v3_tag(paper_datasets, monkey
 
     cards: list[tuple[str, str]] = []
     monkeypatch.setattr(lerobot_dataset, "HfApi", RecordingApi)
-    monkeypatch.setattr(huggingface_hub.RepoCard, "push_to_hub",
-                        lambda self, repo_id, **kw: cards.append((repo_id, str(self))))  # fmt: skip
+    monkeypatch.setattr(
+        huggingface_hub.RepoCard,
+        "push_to_hub",
+        lambda self, repo_id, **kw: cards.append((repo_id, str(self))),
+    )
     root, report = paper_datasets
     copy = tmp_path / "mh5"
     shutil.copytree(report.datasets["mh5"], copy)
@@ -212,19 +256,38 @@ def test_push_to_hub_goes_through_lerobot_with_the_v3_tag(paper_datasets, monkey
     names = [name for name, _ in calls]
     assert names[0] == "create_repo" and "upload_folder" in names and names[-1] == "create_tag"
     create = dict(calls)["create_repo"]
-    assert create["repo_id"] == "someone/xekbc_mh5" and create["private"] is True and create["repo_type"] == "dataset"
+    assert (
+        create["repo_id"] == "someone/xekbc_mh5"
+        and create["private"] is True
+        and create["repo_type"] == "dataset"
+    )
     upload = dict(calls)["upload_folder"]
     assert upload["repo_id"] == "someone/xekbc_mh5" and Path(upload["folder_path"]) == copy
     assert {"meta/info.json", "meta/xekbc.json", "meta/stats.json", "README.md"} <= set(upload["files"])
     assert any(f.startswith("data/chunk-000/") for f in upload["files"])
     assert dict(calls)["create_tag"]["tag"] == "v3.0"
     assert cards and cards[0][0] == "someone/xekbc_mh5"
-    assert "MOTOMAN MH5" in cards[0][1] and "imitation kinematics" in cards[0][1] and "lerobot_xekbc" in cards[0][1]
+    assert (
+        "MOTOMAN MH5" in cards[0][1]
+        and "imitation kinematics" in cards[0][1]
+        and "lerobot_xekbc" in cards[0][1]
+    )
 
 
 def test_build_dataset_command(tmp_path: Path, small_demos) -> None:  # noqa: ANN001
-    command = [sys.executable, "-m", "lerobot_xekbc.cli.main", "build-dataset", *map(str, small_demos),
-               "--robot", "amir", "--out", str(tmp_path / "out"), "--repo-id", "me/demo_{robot}"]  # fmt: skip
+    command = [
+        sys.executable,
+        "-m",
+        "lerobot_xekbc.cli.main",
+        "build-dataset",
+        *map(str, small_demos),
+        "--robot",
+        "amir",
+        "--out",
+        str(tmp_path / "out"),
+        "--repo-id",
+        "me/demo_{robot}",
+    ]
     result = subprocess.run(command, capture_output=True, text=True)
     assert result.returncode == 0, result.stderr
     assert (tmp_path / "out" / "me" / "demo_amir" / "meta" / "info.json").is_file()
@@ -244,6 +307,8 @@ def test_build_dataset_refuses_a_one_frame_demo_in_one_line(tmp_path: Path, caps
         path.unlink()
     capsys.readouterr()
     assert main(["build-dataset", str(demo), "--robot", "nao", "--out", str(tmp_path / "out")]) == 2
-    err = [line for line in capsys.readouterr().err.splitlines() if line.startswith("xekbc ")]  # not the progress bar
+    err = [
+        line for line in capsys.readouterr().err.splitlines() if line.startswith("xekbc ")
+    ]  # not the progress bar
     assert len(err) == 1 and "1 frame(s)" in err[0] and str(demo) in err[0]
     assert not (tmp_path / "out").exists()

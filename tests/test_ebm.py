@@ -30,11 +30,15 @@ def test_the_proposal_density_is_a_density_and_the_one_batch_counter_examples_ar
     # around a source matches the integral of the kernel part over that disc.
     draws = batch_counter_examples(sources, 1, 100_000, 0.05, low, high, generator)[0]
     inside = ((draws - sources[0]).norm(dim=1) < 0.05).float().mean()
-    kernel_share = (proposal_log_density(points, sources, 1.0, 0.05, low, high).exp()
-                    * ((points[0] - sources[0]).norm(dim=1) < 0.05)).mean() * 4.0  # fmt: skip
+    kernel_share = (
+        proposal_log_density(points, sources, 1.0, 0.05, low, high).exp()
+        * ((points[0] - sources[0]).norm(dim=1) < 0.05)
+    ).mean() * 4.0
     assert abs(float(inside - kernel_share)) < 0.01
     # With no batch share it is the uniform density.
-    assert torch.allclose(proposal_log_density(points[:, :10], sources, 0.0, 0.05, low, high), torch.tensor(-math.log(4.0)))
+    assert torch.allclose(
+        proposal_log_density(points[:, :10], sources, 0.0, 0.05, low, high), torch.tensor(-math.log(4.0))
+    )
 
 
 def _fit_gaussian_energy(correct: bool) -> tuple[float, float]:
@@ -47,8 +51,14 @@ def _fit_gaussian_energy(correct: bool) -> tuple[float, float]:
     for _ in range(600):
         positive = 0.3 + 0.1 * torch.randn((256, 1, 1), generator=generator)
         sources = positive[:32, 0]
-        candidates = torch.cat((positive, uniform_counter_examples(256, 32, low, high, generator),
-                                batch_counter_examples(sources, 256, 32, 0.05, low, high, generator)), dim=1)  # fmt: skip
+        candidates = torch.cat(
+            (
+                positive,
+                uniform_counter_examples(256, 32, low, high, generator),
+                batch_counter_examples(sources, 256, 32, 0.05, low, high, generator),
+            ),
+            dim=1,
+        )
         energy = ((candidates[..., 0] - mean) / log_std.exp()).pow(2) / 2
         log_q = proposal_log_density(candidates, sources, 0.5, 0.05, low, high) if correct else None
         loss = info_nce_loss(energy[:, 0], energy[:, 1:], log_proposal=log_q)
@@ -66,7 +76,9 @@ def test_the_proposal_correction_recovers_the_distribution_batch_counter_example
     assert flat_std > 1.25 * std, (flat_std, std)
 
 
-def test_the_centred_proposal_density_is_a_density_and_the_one_centred_counter_examples_are_drawn_from() -> None:
+def test_the_centred_proposal_density_is_a_density_and_the_one_centred_counter_examples_are_drawn_from() -> (
+    None
+):
     generator = torch.Generator().manual_seed(0)
     low, high = -torch.ones(2), torch.ones(2)
     centre = torch.tensor([[0.2, -0.1], [-0.4, 0.3]])
@@ -77,8 +89,10 @@ def test_the_centred_proposal_density_is_a_density_and_the_one_centred_counter_e
     draws = centred_counter_examples(centre, 100_000, 0.1, low, high, generator)
     for b in range(2):
         inside = ((draws[b] - centre[b]).norm(dim=1) < 0.1).float().mean()
-        share = (centred_proposal_log_density(points, centre, 1.0, 0.1, low, high)[b].exp()
-                 * ((points[b] - centre[b]).norm(dim=1) < 0.1)).mean() * 4.0  # fmt: skip
+        share = (
+            centred_proposal_log_density(points, centre, 1.0, 0.1, low, high)[b].exp()
+            * ((points[b] - centre[b]).norm(dim=1) < 0.1)
+        ).mean() * 4.0
         assert abs(float(inside - share)) < 0.01
         assert abs(float(draws[b].mean(dim=0).sub(centre[b]).abs().max())) < 0.005
     with_no_share = centred_proposal_log_density(points[:, :10], centre, 0.0, 0.1, low, high)
@@ -109,7 +123,9 @@ def _fit_quadratic_energy(model_share: float, seed: int = 0) -> float:
         if model:
             negatives.append(centred_counter_examples(centre, model, 0.1, low, high, generator))
         candidates = torch.cat((positive, *negatives), dim=1)
-        log_q = centred_proposal_log_density(candidates, centre, model_share, 0.1, low, high) if model else None
+        log_q = (
+            centred_proposal_log_density(candidates, centre, model_share, 0.1, low, high) if model else None
+        )
         scores = energy(state, candidates)
         loss = info_nce_loss(scores[:, 0], scores[:, 1:], log_proposal=log_q)
         optimiser.zero_grad()

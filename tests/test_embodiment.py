@@ -11,8 +11,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
+from rrd_tools import column_values, entity_frames
 
 from lerobot_xekbc.demonstration import load_demonstration, prepare
+from lerobot_xekbc.ebm.denormals import denormals_flushed
 from lerobot_xekbc.embodiment import (
     EmbodimentConfig,
     EmbodimentModel,
@@ -24,13 +26,11 @@ from lerobot_xekbc.embodiment import (
     train_embodiment_model,
 )
 from lerobot_xekbc.embodiment.model import ablate
-from lerobot_xekbc.ebm.denormals import denormals_flushed
 from lerobot_xekbc.errors import XekbcError
 from lerobot_xekbc.kinematics import RobotCard, load_card
 from lerobot_xekbc.resources import bundled_demo
 from lerobot_xekbc.retarget import retarget
 from lerobot_xekbc.skeleton.synthetic import synthesize_demo
-from rrd_tools import column_values, entity_frames
 
 SMALL = EmbodimentConfig(hidden_dim=128, num_layers=3, epochs=80, seed=3)
 
@@ -73,9 +73,13 @@ def test_the_human_gets_lower_energy_than_its_frames_shuffled_or_mismatched(trai
     assert log.losses[-1] < 0.75 * log.losses[0]
     own = _mean(model, human)
     order = np.random.default_rng(0).permutation(human.num_frames)
-    shuffled = replace(human, Q=human.Q[order], positions=human.positions[order], rotations=human.rotations[order])
+    shuffled = replace(
+        human, Q=human.Q[order], positions=human.positions[order], rotations=human.rotations[order]
+    )
     shift = human.num_frames // 3  # a third of the demo: the pose of another point on the circle
-    mismatched = replace(human, positions=np.roll(human.positions, shift, 0), rotations=np.roll(human.rotations, shift, 0))
+    mismatched = replace(
+        human, positions=np.roll(human.positions, shift, 0), rotations=np.roll(human.rotations, shift, 0)
+    )
     assert own < _mean(model, shuffled) - 5.0
     assert own < _mean(model, mismatched) - 1.0
     # Frame by frame too, not only on average.
@@ -84,18 +88,24 @@ def test_the_human_gets_lower_energy_than_its_frames_shuffled_or_mismatched(trai
 
 def test_a_robot_identical_to_the_human_gets_the_human_energy(trained, human, demo) -> None:  # noqa: ANN001
     model, _ = trained
-    twin = RobotCard("human_twin", Path("human_arm_5dof.urdf"), "torso", "wrist", kind="human", human_spec=demo.motion.spec)
+    twin = RobotCard(
+        "human_twin", Path("human_arm_5dof.urdf"), "torso", "wrist", kind="human", human_spec=demo.motion.spec
+    )
     as_robot = robot_features(twin, demo.motion.q, SMALL.max_units, demo.sequence.fps)
     np.testing.assert_allclose(as_robot.Q, human.Q, atol=1e-12)
     np.testing.assert_allclose(as_robot.positions, human.positions, atol=1e-9)
     np.testing.assert_allclose(as_robot.rotations, human.rotations, atol=1e-9)
-    np.testing.assert_allclose(robot_energy(model, twin, demo.motion.q, demo.sequence.fps), motion_energy(model, human),
-                               atol=1e-4)  # fmt: skip
+    np.testing.assert_allclose(
+        robot_energy(model, twin, demo.motion.q, demo.sequence.fps), motion_energy(model, human), atol=1e-4
+    )
     # Through the retargeting too: the twin's JAM transfer is the human's motion.
     short = prepare(synthesize_demo("circle", frames=40, laps=0.5, seed=2).sequence)
     result = retarget(short, replace(twin, human_spec=short.motion.spec))
-    np.testing.assert_allclose(robot_energy(model, replace(twin, human_spec=short.motion.spec), result.jam.q),
-                               motion_energy(model, human_features(short.motion, 4, 30.0)), atol=1e-4)  # fmt: skip
+    np.testing.assert_allclose(
+        robot_energy(model, replace(twin, human_spec=short.motion.spec), result.jam.q),
+        motion_energy(model, human_features(short.motion, 4, 30.0)),
+        atol=1e-4,
+    )
 
 
 def test_training_is_deterministic_given_the_seed(human) -> None:  # noqa: ANN001
@@ -133,17 +143,43 @@ def test_ablations_remove_exactly_their_inputs() -> None:
 
 def test_xekbc_gap_writes_report_figures_recording_and_reloads_its_model(tmp_path: Path) -> None:
     demo_dir = tmp_path / "demo"
-    subprocess.run([sys.executable, "-m", "lerobot_xekbc.cli.main", "make-demo", str(demo_dir), "--frames", "60"],
-                   check=True, capture_output=True)  # fmt: skip
+    subprocess.run(
+        [sys.executable, "-m", "lerobot_xekbc.cli.main", "make-demo", str(demo_dir), "--frames", "60"],
+        check=True,
+        capture_output=True,
+    )
     from lerobot_xekbc.resources import example_robot_data_dir
 
     panda = tmp_path / "panda.toml"  # a robot described only by a card outside the package
-    panda.write_text(f'name = "panda"\nurdf = "{example_robot_data_dir() / "panda_description/urdf/panda.urdf"}"\n'
-                     'base_link = "panda_link0"\ntip_link = "panda_hand_tcp"\nhome = [0.0, -0.5, 0.0, -2.0, 0.0, 1.6, 0.8]\n')  # fmt: skip
+    panda.write_text(
+        f'name = "panda"\nurdf = "{example_robot_data_dir() / "panda_description/urdf/panda.urdf"}"\n'
+        'base_link = "panda_link0"\ntip_link = "panda_hand_tcp"\nhome = [0.0, -0.5, 0.0, -2.0, 0.0, 1.6, 0.8]\n'
+    )
     out = tmp_path / "gap"
-    command = [sys.executable, "-m", "lerobot_xekbc.cli.main", "gap", str(demo_dir), "--robot", "nao", "--robot", str(panda),
-               "--robot", "mh5", "--out", str(out), "--epochs", "5", "--hidden-dim", "32", "--layers", "2"]  # fmt: skip
-    run = subprocess.run(command, capture_output=True, text=True, env={"HF_HUB_OFFLINE": "1", "PATH": "/usr/bin:/bin"})
+    command = [
+        sys.executable,
+        "-m",
+        "lerobot_xekbc.cli.main",
+        "gap",
+        str(demo_dir),
+        "--robot",
+        "nao",
+        "--robot",
+        str(panda),
+        "--robot",
+        "mh5",
+        "--out",
+        str(out),
+        "--epochs",
+        "5",
+        "--hidden-dim",
+        "32",
+        "--layers",
+        "2",
+    ]
+    run = subprocess.run(
+        command, capture_output=True, text=True, env={"HF_HUB_OFFLINE": "1", "PATH": "/usr/bin:/bin"}
+    )
     assert run.returncode == 0, run.stderr[-3000:]
     assert "Ranking" in run.stdout and "| nao | imk |" in run.stdout
     report = json.loads((out / "report.json").read_text())
@@ -158,20 +194,42 @@ def test_xekbc_gap_writes_report_figures_recording_and_reloads_its_model(tmp_pat
         means = {m: report["embodiments"][robot][m]["full"]["mean"] for m in ("ik", "jam", "imk")}
         assert chosen["method"] == min(means, key=means.get)
     assert sorted(report["ranking"]["imk"]) == ["mh5", "nao", "panda"]
-    for name in ("energy_full", "energy_no_joint_angles", "energy_no_ee_pose", "energy_no_joint_velocities", "energy_candidates"):
+    for name in (
+        "energy_full",
+        "energy_no_joint_angles",
+        "energy_no_ee_pose",
+        "energy_no_joint_velocities",
+        "energy_candidates",
+    ):
         assert (out / f"{name}.png").stat().st_size > 10_000
     frames = entity_frames(out / "embodiment_gap.rrd")
-    assert len(frames["/plots/energy/full/mh5/imk"]) == 58 and len(frames["/plots/energy/no_ee_pose/human/human"]) == 58
+    assert (
+        len(frames["/plots/energy/full/mh5/imk"]) == 58
+        and len(frames["/plots/energy/no_ee_pose/human/human"]) == 58
+    )
     assert any(e.startswith("/world/robots/nao/arm") for e in frames)
     assert any(e.startswith("/world/robots/panda/arm") for e in frames)
     energies = column_values(out / "embodiment_gap.rrd", "/plots/energy/full/mh5/imk", "Scalars:scalars")
     np.testing.assert_allclose(np.ravel(energies), per_frame, rtol=1e-5)
 
-    again = subprocess.run([*command[:-6], "--out", str(tmp_path / "again"), "--embodiment-model", str(out / "embodiment_model"),
-                            "--no-rrd"], capture_output=True, text=True, env={"HF_HUB_OFFLINE": "1", "PATH": "/usr/bin:/bin"})  # fmt: skip
+    again = subprocess.run(
+        [
+            *command[:-6],
+            "--out",
+            str(tmp_path / "again"),
+            "--embodiment-model",
+            str(out / "embodiment_model"),
+            "--no-rrd",
+        ],
+        capture_output=True,
+        text=True,
+        env={"HF_HUB_OFFLINE": "1", "PATH": "/usr/bin:/bin"},
+    )
     assert again.returncode == 0, again.stderr[-3000:]
     reloaded = json.loads((tmp_path / "again" / "report.json").read_text())
-    assert reloaded["embodiments"]["mh5"]["imk"]["full"]["mean"] == pytest.approx(entry["full"]["mean"], rel=1e-6)
+    assert reloaded["embodiments"]["mh5"]["imk"]["full"]["mean"] == pytest.approx(
+        entry["full"]["mean"], rel=1e-6
+    )
 
 
 def test_a_dataset_episode_scores_like_the_motion_it_was_built_from(trained, demo, tmp_path: Path) -> None:  # noqa: ANN001
@@ -185,7 +243,10 @@ def test_a_dataset_episode_scores_like_the_motion_it_was_built_from(trained, dem
     q = episodes[0][1]
     result = retarget(demo, "amir")
     np.testing.assert_allclose(q, result.imk.q[:-1], atol=1e-6)  # float32 in the dataset
-    np.testing.assert_allclose(robot_energy(model, load_card("amir"), q)[1:-1],
-                               robot_energy(model, load_card("amir"), result.imk.q)[1:-2], atol=1e-3)  # fmt: skip
+    np.testing.assert_allclose(
+        robot_energy(model, load_card("amir"), q)[1:-1],
+        robot_energy(model, load_card("amir"), result.imk.q)[1:-2],
+        atol=1e-3,
+    )
     with pytest.raises(XekbcError, match="not a LeRobotDataset"):
         dataset_trajectories(tmp_path)

@@ -12,6 +12,7 @@ import json
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
+from skeleton_fixtures import FOREARM, STANDING, UPPER_ARM
 
 from lerobot_xekbc.demonstration import DemonstrationOptions, load_demonstration, prepare
 from lerobot_xekbc.kinematics import load_card
@@ -20,8 +21,6 @@ from lerobot_xekbc.retarget import retarget
 from lerobot_xekbc.retarget.executability import infeasibilities
 from lerobot_xekbc.skeleton import write_openpose_folder, write_trc
 from lerobot_xekbc.skeleton.body25 import BODY25_NAMES, Body25Sequence, Keypoint, Provenance
-
-from skeleton_fixtures import FOREARM, STANDING, UPPER_ARM
 
 ROBOTS = ("nao", "amir", "mh5", "lbr")
 FPS = 60.0
@@ -33,12 +32,20 @@ def capture_like(seconds: float = 8.0, seed: int = 3) -> Body25Sequence:
     frames = int(seconds * FPS)
     t = np.arange(frames) / FPS
     # forward raise (0 = hanging), abduction to the side, elbow flexion: slow, then a fast reach
-    raise_ = 0.15 + 0.55 * (1 - np.cos(2 * np.pi * t / seconds)) + 0.35 * np.exp(-((t - 0.7 * seconds) / 0.25) ** 2)
+    raise_ = (
+        0.15
+        + 0.55 * (1 - np.cos(2 * np.pi * t / seconds))
+        + 0.35 * np.exp(-(((t - 0.7 * seconds) / 0.25) ** 2))
+    )
     abduct = 0.1 + 0.5 * np.sin(np.pi * t / seconds) ** 2
     flex = 0.3 + 0.7 * (1 - np.cos(2 * np.pi * t / (0.5 * seconds))) / 2
-    upper = np.column_stack((np.sin(raise_) * np.cos(abduct), -np.sin(abduct), -np.cos(raise_) * np.cos(abduct)))
+    upper = np.column_stack(
+        (np.sin(raise_) * np.cos(abduct), -np.sin(abduct), -np.cos(raise_) * np.cos(abduct))
+    )
     fore_angle = raise_ + flex
-    fore = np.column_stack((np.sin(fore_angle) * np.cos(abduct), -np.sin(abduct), -np.cos(fore_angle) * np.cos(abduct)))
+    fore = np.column_stack(
+        (np.sin(fore_angle) * np.cos(abduct), -np.sin(abduct), -np.cos(fore_angle) * np.cos(abduct))
+    )
     body = np.tile(np.array([STANDING[n] for n in BODY25_NAMES]), (frames, 1, 1))
     body[:, Keypoint.RElbow] = body[:, Keypoint.RShoulder] + UPPER_ARM * upper
     body[:, Keypoint.RWrist] = body[:, Keypoint.RElbow] + FOREARM * fore
@@ -114,11 +121,15 @@ def test_the_capture_read_from_a_file_retargets_the_same_way(tmp_path, capture, 
     if form == "trc_mm":
         path = write_trc(sequence, tmp_path / "take.trc", units="mm", up="y")
     else:
-        write_openpose_folder(sequence, tmp_path / "take", up="-y", decimals=1)  # millimetres, camera-like Y down
+        write_openpose_folder(
+            sequence, tmp_path / "take", up="-y", decimals=1
+        )  # millimetres, camera-like Y down
         path = tmp_path / "take"
         if form == "openpose_spectator":
             add_spectator(path)
-    options = DemonstrationOptions(reader_options={} if form == "trc_mm" else {"fps": FPS})  # OpenPose files carry no rate
+    options = DemonstrationOptions(
+        reader_options={} if form == "trc_mm" else {"fps": FPS}
+    )  # OpenPose files carry no rate
     demo = load_demonstration(path, options)
     assert demo.motion.fps == FPS
     assert np.median(np.abs(demo.motion.q - capture.motion.q)) < 0.01  # units and axes read right

@@ -20,7 +20,9 @@ JITTER_MAX_DEG = 8.0
 
 @pytest.mark.parametrize("motion", MOTIONS)
 @pytest.mark.parametrize("with_hand", [False, True])
-def test_noise_free_demo_through_openpose_files_recovers_the_angles_exactly(tmp_path, motion, with_hand) -> None:  # noqa: ANN001
+def test_noise_free_demo_through_openpose_files_recovers_the_angles_exactly(
+    tmp_path, motion, with_hand
+) -> None:  # noqa: ANN001
     truth = synthesize_demo(motion, frames=90, jitter_m=0.0, dropped=0, with_hand=with_hand, seed=3)
     write_openpose_folder(truth.sequence, tmp_path / "demo", units="mm", up="y")
     demo = load_demonstration(tmp_path / "demo", EXACT)
@@ -94,11 +96,13 @@ def test_a_frame_without_the_arm_is_named() -> None:
 def test_synthetic_demos_are_deterministic_and_anthropometric() -> None:
     a, b = synthesize_demo(seed=7), synthesize_demo(seed=7)
     np.testing.assert_array_equal(a.sequence.keypoints, b.sequence.keypoints)
-    assert not np.array_equal(a.sequence.keypoints, synthesize_demo(seed=8).sequence.keypoints, equal_nan=True)
+    assert not np.array_equal(
+        a.sequence.keypoints, synthesize_demo(seed=8).sequence.keypoints, equal_nan=True
+    )
     assert a.spec == HumanArmSpec(0.186 * 1.7, 0.146 * 1.7, 0.049 * 1.7)
     model = human_arm_model(a.spec)
     assert not model.limit_violations(a.q).any()
     flexion = np.degrees(a.q[:, 4])
-    assert 20 < flexion.min() and flexion.max() < 100  # a bent, natural elbow
+    assert flexion.min() > 20 and flexion.max() < 100  # a bent, natural elbow
     demo = prepare(a.sequence)
     assert demo.motion.clamped_frames.sum() == 0

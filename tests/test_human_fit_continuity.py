@@ -19,7 +19,12 @@ from hypothesis import strategies as st
 from lerobot_xekbc.demonstration import load_demonstration
 from lerobot_xekbc.kinematics import HUMAN_JOINTS_5DOF, HumanArmSpec, RobotCard, human_arm_model, load_card
 from lerobot_xekbc.kinematics.human_arm import HUMAN_JOINT_LIMITS
-from lerobot_xekbc.kinematics.human_fit import HumanArmMotion, explained_steps, fit_human_arm, unexplained_jumps
+from lerobot_xekbc.kinematics.human_fit import (
+    HumanArmMotion,
+    explained_steps,
+    fit_human_arm,
+    unexplained_jumps,
+)
 from lerobot_xekbc.resources import bundled_demo
 from lerobot_xekbc.retarget.targets import robot_targets
 from lerobot_xekbc.skeleton import Body25Sequence
@@ -97,7 +102,10 @@ def _elbow_locked_past_straight() -> tuple[np.ndarray, np.ndarray]:
 
 def _hanging_straight_down() -> tuple[np.ndarray, np.ndarray]:
     t = np.arange(FRAMES) / FPS
-    sway_forward, sway_out = 0.03 + 0.02 * np.sin(2 * np.pi * 0.3 * t), -0.05 + 0.01 * np.cos(2 * np.pi * 0.2 * t)
+    sway_forward, sway_out = (
+        0.03 + 0.02 * np.sin(2 * np.pi * 0.3 * t),
+        -0.05 + 0.01 * np.cos(2 * np.pi * 0.2 * t),
+    )
     u = _unit(np.column_stack((sway_forward, sway_out, -np.ones(FRAMES))))
     side = _across(np.array([1.0, 0.0, 0.0]), u)
     swing = 0.8 + 0.3 * np.sin(2 * np.pi * 0.15 * t)
@@ -122,7 +130,9 @@ POSTURES: dict[str, tuple[Callable[[], tuple[np.ndarray, np.ndarray]], float]] =
 SINGULAR = {name for name in POSTURES if name != "raised overhead along the vertical"}
 
 
-def planted_sequence(upper: np.ndarray, fore: np.ndarray, noise_m: float = NOISE_M, seed: int = 0) -> Body25Sequence:
+def planted_sequence(
+    upper: np.ndarray, fore: np.ndarray, noise_m: float = NOISE_M, seed: int = 0
+) -> Body25Sequence:
     """A standing, swaying body (from the synthetic demo) whose right arm follows the given unit
     directions (torso frame), with Gaussian noise on every keypoint."""
     body = synthesize_demo("circle", frames=len(upper), fps=FPS, jitter_m=0.0, dropped=0, seed=seed)
@@ -140,7 +150,9 @@ def planted_sequence(upper: np.ndarray, fore: np.ndarray, noise_m: float = NOISE
 def wrist_error(motion: HumanArmMotion) -> np.ndarray:
     """(T,) distance from the model's wrist to the keypoint directions laid out with the model's lengths."""
     upper, fore = _unit(motion.elbow - motion.shoulder), _unit(motion.wrist - motion.elbow)
-    return np.linalg.norm(motion.ee_position - (motion.spec.upper_arm * upper + motion.spec.forearm * fore), axis=1)
+    return np.linalg.norm(
+        motion.ee_position - (motion.spec.upper_arm * upper + motion.spec.forearm * fore), axis=1
+    )
 
 
 @pytest.fixture(scope="module")

@@ -7,10 +7,10 @@ import warnings
 
 import numpy as np
 import pytest
+from chain_urdf import chain_urdf
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from chain_urdf import chain_urdf
 from lerobot_xekbc.errors import JointMatrixError
 from lerobot_xekbc.kinematics import (
     HumanArmSpec,
@@ -157,7 +157,9 @@ def test_random_chains_round_trip_q_and_jam(chain, seed: int) -> None:  # noqa: 
     origins, axes, tip, style = chain
     model = RobotModel.from_urdf_string(chain_urdf(origins, axes, tip, style=style, seed=seed), "base", "tip")
     K = derive_joint_matrix(model)
-    reference = derive_joint_matrix(RobotModel.from_urdf_string(chain_urdf(origins, axes, tip), "base", "tip"))
+    reference = derive_joint_matrix(
+        RobotModel.from_urdf_string(chain_urdf(origins, axes, tip), "base", "tip")
+    )
     assert K.K.tolist() == reference.K.tolist()
     assert K.dof == model.dof and K.joint_names == model.joint_names
     for row in K.K:  # no axis twice in a unit, joints numbered 1.. from the base

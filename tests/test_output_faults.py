@@ -62,15 +62,22 @@ def demo_trc(tmp_path_factory) -> Path:  # noqa: ANN001
 @pytest.fixture(scope="module")
 def episode(demo_trc: Path):  # noqa: ANN201
     """The small demo retargeted once to NAO and AMIR, for tests that only write datasets."""
-    return convert(EpisodeJob(str(demo_trc), ("nao", "amir"), None, (), DemonstrationOptions(), RetargetParams()))
+    return convert(
+        EpisodeJob(str(demo_trc), ("nao", "amir"), None, (), DemonstrationOptions(), RetargetParams())
+    )
 
 
 def _card(folder: Path, name: str, file: str = "card.toml") -> Path:
     """A copy of NAO's card under another ``name``, pointing at the bundled URDF."""
     text = (robot_cards_dir() / "nao.toml").read_text()
-    lines = [f"name = {json.dumps(name)}" if line.startswith("name =") else
-             f"urdf = {json.dumps(str(robots_dir() / 'nao_v6_right_arm.urdf'))}" if line.startswith("urdf =") else line
-             for line in text.splitlines()]  # fmt: skip
+    lines = [
+        f"name = {json.dumps(name)}"
+        if line.startswith("name =")
+        else f"urdf = {json.dumps(str(robots_dir() / 'nao_v6_right_arm.urdf'))}"
+        if line.startswith("urdf =")
+        else line
+        for line in text.splitlines()
+    ]
     folder.mkdir(parents=True, exist_ok=True)
     (folder / file).write_text("\n".join(lines) + "\n")
     return folder / file
@@ -100,17 +107,35 @@ def test_safe_child_never_leaves_out(tmp_path_factory, relpath: str) -> None:  #
     assert all(part not in ("", ".", "..") and not part.startswith(".") for part in relpath.split("/"))
 
 
-@pytest.mark.parametrize("repo_id", ["../escaped_nao", "/abs/nao", "local/../../x", "local/", "/x", "a/b/c", "a\\b", "local/.x"])
+@pytest.mark.parametrize(
+    "repo_id", ["../escaped_nao", "/abs/nao", "local/../../x", "local/", "/x", "a/b/c", "a\\b", "local/.x"]
+)
 def test_repo_ids_must_be_owner_slash_name(repo_id: str) -> None:
     with pytest.raises(OutputPathError, match="must look like 'owner/name'"):
         repo_id_parts(repo_id)
     assert repo_id_parts("me/xekbc_nao.v2") == ("me", "xekbc_nao.v2")
 
 
-def test_two_robots_on_one_repo_id_are_refused_before_any_work(tmp_path: Path, demo_trc: Path, capsys, monkeypatch) -> None:  # noqa: ANN001
+def test_two_robots_on_one_repo_id_are_refused_before_any_work(
+    tmp_path: Path, demo_trc: Path, capsys, monkeypatch
+) -> None:  # noqa: ANN001
     monkeypatch.setattr(build, "_convert_all", lambda *a: pytest.fail("converted demos before refusing"))
     out = tmp_path / "out"
-    code, err = _run(["build-dataset", demo_trc, "--robot", "nao", "--robot", "amir", "--out", out, "--repo-id", "local/shared"], capsys)
+    code, err = _run(
+        [
+            "build-dataset",
+            demo_trc,
+            "--robot",
+            "nao",
+            "--robot",
+            "amir",
+            "--out",
+            out,
+            "--repo-id",
+            "local/shared",
+        ],
+        capsys,
+    )
     assert code == 2 and len(err) == 1
     assert "'nao' and 'amir'" in err[0] and "local/shared" in err[0] and "{robot}" in err[0]
     twin = _card(tmp_path / "cards", "nao")  # another card file with the name of a bundled card
@@ -120,15 +145,28 @@ def test_two_robots_on_one_repo_id_are_refused_before_any_work(tmp_path: Path, d
 
 
 HOSTILE_CARD_NAMES = ["../../evil", "/abs", "a/b", "..", ""]
-HOSTILE_REPO_IDS = ["../escaped_{robot}", "{abs}/{robot}", "local/../../x", "local/{bogus}", "local/{0}", "local/{robot"]
+HOSTILE_REPO_IDS = [
+    "../escaped_{robot}",
+    "{abs}/{robot}",
+    "local/../../x",
+    "local/{bogus}",
+    "local/{0}",
+    "local/{robot",
+]
 
 
 @pytest.mark.parametrize(
     ("command", "hostile"),
-    [*(("retarget", name) for name in HOSTILE_CARD_NAMES), *(("build-dataset", name) for name in HOSTILE_CARD_NAMES),
-     *(("joint-matrix", name) for name in HOSTILE_CARD_NAMES), *(("repo-id", rid) for rid in HOSTILE_REPO_IDS)],
-)  # fmt: skip
-def test_hostile_names_write_nothing_outside_out(command: str, hostile: str, tmp_path: Path, demo_trc: Path, capsys) -> None:  # noqa: ANN001
+    [
+        *(("retarget", name) for name in HOSTILE_CARD_NAMES),
+        *(("build-dataset", name) for name in HOSTILE_CARD_NAMES),
+        *(("joint-matrix", name) for name in HOSTILE_CARD_NAMES),
+        *(("repo-id", rid) for rid in HOSTILE_REPO_IDS),
+    ],
+)
+def test_hostile_names_write_nothing_outside_out(
+    command: str, hostile: str, tmp_path: Path, demo_trc: Path, capsys
+) -> None:  # noqa: ANN001
     parent = tmp_path / "parent"
     out = parent / "deep" / "out"
     parent.mkdir()
@@ -136,11 +174,28 @@ def test_hostile_names_write_nothing_outside_out(command: str, hostile: str, tmp
     card = _card(tmp_path / "cards", hostile) if command != "repo-id" else None
     args = {
         "retarget": ["retarget", demo_trc, "--robot", card, "--out", out, "--no-rrd"],
-        "build-dataset": ["build-dataset", demo_trc, "--robot", card, "--out", out, "--repo-id", "local/{robot}"],
+        "build-dataset": [
+            "build-dataset",
+            demo_trc,
+            "--robot",
+            card,
+            "--out",
+            out,
+            "--repo-id",
+            "local/{robot}",
+        ],
         "joint-matrix": ["joint-matrix", "--robot", card, "--json"],
-        "repo-id": ["build-dataset", demo_trc, "--robot", "nao", "--out", out,
-                    "--repo-id", hostile.replace("{abs}", str(tmp_path / "abs"))],
-    }[command]  # fmt: skip
+        "repo-id": [
+            "build-dataset",
+            demo_trc,
+            "--robot",
+            "nao",
+            "--out",
+            out,
+            "--repo-id",
+            hostile.replace("{abs}", str(tmp_path / "abs")),
+        ],
+    }[command]
     before = _tree(tmp_path)
     code, err = _run(args, capsys)
     if command == "joint-matrix":  # prints, writes nothing: must not fail with a traceback
@@ -155,7 +210,9 @@ def test_hostile_names_write_nothing_outside_out(command: str, hostile: str, tmp
     assert not Path("/abs").exists() and not Path("/evil").exists()
 
 
-def test_a_hostile_card_name_is_refused_by_the_writers_themselves(tmp_path: Path, demo_trc: Path, episode, monkeypatch) -> None:  # noqa: ANN001
+def test_a_hostile_card_name_is_refused_by_the_writers_themselves(
+    tmp_path: Path, demo_trc: Path, episode, monkeypatch
+) -> None:  # noqa: ANN001
     """Even a card that got past the card reader cannot make retarget or a dataset leave ``out``."""
     import lerobot_xekbc.retarget.run as run
     from lerobot_xekbc.demonstration import load_demonstration
@@ -217,7 +274,9 @@ def _refuse_writes_under(folder: Path, monkeypatch) -> str:  # noqa: ANN001
     return os.strerror(errno.EROFS)
 
 
-def test_a_read_only_out_is_one_line_and_leaves_nothing(tmp_path: Path, demo_trc: Path, capsys, monkeypatch) -> None:  # noqa: ANN001
+def test_a_read_only_out_is_one_line_and_leaves_nothing(
+    tmp_path: Path, demo_trc: Path, capsys, monkeypatch
+) -> None:  # noqa: ANN001
     out = tmp_path / "out"
     out.mkdir()
     reason = _refuse_writes_under(out, monkeypatch)
@@ -229,12 +288,15 @@ def test_a_read_only_out_is_one_line_and_leaves_nothing(tmp_path: Path, demo_trc
     assert _tree(out) == []
 
 
-def test_a_full_disk_keeps_the_previous_results_and_names_the_file(tmp_path: Path, demo_trc: Path, capsys, monkeypatch) -> None:  # noqa: ANN001
+def test_a_full_disk_keeps_the_previous_results_and_names_the_file(
+    tmp_path: Path, demo_trc: Path, capsys, monkeypatch
+) -> None:  # noqa: ANN001
     out = tmp_path / "out"
     code, _ = _run(["retarget", demo_trc, "--robot", "nao", "--out", out, "--no-rrd"], capsys)
     assert code == 0
     before = {name: (out / name).read_bytes() for name in _tree(out)}
     assert {"nao.npz", "metrics.json", "ee_trajectories.png", "joint_angles.png"} == set(before)
+
     def full(stream, *args, **kwargs):  # noqa: ANN001, ANN002, ANN003, ANN202
         stream.write(b"PK\x03\x04 half an archive")  # what a write that runs out of space leaves
         raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
@@ -243,10 +305,14 @@ def test_a_full_disk_keeps_the_previous_results_and_names_the_file(tmp_path: Pat
     code, err = _run(["retarget", demo_trc, "--robot", "nao", "--out", out, "--no-rrd"], capsys)
     assert code == 2 and len(err) == 1
     assert str(out / "nao.npz") in err[0] and err[0].endswith(os.strerror(errno.ENOSPC))
-    assert {name: (out / name).read_bytes() for name in _tree(out)} == before  # old results whole, no leftovers
+    assert {
+        name: (out / name).read_bytes() for name in _tree(out)
+    } == before  # old results whole, no leftovers
 
 
-def test_a_failure_while_moving_datasets_in_puts_every_robot_back(tmp_path: Path, episode, capsys, monkeypatch) -> None:  # noqa: ANN001
+def test_a_failure_while_moving_datasets_in_puts_every_robot_back(
+    tmp_path: Path, episode, capsys, monkeypatch
+) -> None:  # noqa: ANN001
     """All or nothing across robots: the second robot's move fails (read-only), the first is put back."""
     out = tmp_path / "out"
     write_datasets([episode], ["nao", "amir"], out, BuildOptions(task="old", progress=False))
@@ -268,7 +334,9 @@ def test_a_failure_while_moving_datasets_in_puts_every_robot_back(tmp_path: Path
 
 # replacing an output: failures and kills at every step ---------------------------------------------
 @pytest.mark.parametrize("step", STEPS)
-def test_a_failure_at_any_replacement_step_leaves_a_whole_dataset(step: str, tmp_path: Path, episode, monkeypatch) -> None:  # noqa: ANN001
+def test_a_failure_at_any_replacement_step_leaves_a_whole_dataset(
+    step: str, tmp_path: Path, episode, monkeypatch
+) -> None:  # noqa: ANN001
     out = tmp_path / "out"
     write_datasets([episode], ["nao"], out, BuildOptions(task="old", progress=False))
     seen = []
@@ -286,7 +354,9 @@ def test_a_failure_at_any_replacement_step_leaves_a_whole_dataset(step: str, tmp
     assert os.listdir(out / "local") == ["xekbc_nao"]  # nothing staged or moved aside is left
 
 
-def test_a_kill_at_any_replacement_step_leaves_old_or_new_and_the_next_run_cleans_up(tmp_path: Path, episode, monkeypatch) -> None:  # noqa: ANN001
+def test_a_kill_at_any_replacement_step_leaves_old_or_new_and_the_next_run_cleans_up(
+    tmp_path: Path, episode, monkeypatch
+) -> None:  # noqa: ANN001
     """The disk as a SIGKILL would leave it after each step (copied from inside the hook) always holds
     a whole dataset once the next run has cleaned up, and the next run says what it cleaned."""
     out = tmp_path / "out"
@@ -311,12 +381,16 @@ def test_a_kill_at_any_replacement_step_leaves_old_or_new_and_the_next_run_clean
             assert _dataset_task(visible) == ("old" if step == "staged" else "new")
         with pytest.warns(StaleOutputWarning, match="interrupted") as warned:
             clean_stale(local)
-        assert len(warned) == 1 and all(name in str(warned[0].message) for name in leftovers if ".old-" not in name)
+        assert len(warned) == 1 and all(
+            name in str(warned[0].message) for name in leftovers if ".old-" not in name
+        )
         assert os.listdir(local) == ["xekbc_nao"]
         assert _dataset_task(visible) == ("old" if step in ("staged", "moved-aside") else "new")
 
 
-def test_the_next_build_puts_back_a_dataset_a_killed_build_had_moved_aside(tmp_path: Path, episode, monkeypatch) -> None:  # noqa: ANN001
+def test_the_next_build_puts_back_a_dataset_a_killed_build_had_moved_aside(
+    tmp_path: Path, episode, monkeypatch
+) -> None:  # noqa: ANN001
     out = tmp_path / "out"
     write_datasets([episode], ["nao"], out, BuildOptions(task="old", progress=False))
     killed = tmp_path / "killed"
@@ -329,9 +403,11 @@ def test_the_next_build_puts_back_a_dataset_a_killed_build_had_moved_aside(tmp_p
     write_datasets([episode], ["nao"], out, BuildOptions(task="new", force=True, progress=False))
     monkeypatch.undo()
     assert not (killed / "local" / "xekbc_nao").exists()
-    with pytest.warns(StaleOutputWarning, match="put back xekbc_nao"):
-        with pytest.raises(build.DatasetExistsError, match="already exist"):  # put back, so kept without --force
-            write_datasets([episode], ["nao"], killed, BuildOptions(task="newer", progress=False))
+    with (
+        pytest.warns(StaleOutputWarning, match="put back xekbc_nao"),
+        pytest.raises(build.DatasetExistsError, match="already exist"),
+    ):  # put back, so kept without --force
+        write_datasets([episode], ["nao"], killed, BuildOptions(task="newer", progress=False))
     assert _dataset_task(killed / "local" / "xekbc_nao") == "old"
     write_datasets([episode], ["nao"], killed, BuildOptions(task="newer", force=True, progress=False))
     assert _dataset_task(killed / "local" / "xekbc_nao") == "newer"
@@ -362,7 +438,9 @@ def test_a_process_killed_at_any_step_leaves_old_or_new(step: str, tmp_path: Pat
     for i in range(3):
         (destination / f"part{i}.txt").write_text("old")
     script = textwrap.dedent(KILLED_RUN)
-    result = subprocess.run([sys.executable, "-c", script, str(destination), step], capture_output=True, text=True, cwd=ROOT)
+    result = subprocess.run(
+        [sys.executable, "-c", script, str(destination), step], capture_output=True, text=True, cwd=ROOT
+    )
     assert result.returncode == -9, result.stderr
     with pytest.warns(StaleOutputWarning):
         clean_stale(destination.parent)
@@ -393,7 +471,9 @@ def test_missing_or_truncated_weights_are_one_line(tmp_path: Path, capsys) -> No
     weights = checkpoint / "model.safetensors"
     code, err = _run(["sim-eval", "--policy", checkpoint, "--out", tmp_path / "out"], capsys)
     assert code == 2 and len(err) == 1 and f"{weights}: not found" in err[0]
-    save_file({"w": np.arange(64, dtype=np.float32).reshape(8, 8), "b": np.zeros(8, dtype=np.float32)}, str(weights))
+    save_file(
+        {"w": np.arange(64, dtype=np.float32).reshape(8, 8), "b": np.zeros(8, dtype=np.float32)}, str(weights)
+    )
     assert check_weights(checkpoint) == weights
     whole = weights.read_bytes()
     for cut in (len(whole) - 4, 60, 5, 0):
@@ -404,8 +484,19 @@ def test_missing_or_truncated_weights_are_one_line(tmp_path: Path, capsys) -> No
 
 
 def test_sim_eval_errors_come_without_the_pybullet_banner(tmp_path: Path) -> None:
-    command = [sys.executable, "-m", "lerobot_xekbc.cli.main", "sim-eval", "--replay", "--dataset", str(tmp_path / "none"),
-               "--out", str(tmp_path / "out")]  # fmt: skip
-    result = subprocess.run(command, capture_output=True, text=True, env={**os.environ, "HF_HUB_OFFLINE": "1"})
+    command = [
+        sys.executable,
+        "-m",
+        "lerobot_xekbc.cli.main",
+        "sim-eval",
+        "--replay",
+        "--dataset",
+        str(tmp_path / "none"),
+        "--out",
+        str(tmp_path / "out"),
+    ]
+    result = subprocess.run(
+        command, capture_output=True, text=True, env={**os.environ, "HF_HUB_OFFLINE": "1"}
+    )
     assert result.returncode == 2
     assert len(result.stderr.strip().splitlines()) == 1 and "pybullet" not in result.stderr, result.stderr

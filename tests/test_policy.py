@@ -50,20 +50,40 @@ def test_lerobot_train_trains_checkpoints_resumes_and_reloads(nao_dataset: Path,
     out = tmp_path / "train"
     common = ["--policy.push_to_hub=false", "--policy.device=cpu", "--num_workers=0", "--log_freq=5"]
     first = subprocess.run(
-        [str(LEROBOT_BIN / "lerobot-train"), "--policy.type=xekbc_ibc", "--dataset.repo_id=local/xekbc_nao",
-         f"--dataset.root={nao_dataset}", "--steps=6", "--save_freq=3", "--batch_size=64", "--policy.hidden_dim=64",
-         "--policy.num_layers=2", f"--output_dir={out}", *common],
-        capture_output=True, text=True, env=ENV, cwd=tmp_path,
-    )  # fmt: skip
+        [
+            str(LEROBOT_BIN / "lerobot-train"),
+            "--policy.type=xekbc_ibc",
+            "--dataset.repo_id=local/xekbc_nao",
+            f"--dataset.root={nao_dataset}",
+            "--steps=6",
+            "--save_freq=3",
+            "--batch_size=64",
+            "--policy.hidden_dim=64",
+            "--policy.num_layers=2",
+            f"--output_dir={out}",
+            *common,
+        ],
+        capture_output=True,
+        text=True,
+        env=ENV,
+        cwd=tmp_path,
+    )
     assert first.returncode == 0, first.stderr[-3000:]
     assert "info_nce" in first.stdout + first.stderr
     assert {p.name for p in (out / "checkpoints").iterdir()} == {"000003", "000006", "last"}
     resumed = subprocess.run(
-        [str(LEROBOT_BIN / "lerobot-train"), "--resume=true",
-         f"--config_path={out / 'checkpoints' / 'last' / 'pretrained_model' / 'train_config.json'}", "--steps=9",
-         *common],
-        capture_output=True, text=True, env=ENV, cwd=tmp_path,
-    )  # fmt: skip
+        [
+            str(LEROBOT_BIN / "lerobot-train"),
+            "--resume=true",
+            f"--config_path={out / 'checkpoints' / 'last' / 'pretrained_model' / 'train_config.json'}",
+            "--steps=9",
+            *common,
+        ],
+        capture_output=True,
+        text=True,
+        env=ENV,
+        cwd=tmp_path,
+    )
     assert resumed.returncode == 0, resumed.stderr[-3000:]
     assert (out / "checkpoints" / "000009").is_dir()
     step = json.loads((out / "checkpoints" / "last" / "training_state" / "training_step.json").read_text())
@@ -77,7 +97,7 @@ register_third_party_plugins()
 from lerobot.configs.policies import PreTrainedConfig
 from lerobot.policies.factory import get_policy_class, make_pre_post_processors
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
-path = "{out / 'checkpoints' / 'last' / 'pretrained_model'}"
+path = "{out / "checkpoints" / "last" / "pretrained_model"}"
 cfg = PreTrainedConfig.from_pretrained(path)
 policy = get_policy_class(cfg.type).from_pretrained(path)
 pre, post = make_pre_post_processors(policy.config, pretrained_path=path)
@@ -87,7 +107,7 @@ actions = []
 for i in range(0, 60, 3):
     frame = {{"observation.state": dataset[i]["observation.state"]}}
     actions.append(post(policy.select_action(pre(frame))).squeeze(0).tolist())
-meta = json.load(open("{nao_dataset / 'meta' / 'xekbc.json'}"))
+meta = json.load(open("{nao_dataset / "meta" / "xekbc.json"}"))
 print(json.dumps({{"type": cfg.type, "actions": actions, "lower": meta["joint_limits"]["lower"],
                   "upper": meta["joint_limits"]["upper"], "bounds": policy.action_high.tolist()}}))
 """
@@ -96,24 +116,45 @@ print(json.dumps({{"type": cfg.type, "actions": actions, "lower": meta["joint_li
     report = json.loads(loaded.stdout.strip().splitlines()[-1])
     actions = np.array(report["actions"])
     assert report["type"] == "xekbc_ibc" and actions.shape == (20, 5) and np.isfinite(actions).all()
-    assert (actions >= np.array(report["lower"]) - 1e-6).all() and (actions <= np.array(report["upper"]) + 1e-6).all()
-    assert np.abs(np.array(report["bounds"])).max() > 0  # bounds learned from the data travelled in the checkpoint
+    assert (actions >= np.array(report["lower"]) - 1e-6).all() and (
+        actions <= np.array(report["upper"]) + 1e-6
+    ).all()
+    assert (
+        np.abs(np.array(report["bounds"])).max() > 0
+    )  # bounds learned from the data travelled in the checkpoint
 
 
 def test_every_training_config_parses_with_lerobot(tmp_path: Path, nao_dataset: Path) -> None:
     configs = sorted((configs_dir() / "train").glob("xekbc_ibc_*.json"))
-    assert {p.stem for p in configs} == {"xekbc_ibc_nao", "xekbc_ibc_amir", "xekbc_ibc_mh5", "xekbc_ibc_lbr", "xekbc_ibc_demo"}
+    assert {p.stem for p in configs} == {
+        "xekbc_ibc_nao",
+        "xekbc_ibc_amir",
+        "xekbc_ibc_mh5",
+        "xekbc_ibc_lbr",
+        "xekbc_ibc_demo",
+    }
     for path in configs:
         spec = json.loads(path.read_text())
         assert spec["policy"]["type"] == "xekbc_ibc" and spec["policy"]["optimizer_lr"] == 1e-3
     demo = configs_dir() / "train" / "xekbc_ibc_demo.json"
     result = subprocess.run(
-        [str(LEROBOT_BIN / "lerobot-train"), f"--config_path={demo}", f"--dataset.root={nao_dataset}", "--steps=2",
-         "--save_freq=2", f"--output_dir={tmp_path / 'run'}"],
-        capture_output=True, text=True, env=ENV, cwd=tmp_path,
-    )  # fmt: skip
+        [
+            str(LEROBOT_BIN / "lerobot-train"),
+            f"--config_path={demo}",
+            f"--dataset.root={nao_dataset}",
+            "--steps=2",
+            "--save_freq=2",
+            f"--output_dir={tmp_path / 'run'}",
+        ],
+        capture_output=True,
+        text=True,
+        env=ENV,
+        cwd=tmp_path,
+    )
     assert result.returncode == 0, result.stderr[-3000:]
-    saved = json.loads((tmp_path / "run" / "checkpoints" / "last" / "pretrained_model" / "config.json").read_text())
+    saved = json.loads(
+        (tmp_path / "run" / "checkpoints" / "last" / "pretrained_model" / "config.json").read_text()
+    )
     assert saved["hidden_dim"] == 128 and saved["num_negatives"] == 128
     assert saved["energy"] == "quadratic" and saved["model_negative_fraction"] == 0.5
 
@@ -123,13 +164,17 @@ def _toy_dataset(root: Path) -> Path:
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
     rng = np.random.default_rng(0)
-    features = {"observation.state": {"dtype": "float32", "shape": (1,), "names": ["j"]},
-                "action": {"dtype": "float32", "shape": (1,), "names": ["j"]}}  # fmt: skip
+    features = {
+        "observation.state": {"dtype": "float32", "shape": (1,), "names": ["j"]},
+        "action": {"dtype": "float32", "shape": (1,), "names": ["j"]},
+    }
     dataset = LeRobotDataset.create("local/toy", 30, features, root=root, use_videos=False)
     for _ in range(4):
         for q in rng.uniform(-1, 1, 100).astype(np.float32):
             step = np.float32(0.3 if rng.random() < 0.5 else -0.3)
-            dataset.add_frame({"observation.state": np.array([q]), "action": np.array([q + step]), "task": "toy"})
+            dataset.add_frame(
+                {"observation.state": np.array([q]), "action": np.array([q + step]), "task": "toy"}
+            )
         dataset.save_episode()
     dataset.finalize()
     return root
@@ -146,7 +191,9 @@ def _batches(dataset, steps: int, size: int, seed: int = 0):  # noqa: ANN001, AN
 
 
 @pytest.mark.parametrize("batch_negative_fraction", [0.0, 0.5])
-def test_ibc_lands_on_the_modes_where_an_mse_regressor_averages(tmp_path: Path, batch_negative_fraction: float) -> None:
+def test_ibc_lands_on_the_modes_where_an_mse_regressor_averages(
+    tmp_path: Path, batch_negative_fraction: float
+) -> None:
     from lerobot.datasets.lerobot_dataset import LeRobotDataset, LeRobotDatasetMetadata
     from lerobot.utils.feature_utils import dataset_to_policy_features
 
@@ -158,10 +205,16 @@ def test_ibc_lands_on_the_modes_where_an_mse_regressor_averages(tmp_path: Path, 
     dataset = LeRobotDataset("local/toy", root=root)
     features = dataset_to_policy_features(meta.features)
     torch.manual_seed(0)
-    config = XekbcIBCConfig(input_features={"observation.state": features["observation.state"]},
-                            output_features={"action": features["action"]}, device="cpu", hidden_dim=64,
-                            num_layers=2, num_negatives=64, inference_seed=0,
-                            batch_negative_fraction=batch_negative_fraction)  # fmt: skip
+    config = XekbcIBCConfig(
+        input_features={"observation.state": features["observation.state"]},
+        output_features={"action": features["action"]},
+        device="cpu",
+        hidden_dim=64,
+        num_layers=2,
+        num_negatives=64,
+        inference_seed=0,
+        batch_negative_fraction=batch_negative_fraction,
+    )
     policy = XekbcIBCPolicy(config, dataset_stats=meta.stats, dataset_meta=meta)
     optimiser = torch.optim.Adam(policy.parameters(), lr=1e-3)
     for batch in _batches(dataset, 400, 128):
@@ -196,15 +249,19 @@ def test_counter_example_options_that_cannot_work_are_refused() -> None:
 
     from lerobot_xekbc.policy import XekbcIBCConfig
 
-    features = {"input_features": {"observation.state": PolicyFeature(type=FeatureType.STATE, shape=(3,))},
-                "output_features": {"action": PolicyFeature(type=FeatureType.ACTION, shape=(3,))}}  # fmt: skip
+    features = {
+        "input_features": {"observation.state": PolicyFeature(type=FeatureType.STATE, shape=(3,))},
+        "output_features": {"action": PolicyFeature(type=FeatureType.ACTION, shape=(3,))},
+    }
     with pytest.raises(ValueError, match="cannot both be set"):
         XekbcIBCConfig(**features, batch_negative_fraction=0.5, local_negative_fraction=0.2)
     with pytest.raises(ValueError, match="batch_negative_fraction must be in"):
         XekbcIBCConfig(**features, batch_negative_fraction=1.5)
     with pytest.raises(ValueError, match="batch_negative_std must be positive"):
         XekbcIBCConfig(**features, batch_negative_fraction=0.5, batch_negative_std=0.0)
-    with pytest.raises(ValueError, match="batch_negative_fraction and model_negative_fraction cannot both be set"):
+    with pytest.raises(
+        ValueError, match="batch_negative_fraction and model_negative_fraction cannot both be set"
+    ):
         XekbcIBCConfig(**features, batch_negative_fraction=0.5, model_negative_fraction=0.5)
     with pytest.raises(ValueError, match="model_negative_std must be positive"):
         XekbcIBCConfig(**features, model_negative_fraction=0.5, model_negative_std=-0.1)
@@ -218,11 +275,16 @@ def test_model_counter_examples_lie_around_the_energys_minimum(energy: str) -> N
 
     from lerobot_xekbc.policy import XekbcIBCConfig, XekbcIBCPolicy
 
-    features = {"input_features": {"observation.state": PolicyFeature(type=FeatureType.STATE, shape=(3,))},
-                "output_features": {"action": PolicyFeature(type=FeatureType.ACTION, shape=(3,))}}  # fmt: skip
+    features = {
+        "input_features": {"observation.state": PolicyFeature(type=FeatureType.STATE, shape=(3,))},
+        "output_features": {"action": PolicyFeature(type=FeatureType.ACTION, shape=(3,))},
+    }
     torch.manual_seed(0)
-    policy = XekbcIBCPolicy(XekbcIBCConfig(**features, device="cpu", energy=energy, model_negative_fraction=0.5,
-                                           hidden_dim=16, num_layers=2))  # fmt: skip
+    policy = XekbcIBCPolicy(
+        XekbcIBCConfig(
+            **features, device="cpu", energy=energy, model_negative_fraction=0.5, hidden_dim=16, num_layers=2
+        )
+    )
     state, ones = torch.rand(64, 6) * 2 - 1, torch.ones(3)
     centre = policy._energy_minimum(state, ones)
     assert centre.shape == (64, 3) and (centre.abs() <= 1).all()
@@ -238,7 +300,9 @@ def test_model_counter_examples_lie_around_the_energys_minimum(energy: str) -> N
     policy.train()
     loss, _ = policy.forward({"observation.state": torch.rand(64, 2, 3), "action": torch.rand(64, 3)})
     loss.backward()
-    assert torch.isfinite(loss) and all(p.grad is not None and torch.isfinite(p.grad).all() for p in policy.parameters())
+    assert torch.isfinite(loss) and all(
+        p.grad is not None and torch.isfinite(p.grad).all() for p in policy.parameters()
+    )
 
 
 def test_state_noise_perturbs_training_states_only() -> None:
@@ -246,11 +310,17 @@ def test_state_noise_perturbs_training_states_only() -> None:
 
     from lerobot_xekbc.policy import XekbcIBCConfig, XekbcIBCPolicy
 
-    features = {"input_features": {"observation.state": PolicyFeature(type=FeatureType.STATE, shape=(3,))},
-                "output_features": {"action": PolicyFeature(type=FeatureType.ACTION, shape=(3,))}}  # fmt: skip
+    features = {
+        "input_features": {"observation.state": PolicyFeature(type=FeatureType.STATE, shape=(3,))},
+        "output_features": {"action": PolicyFeature(type=FeatureType.ACTION, shape=(3,))},
+    }
     torch.manual_seed(0)
-    noisy = XekbcIBCPolicy(XekbcIBCConfig(**features, device="cpu", state_noise_std=0.05, hidden_dim=16, num_layers=1))
-    clean = XekbcIBCPolicy(XekbcIBCConfig(**features, device="cpu", state_noise_std=0.0, hidden_dim=16, num_layers=1))
+    noisy = XekbcIBCPolicy(
+        XekbcIBCConfig(**features, device="cpu", state_noise_std=0.05, hidden_dim=16, num_layers=1)
+    )
+    clean = XekbcIBCPolicy(
+        XekbcIBCConfig(**features, device="cpu", state_noise_std=0.0, hidden_dim=16, num_layers=1)
+    )
     clean.load_state_dict(noisy.state_dict())
     batch = {"observation.state": torch.rand(32, 2, 3), "action": torch.rand(32, 3)}
 
@@ -265,7 +335,9 @@ def test_state_noise_perturbs_training_states_only() -> None:
     assert loss(noisy, 1) == loss(clean, 1)
 
 
-def test_push_to_hub_uploads_a_checkpoint_that_loads_back(nao_dataset: Path, tmp_path: Path, monkeypatch) -> None:  # noqa: ANN001
+def test_push_to_hub_uploads_a_checkpoint_that_loads_back(
+    nao_dataset: Path, tmp_path: Path, monkeypatch
+) -> None:  # noqa: ANN001
     """LeRobot's own push path (PreTrainedPolicy.push_model_to_hub) with the Hub replaced by a folder."""
     import shutil
 
@@ -278,12 +350,26 @@ def test_push_to_hub_uploads_a_checkpoint_that_loads_back(nao_dataset: Path, tmp
 
     out = tmp_path / "train"
     result = subprocess.run(
-        [str(LEROBOT_BIN / "lerobot-train"), "--policy.type=xekbc_ibc", "--dataset.repo_id=local/xekbc_nao",
-         f"--dataset.root={nao_dataset}", "--steps=2", "--save_freq=2", "--batch_size=32", "--policy.hidden_dim=32",
-         "--policy.num_layers=2", "--policy.push_to_hub=false", "--policy.device=cpu", "--num_workers=0",
-         f"--output_dir={out}"],
-        capture_output=True, text=True, env=ENV, cwd=tmp_path,
-    )  # fmt: skip
+        [
+            str(LEROBOT_BIN / "lerobot-train"),
+            "--policy.type=xekbc_ibc",
+            "--dataset.repo_id=local/xekbc_nao",
+            f"--dataset.root={nao_dataset}",
+            "--steps=2",
+            "--save_freq=2",
+            "--batch_size=32",
+            "--policy.hidden_dim=32",
+            "--policy.num_layers=2",
+            "--policy.push_to_hub=false",
+            "--policy.device=cpu",
+            "--num_workers=0",
+            f"--output_dir={out}",
+        ],
+        capture_output=True,
+        text=True,
+        env=ENV,
+        cwd=tmp_path,
+    )
     assert result.returncode == 0, result.stderr[-3000:]
     checkpoint = out / "checkpoints" / "last" / "pretrained_model"
     hub = tmp_path / "hub"
@@ -298,13 +384,17 @@ def test_push_to_hub_uploads_a_checkpoint_that_loads_back(nao_dataset: Path, tmp
             return type("Commit", (), {"commit_url": url, "repo_url": type("Url", (), {"url": url})()})()
 
     monkeypatch.setattr(pretrained, "HfApi", FolderHub)
-    monkeypatch.setattr(pretrained.ModelCard, "validate", lambda self, *a, **k: None)  # the Hub's YAML check is online
+    monkeypatch.setattr(
+        pretrained.ModelCard, "validate", lambda self, *a, **k: None
+    )  # the Hub's YAML check is online
     cfg = TrainPipelineConfig.from_pretrained(checkpoint)
     policy = get_policy_class("xekbc_ibc").from_pretrained(checkpoint)
     policy.config.repo_id = "someone/xekbc_ibc_nao"
     policy.push_model_to_hub(cfg)
     uploaded = hub / "someone" / "xekbc_ibc_nao"
-    assert {"config.json", "model.safetensors", "train_config.json", "README.md"} <= {p.name for p in uploaded.iterdir()}
+    assert {"config.json", "model.safetensors", "train_config.json", "README.md"} <= {
+        p.name for p in uploaded.iterdir()
+    }
     assert "xekbc_ibc" in (uploaded / "README.md").read_text()
     reloaded = get_policy_class("xekbc_ibc").from_pretrained(uploaded)
     for name, tensor in policy.state_dict().items():
@@ -319,7 +409,12 @@ def test_nao_policy_fed_its_own_actions_follows_the_demonstration(nao_dataset: P
     from lerobot.utils.feature_utils import dataset_to_policy_features
 
     from lerobot_xekbc.policy import XekbcIBCConfig, XekbcIBCPolicy
-    from lerobot_xekbc.policy.rollout import compare_with_hold, dataset_frames, own_action_rollout, train_in_process
+    from lerobot_xekbc.policy.rollout import (
+        compare_with_hold,
+        dataset_frames,
+        own_action_rollout,
+        train_in_process,
+    )
 
     spec = json.loads((configs_dir() / "train" / "xekbc_ibc_demo.json").read_text())
     options = {k: v for k, v in spec["policy"].items() if k not in ("type", "device", "push_to_hub")}
@@ -329,14 +424,19 @@ def test_nao_policy_fed_its_own_actions_follows_the_demonstration(nao_dataset: P
     ratios = []
     for seed in (1000, 1, 2):
         torch.manual_seed(seed)
-        config = XekbcIBCConfig(input_features={"observation.state": features["observation.state"]},
-                                output_features={"action": features["action"]}, device="cpu", inference_seed=0, **options)  # fmt: skip
+        config = XekbcIBCConfig(
+            input_features={"observation.state": features["observation.state"]},
+            output_features={"action": features["action"]},
+            device="cpu",
+            inference_seed=0,
+            **options,
+        )
         policy = XekbcIBCPolicy(config, dataset_stats=meta.stats, dataset_meta=meta)
         train_in_process(policy, states, actions, spec["steps"], spec["batch_size"], seed)
         rollout = own_action_rollout(policy, states).numpy()
         assert np.isfinite(rollout).all()
         ratios.append(compare_with_hold(rollout, states.numpy()).ratio)
-    print('rollout / hold per seed:', ratios)
+    print("rollout / hold per seed:", ratios)
     assert float(np.median(ratios)) < 0.5, ratios
     assert max(ratios) < 1.0, ratios
 
@@ -349,20 +449,32 @@ def test_a_joint_the_data_never_moves_stays_bounded_under_state_noise(tmp_path: 
 
     from lerobot_xekbc.policy import XekbcIBCConfig, XekbcIBCPolicy
 
-    features = {"observation.state": {"dtype": "float32", "shape": (2,), "names": ["moving", "still"]},
-                "action": {"dtype": "float32", "shape": (2,), "names": ["moving", "still"]}}  # fmt: skip
+    features = {
+        "observation.state": {"dtype": "float32", "shape": (2,), "names": ["moving", "still"]},
+        "action": {"dtype": "float32", "shape": (2,), "names": ["moving", "still"]},
+    }
     dataset = LeRobotDataset.create("local/still", 30, features, root=tmp_path / "still", use_videos=False)
     q = np.sin(np.linspace(0, 6, 61)).astype(np.float32)
     for t in range(60):
-        dataset.add_frame({"observation.state": np.array([q[t], 0.5], np.float32),
-                           "action": np.array([q[t + 1], 0.5], np.float32), "task": "still"})  # fmt: skip
+        dataset.add_frame(
+            {
+                "observation.state": np.array([q[t], 0.5], np.float32),
+                "action": np.array([q[t + 1], 0.5], np.float32),
+                "task": "still",
+            }
+        )
     dataset.save_episode()
     dataset.finalize()
     meta = LeRobotDatasetMetadata("local/still", root=tmp_path / "still")
     policy_features = dataset_to_policy_features(meta.features)
-    config = XekbcIBCConfig(input_features={"observation.state": policy_features["observation.state"]},
-                            output_features={"action": policy_features["action"]}, device="cpu",
-                            state_noise_std=0.01, hidden_dim=16, num_layers=1)  # fmt: skip
+    config = XekbcIBCConfig(
+        input_features={"observation.state": policy_features["observation.state"]},
+        output_features={"action": policy_features["action"]},
+        device="cpu",
+        state_noise_std=0.01,
+        hidden_dim=16,
+        num_layers=1,
+    )
     policy = XekbcIBCPolicy(config, dataset_stats=meta.stats, dataset_meta=meta)
     torch.manual_seed(0)
     noisy = torch.tensor([[0.0, 0.5]]) + 0.01 * torch.randn(256, 2)

@@ -25,8 +25,12 @@ from lerobot_xekbc.errors import XekbcError
 from lerobot_xekbc.skeleton import BODY25_NAMES, Body25Sequence, load_demo
 from lerobot_xekbc.skeleton.plausibility import HUMAN_RANGE_M, OUT_OF_RANGE_NOTE, UNCHECKED_NOTE
 
-FUZZ = settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow], derandomize=True)
-NO_NUMPY_WARNINGS = pytest.mark.filterwarnings("error::RuntimeWarning")  # overflow warnings would reach stderr
+FUZZ = settings(
+    max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow], derandomize=True
+)
+NO_NUMPY_WARNINGS = pytest.mark.filterwarnings(
+    "error::RuntimeWarning"
+)  # overflow warnings would reach stderr
 
 SEGMENTS = {
     "right upper arm": ("RShoulder", "RElbow", "upper arm"),
@@ -35,10 +39,51 @@ SEGMENTS = {
     "left forearm": ("LElbow", "LWrist", "forearm"),
     "shoulder width": ("RShoulder", "LShoulder", "shoulder width"),
 }
-HOSTILE_TOKENS = ["nan", "NaN", "inf", "-inf", "1e308", "-1e308", "1e309", "1e-320", "0", "-0", "abc", "", " ",
-                  "9" * 5000, "1_000", "0x10", "1e5000", "\u00b2", "--1", "1.2.3", "[" * 5000]  # fmt: skip
-HOSTILE_VALUES = [float("nan"), float("inf"), -float("inf"), 1e308, -1e308, 10**400, -(10**30), 0, -1, 1e-320,
-                  "abc", "", "12", None, True, [], {}, [[1, 2], [3]], [1.0] * 7, {"x": 1}]  # fmt: skip
+HOSTILE_TOKENS = [
+    "nan",
+    "NaN",
+    "inf",
+    "-inf",
+    "1e308",
+    "-1e308",
+    "1e309",
+    "1e-320",
+    "0",
+    "-0",
+    "abc",
+    "",
+    " ",
+    "9" * 5000,
+    "1_000",
+    "0x10",
+    "1e5000",
+    "\u00b2",
+    "--1",
+    "1.2.3",
+    "[" * 5000,
+]
+HOSTILE_VALUES = [
+    float("nan"),
+    float("inf"),
+    -float("inf"),
+    1e308,
+    -1e308,
+    10**400,
+    -(10**30),
+    0,
+    -1,
+    1e-320,
+    "abc",
+    "",
+    "12",
+    None,
+    True,
+    [],
+    {},
+    [[1, 2], [3]],
+    [1.0] * 7,
+    {"x": 1},
+]
 
 
 def assert_human_or_said(seq: Any) -> None:
@@ -80,14 +125,28 @@ def mutated_bytes(draw: st.DrawFn, valid: bytes, sep: bytes) -> bytes:
     hostile tokens, random or non-UTF-8 bytes."""
     data = valid
     for _ in range(draw(st.integers(1, 3))):
-        kind = draw(st.sampled_from(["token", "token", "token", "field", "field", "line", "line", "truncate", "bytes",
-                                     "not utf-8"]))  # fmt: skip
+        kind = draw(
+            st.sampled_from(
+                [
+                    "token",
+                    "token",
+                    "token",
+                    "field",
+                    "field",
+                    "line",
+                    "line",
+                    "truncate",
+                    "bytes",
+                    "not utf-8",
+                ]
+            )
+        )
         if kind == "truncate":
             data = data[: draw(st.integers(0, len(data)))]
         elif kind == "line":
             lines = data.split(b"\n")
             i = draw(st.integers(0, len(lines) - 1))
-            lines[i:i + 1] = [] if draw(st.booleans()) else [lines[i], lines[i]]
+            lines[i : i + 1] = [] if draw(st.booleans()) else [lines[i], lines[i]]
             data = b"\n".join(lines)
         elif kind in ("field", "token"):
             lines = data.split(b"\n")
@@ -95,7 +154,7 @@ def mutated_bytes(draw: st.DrawFn, valid: bytes, sep: bytes) -> bytes:
             fields = lines[i].split(sep)
             j = draw(st.integers(0, len(fields) - 1))
             if kind == "field":
-                fields[j:j + 1] = [] if draw(st.booleans()) else [fields[j], fields[j]]
+                fields[j : j + 1] = [] if draw(st.booleans()) else [fields[j], fields[j]]
             else:
                 fields[j] = draw(st.sampled_from(HOSTILE_TOKENS)).encode()
             lines[i] = sep.join(fields)
@@ -133,7 +192,7 @@ def mutated_tree(draw: st.DrawFn, doc: Any) -> Any:
         elif action == "duplicate" and isinstance(parent, list):
             parent.insert(key, copy.deepcopy(node))
         elif isinstance(node, list) and node:
-            del node[draw(st.integers(0, len(node) - 1)):]
+            del node[draw(st.integers(0, len(node) - 1)) :]
     return doc
 
 
@@ -144,7 +203,9 @@ def _workdir() -> tempfile.TemporaryDirectory:
 # --- valid inputs -------------------------------------------------------------------------------
 
 FRAMES = 8
-TRC = fx.trc_text(list(BODY25_NAMES), fx.opensim_from_world(fx.world_body(FRAMES)) * 1000, units="mm").encode()
+TRC = fx.trc_text(
+    list(BODY25_NAMES), fx.opensim_from_world(fx.world_body(FRAMES)) * 1000, units="mm"
+).encode()
 BVH = fx.bvh_text(fx.MB_HIERARCHY, fx.bvh_motion(FRAMES)).encode()
 AZURE = fx.azure_document(FRAMES)
 _BODY = fx.with_confidence(fx.camera_from_world(fx.world_body(FRAMES)), 0.9)
@@ -174,11 +235,13 @@ def _azure(frame: int = 2, **changes: Any) -> bytes:
     return json.dumps(doc).encode()
 
 
-def _openpose_folder(root: Path, docs: list[Any], numbers: list[int] | None = None, raw: dict[int, bytes] | None = None) -> Path:
+def _openpose_folder(
+    root: Path, docs: list[Any], numbers: list[int] | None = None, raw: dict[int, bytes] | None = None
+) -> Path:
     folder = root / "op"
     folder.mkdir()
     numbers = list(range(len(docs))) if numbers is None else numbers
-    for i, (n, doc) in enumerate(zip(numbers, docs)):
+    for i, (n, doc) in enumerate(zip(numbers, docs, strict=True)):
         path = folder / f"take_{n:012d}_keypoints.json"
         path.write_bytes(raw[i] if raw and i in raw else json.dumps(doc).encode())
     return folder
@@ -190,7 +253,12 @@ def test_the_valid_inputs_read_as_human_skeletons():
         (root / "demo.trc").write_bytes(TRC)
         (root / "demo.bvh").write_bytes(BVH)
         (root / "demo.json").write_text(json.dumps(AZURE))
-        for path in (root / "demo.trc", root / "demo.bvh", root / "demo.json", _openpose_folder(root, OPENPOSE)):
+        for path in (
+            root / "demo.trc",
+            root / "demo.bvh",
+            root / "demo.json",
+            _openpose_folder(root, OPENPOSE),
+        ):
             seq = load_demo(path)
             assert seq.num_frames == FRAMES
             assert_human_or_said(seq)
@@ -203,7 +271,9 @@ def test_the_valid_inputs_read_as_human_skeletons():
 @NO_NUMPY_WARNINGS
 @FUZZ
 @given(mutated_bytes(TRC, b"\t"), st.sampled_from([{}, {"units": "auto"}, {"units": "m"}]))
-@example(TRC.replace(b"30\t30\t8\t", b"30\t30\t" + b"9" * 5000 + b"\t"), {})  # NumFrames past int()'s digit limit
+@example(
+    TRC.replace(b"30\t30\t8\t", b"30\t30\t" + b"9" * 5000 + b"\t"), {}
+)  # NumFrames past int()'s digit limit
 @example(_trc_cell("1e308"), {})  # one coordinate near the float limit: lengths overflow
 @example(_trc_cell("-1e308", column=2 + 3 * 3), {"units": "auto"})
 @example(_trc_cell("1e300"), {})
@@ -232,16 +302,24 @@ def test_bvh_reader_on_mutated_files(content: bytes, options: dict) -> None:
 
 @NO_NUMPY_WARNINGS
 @FUZZ
-@given(st.one_of(mutated_tree(AZURE).map(lambda d: json.dumps(d).encode()),
-                 mutated_bytes(json.dumps(AZURE, indent=1).encode(), b",")),
-       st.sampled_from([{}, {"body": "largest"}, {"max_gap_frames": 5}]))  # fmt: skip
+@given(
+    st.one_of(
+        mutated_tree(AZURE).map(lambda d: json.dumps(d).encode()),
+        mutated_bytes(json.dumps(AZURE, indent=1).encode(), b","),
+    ),
+    st.sampled_from([{}, {"body": "largest"}, {"max_gap_frames": 5}]),
+)
 @example(_azure(body_id=[1]), {})  # an unhashable body id
 @example(_azure(joint_positions=[[10**400, 0, 0]] * 32), {})  # an integer no float holds
 @example(_azure(joint_positions=[[1e308, -1e308, 1e308]] * 32), {"body": "largest"})
 @example(json.dumps(AZURE).encode().replace(b'"frame_id": 3', b'"frame_id": ' + b"9" * 5000), {})
 @example(b'{"frames": ' + b"[" * 5000, {})  # nesting deeper than the JSON parser recurses
-@example(json.dumps({**AZURE, "frames": AZURE["frames"][:-1] + [{**AZURE["frames"][-1], "timestamp_usec": 10**21}]}).encode(),
-         {"max_gap_frames": 5})  # a timestamp far ahead: refused before allocating
+@example(
+    json.dumps(
+        {**AZURE, "frames": AZURE["frames"][:-1] + [{**AZURE["frames"][-1], "timestamp_usec": 10**21}]}
+    ).encode(),
+    {"max_gap_frames": 5},
+)  # a timestamp far ahead: refused before allocating
 def test_azure_kinect_reader_on_mutated_files(content: bytes, options: dict) -> None:
     with _workdir() as tmp:
         path = Path(tmp) / "body.json"
@@ -254,20 +332,33 @@ def test_azure_kinect_reader_on_mutated_files(content: bytes, options: dict) -> 
 @FUZZ
 @given(
     st.integers(0, FRAMES - 1),
-    st.one_of(mutated_tree(OPENPOSE[0]).map(lambda d: ("tree", d)),
-              mutated_bytes(json.dumps(OPENPOSE[0], indent=1).encode(), b",").map(lambda b: ("bytes", b))),
+    st.one_of(
+        mutated_tree(OPENPOSE[0]).map(lambda d: ("tree", d)),
+        mutated_bytes(json.dumps(OPENPOSE[0], indent=1).encode(), b",").map(lambda b: ("bytes", b)),
+    ),
     st.one_of(st.none(), st.integers(0, 10**13)),
-    st.sampled_from([{}, {"model": "BODY_25B"}, {"model": "COCO"}, {"units": "m"}, {"max_gap_frames": 5}, {"person": -1}]),
-)  # fmt: skip
+    st.sampled_from(
+        [{}, {"model": "BODY_25B"}, {"model": "COCO"}, {"units": "m"}, {"max_gap_frames": 5}, {"person": -1}]
+    ),
+)
 @example(2, ("tree", _person(person_id=[10**400])), None, {})  # an integer no float holds
 @example(2, ("tree", _person(person_id=[10**400])), None, {"person": -1})
-@example(2, ("tree", _person(pose_keypoints_3d=[1e308, -1e308, 1e308, 1.0, -1e308, 1e308, -1e308, 1.0] * 12 + [0.0] * 4)),
-         None, {})  # coordinates whose differences overflow
+@example(
+    2,
+    (
+        "tree",
+        _person(pose_keypoints_3d=[1e308, -1e308, 1e308, 1.0, -1e308, 1e308, -1e308, 1.0] * 12 + [0.0] * 4),
+    ),
+    None,
+    {},
+)  # coordinates whose differences overflow
 @example(2, ("tree", _person(pose_keypoints_3d=["1"] * 100)), None, {})
 @example(2, ("bytes", json.dumps(OPENPOSE[0]).encode().replace(b"[-1]", b"[" + b"9" * 5000 + b"]")), None, {})
 @example(2, ("bytes", b'{"people": ' + b"[" * 5000), None, {})
 @example(7, ("tree", OPENPOSE[7]), 10**12, {})  # one file renamed far ahead: refused before allocating
-def test_openpose_reader_on_mutated_folders(which: int, mutation: tuple, renumber: int | None, options: dict) -> None:
+def test_openpose_reader_on_mutated_folders(
+    which: int, mutation: tuple, renumber: int | None, options: dict
+) -> None:
     kind, value = mutation
     docs = list(OPENPOSE)
     raw = {}

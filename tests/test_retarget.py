@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
+from rrd_tools import entity_frames
 
 from lerobot_xekbc.demonstration import DemonstrationOptions, load_demonstration, prepare
 from lerobot_xekbc.kinematics import RobotCard, load_card
@@ -19,7 +20,6 @@ from lerobot_xekbc.retarget import RetargetResult, retarget, shape_error
 from lerobot_xekbc.retarget.retarget import RetargetParams
 from lerobot_xekbc.retarget.targets import tool_axis
 from lerobot_xekbc.skeleton.synthetic import synthesize_demo
-from rrd_tools import entity_frames
 
 ROBOTS = ("nao", "amir", "mh5", "lbr")
 
@@ -45,7 +45,9 @@ def test_shape_error_ignores_translation_and_scale_only() -> None:
 
 def test_a_robot_identical_to_the_human_reproduces_path_and_angles(short_demo) -> None:  # noqa: ANN001
     spec = short_demo.motion.spec
-    twin = RobotCard("human_twin", Path("human_arm_5dof.urdf"), "torso", "wrist", kind="human", human_spec=spec)
+    twin = RobotCard(
+        "human_twin", Path("human_arm_5dof.urdf"), "torso", "wrist", kind="human", human_spec=spec
+    )
     result = retarget(short_demo, twin)
     assert result.scale == pytest.approx(1.0) and result.mask.all()
     np.testing.assert_allclose(result.target_positions, short_demo.motion.ee_position, atol=1e-12)
@@ -54,7 +56,9 @@ def test_a_robot_identical_to_the_human_reproduces_path_and_angles(short_demo) -
     np.testing.assert_allclose(result.ik.positions, short_demo.motion.ee_position, atol=1e-4)
     # The trajectory solver stops once no joint moves 1e-3 rad in an iteration: within a millimetre.
     np.testing.assert_allclose(result.imk.positions, short_demo.motion.ee_position, atol=1e-3)
-    np.testing.assert_allclose(result.imk.q, short_demo.motion.q, atol=0.02)  # 1.1 deg: IK leaks along the two rolls
+    np.testing.assert_allclose(
+        result.imk.q, short_demo.motion.q, atol=0.02
+    )  # 1.1 deg: IK leaks along the two rolls
     for method in ("ik", "jam"):
         assert result.metrics()[method]["shape_error"] < 1e-3
     assert result.metrics()["imk"]["shape_error"] < 5e-3
@@ -100,7 +104,9 @@ def test_results_are_deterministic_and_survive_a_save(short_demo, short_results,
     np.testing.assert_array_equal(loaded.imk.q, first.imk.q)
     np.testing.assert_array_equal(loaded.q_target, first.q_target)
     assert loaded.correspondence == first.correspondence and loaded.joint_names == first.joint_names
-    assert loaded.metrics() == {k: {**v, "ms_per_frame": loaded.metrics()[k]["ms_per_frame"]} for k, v in first.metrics().items()}
+    assert loaded.metrics() == {
+        k: {**v, "ms_per_frame": loaded.metrics()[k]["ms_per_frame"]} for k, v in first.metrics().items()
+    }
 
 
 def test_zero_mask_and_axis_signs(short_results) -> None:  # noqa: ANN001
@@ -122,7 +128,9 @@ def test_imk_lies_between_ik_and_jam_in_joint_space(paper_results) -> None:  # n
     """Algorithm 1 moves from q_IK toward q_target and stops short of it (the paper's solver)."""
     for robot, result in paper_results.items():
         m = result.metrics()
-        assert m["jam"]["joint_error"] <= m["imk"]["joint_error"] + 1e-9 <= m["ik"]["joint_error"] + 1e-6, robot
+        assert m["jam"]["joint_error"] <= m["imk"]["joint_error"] + 1e-9 <= m["ik"]["joint_error"] + 1e-6, (
+            robot
+        )
 
 
 @pytest.mark.parametrize("robot", ["amir", "lbr"])
@@ -144,7 +152,14 @@ def test_free_joint_inertia_stops_the_free_joints_jumping(short_demo, paper_resu
 
 def test_free_joint_inertia_leaves_a_fully_corresponding_chain_alone(short_demo) -> None:  # noqa: ANN001
     """Every joint of the human twin corresponds to a human joint, so there is nothing to hold."""
-    twin = RobotCard("human_twin", Path("human_arm_5dof.urdf"), "torso", "wrist", kind="human", human_spec=short_demo.motion.spec)
+    twin = RobotCard(
+        "human_twin",
+        Path("human_arm_5dof.urdf"),
+        "torso",
+        "wrist",
+        kind="human",
+        human_spec=short_demo.motion.spec,
+    )
     plain = retarget(short_demo, twin, RetargetParams(solver="paper"))
     held = retarget(short_demo, twin, RetargetParams(imk=IMKParams(free_joint_inertia=0.01), solver="paper"))
     np.testing.assert_array_equal(held.imk.q, plain.imk.q)
@@ -158,21 +173,56 @@ def test_nao_keeps_the_circle_with_all_three_methods() -> None:
 
 def test_retarget_command_writes_results_metrics_figures_and_recording(tmp_path: Path) -> None:
     demo = tmp_path / "demo"
-    subprocess.run([sys.executable, "-m", "lerobot_xekbc.cli.main", "make-demo", str(demo), "--frames", "30",
-                    "--laps", "0.3"], check=True, capture_output=True)  # fmt: skip
+    subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "lerobot_xekbc.cli.main",
+            "make-demo",
+            str(demo),
+            "--frames",
+            "30",
+            "--laps",
+            "0.3",
+        ],
+        check=True,
+        capture_output=True,
+    )
     out = tmp_path / "out"
     result = subprocess.run(
-        [sys.executable, "-m", "lerobot_xekbc.cli.main", "retarget", str(demo), "--robot", "nao", "--robot", "lbr",
-         "--out", str(out), "--imk-solver", "paper", "--imk", "max_outer=5"],
-        capture_output=True, text=True,
-    )  # fmt: skip
+        [
+            sys.executable,
+            "-m",
+            "lerobot_xekbc.cli.main",
+            "retarget",
+            str(demo),
+            "--robot",
+            "nao",
+            "--robot",
+            "lbr",
+            "--out",
+            str(out),
+            "--imk-solver",
+            "paper",
+            "--imk",
+            "max_outer=5",
+        ],
+        capture_output=True,
+        text=True,
+    )
     assert result.returncode == 0, result.stderr
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["params"]["imk"]["max_outer"] == 5
     for robot in ("nao", "lbr"):
         for method in ("ik", "jam", "imk"):
             entry = metrics["robots"][robot][method]
-            assert {"shape_error", "joint_error", "limit_violations", "unconverged_frames", "ms_per_frame"} <= set(entry)
+            assert {
+                "shape_error",
+                "joint_error",
+                "limit_violations",
+                "unconverged_frames",
+                "ms_per_frame",
+            } <= set(entry)
         assert (out / f"{robot}.npz").is_file()
     for figure in ("ee_trajectories.png", "joint_angles.png"):
         assert (out / figure).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
@@ -185,12 +235,29 @@ def test_retarget_command_writes_results_metrics_figures_and_recording(tmp_path:
     assert len(frames["/plots/lbr/imk/iiwa_joint_1"]) == 30
 
 
-@pytest.mark.parametrize(("args", "message"), [(("--robot", "walle"), "unknown robot 'walle'"),
-                                               (("--robot", "nao", "--imk", "eta=1"), "unknown key 'eta'"),
-                                               (("--robot", "nao", "--imk", "eta"), "expected KEY=VALUE")])
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (("--robot", "walle"), "unknown robot 'walle'"),
+        (("--robot", "nao", "--imk", "eta=1"), "unknown key 'eta'"),
+        (("--robot", "nao", "--imk", "eta"), "expected KEY=VALUE"),
+    ],
+)
 def test_retarget_command_refuses_bad_arguments(tmp_path: Path, args: tuple[str, ...], message: str) -> None:
-    result = subprocess.run([sys.executable, "-m", "lerobot_xekbc.cli.main", "retarget", str(bundled_demo()),
-                             "--out", str(tmp_path / "o"), *args], capture_output=True, text=True)  # fmt: skip
+    result = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "lerobot_xekbc.cli.main",
+            "retarget",
+            str(bundled_demo()),
+            "--out",
+            str(tmp_path / "o"),
+            *args,
+        ],
+        capture_output=True,
+        text=True,
+    )
     assert result.returncode == 2 and message in result.stderr and "Traceback" not in result.stderr
 
 

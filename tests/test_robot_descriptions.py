@@ -35,11 +35,24 @@ def _chain_world(offsets: list[tuple[float, float, float]]) -> list[np.ndarray]:
 
 # One entry per robot: chain joints as (name, world origin at q = 0, world axis, lower, upper, velocity),
 # fixed frames as (name, world origin at q = 0).
-_AMIR_OFFSETS = [(0, 0, 0.248), (0, -0.001523, -0.097), (0, 0, 0.097), (0, 0.31, 0), (0, 0.31, 0),
-                 (0, 0.0405, 0), (0, 0.0795, 0)]
+_AMIR_OFFSETS = [
+    (0, 0, 0.248),
+    (0, -0.001523, -0.097),
+    (0, 0, 0.097),
+    (0, 0.31, 0),
+    (0, 0.31, 0),
+    (0, 0.0405, 0),
+    (0, 0.0795, 0),
+]
 _AMIR_W = _chain_world(_AMIR_OFFSETS)
-_MH5_OFFSETS = [(0, 0, 0.199), (0.088, 0, 0.131), (0, 0, 0.310), (0.0715, 0, 0.0399), (0.2335, 0, 0),
-                (0.0865, 0, 0)]
+_MH5_OFFSETS = [
+    (0, 0, 0.199),
+    (0.088, 0, 0.131),
+    (0, 0, 0.310),
+    (0.0715, 0, 0.0399),
+    (0.2335, 0, 0),
+    (0.0865, 0, 0),
+]
 _MH5_W = _chain_world(_MH5_OFFSETS)
 
 FACTS = {
@@ -159,15 +172,21 @@ def pin_models():
 @pytest.fixture(scope="module")
 def bullet():
     cid = pybullet.connect(pybullet.DIRECT)
-    bodies = {name: pybullet.loadURDF(str(_urdf_path(name)), useFixedBase=True, physicsClientId=cid)
-              for name in NAMES}
+    bodies = {
+        name: pybullet.loadURDF(str(_urdf_path(name)), useFixedBase=True, physicsClientId=cid)
+        for name in NAMES
+    }
     yield cid, bodies
     pybullet.disconnect(cid)
 
 
 def _bullet_joints(cid: int, body: int) -> dict[str, tuple]:
-    return {pybullet.getJointInfo(body, i, physicsClientId=cid)[1].decode(): pybullet.getJointInfo(
-        body, i, physicsClientId=cid) for i in range(pybullet.getNumJoints(body, physicsClientId=cid))}
+    return {
+        pybullet.getJointInfo(body, i, physicsClientId=cid)[1].decode(): pybullet.getJointInfo(
+            body, i, physicsClientId=cid
+        )
+        for i in range(pybullet.getNumJoints(body, physicsClientId=cid))
+    }
 
 
 def _bullet_link_index(cid: int, body: int, link: str) -> int:
@@ -181,8 +200,12 @@ def _bullet_tip(cid: int, body: int, name: str, q: np.ndarray) -> tuple[np.ndarr
     info = _bullet_joints(cid, body)
     for (jname, *_), qi in zip(FACTS[name]["joints"], q, strict=True):
         pybullet.resetJointState(body, info[jname][0], float(qi), physicsClientId=cid)
-    st = pybullet.getLinkState(body, _bullet_link_index(cid, body, FACTS[name]["tip"]),
-                               computeForwardKinematics=True, physicsClientId=cid)
+    st = pybullet.getLinkState(
+        body,
+        _bullet_link_index(cid, body, FACTS[name]["tip"]),
+        computeForwardKinematics=True,
+        physicsClientId=cid,
+    )
     rot = np.array(pybullet.getMatrixFromQuaternion(st[5])).reshape(3, 3)
     return np.array(st[4]), rot
 
@@ -205,7 +228,7 @@ def test_file_header_and_names(name):
     root = _xml(name)
     for el in root.findall("link") + root.findall("joint"):
         assert "/" not in el.get("name")
-    assert [l.get("name") for l in root.findall("link")] == FACTS[name]["links"]
+    assert [link.get("name") for link in root.findall("link")] == FACTS[name]["links"]
     assert "<mesh" not in text
 
 
@@ -347,7 +370,7 @@ def test_robot_card(name):
     assert path.is_file()
     assert card["urdf"] == facts["urdf"]
     root = ET.parse(path).getroot()
-    links = {l.get("name") for l in root.findall("link")}
+    links = {link.get("name") for link in root.findall("link")}
     assert card["base_link"] in links and card["tip_link"] in links
     assert (card["base_link"], card["tip_link"]) == (facts["base"], facts["tip"])
     moving = [j for j in _chain_joints(root, card["base_link"], card["tip_link"]) if j.get("type") != "fixed"]

@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pinocchio as pin
 import pytest
-
 from chain_urdf import chain_urdf
+
 from lerobot_xekbc.errors import RobotModelError
 from lerobot_xekbc.kinematics import RobotModel, load_card
 from lerobot_xekbc.resources import example_robot_data_dir
@@ -62,7 +62,7 @@ def test_full_body_urdf_chain_is_extracted_and_the_rest_locked() -> None:
     data = full.createData()
     q_full = pin.neutral(full)
     q = np.random.default_rng(1).uniform(-0.5, 0.5, 7)
-    for name, value in zip(arm.joint_names, q):
+    for name, value in zip(arm.joint_names, q, strict=True):
         q_full[full.joints[full.getJointId(name)].idx_q] = value
     pin.framesForwardKinematics(full, data, q_full)
     base = data.oMf[full.getFrameId("torso_2_link")]
@@ -75,20 +75,28 @@ def test_locked_joints_take_the_given_positions() -> None:
     straight = RobotModel.from_urdf(path, "base_link", "arm_right_7_link")
     assert "torso_1_joint" in straight.joint_names
     rest = RobotModel.from_urdf(path, "torso_2_link", "arm_right_7_link")
-    turned = RobotModel.from_urdf(path, "torso_2_link", "arm_right_7_link", locked_positions={"head_1_joint": 0.4})
+    turned = RobotModel.from_urdf(
+        path, "torso_2_link", "arm_right_7_link", locked_positions={"head_1_joint": 0.4}
+    )
     assert "head_1_joint" not in turned.joint_names
     q = np.zeros(7)
     np.testing.assert_allclose(turned.fk(q).position, rest.fk(q).position, atol=1e-12)
     head_rest = rest.link_placements(q)["head_2_link"].rotation
     head_turned = turned.link_placements(q)["head_2_link"].rotation
-    assert np.degrees(np.linalg.norm(pin.log3(head_rest.T @ head_turned))) == pytest.approx(np.degrees(0.4), abs=1e-6)
+    assert np.degrees(np.linalg.norm(pin.log3(head_rest.T @ head_turned))) == pytest.approx(
+        np.degrees(0.4), abs=1e-6
+    )
     with pytest.raises(RobotModelError, match="do not exist"):
         RobotModel.from_urdf(path, "torso_2_link", "arm_right_7_link", locked_positions={"nope": 0.1})
 
 
 def test_continuous_joints_keep_one_unbounded_angle() -> None:
-    urdf = chain_urdf([[0, 0, 0], [0, 0, 0.2]], [[0, 0, 1], [0, 1, 0]], [0.1, 0, 0.2],
-                      joint_types=["continuous", "revolute"])
+    urdf = chain_urdf(
+        [[0, 0, 0], [0, 0, 0.2]],
+        [[0, 0, 1], [0, 1, 0]],
+        [0.1, 0, 0.2],
+        joint_types=["continuous", "revolute"],
+    )
     model = RobotModel.from_urdf_string(urdf, "base", "tip")
     assert model.dof == 2 and model.joint_types == ("continuous", "revolute")
     assert model.lower[0] == -math.inf and model.upper[0] == math.inf
@@ -114,15 +122,20 @@ def test_unknown_links_list_the_existing_ones() -> None:
 
 @pytest.mark.parametrize("joint_type", ["prismatic", "planar", "floating"])
 def test_chain_joints_k_cannot_represent_are_named(joint_type: str) -> None:
-    urdf = chain_urdf([[0, 0, 0], [0, 0, 0.2]], [[0, 0, 1], [0, 1, 0]], [0.1, 0, 0.2],
-                      joint_types=["revolute", joint_type])
+    urdf = chain_urdf(
+        [[0, 0, 0], [0, 0, 0.2]], [[0, 0, 1], [0, 1, 0]], [0.1, 0, 0.2], joint_types=["revolute", joint_type]
+    )
     with pytest.raises(RobotModelError, match=rf"joint 'joint_2' is {joint_type}"):
         RobotModel.from_urdf_string(urdf, "base", "tip")
 
 
 def test_a_prismatic_joint_outside_the_chain_is_locked() -> None:
-    urdf = chain_urdf([[0, 0, 0], [0, 0, 0.2], [0, 0, 0.3]], [[0, 0, 1], [0, 1, 0], [1, 0, 0]], [0.1, 0, 0.3],
-                      joint_types=["revolute", "revolute", "prismatic"])
+    urdf = chain_urdf(
+        [[0, 0, 0], [0, 0, 0.2], [0, 0, 0.3]],
+        [[0, 0, 1], [0, 1, 0], [1, 0, 0]],
+        [0.1, 0, 0.3],
+        joint_types=["revolute", "revolute", "prismatic"],
+    )
     model = RobotModel.from_urdf_string(urdf, "base", "link_2")
     assert model.joint_names == ("joint_1", "joint_2")
 
@@ -145,7 +158,9 @@ def test_shipped_human_arm_urdfs_are_the_generators_output() -> None:
     for dof in (5, 7):
         card = load_card(f"human_{dof}dof")
         assert card.human_spec == HumanArmSpec(dof=dof)
-        assert (robots_dir() / f"human_arm_{dof}dof.urdf").read_text() == human_arm_urdf(HumanArmSpec(dof=dof))
+        assert (robots_dir() / f"human_arm_{dof}dof.urdf").read_text() == human_arm_urdf(
+            HumanArmSpec(dof=dof)
+        )
         from_file = RobotModel.from_urdf(card.urdf, card.base_link, card.tip_link)
         q = from_file.clip(np.random.default_rng(dof).uniform(-1, 1, dof))
         np.testing.assert_allclose(from_file.fk(q).position, card.model.fk(q).position, atol=1e-12)

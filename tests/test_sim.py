@@ -9,12 +9,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from rrd_tools import column_values, entity_frames
 
 from dataset_builders import BuildOptions, build_datasets
 from lerobot_xekbc.kinematics import load_card
 from lerobot_xekbc.resources import bundled_demo
 from lerobot_xekbc.sim.simulation import ArmSimulation, SimParams
-from rrd_tools import column_values, entity_frames
 
 LEROBOT_BIN = Path(sys.executable).parent
 ENV = {"HF_HUB_OFFLINE": "1", "PATH": "/usr/bin:/bin"}
@@ -34,12 +34,28 @@ def nao_dataset(tmp_path_factory) -> Path:  # noqa: ANN001
 def nao_checkpoint(nao_dataset: Path, tmp_path_factory) -> Path:  # noqa: ANN001
     out = tmp_path_factory.mktemp("sim_train") / "run"
     result = subprocess.run(
-        [str(LEROBOT_BIN / "lerobot-train"), "--policy.type=xekbc_ibc", "--dataset.repo_id=local/xekbc_nao",
-         f"--dataset.root={nao_dataset}", "--steps=3", "--save_freq=3", "--batch_size=32", "--policy.hidden_dim=32",
-         "--policy.num_layers=2", "--policy.energy=quadratic", "--policy.model_negative_fraction=0.5",
-         "--policy.push_to_hub=false", "--policy.device=cpu", "--num_workers=0", f"--output_dir={out}"],
-        capture_output=True, text=True, env=ENV, cwd=out.parent,
-    )  # fmt: skip
+        [
+            str(LEROBOT_BIN / "lerobot-train"),
+            "--policy.type=xekbc_ibc",
+            "--dataset.repo_id=local/xekbc_nao",
+            f"--dataset.root={nao_dataset}",
+            "--steps=3",
+            "--save_freq=3",
+            "--batch_size=32",
+            "--policy.hidden_dim=32",
+            "--policy.num_layers=2",
+            "--policy.energy=quadratic",
+            "--policy.model_negative_fraction=0.5",
+            "--policy.push_to_hub=false",
+            "--policy.device=cpu",
+            "--num_workers=0",
+            f"--output_dir={out}",
+        ],
+        capture_output=True,
+        text=True,
+        env=ENV,
+        cwd=out.parent,
+    )
     assert result.returncode == 0, result.stderr[-3000:]
     return out / "checkpoints" / "last" / "pretrained_model"
 
@@ -47,14 +63,18 @@ def nao_checkpoint(nao_dataset: Path, tmp_path_factory) -> Path:  # noqa: ANN001
 def test_replaying_the_datasets_actions_tracks_the_reference(nao_dataset: Path, tmp_path: Path) -> None:
     from lerobot_xekbc.sim.evaluate import SimEvalOptions, sim_eval
 
-    report = sim_eval(None, nao_dataset, tmp_path, SimEvalOptions(record=False, snapshots=False, progress=False))
+    report = sim_eval(
+        None, nao_dataset, tmp_path, SimEvalOptions(record=False, snapshots=False, progress=False)
+    )
     m = report.metrics
     assert m["steps"] == 119 and report.rollout.q.shape == (120, 5)
     # Measured on this demo: joint RMSE 0.0008 rad, EE RMSE 0.2 mm, worst frame 0.7 mm.
     assert m["joint_rmse"] < 0.004
     assert m["ee_rmse_m"] < 0.001 and m["ee_max_error_m"] < 0.003
     assert m["shape_error"] < 0.02 and m["success"]
-    assert m["aligned_distance_m"] <= m["ee_rmse_m"] + 1e-9 and m["follows"]  # the frame-by-frame match is one alignment
+    assert (
+        m["aligned_distance_m"] <= m["ee_rmse_m"] + 1e-9 and m["follows"]
+    )  # the frame-by-frame match is one alignment
     assert m["peak_joint_speed_ratio"] <= 1.01
     saved = json.loads((tmp_path / "metrics.json").read_text())
     assert saved["ee_rmse_m"] == pytest.approx(m["ee_rmse_m"]) and not list(tmp_path.glob(".*partial*"))
@@ -86,11 +106,23 @@ def test_the_simulator_is_deterministic_and_keeps_the_urdf_limits() -> None:
 def test_lerobot_eval_runs_a_checkpoint_in_the_env(nao_checkpoint: Path, tmp_path: Path) -> None:
     out = tmp_path / "eval"
     result = subprocess.run(
-        [str(LEROBOT_BIN / "lerobot-eval"), f"--policy.path={nao_checkpoint}", "--env.type=xekbc_pybullet",
-         "--env.robot=nao", "--eval.n_episodes=1", "--eval.batch_size=1", "--policy.device=cpu",
-         "--env.render_width=64", "--env.render_height=48", f"--output_dir={out}"],
-        capture_output=True, text=True, env=ENV, cwd=tmp_path,
-    )  # fmt: skip
+        [
+            str(LEROBOT_BIN / "lerobot-eval"),
+            f"--policy.path={nao_checkpoint}",
+            "--env.type=xekbc_pybullet",
+            "--env.robot=nao",
+            "--eval.n_episodes=1",
+            "--eval.batch_size=1",
+            "--policy.device=cpu",
+            "--env.render_width=64",
+            "--env.render_height=48",
+            f"--output_dir={out}",
+        ],
+        capture_output=True,
+        text=True,
+        env=ENV,
+        cwd=tmp_path,
+    )
     assert result.returncode == 0, result.stderr[-3000:]
     overall = json.loads((out / "eval_info.json").read_text())["overall"]
     assert overall["n_episodes"] == 1
@@ -101,11 +133,21 @@ def test_lerobot_eval_runs_a_checkpoint_in_the_env(nao_checkpoint: Path, tmp_pat
 
 def test_a_policy_for_one_robot_is_refused_on_another(nao_checkpoint: Path, tmp_path: Path) -> None:
     result = subprocess.run(
-        [str(LEROBOT_BIN / "lerobot-eval"), f"--policy.path={nao_checkpoint}", "--env.type=xekbc_pybullet",
-         "--env.robot=amir", "--eval.n_episodes=1", "--eval.batch_size=1", "--policy.device=cpu",
-         f"--output_dir={tmp_path / 'eval'}"],
-        capture_output=True, text=True, env=ENV, cwd=tmp_path,
-    )  # fmt: skip
+        [
+            str(LEROBOT_BIN / "lerobot-eval"),
+            f"--policy.path={nao_checkpoint}",
+            "--env.type=xekbc_pybullet",
+            "--env.robot=amir",
+            "--eval.n_episodes=1",
+            "--eval.batch_size=1",
+            "--policy.device=cpu",
+            f"--output_dir={tmp_path / 'eval'}",
+        ],
+        capture_output=True,
+        text=True,
+        env=ENV,
+        cwd=tmp_path,
+    )
     assert result.returncode != 0
     last = result.stderr.strip().splitlines()[-1]
     assert "RobotMismatchError" in last and "'nao'" in last and "'amir'" in last
@@ -133,17 +175,40 @@ def test_sim_eval_writes_metrics_figures_snapshots_and_a_recording(
     EmbodimentModel().save_pretrained(model_dir)  # untrained: checks the plumbing, not the gap
     out = tmp_path / "sim"
     flushed_before = denormals_flushed()
-    code = main(["sim-eval", "--policy", str(nao_checkpoint), "--dataset", str(nao_dataset), "--out", str(out),
-                 "--embodiment-model", str(model_dir)])  # fmt: skip
+    code = main(
+        [
+            "sim-eval",
+            "--policy",
+            str(nao_checkpoint),
+            "--dataset",
+            str(nao_dataset),
+            "--out",
+            str(out),
+            "--embodiment-model",
+            str(model_dir),
+        ]
+    )
     assert denormals_flushed() == flushed_before  # inference leaves the process's float settings as found
     assert code == 0, capsys.readouterr().err
     metrics = json.loads((out / "metrics.json").read_text())
-    for key in ("ee_rmse_m", "ee_rmse_normalised", "shape_error", "joint_rmse", "steps", "peak_joint_speed_ratio",
-                "time_to_complete_s", "energy_mean", "aligned_distance_m", "aligned_distance_normalised"):  # fmt: skip
+    for key in (
+        "ee_rmse_m",
+        "ee_rmse_normalised",
+        "shape_error",
+        "joint_rmse",
+        "steps",
+        "peak_joint_speed_ratio",
+        "time_to_complete_s",
+        "energy_mean",
+        "aligned_distance_m",
+        "aligned_distance_normalised",
+    ):
         assert np.isfinite(metrics[key]), key
     assert metrics["steps"] == 119 and metrics["robot"] == "nao"
     saved = np.load(out / "rollout.npz")
-    expected = robot_energy(EmbodimentModel.from_pretrained(str(model_dir)), load_card("nao"), saved["q"], fps=30.0)
+    expected = robot_energy(
+        EmbodimentModel.from_pretrained(str(model_dir)), load_card("nao"), saved["q"], fps=30.0
+    )
     assert metrics["energy_mean"] == pytest.approx(float(np.nanmean(expected)), rel=1e-5)
     for name in ("ee_trajectory.png", "snapshots.png", "energy.png"):
         assert (out / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
@@ -152,7 +217,12 @@ def test_sim_eval_writes_metrics_figures_snapshots_and_a_recording(
     links = [e for e in frames if e.startswith("world/robot/")]
     assert "world/robot/r_gripper" in links and any("/visual_" in e for e in links)
     assert len(frames["world/robot/r_gripper"]) == 120 and len(frames["world/robot/chain"]) == 120
-    assert {"world/reference_trail", "world/rollout_trail", "plots/ee_error_m", "plots/energy/rollout"} <= set(frames)
+    assert {
+        "world/reference_trail",
+        "world/rollout_trail",
+        "plots/ee_error_m",
+        "plots/energy/rollout",
+    } <= set(frames)
     trail = column_values(out / "sim_eval.rrd", "/world/rollout_trail", "LineStrips3D:strips")
     assert np.allclose(np.array(trail[0][0]), saved["positions"], atol=1e-5)
     energy = column_values(out / "sim_eval.rrd", "/plots/energy/rollout", "Scalars:scalars")
@@ -163,7 +233,10 @@ def test_sim_eval_writes_metrics_figures_snapshots_and_a_recording(
 def test_sim_eval_refuses_bad_input_in_one_line(tmp_path: Path, capsys) -> None:  # noqa: ANN001
     from lerobot_xekbc.cli.main import main
 
-    assert main(["sim-eval", "--replay", "--dataset", str(tmp_path / "missing"), "--out", str(tmp_path / "o")]) == 2
+    assert (
+        main(["sim-eval", "--replay", "--dataset", str(tmp_path / "missing"), "--out", str(tmp_path / "o")])
+        == 2
+    )
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "missing" in err and "info.json" in err
 
@@ -177,19 +250,33 @@ def test_a_builtin_policy_on_the_joint_state_runs_through_the_same_evaluator(tmp
     root = build_datasets([bundled_demo()], ["nao"], tmp_path / "data", options).datasets["nao"]
     out = tmp_path / "act"
     result = subprocess.run(
-        [str(LEROBOT_BIN / "lerobot-train"), f"--config_path={configs_dir() / 'train' / 'act_demo.json'}",
-         "--dataset.repo_id=local/xekbc_nao", f"--dataset.root={root}", "--steps=2", "--save_freq=2",
-         "--batch_size=8", f"--output_dir={out}"],
-        capture_output=True, text=True, env=ENV, cwd=tmp_path,
-    )  # fmt: skip
+        [
+            str(LEROBOT_BIN / "lerobot-train"),
+            f"--config_path={configs_dir() / 'train' / 'act_demo.json'}",
+            "--dataset.repo_id=local/xekbc_nao",
+            f"--dataset.root={root}",
+            "--steps=2",
+            "--save_freq=2",
+            "--batch_size=8",
+            f"--output_dir={out}",
+        ],
+        capture_output=True,
+        text=True,
+        env=ENV,
+        cwd=tmp_path,
+    )
     assert result.returncode == 0, result.stderr[-3000:]
     checkpoint = out / "checkpoints" / "last" / "pretrained_model"
     assert json.loads((checkpoint / "config.json").read_text())["type"] == "act"
-    report = sim_eval(checkpoint, root, tmp_path / "eval", SimEvalOptions(record=False, snapshots=False, progress=False))
+    report = sim_eval(
+        checkpoint, root, tmp_path / "eval", SimEvalOptions(record=False, snapshots=False, progress=False)
+    )
     m = report.metrics
     assert m["steps"] == 119 and np.isfinite([m["ee_rmse_m"], m["joint_rmse"], m["shape_error"]]).all()
     limits = load_card("nao").model
-    assert (report.rollout.targets >= limits.lower - 1e-6).all() and (report.rollout.targets <= limits.upper + 1e-6).all()
+    assert (report.rollout.targets >= limits.lower - 1e-6).all() and (
+        report.rollout.targets <= limits.upper + 1e-6
+    ).all()
 
 
 def test_a_robot_card_given_by_path_goes_through_datasets_and_the_simulator(tmp_path: Path) -> None:
@@ -199,16 +286,22 @@ def test_a_robot_card_given_by_path_goes_through_datasets_and_the_simulator(tmp_
 
     card = tmp_path / "panda.toml"
     urdf = example_robot_data_dir() / "panda_description" / "urdf" / "panda.urdf"
-    card.write_text(f'name = "panda"\nurdf = "{urdf}"\nbase_link = "panda_link0"\ntip_link = "panda_hand_tcp"\n'
-                    'home = [0.0, -0.5, 0.0, -2.0, 0.0, 1.6, 0.8]\n')  # fmt: skip
+    card.write_text(
+        f'name = "panda"\nurdf = "{urdf}"\nbase_link = "panda_link0"\ntip_link = "panda_hand_tcp"\n'
+        "home = [0.0, -0.5, 0.0, -2.0, 0.0, 1.6, 0.8]\n"
+    )
     options = BuildOptions(progress=False, segments=((0.0, 2.0),))
     root = build_datasets([bundled_demo()], [str(card)], tmp_path / "data", options).datasets["panda"]
     assert json.loads((root / "meta" / "xekbc.json").read_text())["robot"]["name"] == "panda"
     quiet = SimEvalOptions(record=False, snapshots=False, progress=False)
     with pytest.raises(Exception, match="not a bundled robot card; pass --robot"):
         sim_eval(None, root, tmp_path / "refused", quiet)
-    report = sim_eval(None, root, tmp_path / "replay", SimEvalOptions(robot=str(card), record=False, snapshots=False,
-                                                                      progress=False))  # fmt: skip
+    report = sim_eval(
+        None,
+        root,
+        tmp_path / "replay",
+        SimEvalOptions(robot=str(card), record=False, snapshots=False, progress=False),
+    )
     m = report.metrics
     assert m["robot"] == "panda" and m["steps"] == 59 and report.rollout.q.shape == (60, 7)
     assert np.isfinite([m["ee_rmse_m"], m["joint_rmse"], m["reference_peak_joint_speed_ratio"]]).all()
@@ -249,6 +342,8 @@ def test_aligned_distance_lets_the_pace_vary_but_not_the_order() -> None:
     assert aligned_distance(back, reference) > 0.5 * size  # ...but not in the reference's order
     still = np.repeat(reference[:1], 300, axis=0)
     assert aligned_distance(still, reference) > size
-    long_phase = np.linspace(0, 4 * np.pi, 3000)  # a long capture is subsampled, not refused or swapped to disk
+    long_phase = np.linspace(
+        0, 4 * np.pi, 3000
+    )  # a long capture is subsampled, not refused or swapped to disk
     long_distance = aligned_distance(circle(0.8 * long_phase), circle(long_phase))
     assert abs(long_distance - aligned_distance(slower, reference)) < 0.05 * size

@@ -9,7 +9,14 @@ import pytest
 import skeleton_fixtures as fx
 
 from lerobot_xekbc.errors import DemoFormatError
-from lerobot_xekbc.skeleton import BODY25_NAMES, Keypoint, azure_kinect_from_dict, hand_index, load_demo, read_azure_kinect
+from lerobot_xekbc.skeleton import (
+    BODY25_NAMES,
+    Keypoint,
+    azure_kinect_from_dict,
+    hand_index,
+    load_demo,
+    read_azure_kinect,
+)
 
 MAPPED = [i for i, n in enumerate(BODY25_NAMES) if n not in ("LSmallToe", "LHeel", "RSmallToe", "RHeel")]
 UNMAPPED = [Keypoint.LSmallToe, Keypoint.LHeel, Keypoint.RSmallToe, Keypoint.RHeel]
@@ -39,7 +46,9 @@ def test_camera_axes_convention():
     doc = fx.azure_document(2)
     seq = azure_kinect_from_dict(doc)
     cam = np.array(doc["frames"][0]["bodies"][0]["joint_positions"][12])  # SHOULDER_RIGHT, camera mm
-    np.testing.assert_allclose(seq.positions("RShoulder")[0], [cam[2], -cam[0], -cam[1]] / np.float64(1000), atol=1e-12)
+    np.testing.assert_allclose(
+        seq.positions("RShoulder")[0], [cam[2], -cam[0], -cam[1]] / np.float64(1000), atol=1e-12
+    )
 
 
 def test_confidence_levels(tmp_path):
@@ -53,7 +62,10 @@ def test_confidence_levels(tmp_path):
     assert seq.confidence("RWrist")[1] == 0.5 and seq.confidence("RShoulder")[1] == 1.0
     assert seq.hand_right[1, 0, 3] == 0.5
     doc["frames"][1]["bodies"][0]["confidence_level"] = [5] * 32
-    with pytest.raises(DemoFormatError, match=r"frames\[1\] \(frame_id 1\), bodies\[0\]: confidence_level must be 32 integers 0..3"):
+    with pytest.raises(
+        DemoFormatError,
+        match=r"frames\[1\] \(frame_id 1\), bodies\[0\]: confidence_level must be 32 integers 0..3",
+    ):
         azure_kinect_from_dict(doc)
 
 
@@ -88,7 +100,9 @@ def test_dropped_frames_and_fps_option():
 def test_nan_with_confidence_names_frame_body_and_joint():
     doc = fx.azure_document(3)
     doc["frames"][2]["bodies"][0]["joint_positions"][14][0] = float("nan")
-    with pytest.raises(DemoFormatError, match=r"frames\[2\] \(frame_id 2\), body_id 1: keypoint WRIST_RIGHT has x, y, z"):
+    with pytest.raises(
+        DemoFormatError, match=r"frames\[2\] \(frame_id 2\), body_id 1: keypoint WRIST_RIGHT has x, y, z"
+    ):
         azure_kinect_from_dict(doc, source="rec.json")
     doc["frames"][2]["bodies"][0]["confidence_level"] = [2] * 14 + [0] + [2] * 17
     assert azure_kinect_from_dict(doc).missing_mask()[2, Keypoint.RWrist]
@@ -97,7 +111,9 @@ def test_nan_with_confidence_names_frame_body_and_joint():
 def test_structure_errors():
     doc = fx.azure_document(2)
     doc["frames"][1]["bodies"][0]["joint_positions"] = doc["frames"][1]["bodies"][0]["joint_positions"][:31]
-    with pytest.raises(DemoFormatError, match=r"frames\[1\] \(frame_id 1\), bodies\[0\]: joint_positions has shape \(31, 3\)"):
+    with pytest.raises(
+        DemoFormatError, match=r"frames\[1\] \(frame_id 1\), bodies\[0\]: joint_positions has shape \(31, 3\)"
+    ):
         azure_kinect_from_dict(doc)
     doc = fx.azure_document(2)
     doc["joint_names"] = [n for n in doc["joint_names"] if n != "ELBOW_RIGHT"] + ["ELBOW_R"]

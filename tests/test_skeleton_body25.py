@@ -36,8 +36,23 @@ from lerobot_xekbc.skeleton.body25 import (
 
 def test_body25_order_matches_openpose():
     assert len(BODY25_NAMES) == 25
-    expected = {0: "Nose", 1: "Neck", 2: "RShoulder", 3: "RElbow", 4: "RWrist", 5: "LShoulder", 8: "MidHip",
-                9: "RHip", 12: "LHip", 15: "REye", 18: "LEar", 19: "LBigToe", 21: "LHeel", 22: "RBigToe", 24: "RHeel"}  # fmt: skip
+    expected = {
+        0: "Nose",
+        1: "Neck",
+        2: "RShoulder",
+        3: "RElbow",
+        4: "RWrist",
+        5: "LShoulder",
+        8: "MidHip",
+        9: "RHip",
+        12: "LHip",
+        15: "REye",
+        18: "LEar",
+        19: "LBigToe",
+        21: "LHeel",
+        22: "RBigToe",
+        24: "RHeel",
+    }
     assert {i: BODY25_NAMES[i] for i in expected} == expected
     assert Keypoint.RWrist == 4 and Keypoint.RHeel == 24 and Keypoint(8).name == "MidHip"
 
@@ -120,9 +135,15 @@ def test_with_keypoints_and_slice_record_provenance():
 
 
 def test_provenance_to_dict_is_json_ready():
-    prov = Provenance(format="trc", files=["a.trc"], options={"units": None, "name_map": {"a": "b"}}, notes=["x"])
+    prov = Provenance(
+        format="trc", files=["a.trc"], options={"units": None, "name_map": {"a": "b"}}, notes=["x"]
+    )
     assert json.loads(json.dumps(prov.to_dict())) == {
-        "format": "trc", "files": ["a.trc"], "options": {"units": None, "name_map": {"a": "b"}}, "notes": ["x"]}
+        "format": "trc",
+        "files": ["a.trc"],
+        "options": {"units": None, "name_map": {"a": "b"}},
+        "notes": ["x"],
+    }
     assert prov.with_notes("y").notes == ("x", "y")
 
 
@@ -133,13 +154,17 @@ def test_torso_frame_of_a_yawed_translated_body():
     seq = fx.synthetic_sequence()
     frames = torso_frames(seq)
     assert frames.shape == (fx.FRAMES, 4, 4)
-    np.testing.assert_allclose(frames[:, :3, :3], np.broadcast_to(fx.world_rotation(), (fx.FRAMES, 3, 3)), atol=1e-12)
+    np.testing.assert_allclose(
+        frames[:, :3, :3], np.broadcast_to(fx.world_rotation(), (fx.FRAMES, 3, 3)), atol=1e-12
+    )
     np.testing.assert_allclose(frames[:, :3, 3], fx.world_body()[:, Keypoint.RShoulder], atol=1e-12)
     np.testing.assert_array_equal(frames[:, 3], np.broadcast_to([0, 0, 0, 1.0], (fx.FRAMES, 4)))
     local = fx.body_local()
     expected = local - local[:, [Keypoint.RShoulder]]
     np.testing.assert_allclose(to_torso_frame(seq), expected, atol=1e-12)
-    np.testing.assert_allclose(hand_to_torso_frame(seq), fx.hand_local() - local[:, [Keypoint.RShoulder]], atol=1e-12)
+    np.testing.assert_allclose(
+        hand_to_torso_frame(seq), fx.hand_local() - local[:, [Keypoint.RShoulder]], atol=1e-12
+    )
     # x forward, y left, z up: the nose is in front, LShoulder at +y, the neck above mid-hip
     torso = to_torso_frame(seq)
     assert (torso[:, Keypoint.Nose, 0] > 0).all() and (torso[:, Keypoint.LShoulder, 1] > 0).all()
@@ -267,7 +292,9 @@ def test_load_demo_dispatches_and_checks_options(tmp_path):
     seq = load_demo(path, up="y")
     assert seq.source.format == "trc"
     np.testing.assert_allclose(seq.keypoints[..., :3], fx.world_body(4), atol=1e-12)
-    with pytest.raises(DemoFormatError, match="trc reader does not take option.*person.*accepts units, up, fps"):
+    with pytest.raises(
+        DemoFormatError, match="trc reader does not take option.*person.*accepts units, up, fps"
+    ):
         load_demo(path, person=1)
     with pytest.raises(DemoFormatError, match="unknown format 'c3d'"):
         load_demo(path, format="c3d")

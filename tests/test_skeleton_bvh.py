@@ -13,11 +13,23 @@ from lerobot_xekbc.skeleton import Keypoint, load_demo, parse_bvh, read_bvh
 from lerobot_xekbc.skeleton.bvh import forward_kinematics
 
 MB_TRUTH = {
-    "MidHip": "Hips", "Neck": "Neck", "RShoulder": "RightArm", "RElbow": "RightForeArm", "RWrist": "RightHand",
-    "LShoulder": "LeftArm", "LElbow": "LeftForeArm", "LWrist": "LeftHand", "RHip": "RightUpLeg",
-    "RKnee": "RightLeg", "RAnkle": "RightFoot", "RBigToe": "RightToeBase", "LHip": "LeftUpLeg",
-    "LKnee": "LeftLeg", "LAnkle": "LeftFoot", "LBigToe": "LeftToeBase",
-}  # fmt: skip
+    "MidHip": "Hips",
+    "Neck": "Neck",
+    "RShoulder": "RightArm",
+    "RElbow": "RightForeArm",
+    "RWrist": "RightHand",
+    "LShoulder": "LeftArm",
+    "LElbow": "LeftForeArm",
+    "LWrist": "LeftHand",
+    "RHip": "RightUpLeg",
+    "RKnee": "RightLeg",
+    "RAnkle": "RightFoot",
+    "RBigToe": "RightToeBase",
+    "LHip": "LeftUpLeg",
+    "LKnee": "LeftLeg",
+    "LAnkle": "LeftFoot",
+    "LBigToe": "LeftToeBase",
+}
 
 
 def _write(tmp_path, hierarchy, motion=None, name="demo.bvh"):
@@ -63,7 +75,9 @@ def test_motionbuilder_scheme_positions(tmp_path):
     seq = read_bvh(path)
     assert seq.fps == pytest.approx(fx.FPS) and seq.num_frames == fx.FRAMES
     for body, joint in MB_TRUTH.items():
-        np.testing.assert_allclose(seq.positions(body), fx.world_from_bvh(truth[joint]), atol=1e-9, err_msg=body)
+        np.testing.assert_allclose(
+            seq.positions(body), fx.world_from_bvh(truth[joint]), atol=1e-9, err_msg=body
+        )
     assert seq.missing_mask()[:, [Keypoint.Nose, Keypoint.REye, Keypoint.RHeel, Keypoint.LSmallToe]].all()
     assert seq.confidence("RWrist").min() == 1.0
     notes = " | ".join(seq.source.notes)
@@ -71,7 +85,10 @@ def test_motionbuilder_scheme_positions(tmp_path):
     assert "without a BVH joint are missing: Nose" in notes
     # the arm really moves, and the shoulder is not the clavicle
     assert np.ptp(seq.positions("RWrist"), axis=0).max() > 0.1
-    assert np.linalg.norm(seq.positions("RShoulder") - fx.world_from_bvh(truth["RightShoulder"]), axis=1).min() > 0.1
+    assert (
+        np.linalg.norm(seq.positions("RShoulder") - fx.world_from_bvh(truth["RightShoulder"]), axis=1).min()
+        > 0.1
+    )
 
 
 def test_3ds_max_scheme_reads_the_same_body(tmp_path):
@@ -79,19 +96,34 @@ def test_3ds_max_scheme_reads_the_same_body(tmp_path):
     mx, truth = _write(tmp_path, fx.max_hierarchy(), name="max.bvh")
     seq, reference = read_bvh(mx), read_bvh(mb)
     np.testing.assert_allclose(seq.keypoints, reference.keypoints, atol=1e-12, equal_nan=True)
-    np.testing.assert_allclose(seq.positions("RShoulder"), fx.world_from_bvh(truth["RightShoulder"]), atol=1e-9)
+    np.testing.assert_allclose(
+        seq.positions("RShoulder"), fx.world_from_bvh(truth["RightShoulder"]), atol=1e-9
+    )
     assert any("3ds Max scheme (RightCollar is the clavicle" in n for n in seq.source.notes)
 
 
 def test_units_scale_and_up(tmp_path):
     path, truth = _write(tmp_path, fx.MB_HIERARCHY)
     wrist_cm = truth["RightHand"]
-    for units, scale in (("m", 0.01), ("mm", 10.0), ("inch", 1 / 2.54)):  # each scale makes the file centimetres again
-        np.testing.assert_allclose(read_bvh(path, units=units, scale=scale).positions("RWrist"), fx.world_from_bvh(wrist_cm), atol=1e-9)
-        with pytest.raises(DemoFormatError, match=rf"with units {units} \(the units option, default cm\) are not human.*"
-                                                  r"in cm they read as 0.3 m, 0.25 m"):  # fmt: skip
+    for units, scale in (
+        ("m", 0.01),
+        ("mm", 10.0),
+        ("inch", 1 / 2.54),
+    ):  # each scale makes the file centimetres again
+        np.testing.assert_allclose(
+            read_bvh(path, units=units, scale=scale).positions("RWrist"),
+            fx.world_from_bvh(wrist_cm),
+            atol=1e-9,
+        )
+        with pytest.raises(
+            DemoFormatError,
+            match=rf"with units {units} \(the units option, default cm\) are not human.*"
+            r"in cm they read as 0.3 m, 0.25 m",
+        ):
             read_bvh(path, units=units)
-    np.testing.assert_allclose(read_bvh(path, scale=0.5).positions("RWrist"), fx.world_from_bvh(wrist_cm) * 0.5, atol=1e-12)
+    np.testing.assert_allclose(
+        read_bvh(path, scale=0.5).positions("RWrist"), fx.world_from_bvh(wrist_cm) * 0.5, atol=1e-12
+    )
     auto = read_bvh(path, units="auto", up="auto", fps=50)
     np.testing.assert_allclose(auto.positions("RWrist"), fx.world_from_bvh(wrist_cm), atol=1e-9)
     assert auto.fps == 50.0 and any("units guessed as cm" in n for n in auto.source.notes)
@@ -102,14 +134,35 @@ def test_units_scale_and_up(tmp_path):
 
 
 def test_name_map_and_namespaced_names(tmp_path):
-    rename = {"Hips": "j_root", "RightArm": "j_rs", "RightForeArm": "j_re", "RightHand": "j_rw", "LeftArm": "j_ls",
-              "RightUpLeg": "j_rh", "LeftUpLeg": "j_lh"}  # fmt: skip
-    hierarchy = [(rename.get(n, n + "_x"), rename.get(p, p + "_x") if p else None, o, c) for n, p, o, c in fx.MB_HIERARCHY]
+    rename = {
+        "Hips": "j_root",
+        "RightArm": "j_rs",
+        "RightForeArm": "j_re",
+        "RightHand": "j_rw",
+        "LeftArm": "j_ls",
+        "RightUpLeg": "j_rh",
+        "LeftUpLeg": "j_lh",
+    }
+    hierarchy = [
+        (rename.get(n, n + "_x"), rename.get(p, p + "_x") if p else None, o, c)
+        for n, p, o, c in fx.MB_HIERARCHY
+    ]
     path, truth = _write(tmp_path, hierarchy)
-    with pytest.raises(DemoFormatError, match=r"match neither .*name_map=.*Joints in the file: j_root, Spine_x, Spine1_x"):
+    with pytest.raises(
+        DemoFormatError, match=r"match neither .*name_map=.*Joints in the file: j_root, Spine_x, Spine1_x"
+    ):
         read_bvh(path)
-    seq = read_bvh(path, name_map={"RShoulder": "j_rs", "RElbow": "j_re", "RWrist": "j_rw", "LShoulder": "j_ls",
-                                   "RHip": "j_rh", "LHip": "j_lh"})  # fmt: skip
+    seq = read_bvh(
+        path,
+        name_map={
+            "RShoulder": "j_rs",
+            "RElbow": "j_re",
+            "RWrist": "j_rw",
+            "LShoulder": "j_ls",
+            "RHip": "j_rh",
+            "LHip": "j_lh",
+        },
+    )
     np.testing.assert_allclose(seq.positions("RElbow"), fx.world_from_bvh(truth["j_re"]), atol=1e-9)
     expected_hip = fx.world_from_bvh((truth["j_rh"] + truth["j_lh"]) / 2)
     np.testing.assert_allclose(seq.positions("MidHip"), expected_hip, atol=1e-9)
@@ -121,7 +174,9 @@ def test_name_map_and_namespaced_names(tmp_path):
         read_bvh(path, name_map={"RightWrist": "j_rw"})
     mixamo = [("mixamorig:" + n, "mixamorig:" + p if p else None, o, c) for n, p, o, c in fx.MB_HIERARCHY]
     path, truth = _write(tmp_path, mixamo, name="mixamo.bvh")
-    np.testing.assert_allclose(read_bvh(path).positions("RWrist"), fx.world_from_bvh(truth["mixamorig:RightHand"]), atol=1e-9)
+    np.testing.assert_allclose(
+        read_bvh(path).positions("RWrist"), fx.world_from_bvh(truth["mixamorig:RightHand"]), atol=1e-9
+    )
 
 
 def test_missing_right_arm_joints_are_refused(tmp_path):
@@ -145,8 +200,12 @@ def test_malformed_files_name_the_line(tmp_path):
     width = fx.bvh_motion(1).shape[1]
     cases = [
         (text.replace("Frames: 3", "Frames: 4"), "'Frames: 4' but 3 motion rows follow"),
-        (text.replace("CHANNELS 3 Yrotation Zrotation Xrotation", "CHANNELS 3 Yrotation Zrotation Wrotation"),
-         "unknown channel 'Wrotation' for joint RightArm"),
+        (
+            text.replace(
+                "CHANNELS 3 Yrotation Zrotation Xrotation", "CHANNELS 3 Yrotation Zrotation Wrotation"
+            ),
+            "unknown channel 'Wrotation' for joint RightArm",
+        ),
         (text.replace("MOTION", "NOTION"), "unexpected 'NOTION'"),
         ("MOTION\n", "not a BVH file"),
         (text.rstrip("\n") + " 1.0\n", rf"frame 2\): {width + 1} values, the HIERARCHY has {width} channels"),
@@ -154,9 +213,16 @@ def test_malformed_files_name_the_line(tmp_path):
     lines = text.splitlines()
     row = lines[-2].split()
     row[9] = "nan"  # a channel of the third joint (Spine1)
-    cases.append(("\n".join(lines[:-2] + [" ".join(row), lines[-1]]) + "\n", r"frame 1\): joint Spine1 channel Zrotation is nan"))
+    cases.append(
+        (
+            "\n".join(lines[:-2] + [" ".join(row), lines[-1]]) + "\n",
+            r"frame 1\): joint Spine1 channel Zrotation is nan",
+        )
+    )
     row[9] = "x1"
-    cases.append(("\n".join(lines[:-2] + [" ".join(row), lines[-1]]) + "\n", r"frame 1\): 'x1' is not a number"))
+    cases.append(
+        ("\n".join(lines[:-2] + [" ".join(row), lines[-1]]) + "\n", r"frame 1\): 'x1' is not a number")
+    )
     for content, message in cases:
         path.write_text(content)
         with pytest.raises(DemoFormatError, match=message):
@@ -167,8 +233,14 @@ def test_tab_indented_files_and_empty_motion(tmp_path):
     path, truth = _write(tmp_path, fx.MB_HIERARCHY)
     text = path.read_text()
     head, motion = text.split("MOTION")
-    path.write_text(head.replace("  ", "\t").replace("OFFSET ", "OFFSET\t").replace("JOINT ", "JOINT\t") + "MOTION" + motion)
-    np.testing.assert_allclose(read_bvh(path).positions("RWrist"), fx.world_from_bvh(truth["RightHand"]), atol=1e-9)
+    path.write_text(
+        head.replace("  ", "\t").replace("OFFSET ", "OFFSET\t").replace("JOINT ", "JOINT\t")
+        + "MOTION"
+        + motion
+    )
+    np.testing.assert_allclose(
+        read_bvh(path).positions("RWrist"), fx.world_from_bvh(truth["RightHand"]), atol=1e-9
+    )
     path.write_text(head + "MOTION\nFrames: 0\nFrame Time: 0.033333\n")
     with pytest.raises(DemoFormatError, match="'Frames: 0', the file holds no motion"):
         read_bvh(path)
@@ -186,5 +258,7 @@ def test_ten_thousand_frames_read_fast(tmp_path):
     start = time.perf_counter()
     seq = read_bvh(path)
     elapsed = time.perf_counter() - start
-    np.testing.assert_allclose(seq.positions("RWrist")[-1], fx.world_from_bvh(truth["RightHand"][-1]), atol=1e-9)
+    np.testing.assert_allclose(
+        seq.positions("RWrist")[-1], fx.world_from_bvh(truth["RightHand"][-1]), atol=1e-9
+    )
     assert elapsed < 2.0, f"reading 10k BVH frames took {elapsed:.2f} s"

@@ -7,11 +7,20 @@ import pytest
 import skeleton_fixtures as fx
 
 from lerobot_xekbc.errors import DemoFormatError
-from lerobot_xekbc.skeleton import FILLED_CONFIDENCE, REQUIRED_KEYPOINTS, Body25Sequence, Keypoint, fill_gaps, smooth
+from lerobot_xekbc.skeleton import (
+    FILLED_CONFIDENCE,
+    REQUIRED_KEYPOINTS,
+    Body25Sequence,
+    Keypoint,
+    fill_gaps,
+    smooth,
+)
 from lerobot_xekbc.skeleton.gaps import missing_runs
 
 
-def _with_missing(frames: int, holes: dict[str, list[int]], seq: Body25Sequence | None = None) -> Body25Sequence:
+def _with_missing(
+    frames: int, holes: dict[str, list[int]], seq: Body25Sequence | None = None
+) -> Body25Sequence:
     seq = seq or fx.synthetic_sequence(frames)
     kp = np.array(seq.keypoints)
     for name, idx in holes.items():
@@ -30,7 +39,9 @@ def test_short_gaps_are_interpolated_linearly():
     truth = seq.keypoints
     wrist = out.positions("RWrist")
     for k, f in enumerate([5, 6, 7]):
-        expected = truth[4, Keypoint.RWrist, :3] + (k + 1) / 4 * (truth[8, Keypoint.RWrist, :3] - truth[4, Keypoint.RWrist, :3])
+        expected = truth[4, Keypoint.RWrist, :3] + (k + 1) / 4 * (
+            truth[8, Keypoint.RWrist, :3] - truth[4, Keypoint.RWrist, :3]
+        )
         np.testing.assert_allclose(wrist[f], expected, atol=1e-12)
     np.testing.assert_array_equal(out.confidence("RWrist")[[4, 5, 6, 7, 8]], [0.9, 0.5, 0.5, 0.5, 0.9])
     np.testing.assert_array_equal(out.positions("Neck")[[0, 1]], truth[[2, 2], Keypoint.Neck, :3])  # held
@@ -38,7 +49,11 @@ def test_short_gaps_are_interpolated_linearly():
     assert out.missing_mask()[:, Keypoint.LHeel].all()  # outside the required set
     assert FILLED_CONFIDENCE == 0.5
     note = out.source.notes[-1]
-    assert "RWrist frames 5-7" in note and "Neck frames 0-1 (at the start)" in note and "MidHip frame 19 (at the end)" in note
+    assert (
+        "RWrist frames 5-7" in note
+        and "Neck frames 0-1 (at the start)" in note
+        and "MidHip frame 19 (at the end)" in note
+    )
     assert "confidence 0.5" in note
 
 
@@ -49,7 +64,10 @@ def test_no_gaps_returns_the_same_sequence():
 
 def test_long_gaps_are_refused_with_their_frame_ranges():
     seq = _with_missing(30, {"RElbow": list(range(10, 18)), "Neck": list(range(0, 7)), "RWrist": [3]})
-    with pytest.raises(DemoFormatError, match=r"gaps longer than 5 frames .*Neck: frames 0-6 \(7 frames, at the start\); RElbow: frames 10-17 \(8 frames\)") as info:
+    with pytest.raises(
+        DemoFormatError,
+        match=r"gaps longer than 5 frames .*Neck: frames 0-6 \(7 frames, at the start\); RElbow: frames 10-17 \(8 frames\)",
+    ) as info:
         fill_gaps(seq)
     assert "RWrist" not in str(info.value)
     out = fill_gaps(seq, max_gap_frames=8)

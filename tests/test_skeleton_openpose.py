@@ -9,7 +9,13 @@ import pytest
 import skeleton_fixtures as fx
 
 from lerobot_xekbc.errors import DemoFormatError
-from lerobot_xekbc.skeleton import BODY25_NAMES, Keypoint, load_demo, read_openpose_folder, write_openpose_folder
+from lerobot_xekbc.skeleton import (
+    BODY25_NAMES,
+    Keypoint,
+    load_demo,
+    read_openpose_folder,
+    write_openpose_folder,
+)
 from lerobot_xekbc.skeleton.openpose import BODY_25B_NAMES, COCO_NAMES, natural_key
 
 
@@ -30,11 +36,16 @@ def test_camera_frame_millimetres_become_world_metres(tmp_path):
 
 
 def test_explicit_units_up_and_fps(tmp_path):
-    seq = read_openpose_folder(fx.openpose_camera_folder(tmp_path / "op", hand=False), units="mm", up="-y", fps=60)
+    seq = read_openpose_folder(
+        fx.openpose_camera_folder(tmp_path / "op", hand=False), units="mm", up="-y", fps=60
+    )
     np.testing.assert_allclose(seq.keypoints[..., :3], fx.world_body(), atol=1e-9)
     assert seq.fps == 60.0 and seq.hand_right is None
     assert not any("guessed" in n or "detected as -y" in n for n in seq.source.notes)
-    with pytest.raises(DemoFormatError, match=r"right upper arm 300 m.* with units m \(given\) are not human.*in mm they read as 0.3 m"):
+    with pytest.raises(
+        DemoFormatError,
+        match=r"right upper arm 300 m.* with units m \(given\) are not human.*in mm they read as 0.3 m",
+    ):
         read_openpose_folder(tmp_path / "op", units="m", up="-y")
 
 
@@ -43,7 +54,9 @@ def test_frames_follow_the_number_in_the_name_not_the_lexical_order(tmp_path):
     folder = tmp_path / "op"
     folder.mkdir()
     for i in range(12):  # unpadded numbers: lexical order would put 10 and 11 before 2
-        (folder / f"take_{i}_keypoints.json").write_text(json.dumps({"people": [fx.openpose_person(body[i])]}))
+        (folder / f"take_{i}_keypoints.json").write_text(
+            json.dumps({"people": [fx.openpose_person(body[i])]})
+        )
     seq = read_openpose_folder(folder)
     np.testing.assert_allclose(seq.positions("RWrist"), fx.world_body(12)[:, Keypoint.RWrist], atol=1e-9)
     assert sorted(["a_10", "a_2", "a_1"], key=natural_key) == ["a_1", "a_2", "a_10"]
@@ -69,8 +82,11 @@ def test_write_then_read_round_trip_writes_missing_as_zeros(tmp_path):
     paths = write_openpose_folder(seq, tmp_path / "op", prefix="demo", units="mm")
     assert paths[3].name == "demo_000000000003_keypoints.json"
     doc = json.loads(paths[3].read_text())
-    assert doc["people"][0]["pose_keypoints_3d"][4 * Keypoint.LHeel: 4 * Keypoint.LHeel + 4] == [0, 0, 0, 0]
-    assert len(doc["people"][0]["pose_keypoints_3d"]) == 100 and len(doc["people"][0]["hand_right_keypoints_3d"]) == 84
+    assert doc["people"][0]["pose_keypoints_3d"][4 * Keypoint.LHeel : 4 * Keypoint.LHeel + 4] == [0, 0, 0, 0]
+    assert (
+        len(doc["people"][0]["pose_keypoints_3d"]) == 100
+        and len(doc["people"][0]["hand_right_keypoints_3d"]) == 84
+    )
     back = read_openpose_folder(tmp_path / "op")
     np.testing.assert_allclose(back.keypoints, seq.keypoints, atol=1e-9, equal_nan=True)
     np.testing.assert_allclose(back.hand_right, seq.hand_right, atol=1e-9)
@@ -86,7 +102,10 @@ def test_two_d_only_folders_are_refused(tmp_path):
     person = fx.openpose_person(None, pose_2d=np.tile([[320.0, 240.0, 0.8]], (25, 1)))
     assert len(person["pose_keypoints_2d"]) == 75 and person["pose_keypoints_3d"] == []
     fx.write_openpose_frames(tmp_path / "op", [[person]] * 3)
-    with pytest.raises(DemoFormatError, match=r"only 2D keypoints \(pose_keypoints_2d\); 3D keypoints \(pose_keypoints_3d.*--3d"):
+    with pytest.raises(
+        DemoFormatError,
+        match=r"only 2D keypoints \(pose_keypoints_2d\); 3D keypoints \(pose_keypoints_3d.*--3d",
+    ):
         read_openpose_folder(tmp_path / "op")
     fx.write_openpose_frames(tmp_path / "nobody", [[]] * 3)
     with pytest.raises(DemoFormatError, match="nobody was detected in any of the 3 files"):
@@ -97,7 +116,9 @@ def _two_people_folder(tmp_path):
     big = _cam(fx.world_body(5))
     small_world = (fx.world_body(5) - fx.WORLD_TRANSLATION) * 0.6 + [0.0, 2.0, 0.0]
     small = _cam(small_world)
-    frames = [[fx.openpose_person(small[i], person_id=4), fx.openpose_person(big[i], person_id=9)] for i in range(5)]
+    frames = [
+        [fx.openpose_person(small[i], person_id=4), fx.openpose_person(big[i], person_id=9)] for i in range(5)
+    ]
     frames[1] = frames[1][1:]  # person 4 leaves for a frame
     fx.write_openpose_frames(tmp_path / "op", frames)
     return tmp_path / "op", small_world
@@ -111,7 +132,9 @@ def test_person_selection(tmp_path):
     small = read_openpose_folder(folder, person=4, units="mm", up="-y")
     assert small.missing_mask()[1].all()
     np.testing.assert_allclose(small.keypoints[[0, 2, 3, 4], :, :3], small_world[[0, 2, 3, 4]], atol=1e-9)
-    with pytest.raises(DemoFormatError, match=r"person_id 5 does not occur in any of the 5 files; ids present: \[4, 9\]"):
+    with pytest.raises(
+        DemoFormatError, match=r"person_id 5 does not occur in any of the 5 files; ids present: \[4, 9\]"
+    ):
         read_openpose_folder(folder, person=5)
     with pytest.raises(DemoFormatError, match="person must be 'largest' or an integer"):
         read_openpose_folder(folder, person="biggest")
@@ -131,7 +154,10 @@ def test_body_25b_is_detected_by_geometry_and_mapped(tmp_path):
     seq = read_openpose_folder(tmp_path / "op")
     np.testing.assert_allclose(seq.keypoints[..., :3], fx.world_body(), atol=1e-9)  # Neck/MidHip derived
     notes = " | ".join(seq.source.notes)
-    assert "model detected as BODY_25B" in notes and "Neck derived as the mean of RShoulder and LShoulder" in notes
+    assert (
+        "model detected as BODY_25B" in notes
+        and "Neck derived as the mean of RShoulder and LShoulder" in notes
+    )
     assert "MidHip derived as the mean of RHip and LHip" in notes and "UpperNeck and HeadTop dropped" in notes
     given = read_openpose_folder(tmp_path / "op", model="BODY_25B")
     np.testing.assert_allclose(given.keypoints, seq.keypoints, atol=1e-12)
@@ -141,12 +167,18 @@ def test_ambiguous_25_keypoint_geometry_is_refused(tmp_path):
     rng = np.random.default_rng(3)
     raw = np.concatenate([rng.uniform(-800, 800, (4, 25, 3)), np.full((4, 25, 1), 0.7)], axis=2)
     fx.write_openpose_frames(tmp_path / "op", [[fx.openpose_person(r)] for r in raw])
-    with pytest.raises(DemoFormatError, match="neither BODY_25 .* nor BODY_25B .*pass model='BODY_25' or model='BODY_25B'"):
+    with pytest.raises(
+        DemoFormatError, match="neither BODY_25 .* nor BODY_25B .*pass model='BODY_25' or model='BODY_25B'"
+    ):
         read_openpose_folder(tmp_path / "op")
-    with pytest.raises(DemoFormatError, match=r"do not form a human skeleton as BODY_25 \(given\): .*, nor as BODY_25B$"):
+    with pytest.raises(
+        DemoFormatError, match=r"do not form a human skeleton as BODY_25 \(given\): .*, nor as BODY_25B$"
+    ):
         read_openpose_folder(tmp_path / "op", model="BODY_25", units="mm", up="z")
     body = _cam(fx.world_body(4))
-    body[:, [Keypoint.Neck, Keypoint.MidHip]] = 0.0  # a human whose Neck and MidHip are never seen: no residual to go by
+    body[:, [Keypoint.Neck, Keypoint.MidHip]] = (
+        0.0  # a human whose Neck and MidHip are never seen: no residual to go by
+    )
     fx.write_openpose_frames(tmp_path / "human", [[fx.openpose_person(b)] for b in body])
     with pytest.raises(DemoFormatError, match="neither BODY_25"):
         read_openpose_folder(tmp_path / "human")
@@ -178,8 +210,12 @@ def test_other_keypoint_counts_are_refused(tmp_path):
 
 def test_keypoint_count_must_not_change_between_files(tmp_path):
     body = _cam(fx.world_body(2))
-    fx.write_openpose_frames(tmp_path / "op", [[fx.openpose_person(body[0])], [fx.openpose_person(body[1][:18])]])
-    with pytest.raises(DemoFormatError, match="changes between files.*25 in video_000000000000.*18 in video_000000000001"):
+    fx.write_openpose_frames(
+        tmp_path / "op", [[fx.openpose_person(body[0])], [fx.openpose_person(body[1][:18])]]
+    )
+    with pytest.raises(
+        DemoFormatError, match="changes between files.*25 in video_000000000000.*18 in video_000000000001"
+    ):
         read_openpose_folder(tmp_path / "op")
 
 
@@ -187,9 +223,12 @@ def test_nan_with_confidence_names_the_file_and_keypoint(tmp_path):
     body = _cam(fx.world_body(3))
     frames = [[fx.openpose_person(body[i])] for i in range(3)]
     frames[1][0]["pose_keypoints_3d"][4 * 4] = float("nan")  # RWrist x, score 0.9
-    frames[2][0]["pose_keypoints_3d"][4 * 7: 4 * 7 + 4] = [float("nan")] * 3 + [0.0]  # LWrist missing: fine
+    frames[2][0]["pose_keypoints_3d"][4 * 7 : 4 * 7 + 4] = [float("nan")] * 3 + [0.0]  # LWrist missing: fine
     fx.write_openpose_frames(tmp_path / "op", frames)
-    with pytest.raises(DemoFormatError, match=r"video_000000000001_keypoints.json: people\[0\].pose_keypoints_3d: keypoint 4 \(RWrist"):
+    with pytest.raises(
+        DemoFormatError,
+        match=r"video_000000000001_keypoints.json: people\[0\].pose_keypoints_3d: keypoint 4 \(RWrist",
+    ):
         read_openpose_folder(tmp_path / "op")
     frames[1][0]["pose_keypoints_3d"][4 * 4] = 1.0
     fx.write_openpose_frames(tmp_path / "op", frames)
@@ -200,10 +239,16 @@ def test_malformed_files_are_named(tmp_path):
     folder = tmp_path / "op"
     fx.write_openpose_frames(folder, [[fx.openpose_person(np.ones((25, 4)))]] * 2)
     (folder / "video_000000000001_keypoints.json").write_text("{not json")
-    with pytest.raises(DemoFormatError, match="video_000000000001_keypoints.json: not a readable OpenPose JSON"):
+    with pytest.raises(
+        DemoFormatError, match="video_000000000001_keypoints.json: not a readable OpenPose JSON"
+    ):
         read_openpose_folder(folder)
-    (folder / "video_000000000001_keypoints.json").write_text(json.dumps({"people": [{"pose_keypoints_3d": [1, 2, 3]}]}))
-    with pytest.raises(DemoFormatError, match=r"people\[0\].pose_keypoints_3d has 3 numbers, not a multiple of 4"):
+    (folder / "video_000000000001_keypoints.json").write_text(
+        json.dumps({"people": [{"pose_keypoints_3d": [1, 2, 3]}]})
+    )
+    with pytest.raises(
+        DemoFormatError, match=r"people\[0\].pose_keypoints_3d has 3 numbers, not a multiple of 4"
+    ):
         read_openpose_folder(folder)
     (folder / "video_000000000001_keypoints.json").write_text(json.dumps({"version": 1.3}))
     with pytest.raises(DemoFormatError, match="field 'people'"):

@@ -14,7 +14,9 @@ from lerobot_xekbc.skeleton import BODY25_NAMES, Keypoint, load_demo, read_trc, 
 ARM_AND_TORSO = ["RShoulder", "RElbow", "RWrist", "LShoulder", "RHip", "LHip"]
 
 
-def _markers(names: list[str], source_names: list[str] | None = None, frames: int = fx.FRAMES, scale: float = 1.0):
+def _markers(
+    names: list[str], source_names: list[str] | None = None, frames: int = fx.FRAMES, scale: float = 1.0
+):
     """(T, M, 3) OpenSim-axes points for BODY25 ``names`` (written under ``source_names``)."""
     world = fx.world_body(frames)
     pts = fx.opensim_from_world(world[:, [BODY25_NAMES.index(n) for n in names]]) * scale
@@ -34,7 +36,13 @@ def test_write_read_round_trip(tmp_path):
 
 @pytest.mark.parametrize(
     "layout",
-    [dict(), dict(crlf=True), dict(blank_line=False), dict(trailing_tabs=True), dict(crlf=True, short_rows=True)],
+    [
+        {},
+        {"crlf": True},
+        {"blank_line": False},
+        {"trailing_tabs": True},
+        {"crlf": True, "short_rows": True},
+    ],
 )
 def test_layout_variants_read_the_same(tmp_path, layout):
     names, pts = _markers(list(BODY25_NAMES))
@@ -51,8 +59,32 @@ def test_layout_variants_read_the_same(tmp_path, layout):
 
 
 def test_pose2sim_names_derive_missing_torso_points(tmp_path):
-    names = ["Nose", "Head", "RShoulder", "RElbow", "RWrist", "LShoulder", "LElbow", "LWrist", "RHip", "LHip", "RKnee"]
-    written = ["nose", "Head", "RSHOULDER", "R_Elbow", "right_wrist", "LShoulder", "lelbow", "wrist_l", "RHip", "LHip", "RKnee"]
+    names = [
+        "Nose",
+        "Head",
+        "RShoulder",
+        "RElbow",
+        "RWrist",
+        "LShoulder",
+        "LElbow",
+        "LWrist",
+        "RHip",
+        "LHip",
+        "RKnee",
+    ]
+    written = [
+        "nose",
+        "Head",
+        "RSHOULDER",
+        "R_Elbow",
+        "right_wrist",
+        "LShoulder",
+        "lelbow",
+        "wrist_l",
+        "RHip",
+        "LHip",
+        "RKnee",
+    ]
     _, pts = _markers(["Nose", "Nose"] + names[2:], frames=6)
     pts[:, 1] += [0.0, 0.2, 0.0]  # Head somewhere above the nose
     path = tmp_path / "pose2sim.trc"
@@ -64,7 +96,10 @@ def test_pose2sim_names_derive_missing_torso_points(tmp_path):
     np.testing.assert_allclose(seq.positions("MidHip"), truth[:, Keypoint.MidHip], atol=1e-9)
     np.testing.assert_allclose(seq.positions("Neck"), truth[:, Keypoint.Neck], atol=1e-9)
     notes = " | ".join(seq.source.notes)
-    assert "MidHip derived as the mean of RHip and LHip" in notes and "Neck derived as the mean of RShoulder and LShoulder" in notes
+    assert (
+        "MidHip derived as the mean of RHip and LHip" in notes
+        and "Neck derived as the mean of RShoulder and LShoulder" in notes
+    )
     assert "markers without a BODY25 counterpart ignored: Head" in notes
     assert seq.missing_mask()[:, Keypoint.RAnkle].all()
 
@@ -89,8 +124,11 @@ def test_units_from_the_header_and_overrides(tmp_path):
     assert seq.fps == 120.0 and "units cm from the header" in seq.source.notes
     guessed = read_trc(path, units="auto", fps=60)
     assert guessed.fps == 60.0 and any("units guessed as cm" in n for n in guessed.source.notes)
-    with pytest.raises(DemoFormatError, match=r"right forearm 0.025 m.* with units mm \(given\) are not human.*"
-                                              r"in cm they read as 0.3 m, 0.25 m, 0.36 m"):  # fmt: skip
+    with pytest.raises(
+        DemoFormatError,
+        match=r"right forearm 0.025 m.* with units mm \(given\) are not human.*"
+        r"in cm they read as 0.3 m, 0.25 m, 0.36 m",
+    ):
         read_trc(path, units="mm")
     path.write_text(fx.trc_text(names, pts, units="furlong"))
     with pytest.raises(DemoFormatError, match="header Units 'furlong' is not one of m, cm, mm, inch"):
@@ -111,11 +149,17 @@ def test_unknown_markers_are_refused_listing_them(tmp_path):
     _, pts = _markers(ARM_AND_TORSO, frames=3)
     path = tmp_path / "bad.trc"
     path.write_text(fx.trc_text([f"Marker{i}" for i in range(6)], pts))
-    with pytest.raises(DemoFormatError, match=r"lack RShoulder, RElbow, RWrist, LShoulder, MidHip \(or RHip and LHip\).*"
-                                              r"markers in the file: Marker0, Marker1, Marker2"):  # fmt: skip
+    with pytest.raises(
+        DemoFormatError,
+        match=r"lack RShoulder, RElbow, RWrist, LShoulder, MidHip \(or RHip and LHip\).*"
+        r"markers in the file: Marker0, Marker1, Marker2",
+    ):
         read_trc(path)
     path.write_text(fx.trc_text(["RShoulder", "RElbow", "LShoulder", "RHip", "LHip", "Head"], pts))
-    with pytest.raises(DemoFormatError, match=r"lack RWrist,.*markers in the file: RShoulder, RElbow, LShoulder, RHip, LHip, Head"):
+    with pytest.raises(
+        DemoFormatError,
+        match=r"lack RWrist,.*markers in the file: RShoulder, RElbow, LShoulder, RHip, LHip, Head",
+    ):
         read_trc(path)
 
 
@@ -127,12 +171,16 @@ def test_bad_values_name_line_frame_and_marker(tmp_path):
     text[8] = "\t".join(row)
     path = tmp_path / "bad.trc"
     path.write_text("\n".join(text))
-    with pytest.raises(DemoFormatError, match=r"bad.trc: line 9 \(frame 3\), column RWrist Y: 'abc' is not a number"):
+    with pytest.raises(
+        DemoFormatError, match=r"bad.trc: line 9 \(frame 3\), column RWrist Y: 'abc' is not a number"
+    ):
         read_trc(path)
     row[2 + 3 * 2 + 1] = "inf"
     text[8] = "\t".join(row)
     path.write_text("\n".join(text))
-    with pytest.raises(DemoFormatError, match=r"bad.trc: line 9 \(frame 3\): keypoint RWrist has x, y, z, confidence = .*inf"):
+    with pytest.raises(
+        DemoFormatError, match=r"bad.trc: line 9 \(frame 3\): keypoint RWrist has x, y, z, confidence = .*inf"
+    ):
         read_trc(path)
     path.write_text("Frame#\tTime\n1\t0\n")
     with pytest.raises(DemoFormatError, match="not a TRC file"):
@@ -152,5 +200,7 @@ def test_ten_thousand_frames_read_fast(tmp_path):
     seq = read_trc(path)
     elapsed = time.perf_counter() - start
     assert seq.num_frames == 10_000
-    np.testing.assert_allclose(seq.positions("RWrist")[-1], fx.world_body(10_000)[-1, Keypoint.RWrist], atol=1e-9)
+    np.testing.assert_allclose(
+        seq.positions("RWrist")[-1], fx.world_body(10_000)[-1, Keypoint.RWrist], atol=1e-9
+    )
     assert elapsed < 2.0, f"reading 10k TRC frames took {elapsed:.2f} s"

@@ -32,27 +32,55 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         "lerobot-dataset-viz and the Hub.",
     )
     parser.add_argument("paths", nargs="+", help="demonstration files, folders or globs")
-    parser.add_argument("--robot", action="append", dest="robots", required=True, metavar="NAME",
-                        help="robot card name or .toml path (repeatable)")
+    parser.add_argument(
+        "--robot",
+        action="append",
+        dest="robots",
+        required=True,
+        metavar="NAME",
+        help="robot card name or .toml path (repeatable)",
+    )
     parser.add_argument("--out", type=Path, required=True, help="root folder of the datasets")
-    parser.add_argument("--repo-id", default="local/xekbc_{robot}", help="repo id pattern (default: local/xekbc_{robot})")
+    parser.add_argument(
+        "--repo-id", default="local/xekbc_{robot}", help="repo id pattern (default: local/xekbc_{robot})"
+    )
     parser.add_argument("--target-fps", type=int, help="resample the demos to this frame rate")
-    parser.add_argument("--task", default="imitate the demonstrated right-arm motion", help="task string of every frame")
-    parser.add_argument("--motion", choices=["imk", "ik", "jam"], default="imk",
-                        help="reconstruction that becomes observation.state/action (default imk)")
-    parser.add_argument("--segment", action="append", type=_segment, default=[], metavar="START:STOP",
-                        help="one episode per segment (seconds) of every demo instead of one per demo (repeatable)")
-    parser.add_argument("--environment-state", action="store_true",
-                        help="also store q_t as observation.environment_state (for LeRobot's ACT and Diffusion)")
+    parser.add_argument(
+        "--task", default="imitate the demonstrated right-arm motion", help="task string of every frame"
+    )
+    parser.add_argument(
+        "--motion",
+        choices=["imk", "ik", "jam"],
+        default="imk",
+        help="reconstruction that becomes observation.state/action (default imk)",
+    )
+    parser.add_argument(
+        "--segment",
+        action="append",
+        type=_segment,
+        default=[],
+        metavar="START:STOP",
+        help="one episode per segment (seconds) of every demo instead of one per demo (repeatable)",
+    )
+    parser.add_argument(
+        "--environment-state",
+        action="store_true",
+        help="also store q_t as observation.environment_state (for LeRobot's ACT and Diffusion)",
+    )
     parser.add_argument("--num-workers", type=int, default=1, help="processes converting demos in parallel")
     parser.add_argument("--force", action="store_true", help="replace existing datasets")
     parser.add_argument("--skip-bad", action="store_true", help="report demos that fail and convert the rest")
-    parser.add_argument("--push-to-hub", action="store_true", help="publish each dataset with LeRobot's push_to_hub")
+    parser.add_argument(
+        "--push-to-hub", action="store_true", help="publish each dataset with LeRobot's push_to_hub"
+    )
     parser.add_argument("--private", action="store_true", help="with --push-to-hub: private repositories")
     add_imk_arguments(parser)
-    parser.add_argument("--allow-infeasible", action="store_true",
-                        help="write motions the robot cannot execute (outside its limits or speeds, in collision); "
-                        "by default they are refused")  # fmt: skip
+    parser.add_argument(
+        "--allow-infeasible",
+        action="store_true",
+        help="write motions the robot cannot execute (outside its limits or speeds, in collision); "
+        "by default they are refused",
+    )
     add_demo_arguments(parser)
     parser.set_defaults(run=run)
 
@@ -61,24 +89,35 @@ def run(args: argparse.Namespace) -> int:
     from dataset_builders.build import BuildOptions, build_datasets
     from lerobot_xekbc.cli.retarget_cmd import retarget_params
     from lerobot_xekbc.outputs import output_folder
-    from lerobot_xekbc.retarget.retarget import RetargetParams
 
     check_option("--target-fps", args.target_fps, AT_LEAST_1, integer=True)
     check_option("--num-workers", args.num_workers, AT_LEAST_1, integer=True)
     output_folder(args.out)
     if args.push_to_hub and args.repo_id.startswith("local/"):
-        raise XekbcError("--push-to-hub needs a --repo-id with your Hub user or organisation, e.g. 'me/xekbc_{robot}'")
+        raise XekbcError(
+            "--push-to-hub needs a --repo-id with your Hub user or organisation, e.g. 'me/xekbc_{robot}'"
+        )
     options = BuildOptions(
-        repo_id=args.repo_id, fps=args.target_fps, task=args.task, motion=args.motion, segments=tuple(args.segment),
-        environment_state=args.environment_state, num_workers=args.num_workers, force=args.force, skip_bad=args.skip_bad,
+        repo_id=args.repo_id,
+        fps=args.target_fps,
+        task=args.task,
+        motion=args.motion,
+        segments=tuple(args.segment),
+        environment_state=args.environment_state,
+        num_workers=args.num_workers,
+        force=args.force,
+        skip_bad=args.skip_bad,
         allow_infeasible=args.allow_infeasible,
-        demo_options=demo_options(args), params=retarget_params(args),
-    )  # fmt: skip
+        demo_options=demo_options(args),
+        params=retarget_params(args),
+    )
     report = build_datasets(args.paths, args.robots, args.out, options)
     for demo, reason in report.skipped.items():
         print(f"skipped {demo}: {reason}")
     for robot, root in report.datasets.items():
-        print(f"{robot}: {report.repo_ids[robot]} -> {root} ({report.frames[robot]} frames, {report.episodes} episodes)")
+        print(
+            f"{robot}: {report.repo_ids[robot]} -> {root} ({report.frames[robot]} frames, {report.episodes} episodes)"
+        )
     if args.push_to_hub:
         from dataset_builders.hub import push_dataset
 

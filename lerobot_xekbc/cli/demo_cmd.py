@@ -21,9 +21,16 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         description="Run every stage on the bundled circle-drawing demo for the paper's four robots and "
         "write the results under --out.",
     )
-    parser.add_argument("--out", type=Path, default=Path("outputs/demo"), help="output folder (default: outputs/demo)")
-    parser.add_argument("--robot", action="append", dest="robots", metavar="NAME",
-                        help=f"robot card (repeatable; default: {', '.join(PAPER_ROBOTS)})")
+    parser.add_argument(
+        "--out", type=Path, default=Path("outputs/demo"), help="output folder (default: outputs/demo)"
+    )
+    parser.add_argument(
+        "--robot",
+        action="append",
+        dest="robots",
+        metavar="NAME",
+        help=f"robot card (repeatable; default: {', '.join(PAPER_ROBOTS)})",
+    )
     parser.set_defaults(run=run)
 
 
@@ -45,7 +52,9 @@ def joint_matrix_stage(robots: list[str], out: Path) -> dict:
         entry["alignment"] = describe_alignment(align(human.K, card.K), human.name, card.name)
         report[name] = entry
         rows = [r + 1 for r in entry["alignment"]["virtual_rows"]]
-        print(f"{name:<6} {card.model.dof:>3}  {str(entry['K']):<40} {str(rows):<13} {entry['alignment']['G_joint']}")
+        print(
+            f"{name:<6} {card.model.dof:>3}  {str(entry['K']):<40} {str(rows):<13} {entry['alignment']['G_joint']}"
+        )
     write_text(out / "joint_matrices.json", json.dumps(report, indent=2))
     return report
 
@@ -100,13 +109,22 @@ def policies_stage(datasets: dict, out: Path) -> dict:
     for robot, root in datasets.items():
         run_dir = safe_child(out / "policies", robot, "robot card name", parts=1)
         with atomic_output(run_dir) as staging:  # a previous run's policy stays until the new one is trained
-            command = [str(trainer), f"--config_path={config}", f"--dataset.repo_id=local/xekbc_{robot}",
-                       f"--dataset.root={root}", f"--output_dir={staging}", f"--job_name=xekbc_ibc_{robot}"]  # fmt: skip
+            command = [
+                str(trainer),
+                f"--config_path={config}",
+                f"--dataset.repo_id=local/xekbc_{robot}",
+                f"--dataset.root={root}",
+                f"--output_dir={staging}",
+                f"--job_name=xekbc_ibc_{robot}",
+            ]
             result = subprocess.run(command, capture_output=True, text=True)
             if result.returncode != 0:
                 raise XekbcError(f"lerobot-train failed for {robot}:\n{result.stderr[-2000:]}")
-        losses = [line.split("info_nce:")[1].split()[0] for line in (result.stdout + result.stderr).splitlines()
-                  if "info_nce:" in line]  # fmt: skip
+        losses = [
+            line.split("info_nce:")[1].split()[0]
+            for line in (result.stdout + result.stderr).splitlines()
+            if "info_nce:" in line
+        ]
         checkpoints[robot] = run_dir / "checkpoints" / "last" / "pretrained_model"
         print(f"{robot:<6} InfoNCE {' -> '.join(losses)}  {checkpoints[robot]}")
     return checkpoints
@@ -130,13 +148,17 @@ def simulation_stage(policies: dict, datasets: dict, gap, out: Path) -> dict:  #
     metrics = {}
     for robot, checkpoint in policies.items():
         sim_out = safe_child(out / "sim", robot, "robot card name", parts=1)
-        report = sim_eval(checkpoint, datasets[robot], sim_out, SimEvalOptions(embodiment_model=gap.model_path))
+        report = sim_eval(
+            checkpoint, datasets[robot], sim_out, SimEvalOptions(embodiment_model=gap.model_path)
+        )
         m = metrics[robot] = report.metrics
-        print(f"{robot:<6} EE RMSE {1000 * m['ee_rmse_m']:6.1f} mm  aligned distance {1000 * m['aligned_distance_m']:5.1f} mm "
-              f"({m['aligned_distance_normalised']:.2f} of the path size: {'follows' if m['follows'] else 'does not follow'})  "
-              f"path distance {1000 * m['path_distance_m']:5.1f} mm  shape error {m['shape_error']:.3f}  joint RMSE "
-              f"{m['joint_rmse']:.3f} rad  {'completed in ' + format(m['time_to_complete_s'], '.2f') + ' s' if m['completed'] else 'not completed'}"
-              f"  energy {m['energy_mean']:.2f} (IMK reference {m['reference_energy_mean']:.2f})")  # fmt: skip
+        print(
+            f"{robot:<6} EE RMSE {1000 * m['ee_rmse_m']:6.1f} mm  aligned distance {1000 * m['aligned_distance_m']:5.1f} mm "
+            f"({m['aligned_distance_normalised']:.2f} of the path size: {'follows' if m['follows'] else 'does not follow'})  "
+            f"path distance {1000 * m['path_distance_m']:5.1f} mm  shape error {m['shape_error']:.3f}  joint RMSE "
+            f"{m['joint_rmse']:.3f} rad  {'completed in ' + format(m['time_to_complete_s'], '.2f') + ' s' if m['completed'] else 'not completed'}"
+            f"  energy {m['energy_mean']:.2f} (IMK reference {m['reference_energy_mean']:.2f})"
+        )
     return metrics
 
 
@@ -158,12 +180,25 @@ def results_table(results: list, gap, sim: dict) -> str:  # noqa: ANN001
         robot, m = result.robot, result.metrics()
         shapes = " / ".join(f"{m[k]['similarity_shape_error']:.3f}" for k in ("ik", "jam", "imk"))
         paper = PAPER_GAP_RANK.get(robot, "-")
-        row = [robot, shapes, f"{m['imk'].get('peak_speed_over_limit', float('nan')):.2f}", f"{evaluation.mean(robot, 'imk') - human:+.2f}", f"{ranking.index(robot) + 1} ({paper})",
-               evaluation.selection()[robot].upper()]  # fmt: skip
+        row = [
+            robot,
+            shapes,
+            f"{m['imk'].get('peak_speed_over_limit', float('nan')):.2f}",
+            f"{evaluation.mean(robot, 'imk') - human:+.2f}",
+            f"{ranking.index(robot) + 1} ({paper})",
+            evaluation.selection()[robot].upper(),
+        ]
         if robot in sim:
             r = sim[robot]
-            row += [f"{'yes' if r['follows'] else 'no'} ({r['aligned_distance_normalised']:.2f})", f"{1000 * r['ee_rmse_m']:.1f}", f"{1000 * r['path_distance_m']:.1f}", f"{r['shape_error']:.3f}", f"{r['joint_rmse']:.3f}",
-                    f"{r['time_to_complete_s']:.2f} s" if r["completed"] else "no", f"{r['energy_mean'] - human:+.2f}"]  # fmt: skip
+            row += [
+                f"{'yes' if r['follows'] else 'no'} ({r['aligned_distance_normalised']:.2f})",
+                f"{1000 * r['ee_rmse_m']:.1f}",
+                f"{1000 * r['path_distance_m']:.1f}",
+                f"{r['shape_error']:.3f}",
+                f"{r['joint_rmse']:.3f}",
+                f"{r['time_to_complete_s']:.2f} s" if r["completed"] else "no",
+                f"{r['energy_mean'] - human:+.2f}",
+            ]
         else:
             row += ["-"] * 7
         lines.append("| " + " | ".join(row) + " |")
@@ -184,7 +219,9 @@ def run(args: argparse.Namespace) -> int:
     datasets = datasets_stage(demo, results, out)
     _stage("Policies: xekbc_ibc trained per robot by lerobot-train (configs/train/xekbc_ibc_demo.json)")
     policies = policies_stage(datasets, out)
-    _stage(f"Embodiment gap (paper §4.2): the human embodiment model, {DEMO_EMBODIMENT_EPOCHS} epochs, scores each reconstruction")
+    _stage(
+        f"Embodiment gap (paper §4.2): the human embodiment model, {DEMO_EMBODIMENT_EPOCHS} epochs, scores each reconstruction"
+    )
     gap = gap_stage(demo, results, out)
     _stage("Simulation (paper §4.3): each policy in PyBullet from the episode's first frame, closed loop")
     sim = simulation_stage(policies, datasets, gap, out)

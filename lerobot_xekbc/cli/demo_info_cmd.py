@@ -18,7 +18,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     )
     parser.add_argument("path", type=Path, help="demonstration file or OpenPose folder")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
-    parser.add_argument("--rrd", type=Path, help="write a Rerun recording of the skeleton and arm angles here")
+    parser.add_argument(
+        "--rrd", type=Path, help="write a Rerun recording of the skeleton and arm angles here"
+    )
     add_demo_arguments(parser)
     parser.set_defaults(run=run)
 
@@ -29,9 +31,8 @@ def run(args: argparse.Namespace) -> int:
     demo = load_demonstration(args.path, demo_options(args))
     summary = summarize(demo)
     if args.rrd:
-        from lerobot_xekbc.viz.demonstration import record_demonstration
-
         from lerobot_xekbc.outputs import write_with
+        from lerobot_xekbc.viz.demonstration import record_demonstration
 
         summary["rrd"] = str(write_with(args.rrd, lambda tmp: record_demonstration(demo, tmp)))
     if args.json:
@@ -47,7 +48,11 @@ def format_summary(summary: dict) -> str:
         f"{summary['path']}  ({summary['format']})",
         f"  {summary['frames']} frames at {summary['fps']:g} fps = {summary['duration_s']:g} s; "
         f"{summary['missing_keypoints']} missing keypoints"
-        + (f" ({', '.join(f'{k} {n}' for k, n in summary['missing_by_keypoint'].items())})" if summary["missing_by_keypoint"] else ""),
+        + (
+            f" ({', '.join(f'{k} {n}' for k, n in summary['missing_by_keypoint'].items())})"
+            if summary["missing_by_keypoint"]
+            else ""
+        ),
         f"  right arm: upper arm {summary['upper_arm_m']:.3f} m, forearm {summary['forearm_m']:.3f} m, "
         f"d_h = {summary['scale_constant_m']:.3f} m; elbow flexion {summary['elbow_flexion_deg'][0]:.1f}.."
         f"{summary['elbow_flexion_deg'][1]:.1f} deg",
@@ -56,7 +61,9 @@ def format_summary(summary: dict) -> str:
     for name, (low, high) in summary["joint_range_deg"].items():
         lines.append(f"    {name:<15} {low:8.1f} .. {high:8.1f}")
     if summary["clamped_frames"] or summary["held_frames"]:
-        lines.append(f"  {summary['clamped_frames']} frames clamped to joint limits, {summary['held_frames']} with a held angle")
+        lines.append(
+            f"  {summary['clamped_frames']} frames clamped to joint limits, {summary['held_frames']} with a held angle"
+        )
     lines += [f"  note: {note}" for note in summary["notes"]]
     if "rrd" in summary:
         lines.append(f"  recording: {summary['rrd']}  (open with: rerun {summary['rrd']})")

@@ -11,19 +11,38 @@ from lerobot_xekbc.validation import AT_LEAST_0, POSITIVE, check_option
 def add_demo_arguments(parser: argparse.ArgumentParser) -> None:
     """Reader and preparation options (format, units, up axis, fps, person, gaps, smoothing, DoF)."""
     group = parser.add_argument_group("reading demonstrations")
-    group.add_argument("--format", choices=["openpose", "trc", "bvh", "azure_kinect"],
-                       help="input format (default: from the path)")
-    group.add_argument("--fps", type=float, help="frame rate of OpenPose folders (their files carry none; default 30)")
+    group.add_argument(
+        "--format",
+        choices=["openpose", "trc", "bvh", "azure_kinect"],
+        help="input format (default: from the path)",
+    )
+    group.add_argument(
+        "--fps", type=float, help="frame rate of OpenPose folders (their files carry none; default 30)"
+    )
     group.add_argument("--units", help="coordinate units: auto, m, cm, mm (or inch for BVH)")
     group.add_argument("--up", help="up axis of the file: auto, x, y, z, -y, ...")
     group.add_argument("--person", help="OpenPose: 'largest' or a person_id")
     group.add_argument("--model", help="OpenPose keypoint model: auto, BODY_25, BODY_25B, COCO")
-    group.add_argument("--max-gap", type=int, default=DEFAULT_MAX_GAP_FRAMES,
-                       help=f"longest run of missing frames to interpolate (default {DEFAULT_MAX_GAP_FRAMES})")
-    group.add_argument("--smooth", type=float, default=DEFAULT_SMOOTHING_HZ, metavar="HZ",
-                       help=f"low-pass cut-off in Hz, 0 to keep the keypoints as read (default {DEFAULT_SMOOTHING_HZ})")
-    group.add_argument("--dof", type=int, choices=[5, 7], default=5,
-                       help="human arm model: 5 (body keypoints, as the paper) or 7 (needs hand keypoints)")  # fmt: skip
+    group.add_argument(
+        "--max-gap",
+        type=int,
+        default=DEFAULT_MAX_GAP_FRAMES,
+        help=f"longest run of missing frames to interpolate (default {DEFAULT_MAX_GAP_FRAMES})",
+    )
+    group.add_argument(
+        "--smooth",
+        type=float,
+        default=DEFAULT_SMOOTHING_HZ,
+        metavar="HZ",
+        help=f"low-pass cut-off in Hz, 0 to keep the keypoints as read (default {DEFAULT_SMOOTHING_HZ})",
+    )
+    group.add_argument(
+        "--dof",
+        type=int,
+        choices=[5, 7],
+        default=5,
+        help="human arm model: 5 (body keypoints, as the paper) or 7 (needs hand keypoints)",
+    )
 
 
 def demo_options(args: argparse.Namespace) -> DemonstrationOptions:

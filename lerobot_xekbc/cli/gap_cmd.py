@@ -20,29 +20,64 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         "each robot and score the IK, JAM and IMK motions (and any --dataset) with it; write report.md, "
         "report.json, energy_*.png, embodiment_gap.rrd and the model into --out.",
     )
-    parser.add_argument("paths", type=Path, nargs="+", metavar="PATH", help="demonstration files or OpenPose folders")
-    parser.add_argument("--robot", action="append", dest="robots", default=[], metavar="NAME",
-                        help="robot card name or .toml path (repeatable)")
+    parser.add_argument(
+        "paths", type=Path, nargs="+", metavar="PATH", help="demonstration files or OpenPose folders"
+    )
+    parser.add_argument(
+        "--robot",
+        action="append",
+        dest="robots",
+        default=[],
+        metavar="NAME",
+        help="robot card name or .toml path (repeatable)",
+    )
     parser.add_argument("--out", type=Path, required=True, help="output folder")
-    parser.add_argument("--dataset", action="append", type=Path, default=[], metavar="ROOT",
-                        help="also score the observation.state episodes of this LeRobotDataset (repeatable)")
-    parser.add_argument("--embodiment-model", type=Path, metavar="DIR",
-                        help="a saved embodiment model (folder or Hub repo id) instead of training one")
-    parser.add_argument("--epochs", type=int, default=default.epochs, help=f"training epochs (default {default.epochs})")
-    parser.add_argument("--hidden-dim", type=int, default=default.hidden_dim, help=f"(default {default.hidden_dim})")
-    parser.add_argument("--layers", type=int, default=default.num_layers, help=f"hidden layers (default {default.num_layers})")
-    parser.add_argument("--max-units", type=int, default=default.max_units,
-                        help=f"joint units of the input layout (default {default.max_units})")
+    parser.add_argument(
+        "--dataset",
+        action="append",
+        type=Path,
+        default=[],
+        metavar="ROOT",
+        help="also score the observation.state episodes of this LeRobotDataset (repeatable)",
+    )
+    parser.add_argument(
+        "--embodiment-model",
+        type=Path,
+        metavar="DIR",
+        help="a saved embodiment model (folder or Hub repo id) instead of training one",
+    )
+    parser.add_argument(
+        "--epochs", type=int, default=default.epochs, help=f"training epochs (default {default.epochs})"
+    )
+    parser.add_argument(
+        "--hidden-dim", type=int, default=default.hidden_dim, help=f"(default {default.hidden_dim})"
+    )
+    parser.add_argument(
+        "--layers", type=int, default=default.num_layers, help=f"hidden layers (default {default.num_layers})"
+    )
+    parser.add_argument(
+        "--max-units",
+        type=int,
+        default=default.max_units,
+        help=f"joint units of the input layout (default {default.max_units})",
+    )
     parser.add_argument("--seed", type=int, default=default.seed, help=f"(default {default.seed})")
-    parser.add_argument("--push-to-hub", metavar="REPO_ID", help="also push the embodiment model to this Hub repository")
+    parser.add_argument(
+        "--push-to-hub", metavar="REPO_ID", help="also push the embodiment model to this Hub repository"
+    )
     parser.add_argument("--no-rrd", action="store_true", help="skip the Rerun recording")
     add_demo_arguments(parser)
     parser.set_defaults(run=run)
 
 
 # EmbodimentConfig fields set from the command line, and their options.
-_CONFIG_OPTIONS = {"epochs": "--epochs", "hidden_dim": "--hidden-dim", "num_layers": "--layers",
-                   "max_units": "--max-units", "seed": "--seed"}  # fmt: skip
+_CONFIG_OPTIONS = {
+    "epochs": "--epochs",
+    "hidden_dim": "--hidden-dim",
+    "num_layers": "--layers",
+    "max_units": "--max-units",
+    "seed": "--seed",
+}
 
 
 def training_config(args: argparse.Namespace):  # noqa: ANN201
@@ -71,7 +106,9 @@ def run(args: argparse.Namespace) -> int:
     if not args.robots and not args.dataset:
         raise XekbcError("give at least one --robot or --dataset to compare with the demonstrator")
     config = training_config(args)
-    cards = {card.name: card for card in (load_card(robot) for robot in args.robots)}  # unknown robots fail first
+    cards = {
+        card.name: card for card in (load_card(robot) for robot in args.robots)
+    }  # unknown robots fail first
     model = None
     if args.embodiment_model is not None:
         try:

@@ -121,10 +121,17 @@ def _text(report: dict, title: str) -> str:
     lines += [f"    [{' '.join(str(v) for v in row)}]" for row in report["K"]]
     alignment = report.get("alignment")
     if alignment:
-        lines += ["", f"  against {alignment['against']}: K = {alignment['against_K']}, robot K = {alignment['robot_K']} (aligned)"]
+        lines += [
+            "",
+            f"  against {alignment['against']}: K = {alignment['against_K']}, robot K = {alignment['robot_K']} (aligned)",
+        ]
         if alignment["expanded"]:
-            lines.append(f"    {alignment['expanded']} expanded with virtual fixed units at rows {[r + 1 for r in alignment['virtual_rows']]}")
-            scores = ", ".join(f"{[r + 1 for r in c['virtual_rows']]}: {c['G_joint']}" for c in alignment["candidates"][:20])
+            lines.append(
+                f"    {alignment['expanded']} expanded with virtual fixed units at rows {[r + 1 for r in alignment['virtual_rows']]}"
+            )
+            scores = ", ".join(
+                f"{[r + 1 for r in c['virtual_rows']]}: {c['G_joint']}" for c in alignment["candidates"][:20]
+            )
             lines.append(f"    G_joint per placement: {scores}")
         lines.append(f"    shared joint slots G_joint = {alignment['G_joint']}")
         lines.append("    correspondence (robot joint <- demonstrator joint):")

@@ -22,8 +22,17 @@ from lerobot_xekbc.cli import (
 )
 from lerobot_xekbc.errors import XekbcError
 
-COMMANDS = (demo_cmd, robots_cmd, joint_matrix_cmd, make_demo_cmd, demo_info_cmd, retarget_cmd, build_dataset_cmd,
-            gap_cmd, sim_eval_cmd)
+COMMANDS = (
+    demo_cmd,
+    robots_cmd,
+    joint_matrix_cmd,
+    make_demo_cmd,
+    demo_info_cmd,
+    retarget_cmd,
+    build_dataset_cmd,
+    gap_cmd,
+    sim_eval_cmd,
+)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -24,13 +24,17 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--fps", type=float, default=30.0)
     parser.add_argument("--laps", type=float, default=2.0, help="repetitions of the motion")
     parser.add_argument("--height", type=float, default=1.70, help="demonstrator height in metres")
-    parser.add_argument("--jitter", type=float, default=0.006, help="keypoint noise standard deviation in metres")
+    parser.add_argument(
+        "--jitter", type=float, default=0.006, help="keypoint noise standard deviation in metres"
+    )
     parser.add_argument("--dropped", type=int, default=4, help="number of short runs of missing keypoints")
     parser.add_argument("--hand", action="store_true", help="7-DoF arm with right-hand keypoints")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--format", choices=["openpose", "trc"], default="openpose")
     parser.add_argument("--decimals", type=int, help="round the written numbers (OpenPose: millimetres)")
-    parser.add_argument("--truth", type=Path, help="also write the true joint angles and segment lengths (JSON)")
+    parser.add_argument(
+        "--truth", type=Path, help="also write the true joint angles and segment lengths (JSON)"
+    )
     parser.set_defaults(run=run)
 
 
@@ -38,24 +42,38 @@ def run(args: argparse.Namespace) -> int:
     from lerobot_xekbc.skeleton import write_openpose_folder, write_trc
     from lerobot_xekbc.skeleton.synthetic import synthesize_demo
 
-    for option, value, bound, integer in (("--frames", args.frames, Bound(minimum=2), True),
-                                          ("--fps", args.fps, POSITIVE, False), ("--laps", args.laps, POSITIVE, False),
-                                          ("--height", args.height, POSITIVE, False),
-                                          ("--jitter", args.jitter, AT_LEAST_0, False),
-                                          ("--dropped", args.dropped, AT_LEAST_0, True),
-                                          ("--decimals", args.decimals, AT_LEAST_0, True)):  # fmt: skip
+    for option, value, bound, integer in (
+        ("--frames", args.frames, Bound(minimum=2), True),
+        ("--fps", args.fps, POSITIVE, False),
+        ("--laps", args.laps, POSITIVE, False),
+        ("--height", args.height, POSITIVE, False),
+        ("--jitter", args.jitter, AT_LEAST_0, False),
+        ("--dropped", args.dropped, AT_LEAST_0, True),
+        ("--decimals", args.decimals, AT_LEAST_0, True),
+    ):
         check_option(option, value, bound, integer)
     out: Path = args.out
     if out.exists():
         raise XekbcError(f"{out} already exists; choose a new path")
     try:
-        demo = synthesize_demo(args.motion, args.frames, args.fps, args.laps, args.height, args.jitter,
-                               args.dropped, args.hand, args.seed)  # fmt: skip
+        demo = synthesize_demo(
+            args.motion,
+            args.frames,
+            args.fps,
+            args.laps,
+            args.height,
+            args.jitter,
+            args.dropped,
+            args.hand,
+            args.seed,
+        )
     except ValueError as err:
         raise XekbcError(str(err)) from None
     with atomic_output(out) as target:
         if args.format == "openpose":
-            write_openpose_folder(demo.sequence, target, prefix=args.motion, units="mm", decimals=args.decimals)
+            write_openpose_folder(
+                demo.sequence, target, prefix=args.motion, units="mm", decimals=args.decimals
+            )
         else:
             write_trc(demo.sequence, target)
     if args.truth:

@@ -19,12 +19,21 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         "and retargeting.rrd into --out.",
     )
     parser.add_argument("path", type=Path, help="demonstration file or OpenPose folder")
-    parser.add_argument("--robot", action="append", dest="robots", required=True, metavar="NAME",
-                        help="robot card name or .toml path (repeatable)")
+    parser.add_argument(
+        "--robot",
+        action="append",
+        dest="robots",
+        required=True,
+        metavar="NAME",
+        help="robot card name or .toml path (repeatable)",
+    )
     parser.add_argument("--out", type=Path, required=True, help="output folder")
     add_imk_arguments(parser)
-    parser.add_argument("--no-axis-signs", action="store_true",
-                        help="copy human angles without following the joint axes' directions")
+    parser.add_argument(
+        "--no-axis-signs",
+        action="store_true",
+        help="copy human angles without following the joint axes' directions",
+    )
     parser.add_argument("--no-rrd", action="store_true", help="skip the Rerun recording")
     add_demo_arguments(parser)
     parser.set_defaults(run=run)
@@ -46,18 +55,31 @@ def _option_value(pair: str, key: str, text: str, annotation: str) -> object:
             return text
     except ValueError:
         need = {"bool": "true or false", "int": "an integer", "float": "a number"}[annotation]
-        raise ParameterError(f"--imk {pair}: {key} must be {need}, not {text!r}", key, f"must be {need}") from None
-    raise ParameterError(f"--imk {pair}: {key} cannot be set from the command line", key, "cannot be set here")
+        raise ParameterError(
+            f"--imk {pair}: {key} must be {need}, not {text!r}", key, f"must be {need}"
+        ) from None
+    raise ParameterError(
+        f"--imk {pair}: {key} cannot be set from the command line", key, "cannot be set here"
+    )
 
 
 def add_imk_arguments(parser: argparse.ArgumentParser) -> None:
     """``--imk-solver`` and the repeatable ``--imk KEY=VALUE`` of the chosen solver."""
-    parser.add_argument("--imk-solver", choices=["trajectory", "paper"], default="trajectory",
-                        help="trajectory: the whole episode at once, inside the robot's limits (default); "
-                        "paper: Algorithm 1 frame by frame, as the paper")  # fmt: skip
-    parser.add_argument("--imk", action="append", default=[], metavar="KEY=VALUE",
-                        help="a parameter of the chosen IMK solver, e.g. joint_weight=0.02 (trajectory) or "
-                        "eta_q=0.2 (paper) (repeatable)")  # fmt: skip
+    parser.add_argument(
+        "--imk-solver",
+        choices=["trajectory", "paper"],
+        default="trajectory",
+        help="trajectory: the whole episode at once, inside the robot's limits (default); "
+        "paper: Algorithm 1 frame by frame, as the paper",
+    )
+    parser.add_argument(
+        "--imk",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="a parameter of the chosen IMK solver, e.g. joint_weight=0.02 (trajectory) or "
+        "eta_q=0.2 (paper) (repeatable)",
+    )
 
 
 def retarget_params(args: argparse.Namespace):  # noqa: ANN201
@@ -69,7 +91,9 @@ def retarget_params(args: argparse.Namespace):  # noqa: ANN201
     signs = not getattr(args, "no_axis_signs", False)
     if solver == "paper":
         return RetargetParams(imk=imk_params(args.imk), solver=solver, match_axis_signs=signs)
-    return RetargetParams(trajectory=imk_params(args.imk, TrajectoryIMKParams), solver=solver, match_axis_signs=signs)
+    return RetargetParams(
+        trajectory=imk_params(args.imk, TrajectoryIMKParams), solver=solver, match_axis_signs=signs
+    )
 
 
 def imk_params(pairs: list[str], kind: type | None = None):  # noqa: ANN201
@@ -80,18 +104,24 @@ def imk_params(pairs: list[str], kind: type | None = None):  # noqa: ANN201
     from lerobot_xekbc.validation import unknown_key_reason
 
     kind = IMKParams if kind is None else kind
-    fields = {f.name: (f.type if isinstance(f.type, str) else f.type.__name__) for f in dataclasses.fields(kind)}
+    fields = {
+        f.name: (f.type if isinstance(f.type, str) else f.type.__name__) for f in dataclasses.fields(kind)
+    }
     values: dict[str, object] = {}
     texts: dict[str, str] = {}
     for pair in pairs:
         key, sep, text = (part.strip() for part in pair.partition("="))
         if not sep or not key or not text:
-            raise ParameterError(f"--imk {pair}: expected KEY=VALUE, e.g. eta_q=0.2", "--imk", "expected KEY=VALUE")
+            raise ParameterError(
+                f"--imk {pair}: expected KEY=VALUE, e.g. eta_q=0.2", "--imk", "expected KEY=VALUE"
+            )
         if key not in fields:
             other = "paper" if kind is not IMKParams else "trajectory"
             other_kind = IMKParams if other == "paper" else TrajectoryIMKParams
             if key in {f.name for f in dataclasses.fields(other_kind)}:
-                raise ParameterError(f"--imk {pair}: '{key}' is a parameter of --imk-solver {other}", key, "other solver")
+                raise ParameterError(
+                    f"--imk {pair}: '{key}' is a parameter of --imk-solver {other}", key, "other solver"
+                )
             raise ParameterError(f"--imk {pair}: {unknown_key_reason(key, fields)}", key, "unknown key")
         values[key] = _option_value(pair, key, text, fields[key])
         texts[key] = text
@@ -106,7 +136,6 @@ def run(args: argparse.Namespace) -> int:
     from lerobot_xekbc.demonstration import load_demonstration
     from lerobot_xekbc.kinematics import load_card
     from lerobot_xekbc.outputs import output_folder
-    from lerobot_xekbc.retarget.retarget import RetargetParams
     from lerobot_xekbc.retarget.run import metrics_table, retarget_all
 
     output_folder(args.out)
@@ -116,6 +145,8 @@ def run(args: argparse.Namespace) -> int:
     demo = load_demonstration(args.path, demo_options(args))
     run_ = retarget_all(demo, args.robots, args.out, params, record=not args.no_rrd)
     print(metrics_table(run_.results))
-    print(f"\nwrote {run_.metrics_path}, {', '.join(str(f) for f in run_.figures)}"
-          + (f", {run_.recording}" if run_.recording else ""))  # fmt: skip
+    print(
+        f"\nwrote {run_.metrics_path}, {', '.join(str(f) for f in run_.figures)}"
+        + (f", {run_.recording}" if run_.recording else "")
+    )
     return 0

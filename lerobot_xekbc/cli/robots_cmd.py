@@ -7,7 +7,9 @@ import json
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
-    parser = subparsers.add_parser("robots", help="list the robot cards", description="List the bundled robot cards.")
+    parser = subparsers.add_parser(
+        "robots", help="list the robot cards", description="List the bundled robot cards."
+    )
     parser.add_argument("--json", action="store_true", help="print one JSON list")
     parser.set_defaults(run=run)
 
@@ -33,5 +35,7 @@ def run(args: argparse.Namespace) -> int:
         return 0
     width = max(len(row["name"]) for row in rows)
     for row in rows:
-        print(f"{row['name']:<{width}}  {row['kind']:<5}  {row['dof']} DoF  {row['base_link']} -> {row['tip_link']:<12}  {row['title']}")
+        print(
+            f"{row['name']:<{width}}  {row['kind']:<5}  {row['dof']} DoF  {row['base_link']} -> {row['tip_link']:<12}  {row['title']}"
+        )
     return 0

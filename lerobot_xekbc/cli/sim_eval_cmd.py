@@ -16,19 +16,37 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         "rollout.npz and sim_eval.rrd into --out.",
     )
     source = parser.add_mutually_exclusive_group(required=True)
-    source.add_argument("--policy", type=Path, metavar="CKPT", help="a pretrained_model folder (any LeRobot policy)")
-    source.add_argument("--replay", action="store_true", help="replay the episode's own actions open loop (no policy)")
-    parser.add_argument("--dataset", type=Path, metavar="ROOT",
-                        help="the robot's dataset (default: the one the checkpoint was trained on)")
+    source.add_argument(
+        "--policy", type=Path, metavar="CKPT", help="a pretrained_model folder (any LeRobot policy)"
+    )
+    source.add_argument(
+        "--replay", action="store_true", help="replay the episode's own actions open loop (no policy)"
+    )
+    parser.add_argument(
+        "--dataset",
+        type=Path,
+        metavar="ROOT",
+        help="the robot's dataset (default: the one the checkpoint was trained on)",
+    )
     parser.add_argument("--out", type=Path, required=True, help="output folder")
     parser.add_argument("--episode", type=int, default=0, help="episode index (default 0)")
-    parser.add_argument("--embodiment-model", type=Path, metavar="DIR", help="a trained human embodiment model")
-    parser.add_argument("--tolerance", type=float, default=0.03, metavar="M",
-                        help="end-effector tolerance in metres for success and completion (default 0.03)")
-    parser.add_argument("--substeps", type=int, default=8, help="physics steps per control period (default 8)")
+    parser.add_argument(
+        "--embodiment-model", type=Path, metavar="DIR", help="a trained human embodiment model"
+    )
+    parser.add_argument(
+        "--tolerance",
+        type=float,
+        default=0.03,
+        metavar="M",
+        help="end-effector tolerance in metres for success and completion (default 0.03)",
+    )
+    parser.add_argument(
+        "--substeps", type=int, default=8, help="physics steps per control period (default 8)"
+    )
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--robot", metavar="CARD",
-                        help="robot card name or .toml path (default: the robot the dataset names)")
+    parser.add_argument(
+        "--robot", metavar="CARD", help="robot card name or .toml path (default: the robot the dataset names)"
+    )
     parser.add_argument("--device", default="cpu", help="torch device of the policy (default cpu)")
     parser.add_argument("--no-rrd", action="store_true", help="skip the Rerun recording")
     parser.add_argument("--no-snapshots", action="store_true", help="skip the rendered snapshots")
@@ -47,17 +65,28 @@ def run(args: argparse.Namespace) -> int:
     check_option("--episode", args.episode, AT_LEAST_0, integer=True)
     if args.replay and args.dataset is None:
         raise XekbcError("--replay needs --dataset ROOT")
-    options = SimEvalOptions(episode=args.episode, substeps=args.substeps, tolerance_m=args.tolerance, seed=args.seed,
-                             device=args.device, embodiment_model=args.embodiment_model, robot=args.robot, record=not args.no_rrd,
-                             snapshots=not args.no_snapshots)  # fmt: skip
+    options = SimEvalOptions(
+        episode=args.episode,
+        substeps=args.substeps,
+        tolerance_m=args.tolerance,
+        seed=args.seed,
+        device=args.device,
+        embodiment_model=args.embodiment_model,
+        robot=args.robot,
+        record=not args.no_rrd,
+        snapshots=not args.no_snapshots,
+    )
     report = sim_eval(None if args.replay else args.policy, args.dataset, args.out, options)
     m = report.metrics
-    print(f"{m['robot']}: {m['steps']} steps, EE RMSE {1000 * m['ee_rmse_m']:.1f} mm "
-          f"({m['ee_rmse_normalised']:.2f} of the path size), aligned distance {1000 * m['aligned_distance_m']:.1f} mm "
-          f"({m['aligned_distance_normalised']:.2f}: {'follows' if m['follows'] else 'does not follow'} the reference), "
-          f"shape error {m['shape_error']:.3f}, "
-          f"joint RMSE {m['joint_rmse']:.3f} rad, peak speed {m['peak_joint_speed_ratio']:.2f} of the limit, "
-          f"time to complete {m['time_to_complete_s']:.2f} s" + ("" if m["completed"] else " (not completed)")
-          + (f", energy mean {m['energy_mean']:.3f}" if "energy_mean" in m else ""))  # fmt: skip
+    print(
+        f"{m['robot']}: {m['steps']} steps, EE RMSE {1000 * m['ee_rmse_m']:.1f} mm "
+        f"({m['ee_rmse_normalised']:.2f} of the path size), aligned distance {1000 * m['aligned_distance_m']:.1f} mm "
+        f"({m['aligned_distance_normalised']:.2f}: {'follows' if m['follows'] else 'does not follow'} the reference), "
+        f"shape error {m['shape_error']:.3f}, "
+        f"joint RMSE {m['joint_rmse']:.3f} rad, peak speed {m['peak_joint_speed_ratio']:.2f} of the limit, "
+        f"time to complete {m['time_to_complete_s']:.2f} s"
+        + ("" if m["completed"] else " (not completed)")
+        + (f", energy mean {m['energy_mean']:.3f}" if "energy_mean" in m else "")
+    )
     print("wrote " + ", ".join(str(f) for f in report.files))
     return 0

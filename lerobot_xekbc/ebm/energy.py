@@ -9,7 +9,9 @@ from torch import nn
 def leaky_relu_mlp(in_dim: int, out_dim: int, hidden_dim: int, layers: int, slope: float) -> nn.Sequential:
     """``layers`` hidden layers of ``hidden_dim`` units with Leaky ReLU, then a linear map to ``out_dim``."""
     if layers < 1 or hidden_dim < 1:
-        raise ValueError(f"the energy MLP needs at least one hidden layer of width >= 1, got {layers} x {hidden_dim}")
+        raise ValueError(
+            f"the energy MLP needs at least one hidden layer of width >= 1, got {layers} x {hidden_dim}"
+        )
     blocks: list[nn.Module] = []
     width = in_dim
     for _ in range(layers):
@@ -22,7 +24,9 @@ def leaky_relu_mlp(in_dim: int, out_dim: int, hidden_dim: int, layers: int, slop
 class EnergyMLP(nn.Module):
     """Scalar energy of state-action pairs; lower means more compatible."""
 
-    def __init__(self, state_dim: int, action_dim: int, hidden_dim: int = 256, layers: int = 4, slope: float = 0.01):
+    def __init__(
+        self, state_dim: int, action_dim: int, hidden_dim: int = 256, layers: int = 4, slope: float = 0.01
+    ):
         super().__init__()
         self.net = leaky_relu_mlp(state_dim + action_dim, 1, hidden_dim, layers, slope)
         self.state_dim, self.action_dim = state_dim, action_dim
@@ -42,8 +46,15 @@ class QuadraticEnergy(nn.Module):
     place a minimum through its state-action interaction; the price is a single mode per state.
     """
 
-    def __init__(self, state_dim: int, action_dim: int, hidden_dim: int = 256, layers: int = 4, slope: float = 0.01,
-                 log_precision: float = 3.0):  # fmt: skip
+    def __init__(
+        self,
+        state_dim: int,
+        action_dim: int,
+        hidden_dim: int = 256,
+        layers: int = 4,
+        slope: float = 0.01,
+        log_precision: float = 3.0,
+    ):
         super().__init__()
         self.centre = leaky_relu_mlp(state_dim, action_dim, hidden_dim, layers, slope)
         self.log_precision = nn.Parameter(torch.full((action_dim,), float(log_precision)))

@@ -41,8 +41,12 @@ def importance_sampling(
     for _ in range(config.iterations):
         scores = energy(state, samples)
         best = samples[torch.arange(samples.shape[0]), scores.argmin(dim=1)]
-        noise = torch.randn((best.shape[0], config.samples, best.shape[-1]), generator=generator,
-                            device=best.device, dtype=best.dtype)  # fmt: skip
+        noise = torch.randn(
+            (best.shape[0], config.samples, best.shape[-1]),
+            generator=generator,
+            device=best.device,
+            dtype=best.dtype,
+        )
         samples = _clamp(best.unsqueeze(1) + sigma * noise, low, high)
         samples[:, 0] = best  # the incumbent stays a candidate
         sigma *= config.shrink

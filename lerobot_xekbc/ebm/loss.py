@@ -24,14 +24,21 @@ def uniform_counter_examples(
 
 
 def batch_counter_examples(
-    sources: torch.Tensor, batch: int, count: int, std: float, low: torch.Tensor, high: torch.Tensor,
+    sources: torch.Tensor,
+    batch: int,
+    count: int,
+    std: float,
+    low: torch.Tensor,
+    high: torch.Tensor,
     generator: torch.Generator | None = None,
-) -> torch.Tensor:  # fmt: skip
+) -> torch.Tensor:
     """(batch, count, A): demonstrated actions picked uniformly among ``sources`` (M, A), each moved by
     N(0, std^2) and kept inside [low, high]. They lie where the data's actions do, so telling them
     from a state's own action takes the state; uniform ones mostly lie where no action is."""
     pick = torch.randint(0, sources.shape[0], (batch, count), generator=generator, device=sources.device)
-    noise = torch.randn((batch, count, sources.shape[-1]), generator=generator, device=sources.device, dtype=sources.dtype)
+    noise = torch.randn(
+        (batch, count, sources.shape[-1]), generator=generator, device=sources.device, dtype=sources.dtype
+    )
     return torch.maximum(torch.minimum(sources[pick] + std * noise, high), low)
 
 
@@ -41,7 +48,11 @@ def _gaussian_log_normaliser(std: float, dim: int) -> float:
 
 
 def _mixed_with_uniform(
-    candidates: torch.Tensor, low: torch.Tensor, high: torch.Tensor, share: float, log_kernel: Callable[[], torch.Tensor]
+    candidates: torch.Tensor,
+    low: torch.Tensor,
+    high: torch.Tensor,
+    share: float,
+    log_kernel: Callable[[], torch.Tensor],
 ) -> torch.Tensor:
     """log((1 - share) U(a) + share K(a)) (B, N), U uniform in [low, high], log K from ``log_kernel``
     (computed only when ``share`` > 0)."""
@@ -55,7 +66,12 @@ def _mixed_with_uniform(
 
 
 def proposal_log_density(
-    candidates: torch.Tensor, sources: torch.Tensor, batch_share: float, std: float, low: torch.Tensor, high: torch.Tensor
+    candidates: torch.Tensor,
+    sources: torch.Tensor,
+    batch_share: float,
+    std: float,
+    low: torch.Tensor,
+    high: torch.Tensor,
 ) -> torch.Tensor:
     """log q(a) (B, N) of candidates (B, N, A) under the counter-example proposal: uniform in the box
     [low, high] with weight 1 - ``batch_share``, and with weight ``batch_share`` a Gaussian (``std``)
@@ -64,7 +80,9 @@ def proposal_log_density(
     def log_kernel() -> torch.Tensor:
         # (B, N, M) squared distances from every candidate to every source, |c|^2 + |s|^2 - 2 c.s
         norms = candidates.pow(2).sum(-1, keepdim=True) + sources.pow(2).sum(-1)
-        squared = torch.baddbmm(norms, candidates, sources.T.expand(candidates.shape[0], -1, -1), alpha=-2.0).clamp_min_(0.0)
+        squared = torch.baddbmm(
+            norms, candidates, sources.T.expand(candidates.shape[0], -1, -1), alpha=-2.0
+        ).clamp_min_(0.0)
         exponent = squared.mul_(-0.5 / std**2)
         peak = exponent.amax(dim=-1, keepdim=True)
         log_sum = exponent.sub_(peak).exp_().sum(dim=-1).log_() + peak[..., 0]  # logsumexp, in place
@@ -74,18 +92,32 @@ def proposal_log_density(
 
 
 def centred_counter_examples(
-    centre: torch.Tensor, count: int, std: float, low: torch.Tensor, high: torch.Tensor,
+    centre: torch.Tensor,
+    count: int,
+    std: float,
+    low: torch.Tensor,
+    high: torch.Tensor,
     generator: torch.Generator | None = None,
-) -> torch.Tensor:  # fmt: skip
+) -> torch.Tensor:
     """(B, count, A): each state's ``centre`` (B, A) moved by N(0, std^2), kept inside [low, high].
     Centred on the energy's current minimum they sample where the model puts its mass, so InfoNCE
     keeps a gradient near the demonstrated action once the uniform ones all score far above it."""
-    noise = torch.randn((centre.shape[0], count, centre.shape[-1]), generator=generator, device=centre.device, dtype=centre.dtype)
+    noise = torch.randn(
+        (centre.shape[0], count, centre.shape[-1]),
+        generator=generator,
+        device=centre.device,
+        dtype=centre.dtype,
+    )
     return torch.maximum(torch.minimum(centre.unsqueeze(1) + std * noise, high), low)
 
 
 def centred_proposal_log_density(
-    candidates: torch.Tensor, centre: torch.Tensor, centred_share: float, std: float, low: torch.Tensor, high: torch.Tensor
+    candidates: torch.Tensor,
+    centre: torch.Tensor,
+    centred_share: float,
+    std: float,
+    low: torch.Tensor,
+    high: torch.Tensor,
 ) -> torch.Tensor:
     """log q(a) (B, N) of candidates (B, N, A): uniform in the box [low, high] with weight
     1 - ``centred_share``, and with weight ``centred_share`` a Gaussian (``std``) around each
@@ -99,9 +131,11 @@ def centred_proposal_log_density(
 
 
 def info_nce_loss(
-    positive_energy: torch.Tensor, negative_energy: torch.Tensor, reduction: str = "mean",
+    positive_energy: torch.Tensor,
+    negative_energy: torch.Tensor,
+    reduction: str = "mean",
     log_proposal: torch.Tensor | None = None,
-) -> torch.Tensor:  # fmt: skip
+) -> torch.Tensor:
     """-log P(a | s, {a~}) with P = exp(-E(s,a)) / (exp(-E(s,a)) + sum_j exp(-E(s,a~_j))).
 
     positive_energy (B,), negative_energy (B, N_neg). With ``log_proposal`` (B, 1 + N_neg; the

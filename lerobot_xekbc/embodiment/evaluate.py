@@ -7,8 +7,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from lerobot_xekbc.embodiment.features import EmbodimentMotion, robot_features, state_action
 from lerobot_xekbc.embodiment.config import ABLATIONS
+from lerobot_xekbc.embodiment.features import EmbodimentMotion, robot_features, state_action
 from lerobot_xekbc.embodiment.model import EmbodimentModel
 from lerobot_xekbc.kinematics.cards import RobotCard
 
@@ -23,7 +23,9 @@ def motion_energy(model: EmbodimentModel, motion: EmbodimentMotion, ablation: st
     return energy
 
 
-def robot_energy(model: EmbodimentModel, card: RobotCard, q: np.ndarray, fps: float = 30.0, ablation: str = "full") -> np.ndarray:
+def robot_energy(
+    model: EmbodimentModel, card: RobotCard, q: np.ndarray, fps: float = 30.0, ablation: str = "full"
+) -> np.ndarray:
     """Energy per frame (T,) of a robot's joint trajectory q (T, dof), e.g. a dataset episode or a rollout."""
     return motion_energy(model, robot_features(card, q, model.config.max_units, fps), ablation)
 
@@ -48,8 +50,12 @@ class GapEvaluation:
 
     traces: list[EnergyTrace] = field(default_factory=list)
 
-    def add(self, model: EmbodimentModel, motion: EmbodimentMotion, embodiment: str, method: str, demo: str) -> EnergyTrace:
-        trace = EnergyTrace(embodiment, method, demo, motion.fps, {a: motion_energy(model, motion, a) for a in ABLATIONS})
+    def add(
+        self, model: EmbodimentModel, motion: EmbodimentMotion, embodiment: str, method: str, demo: str
+    ) -> EnergyTrace:
+        trace = EnergyTrace(
+            embodiment, method, demo, motion.fps, {a: motion_energy(model, motion, a) for a in ABLATIONS}
+        )
         self.traces.append(trace)
         return trace
 
@@ -88,6 +94,8 @@ class GapEvaluation:
 
         def energy(robot: str) -> float:
             name = method or chosen[robot]
-            return self.mean(robot, name) if name in self.methods(robot) else np.inf  # robots without it rank last
+            return (
+                self.mean(robot, name) if name in self.methods(robot) else np.inf
+            )  # robots without it rank last
 
         return sorted(self.robots(), key=energy)

@@ -16,9 +16,9 @@ import numpy as np
 
 from lerobot_xekbc.errors import XekbcError
 from lerobot_xekbc.kinematics.cards import RobotCard
+from lerobot_xekbc.kinematics.derive import derive_joint_matrix
 from lerobot_xekbc.kinematics.human_arm import human_arm_model
 from lerobot_xekbc.kinematics.human_fit import HumanArmMotion
-from lerobot_xekbc.kinematics.derive import derive_joint_matrix
 from lerobot_xekbc.kinematics.joint_matrix import JointMatrix
 from lerobot_xekbc.retarget.targets import (
     HUMAN_TOOL_AXIS,
@@ -66,7 +66,9 @@ def _occupied(matrix: JointMatrix, max_units: int) -> np.ndarray:
     return occupied
 
 
-def human_features(motion: HumanArmMotion, max_units: int, fps: float, name: str = "human") -> EmbodimentMotion:
+def human_features(
+    motion: HumanArmMotion, max_units: int, fps: float, name: str = "human"
+) -> EmbodimentMotion:
     """The demonstrator's fitted arm motion as model input."""
     model = human_arm_model(motion.spec)
     matrix = derive_joint_matrix(model)
@@ -80,12 +82,16 @@ def human_features(motion: HumanArmMotion, max_units: int, fps: float, name: str
     )
 
 
-def robot_features(card: RobotCard, q: np.ndarray, max_units: int, fps: float, name: str | None = None) -> EmbodimentMotion:
+def robot_features(
+    card: RobotCard, q: np.ndarray, max_units: int, fps: float, name: str | None = None
+) -> EmbodimentMotion:
     """A robot's joint trajectory q (T, dof) as model input, its pose mapped into the human's frame."""
     robot, matrix = card.model, card.K
     q = np.asarray(q, dtype=float)
     if q.ndim != 2 or q.shape[1] != robot.dof:
-        raise XekbcError(f"{card.name}: expected a (frames, {robot.dof}) joint trajectory {list(robot.joint_names)}, got {q.shape}")
+        raise XekbcError(
+            f"{card.name}: expected a (frames, {robot.dof}) joint trajectory {list(robot.joint_names)}, got {q.shape}"
+        )
     if not np.isfinite(q).all():
         bad = int(np.flatnonzero(~np.isfinite(q).all(axis=1))[0])
         raise XekbcError(f"{card.name}: joint trajectory has a non-finite value at frame {bad}")
@@ -108,7 +114,9 @@ def robot_features(card: RobotCard, q: np.ndarray, max_units: int, fps: float, n
 def state_action(motion: EmbodimentMotion) -> tuple[np.ndarray, np.ndarray]:
     """States (T-2, 2*U*3) and actions (T-2, 9 + U*3) for frames t = 1 .. T-2."""
     if motion.num_frames < 3:
-        raise XekbcError(f"{motion.name}: the embodiment model needs at least 3 frames, got {motion.num_frames}")
+        raise XekbcError(
+            f"{motion.name}: the embodiment model needs at least 3 frames, got {motion.num_frames}"
+        )
     Q = motion.Q.reshape(motion.num_frames, -1)
     current, previous, following = Q[1:-1], Q[:-2], Q[2:]
     rot6 = motion.rotations[1:-1, :, :2].transpose(0, 2, 1).reshape(-1, ROTATION_DIM)

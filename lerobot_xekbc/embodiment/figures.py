@@ -10,11 +10,17 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from lerobot_xekbc.embodiment.evaluate import HUMAN, GapEvaluation  # noqa: E402
 from lerobot_xekbc.embodiment.config import ABLATIONS  # noqa: E402
+from lerobot_xekbc.embodiment.evaluate import HUMAN, GapEvaluation  # noqa: E402
 
 # The paper's colours: red human, purple NAO, green AMIR, blue MH5, orange LBR.
-EMBODIMENT_COLORS = {HUMAN: "tab:red", "nao": "tab:purple", "amir": "tab:green", "mh5": "tab:blue", "lbr": "tab:orange"}
+EMBODIMENT_COLORS = {
+    HUMAN: "tab:red",
+    "nao": "tab:purple",
+    "amir": "tab:green",
+    "mh5": "tab:blue",
+    "lbr": "tab:orange",
+}
 TITLES = {
     "full": "Embodiment gap: energy of each reconstruction (cf. Fig. 14)",
     "no_joint_angles": "Joint angles removed (cf. Fig. 15)",
@@ -40,8 +46,18 @@ def plot_energy(evaluation: GapEvaluation, method: str, ablation: str, path: str
         trace = traces[0]
         t = np.arange(len(trace.energy[ablation])) / trace.fps
         mean = evaluation.mean(embodiment, name, ablation)
-        label = f"{embodiment} (mean {mean:.1f})" if embodiment == HUMAN else f"{embodiment} {name.upper()} (mean {mean:.1f})"
-        ax.plot(t, trace.energy[ablation], color=color(embodiment, i), lw=1.8 if embodiment == HUMAN else 1.3, label=label)
+        label = (
+            f"{embodiment} (mean {mean:.1f})"
+            if embodiment == HUMAN
+            else f"{embodiment} {name.upper()} (mean {mean:.1f})"
+        )
+        ax.plot(
+            t,
+            trace.energy[ablation],
+            color=color(embodiment, i),
+            lw=1.8 if embodiment == HUMAN else 1.3,
+            label=label,
+        )
     ax.set(xlabel="time (s)", ylabel="energy", title=f"{TITLES[ablation]}; robots: q_{method.upper()}")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8, ncol=3)
@@ -55,19 +71,31 @@ def plot_candidates(evaluation: GapEvaluation, path: str | Path) -> Path:
     """Mean energy of every robot's IK, JAM and IMK motion under the full model and each ablation,
     with the human's as a line; the selected reconstruction is marked."""
     robots = evaluation.robots()
-    fig, axes = plt.subplots(1, len(ABLATIONS), figsize=(4.2 * len(ABLATIONS), 3.8), sharey=False, squeeze=False)
+    fig, axes = plt.subplots(
+        1, len(ABLATIONS), figsize=(4.2 * len(ABLATIONS), 3.8), sharey=False, squeeze=False
+    )
     selection = evaluation.selection()
-    for ax, ablation in zip(axes[0], ABLATIONS):
+    for ax, ablation in zip(axes[0], ABLATIONS, strict=True):
         methods = list(dict.fromkeys(m for r in robots for m in evaluation.methods(r)))
         width = 0.8 / max(len(methods), 1)
         for k, method in enumerate(methods):
-            values = [evaluation.mean(r, method, ablation) if method in evaluation.methods(r) else np.nan for r in robots]
-            bars = ax.bar(np.arange(len(robots)) + (k - (len(methods) - 1) / 2) * width, values, width, label=method.upper())
-            for bar, robot in zip(bars, robots):
+            values = [
+                evaluation.mean(r, method, ablation) if method in evaluation.methods(r) else np.nan
+                for r in robots
+            ]
+            bars = ax.bar(
+                np.arange(len(robots)) + (k - (len(methods) - 1) / 2) * width,
+                values,
+                width,
+                label=method.upper(),
+            )
+            for bar, robot in zip(bars, robots, strict=True):
                 if ablation == "full" and selection[robot] == method:
                     bar.set_edgecolor("black")
                     bar.set_linewidth(2)
-        ax.axhline(evaluation.human_mean(ablation), color=EMBODIMENT_COLORS[HUMAN], ls="--", lw=1.2, label="human")
+        ax.axhline(
+            evaluation.human_mean(ablation), color=EMBODIMENT_COLORS[HUMAN], ls="--", lw=1.2, label="human"
+        )
         ax.set_xticks(np.arange(len(robots)), robots)
         ax.set_title(ablation.replace("_", " "), fontsize=10)
         ax.grid(axis="y", alpha=0.3)

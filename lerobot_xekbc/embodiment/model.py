@@ -19,7 +19,10 @@ from lerobot_xekbc.ebm import EnergyMLP
 from lerobot_xekbc.embodiment.config import ABLATIONS, EmbodimentConfig
 from lerobot_xekbc.embodiment.features import POSITION_DIM, ROTATION_DIM
 
-class EmbodimentModel(nn.Module, PyTorchModelHubMixin, library_name="lerobot_xekbc", tags=["x-ekbc", "embodiment-model"]):
+
+class EmbodimentModel(
+    nn.Module, PyTorchModelHubMixin, library_name="lerobot_xekbc", tags=["x-ekbc", "embodiment-model"]
+):
     """E(s_t, a_t) trained on the demonstrator; lower energy = closer to the human's body and motion."""
 
     def __init__(self, config: dict | None = None) -> None:
@@ -77,7 +80,9 @@ class EmbodimentModel(nn.Module, PyTorchModelHubMixin, library_name="lerobot_xek
         return self.energy(s, a.unsqueeze(1)).squeeze(1).double().numpy()
 
 
-def ablate(states: torch.Tensor, actions: torch.Tensor, ablation: str, jam_dim: int) -> tuple[torch.Tensor, torch.Tensor]:
+def ablate(
+    states: torch.Tensor, actions: torch.Tensor, ablation: str, jam_dim: int
+) -> tuple[torch.Tensor, torch.Tensor]:
     """Remove one kind of information by setting it to zero, the value that already means "absent" in
     the padded JAM: joint angles Q_t; the end-effector pose x_t; or both angle steps (Q_t - Q_(t-1),
     Q_(t+1) - Q_t)."""

@@ -4,13 +4,17 @@ from __future__ import annotations
 
 import numpy as np
 
-from lerobot_xekbc.embodiment.evaluate import HUMAN, GapEvaluation
 from lerobot_xekbc.embodiment.config import ABLATIONS
+from lerobot_xekbc.embodiment.evaluate import HUMAN, GapEvaluation
 
 
 def _stats(values: np.ndarray) -> dict[str, float]:
-    return {"mean": float(values.mean()), "std": float(values.std()), "max": float(values.max()),
-            "p95": float(np.percentile(values, 95))}  # fmt: skip
+    return {
+        "mean": float(values.mean()),
+        "std": float(values.std()),
+        "max": float(values.max()),
+        "p95": float(np.percentile(values, 95)),
+    }
 
 
 def report_dict(evaluation: GapEvaluation, model_info: dict) -> dict:
@@ -27,7 +31,11 @@ def report_dict(evaluation: GapEvaluation, model_info: dict) -> dict:
                     **_stats(pooled),
                     "gap_to_human": float(pooled.mean() - evaluation.human_mean(ablation)),
                     "per_frame": {
-                        t.demo: {"first_frame": 1, "fps": t.fps, "energy": [float(v) for v in t.energy[ablation][1:-1]]}
+                        t.demo: {
+                            "first_frame": 1,
+                            "fps": t.fps,
+                            "energy": [float(v) for v in t.energy[ablation][1:-1]],
+                        }
                         for t in evaluation.select(embodiment, method)
                     },
                 }
@@ -52,7 +60,11 @@ def report_dict(evaluation: GapEvaluation, model_info: dict) -> dict:
 def report_markdown(evaluation: GapEvaluation) -> str:
     """Mean energy per embodiment and method, full model and ablations, gap to the human."""
     selection = evaluation.selection()
-    header = "| embodiment | method | energy | gap to human | " + " | ".join(a.replace("_", " ") for a in ABLATIONS[1:]) + " | selected |"
+    header = (
+        "| embodiment | method | energy | gap to human | "
+        + " | ".join(a.replace("_", " ") for a in ABLATIONS[1:])
+        + " | selected |"
+    )
     lines = [header, "|" + "---|" * (5 + len(ABLATIONS) - 1)]
     human = evaluation.human_mean()
     for embodiment in evaluation.embodiments:
@@ -61,9 +73,13 @@ def report_markdown(evaluation: GapEvaluation) -> str:
             ablations = " | ".join(f"{evaluation.mean(embodiment, method, a):.2f}" for a in ABLATIONS[1:])
             chosen = "yes" if selection.get(embodiment) == method else ""
             label = "demonstrator" if embodiment == HUMAN else method
-            lines.append(f"| {embodiment} | {label} | {full:.2f} | {full - human:+.2f} | {ablations} | {chosen} |")
+            lines.append(
+                f"| {embodiment} | {label} | {full:.2f} | {full - human:+.2f} | {ablations} | {chosen} |"
+            )
     lines.append("")
-    lines.append("Ranking (smallest gap first), selected reconstructions: " + " < ".join(evaluation.ranking()))
+    lines.append(
+        "Ranking (smallest gap first), selected reconstructions: " + " < ".join(evaluation.ranking())
+    )
     if all("imk" in evaluation.methods(r) for r in evaluation.robots()):
         lines.append("Ranking, IMK reconstructions: " + " < ".join(evaluation.ranking("imk")))
     return "\n".join(lines) + "\n"

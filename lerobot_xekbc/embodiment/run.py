@@ -11,10 +11,10 @@ import numpy as np
 
 from dataset_builders.reading import dataset_identity, read_json
 from lerobot_xekbc.demonstration import Demonstration
+from lerobot_xekbc.embodiment.config import ABLATIONS, EmbodimentConfig
 from lerobot_xekbc.embodiment.evaluate import HUMAN, GapEvaluation
 from lerobot_xekbc.embodiment.features import human_features, robot_features
 from lerobot_xekbc.embodiment.figures import FIGURE_FILES, plot_candidates, plot_energy
-from lerobot_xekbc.embodiment.config import ABLATIONS, EmbodimentConfig
 from lerobot_xekbc.embodiment.model import EmbodimentModel
 from lerobot_xekbc.embodiment.report import report_dict, report_markdown
 from lerobot_xekbc.embodiment.train import train_embodiment_model
@@ -54,7 +54,9 @@ def dataset_trajectories(root: Path) -> tuple[str, float, list[tuple[str, np.nda
     info = read_json(root / "meta" / "info.json", "LeRobot dataset info")
     robot = dataset_identity(root)[0] or info.get("robot_type")
     if not robot:
-        raise XekbcError(f"{root}: the dataset names no robot (meta/xekbc.json or robot_type in meta/info.json)")
+        raise XekbcError(
+            f"{root}: the dataset names no robot (meta/xekbc.json or robot_type in meta/info.json)"
+        )
     files = sorted((root / "data").glob("*/*.parquet"))
     if not files:
         raise XekbcError(f"{root}: no data/*/*.parquet files")
@@ -83,18 +85,28 @@ def run_gap(
     not bundled."""
     cards = dict(cards or {})
     out.mkdir(parents=True, exist_ok=True)
-    humans = [human_features(d.motion, config.max_units if model is None else model.config.max_units, d.sequence.fps, HUMAN)
-              for d in demos]  # fmt: skip
+    humans = [
+        human_features(
+            d.motion, config.max_units if model is None else model.config.max_units, d.sequence.fps, HUMAN
+        )
+        for d in demos
+    ]
     if model is None:
         model, log = train_embodiment_model(humans, config, progress=progress)
-        info = {"trained_on": [d.path for d in demos], "samples": log.samples, "seconds": log.seconds,
-                "info_nce_first": log.losses[0], "info_nce_last": log.losses[-1], "config": asdict(config)}  # fmt: skip
+        info = {
+            "trained_on": [d.path for d in demos],
+            "samples": log.samples,
+            "seconds": log.seconds,
+            "info_nce_first": log.losses[0],
+            "info_nce_last": log.losses[-1],
+            "config": asdict(config),
+        }
     else:
         info = {"loaded": True, "config": asdict(model.config)}
     model_path = save_model(model, out / MODEL_DIR, info)
     max_units = model.config.max_units
     evaluation = GapEvaluation()
-    for demo, human in zip(demos, humans):
+    for demo, human in zip(demos, humans, strict=True):
         evaluation.add(model, human, HUMAN, HUMAN, demo.path)
         for result in results.get(demo.path, []):
             card = cards.get(result.robot) or load_card(result.robot)
@@ -105,17 +117,31 @@ def run_gap(
         robot, fps, episodes = dataset_trajectories(Path(root))
         card = cards.get(robot) or load_card(robot)
         for name, q in episodes:
-            evaluation.add(model, robot_features(card, q, max_units, fps), card.name, f"dataset:{Path(root).name}", name)
+            evaluation.add(
+                model, robot_features(card, q, max_units, fps), card.name, f"dataset:{Path(root).name}", name
+            )
     report = report_dict(evaluation, info | {"path": str(model_path)})
-    files = [write_text(out / "report.json", json.dumps(report, indent=1)), write_text(out / "report.md", report_markdown(evaluation))]
+    files = [
+        write_text(out / "report.json", json.dumps(report, indent=1)),
+        write_text(out / "report.md", report_markdown(evaluation)),
+    ]
     method = "imk" if all("imk" in evaluation.methods(r) for r in evaluation.robots()) else None
     if method:
         for ablation in ABLATIONS:
-            files.append(write_with(out / FIGURE_FILES[ablation], lambda tmp: plot_energy(evaluation, method, ablation, tmp)))
+            files.append(
+                write_with(
+                    out / FIGURE_FILES[ablation],
+                    lambda tmp, ablation=ablation: plot_energy(evaluation, method, ablation, tmp),
+                )
+            )
         files.append(write_with(out / "energy_candidates.png", lambda tmp: plot_candidates(evaluation, tmp)))
     if record and demos:
         from lerobot_xekbc.viz.gap import record_gap
 
-        files.append(write_with(out / "embodiment_gap.rrd",
-                                lambda tmp: record_gap(demos[0], results.get(demos[0].path, []), evaluation, tmp, cards)))  # fmt: skip
+        files.append(
+            write_with(
+                out / "embodiment_gap.rrd",
+                lambda tmp: record_gap(demos[0], results.get(demos[0].path, []), evaluation, tmp, cards),
+            )
+        )
     return GapRun(evaluation, report, model, model_path, files)

@@ -10,8 +10,8 @@ from tqdm.auto import tqdm
 
 from lerobot_xekbc.ebm import info_nce_loss, uniform_counter_examples
 from lerobot_xekbc.ebm.denormals import flush_denormals
-from lerobot_xekbc.embodiment.features import POSITION_DIM, ROTATION_DIM, EmbodimentMotion, state_action
 from lerobot_xekbc.embodiment.config import EmbodimentConfig
+from lerobot_xekbc.embodiment.features import POSITION_DIM, ROTATION_DIM, EmbodimentMotion, state_action
 from lerobot_xekbc.embodiment.model import EmbodimentModel
 
 
@@ -30,14 +30,18 @@ def training_pairs(motions: list[EmbodimentMotion]) -> tuple[np.ndarray, np.ndar
     return np.concatenate([s for s, _ in pairs]), np.concatenate([a for _, a in pairs])
 
 
-def counter_examples(model: EmbodimentModel, positives: torch.Tensor, generator: torch.Generator) -> torch.Tensor:
+def counter_examples(
+    model: EmbodimentModel, positives: torch.Tensor, generator: torch.Generator
+) -> torch.Tensor:
     """N_neg uniform counter-examples per positive inside the action box. With ``group_negatives``
     each one redraws a single part of the action (the pose x_t for half of them, the angle step
     Q_(t+1) - Q_t for the other half) and keeps the rest of the positive, so the model must learn
     which pose and which step go with the joint angles, not only where human actions lie."""
     config = model.config
     batch = positives.shape[0]
-    uniform = uniform_counter_examples(batch, config.num_negatives, model.action_low, model.action_high, generator)
+    uniform = uniform_counter_examples(
+        batch, config.num_negatives, model.action_low, model.action_high, generator
+    )
     if not config.group_negatives:
         return uniform
     pose = POSITION_DIM + ROTATION_DIM
@@ -49,7 +53,11 @@ def counter_examples(model: EmbodimentModel, positives: torch.Tensor, generator:
     if local:
         # Every other local counter-example moves the pose, the rest the step, by N(0, std * half box).
         half_box = (model.action_high - model.action_low) / 2
-        noise = torch.randn((batch, local, positives.shape[-1]), generator=generator) * config.local_negative_std * half_box
+        noise = (
+            torch.randn((batch, local, positives.shape[-1]), generator=generator)
+            * config.local_negative_std
+            * half_box
+        )
         noise[:, 0::2, pose:] = 0.0
         noise[:, 1::2, :pose] = 0.0
         mixed[:, :local] = positives.unsqueeze(1) + noise
@@ -65,7 +73,9 @@ def train_embodiment_model(
         return _train(motions, config, progress)
 
 
-def _train(motions: list[EmbodimentMotion], config: EmbodimentConfig, progress: bool) -> tuple[EmbodimentModel, TrainingLog]:
+def _train(
+    motions: list[EmbodimentMotion], config: EmbodimentConfig, progress: bool
+) -> tuple[EmbodimentModel, TrainingLog]:
     import time
 
     torch.manual_seed(config.seed)

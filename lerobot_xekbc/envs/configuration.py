@@ -58,8 +58,10 @@ class XekbcPyBulletEnvConfig(EnvConfig):
         if checkpoint is not None and checkpoint.uses_environment_state:
             self.environment_state = True
         dof = load_card(self.robot).model.dof
-        self.features = {ACTION: PolicyFeature(type=FeatureType.ACTION, shape=(dof,)),
-                         "agent_pos": PolicyFeature(type=FeatureType.STATE, shape=(dof,))}  # fmt: skip
+        self.features = {
+            ACTION: PolicyFeature(type=FeatureType.ACTION, shape=(dof,)),
+            "agent_pos": PolicyFeature(type=FeatureType.STATE, shape=(dof,)),
+        }
         if self.environment_state:
             self.features["environment_state"] = PolicyFeature(type=FeatureType.ENV, shape=(dof,))
 
@@ -87,19 +89,26 @@ class XekbcPyBulletEnvConfig(EnvConfig):
         checkpoint = self._checkpoint()
         if checkpoint is not None and checkpoint.dataset_root is not None:
             return checkpoint.dataset_root
-        raise XekbcError("env xekbc_pybullet: no reference dataset; pass --env.dataset_root=ROOT "
-                         "(a dataset of the robot, e.g. outputs/demo/datasets/local/xekbc_nao)")  # fmt: skip
+        raise XekbcError(
+            "env xekbc_pybullet: no reference dataset; pass --env.dataset_root=ROOT "
+            "(a dataset of the robot, e.g. outputs/demo/datasets/local/xekbc_nao)"
+        )
 
     @property
     def gym_kwargs(self) -> dict:
         """Arguments of the env's constructor."""
         return {
-            "robot": self.robot, "dataset_root": str(self.resolved_dataset_root()), "episode_index": self.episode_index,
-            "substeps": self.substeps, "position_gain": self.position_gain,
-            "success_tolerance_m": self.success_tolerance_m, "environment_state": self.environment_state,
-            "render_width": self.render_width, "render_height": self.render_height,
+            "robot": self.robot,
+            "dataset_root": str(self.resolved_dataset_root()),
+            "episode_index": self.episode_index,
+            "substeps": self.substeps,
+            "position_gain": self.position_gain,
+            "success_tolerance_m": self.success_tolerance_m,
+            "environment_state": self.environment_state,
+            "render_width": self.render_width,
+            "render_height": self.render_height,
             "max_episode_steps": self.episode_length,
-        }  # fmt: skip
+        }
 
     def check_policy(self) -> None:
         """Refuse a checkpoint trained for another robot than ``robot``."""

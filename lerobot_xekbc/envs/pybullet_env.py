@@ -27,10 +27,21 @@ class XekbcPyBulletEnv(gym.Env):
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 30}
 
-    def __init__(self, robot: str, dataset_root: str, episode_index: int = 0, substeps: int = 8,
-                 position_gain: float = 0.3, success_tolerance_m: float = 0.03, environment_state: bool = False,
-                 render_mode: str | None = "rgb_array", render_width: int = 160, render_height: int = 120,
-                 max_episode_steps: int | None = None, seed: int = 0) -> None:  # fmt: skip
+    def __init__(
+        self,
+        robot: str,
+        dataset_root: str,
+        episode_index: int = 0,
+        substeps: int = 8,
+        position_gain: float = 0.3,
+        success_tolerance_m: float = 0.03,
+        environment_state: bool = False,
+        render_mode: str | None = "rgb_array",
+        render_width: int = 160,
+        render_height: int = 120,
+        max_episode_steps: int | None = None,
+        seed: int = 0,
+    ) -> None:
         super().__init__()
         self.card = load_card(robot)
         self.reference = load_reference(Path(dataset_root), episode_index)
@@ -46,10 +57,14 @@ class XekbcPyBulletEnv(gym.Env):
         self.tolerance = float(success_tolerance_m)
         self.environment_state = bool(environment_state)
         self._max_episode_steps = int(max_episode_steps or self.reference.steps)
-        self.sim = ArmSimulation(self.card, SimParams(fps=self.reference.fps, substeps=substeps,
-                                                      position_gain=position_gain, seed=seed))  # fmt: skip
+        self.sim = ArmSimulation(
+            self.card,
+            SimParams(fps=self.reference.fps, substeps=substeps, position_gain=position_gain, seed=seed),
+        )
         self.ref_path = reference_positions(self.reference, self.card.model)
-        points = np.concatenate([self.ref_path] + [self.card.model.joint_origins(q) for q in self.reference.states[::10]])
+        points = np.concatenate(
+            [self.ref_path] + [self.card.model.joint_origins(q) for q in self.reference.states[::10]]
+        )
         self._camera_target = self.sim.to_world(points).mean(axis=0)
         self._camera_eye = self.sim.camera_eye(self._camera_target, points)
         low, high = self.card.model.lower.astype(np.float32), self.card.model.upper.astype(np.float32)

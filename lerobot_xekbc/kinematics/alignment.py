@@ -113,8 +113,11 @@ class Alignment:
 
     def correspondence(self) -> list[tuple[str, str | None]]:
         """For every target joint, the source joint it copies (None where masked)."""
-        source_at = {slot: name for slot, name in zip(self.source.slots, self.source.joint_names)}
-        return [(name, source_at.get(slot)) for slot, name in zip(self.target.slots, self.target.joint_names)]
+        source_at = dict(zip(self.source.slots, self.source.joint_names, strict=True))
+        return [
+            (name, source_at.get(slot))
+            for slot, name in zip(self.target.slots, self.target.joint_names, strict=True)
+        ]
 
 
 def align(source: JointMatrix, target: JointMatrix) -> Alignment:

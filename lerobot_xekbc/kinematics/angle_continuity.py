@@ -74,7 +74,9 @@ def _shift_order(count: int) -> np.ndarray:
     return np.array([0] + [k * sign for k in range(1, count + 1) for sign in (-1, 1)], dtype=float)
 
 
-def _choose_shifts(segment_costs: np.ndarray, deltas: np.ndarray, shifts: np.ndarray, period: float) -> np.ndarray:
+def _choose_shifts(
+    segment_costs: np.ndarray, deltas: np.ndarray, shifts: np.ndarray, period: float
+) -> np.ndarray:
     """Whole-period shift per stretch (dynamic programming over the stretches): the least sum of
     the stretches' penalties and ROTATION_COST x the turn across each passage between them."""
     total = segment_costs[0].copy()
@@ -110,7 +112,9 @@ def anchored_unwrap(
     """
     frames = np.arange(values.size)
     index = np.flatnonzero(conditioning >= anchor_level(band))
-    if index.size == 0:  # the whole sequence near the singular posture: the frames that carry the angle at all
+    if (
+        index.size == 0
+    ):  # the whole sequence near the singular posture: the frames that carry the angle at all
         index = np.flatnonzero(conditioning >= band[0])
     shifts = _shift_order(TURN_CHOICES)
     if index.size == 0:
@@ -122,7 +126,9 @@ def anchored_unwrap(
     if penalty is not None:
         starts = np.flatnonzero(np.diff(index, prepend=-2) > 1)
         base = np.interp(frames, index, anchors)
-        segment_costs = np.column_stack([np.add.reduceat(penalty(base + k * period)[index], starts) for k in shifts])
+        segment_costs = np.column_stack(
+            [np.add.reduceat(penalty(base + k * period)[index], starts) for k in shifts]
+        )
         deltas = anchors[starts[1:]] - anchors[starts[1:] - 1]
         chosen = _choose_shifts(segment_costs, deltas, shifts, period)
         anchors = anchors + period * np.repeat(chosen, np.diff(np.append(starts, index.size)))
@@ -169,12 +175,16 @@ def continuous_angle(
         gradient = weight * derivative * residual
         gradient[:-1] -= flow
         gradient[1:] += flow
-        step = np.clip(_solve_tridiagonal(weight * derivative**2, edge_weight, -gradient), -MAX_STEP_RAD, MAX_STEP_RAD)
+        step = np.clip(
+            _solve_tridiagonal(weight * derivative**2, edge_weight, -gradient), -MAX_STEP_RAD, MAX_STEP_RAD
+        )
         x = x + step
         if max_step is not None:
             excess = np.abs(np.diff(x)) / max_step
             if (excess > 1.0).any():
-                edge_weight = np.minimum(edge_weight * np.where(excess > 1.0, 2.0 * excess**2, 1.0), MAX_EDGE_WEIGHT)
+                edge_weight = np.minimum(
+                    edge_weight * np.where(excess > 1.0, 2.0 * excess**2, 1.0), MAX_EDGE_WEIGHT
+                )
                 continue
         if np.abs(step).max() < 1e-10 or iteration >= GAUSS_NEWTON_STEPS:
             break

@@ -25,7 +25,14 @@ from lerobot_xekbc.kinematics.human_arm import HumanArmSpec, human_arm_model
 from lerobot_xekbc.kinematics.joint_matrix import JointMatrix
 from lerobot_xekbc.kinematics.robot_model import RobotModel
 from lerobot_xekbc.resources import robot_cards_dir, robots_dir
-from lerobot_xekbc.validation import POSITIVE, Bound, closest_hint, kind_of, number_problem, unknown_key_reason
+from lerobot_xekbc.validation import (
+    POSITIVE,
+    Bound,
+    closest_hint,
+    kind_of,
+    number_problem,
+    unknown_key_reason,
+)
 
 HUMAN_CARD_ALIASES = {"human": "human_5dof"}
 # Card names become file and folder names (<name>.npz, dataset ids): no separators, no leading dot.
@@ -36,8 +43,10 @@ MAX_NAME_LENGTH = 100
 def name_problem(name: str) -> str | None:
     """Why ``name`` cannot name an embodiment (it is used as a file name); None if it can."""
     if not _PLAIN_NAME.fullmatch(name):
-        return (f"must be a plain name (letters, digits, '-', '_', '.', not starting with '.'), "
-                f"not {kind_of(name)}")  # fmt: skip
+        return (
+            f"must be a plain name (letters, digits, '-', '_', '.', not starting with '.'), "
+            f"not {kind_of(name)}"
+        )
     if len(name) > MAX_NAME_LENGTH:
         return f"must be at most {MAX_NAME_LENGTH} characters long, not {len(name)}"
     return None
@@ -69,7 +78,11 @@ class RobotCard:
 
     def __post_init__(self) -> None:
         where = self.where
-        problem = name_problem(self.name) if isinstance(self.name, str) else f"must be a string, not {kind_of(self.name)}"
+        problem = (
+            name_problem(self.name)
+            if isinstance(self.name, str)
+            else f"must be a string, not {kind_of(self.name)}"
+        )
         if problem:
             raise RobotModelError(f"{where}: 'name' {problem}")
         if self.home is not None and not all(math.isfinite(v) for v in self.home):
@@ -94,7 +107,9 @@ class RobotCard:
             try:
                 return explicit_joint_matrix(self.model, np.array(self.joint_matrix))
             except JointMatrixError as err:
-                raise JointMatrixError(f"{self.where}: 'joint_matrix' does not fit the chain: {err}") from None
+                raise JointMatrixError(
+                    f"{self.where}: 'joint_matrix' does not fit the chain: {err}"
+                ) from None
         return derive_joint_matrix(self.model)
 
     @property
@@ -109,7 +124,7 @@ class RobotCard:
                 f"{self.where}: 'home' has {home.size} values, the chain has {model.dof} joints {list(model.joint_names)}"
             )
         if model.limit_violations(home).any():
-            bad = [n for n, v in zip(model.joint_names, model.limit_violations(home)) if v]
+            bad = [n for n, v in zip(model.joint_names, model.limit_violations(home), strict=True) if v]
             raise RobotModelError(f"{self.where}: 'home' pose is outside the limits of {bad}")
         return home
 
@@ -155,7 +170,11 @@ def _angles(value: object, where: str) -> tuple[float, ...]:
 
 def _matrix(value: object, where: str) -> tuple[tuple[int, ...], ...]:
     need = "a list of rows of three integers 0-3 (roll, pitch, yaw)"
-    if not isinstance(value, list) or not value or not all(isinstance(row, list) and len(row) == 3 for row in value):
+    if (
+        not isinstance(value, list)
+        or not value
+        or not all(isinstance(row, list) and len(row) == 3 for row in value)
+    ):
         raise RobotModelError(f"{where} must be {need}, not {kind_of(value)}")
     for row in value:
         for item in row:
@@ -189,7 +208,9 @@ _HUMAN_ARM_KEYS: dict[str, tuple[Bound, bool]] = {
 
 def _human_arm(value: object, where: str) -> HumanArmSpec:
     if not isinstance(value, dict):
-        raise RobotModelError(f"{where} must be a table of upper_arm, forearm, hand (m) and dof, not {kind_of(value)}")
+        raise RobotModelError(
+            f"{where} must be a table of upper_arm, forearm, hand (m) and dof, not {kind_of(value)}"
+        )
     for key, item in value.items():
         if key not in _HUMAN_ARM_KEYS:
             raise RobotModelError(f"{where}: {unknown_key_reason(key, _HUMAN_ARM_KEYS)}")
@@ -238,7 +259,9 @@ def _read_toml(path: Path) -> dict:
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError as err:
-        raise RobotModelError(f"{path}: not UTF-8 text (byte 0x{raw[err.start]:02x} at offset {err.start})") from None
+        raise RobotModelError(
+            f"{path}: not UTF-8 text (byte 0x{raw[err.start]:02x} at offset {err.start})"
+        ) from None
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
@@ -273,7 +296,9 @@ def read_card(path: str | Path) -> RobotCard:
         )
     urdf = _resolve_urdf(values["urdf"], path)
     if not urdf.is_file() and spec is None:
-        raise RobotModelError(f"{path}: URDF '{values['urdf']}' not found in {robots_dir()} nor beside the card")
+        raise RobotModelError(
+            f"{path}: URDF '{values['urdf']}' not found in {robots_dir()} nor beside the card"
+        )
     return RobotCard(
         name=values["name"],
         urdf=urdf,

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import copy
 from dataclasses import dataclass
-
 from pathlib import Path
 
 import coal
@@ -21,8 +20,8 @@ import pinocchio as pin
 
 from lerobot_xekbc.errors import RobotModelError
 from lerobot_xekbc.kinematics.robot_model import RobotModel, full_pinocchio_model
-from lerobot_xekbc.resources import example_robot_data_dir
 from lerobot_xekbc.kinematics.urdf import pinocchio_ready_xml, read_urdf
+from lerobot_xekbc.resources import example_robot_data_dir
 
 FLOOR_NAME = "floor"
 # A pair in contact at more than half of all configurations is two simplified shapes overlapping
@@ -66,16 +65,24 @@ class ClearanceReport:
 class CollisionModel:
     """The chain's collision objects and the pairs that must stay apart."""
 
-    def __init__(self, robot: RobotModel, floor: float | None = None, reference_q: np.ndarray | None = None) -> None:
+    def __init__(
+        self, robot: RobotModel, floor: float | None = None, reference_q: np.ndarray | None = None
+    ) -> None:
         description = read_urdf(robot.source)
         xml = pinocchio_ready_xml(description)
         full = full_pinocchio_model(description)  # joint frames renamed where a link shares the name
         try:
-            geometry = pin.buildGeomFromUrdfString(full, xml, pin.GeometryType.COLLISION, package_dirs=mesh_folders(robot.source))
+            geometry = pin.buildGeomFromUrdfString(
+                full, xml, pin.GeometryType.COLLISION, package_dirs=mesh_folders(robot.source)
+            )
         except (RuntimeError, ValueError, OSError) as err:
-            raise RobotModelError(f"{robot.source}: cannot load the collision geometry ({str(err).splitlines()[0]})") from None
+            raise RobotModelError(
+                f"{robot.source}: cannot load the collision geometry ({str(err).splitlines()[0]})"
+            ) from None
         to_lock = [jid for jid in range(1, full.njoints) if full.names[jid] not in robot.joint_names]
-        model, geometry = pin.buildReducedModel(full, geometry, to_lock, pin.neutral(full)) if to_lock else (full, geometry)
+        model, geometry = (
+            pin.buildReducedModel(full, geometry, to_lock, pin.neutral(full)) if to_lock else (full, geometry)
+        )
         self.robot = robot
         self.model = robot.pinocchio_model
         if tuple(model.names[1:]) != robot.joint_names:
@@ -162,7 +169,11 @@ class CollisionModel:
             for request in self.geometry_data.collisionRequests:
                 request.security_margin = margin
             self._margin = margin
-        return bool(pin.computeCollisions(self.model, self.data, self.geometry, self.geometry_data, np.asarray(q, float), False))
+        return bool(
+            pin.computeCollisions(
+                self.model, self.data, self.geometry, self.geometry_data, np.asarray(q, float), False
+            )
+        )
 
     def distances(self, q: np.ndarray) -> np.ndarray:
         """Signed distance (m) of every checked pair at one configuration (negative = penetration)."""
@@ -196,7 +207,10 @@ class CollisionModel:
             result = self.geometry_data.distanceResults[self._indices[int(index)]]
             normal = np.asarray(result.normal)
             gradient = np.zeros(self.robot.dof)
-            for obj, point, sign in ((first, result.getNearestPoint1(), -1.0), (second, result.getNearestPoint2(), 1.0)):
+            for obj, point, sign in (
+                (first, result.getNearestPoint1(), -1.0),
+                (second, result.getNearestPoint2(), 1.0),
+            ):
                 joint = int(self.parents[obj])
                 if joint == 0:
                     continue

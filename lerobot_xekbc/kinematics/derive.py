@@ -33,7 +33,7 @@ class AxisClass:
 def classify_axes(model: RobotModel, tolerance_deg: float = DEFAULT_AXIS_TOLERANCE_DEG) -> list[AxisClass]:
     """Axis class of every chain joint at q = 0; refuses axes far from x, y and z of the base."""
     classes = []
-    for name, axis in zip(model.joint_names, model.joint_axes(np.zeros(model.dof))):
+    for name, axis in zip(model.joint_names, model.joint_axes(np.zeros(model.dof)), strict=True):
         cosines = np.abs(axis) / np.linalg.norm(axis)
         column = int(np.argmax(cosines))
         deviation = float(np.degrees(np.arccos(np.clip(cosines[column], -1.0, 1.0))))
@@ -90,7 +90,7 @@ def explicit_joint_matrix(
             f"the chain '{model.base_link}' -> '{model.tip_link}' has {model.dof}: {list(model.joint_names)}"
         )
     axes = model.joint_axes(np.zeros(model.dof))
-    for index, (name, axis) in enumerate(zip(model.joint_names, axes)):
+    for index, (name, axis) in enumerate(zip(model.joint_names, axes, strict=True)):
         column = matrix.slots[index][1]
         cosine = abs(axis[column]) / np.linalg.norm(axis)
         deviation = float(np.degrees(np.arccos(np.clip(cosine, -1.0, 1.0))))

@@ -65,7 +65,9 @@ class HumanArmSpec:
         for name in ("upper_arm", "forearm", "hand"):
             value = getattr(self, name)
             if not (np.isfinite(value) and value > 0):
-                raise ValueError(f"human arm segment '{name}' must be a positive length in metres, got {value}")
+                raise ValueError(
+                    f"human arm segment '{name}' must be a positive length in metres, got {value}"
+                )
 
     @property
     def joint_names(self) -> tuple[str, ...]:
@@ -140,5 +142,9 @@ def human_arm_urdf(spec: HumanArmSpec = HumanArmSpec()) -> str:
 def human_arm_model(spec: HumanArmSpec = HumanArmSpec()) -> RobotModel:
     """The demonstrator's arm as a :class:`RobotModel` (base ``torso``, tip wrist or hand)."""
     return RobotModel.from_urdf_string(
-        human_arm_urdf(spec), "torso", spec.tip_link, source=f"<human arm {spec.dof} DoF>", name=f"human_{spec.dof}dof"
+        human_arm_urdf(spec),
+        "torso",
+        spec.tip_link,
+        source=f"<human arm {spec.dof} DoF>",
+        name=f"human_{spec.dof}dof",
     )

@@ -34,7 +34,13 @@ from lerobot_xekbc.kinematics.angle_continuity import (
     wrapped_limit_distance,
 )
 from lerobot_xekbc.kinematics.human_arm import HUMAN_JOINT_LIMITS, HumanArmSpec, human_arm_model
-from lerobot_xekbc.skeleton.body25 import Body25Sequence, Keypoint, hand_index, torso_frames, points_in_torso_frame
+from lerobot_xekbc.skeleton.body25 import (
+    Body25Sequence,
+    Keypoint,
+    hand_index,
+    points_in_torso_frame,
+    torso_frames,
+)
 
 HAND_DIRECTION_KEYPOINT = "MiddleMCP"
 # Conditioning bands (sines of the angle to the singular posture): below the first value a frame's
@@ -178,18 +184,31 @@ def _fit_shoulder(
     axis (half turns chosen with the joint limits), yaw fitted to the upper arm given it."""
     raw_pitch, conditioning = _pitch_candidates(upper)
     primary = _in_frame(_rot_y(raw_pitch) @ _rot_z(np.arcsin(np.clip(upper[:, 1], -1.0, 1.0))), fore)
-    primary_roll, elbow_conditioning = np.arctan2(primary[:, 2], primary[:, 1]), np.hypot(primary[:, 1], primary[:, 2])
+    primary_roll, elbow_conditioning = (
+        np.arctan2(primary[:, 2], primary[:, 1]),
+        np.hypot(primary[:, 1], primary[:, 2]),
+    )
     penalty = _shoulder_penalty(raw_pitch, upper, primary_roll, elbow_conditioning)
-    pitch = continuous_angle(raw_pitch, conditioning, SHOULDER_BAND, STEP_WEIGHT, True, 1.2, max_step, penalty)
+    pitch = continuous_angle(
+        raw_pitch, conditioning, SHOULDER_BAND, STEP_WEIGHT, True, 1.2, max_step, penalty
+    )
     return pitch, best_turn(_yaw_given_pitch(upper, pitch), HUMAN_JOINT_LIMITS["shoulder_yaw"]), conditioning
 
 
-def _fit_elbow(fore: np.ndarray, max_step: np.ndarray, rest_roll: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _fit_elbow(
+    fore: np.ndarray, max_step: np.ndarray, rest_roll: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(humeral rotation, flexion, conditioning) before the limits, from the forearm direction in the
     upper-arm frame: humeral rotation continued through the straight arm, flexion fitted given it."""
     conditioning = np.hypot(fore[:, 1], fore[:, 2])
     roll = continuous_angle(
-        np.arctan2(fore[:, 2], fore[:, 1]), conditioning, ELBOW_BAND, STEP_WEIGHT, False, rest_roll, max_step,
+        np.arctan2(fore[:, 2], fore[:, 1]),
+        conditioning,
+        ELBOW_BAND,
+        STEP_WEIGHT,
+        False,
+        rest_roll,
+        max_step,
         _limit_penalty("elbow_roll"),
     )
     held_roll = _clip(roll, "elbow_roll")
@@ -233,7 +252,9 @@ def _band_note(conditioning: np.ndarray, band: tuple[float, float], what: str, a
     )
 
 
-def fit_human_arm(seq: Body25Sequence, dof: int | None = None, rest_elbow_roll: float = 0.8) -> HumanArmMotion:
+def fit_human_arm(
+    seq: Body25Sequence, dof: int | None = None, rest_elbow_roll: float = 0.8
+) -> HumanArmMotion:
     """Joint angles of the demonstrator's right arm in every frame of ``seq``.
 
     ``dof``: 5 (body keypoints) or 7 (needs right-hand keypoints); None picks 7 when the sequence
@@ -251,7 +272,9 @@ def fit_human_arm(seq: Body25Sequence, dof: int | None = None, rest_elbow_roll: 
     if dof is None:
         dof = 7 if hand is not None and np.isfinite(hand).all() else 5
     if dof == 7 and (hand is None or not np.isfinite(hand).all()):
-        raise DemoFormatError(f"{_where(seq)}: the 7-DoF arm needs right-hand keypoints ({HAND_DIRECTION_KEYPOINT}) in every frame")
+        raise DemoFormatError(
+            f"{_where(seq)}: the 7-DoF arm needs right-hand keypoints ({HAND_DIRECTION_KEYPOINT}) in every frame"
+        )
     bad = ~(np.isfinite(shoulder).all(1) & np.isfinite(elbow).all(1) & np.isfinite(wrist).all(1))
     if bad.any():
         listed = ", ".join(str(i) for i in np.flatnonzero(bad)[:20])
@@ -270,7 +293,9 @@ def fit_human_arm(seq: Body25Sequence, dof: int | None = None, rest_elbow_roll: 
     spec = HumanArmSpec(
         upper_arm=_median_length(upper_len, "upper arm", seq),
         forearm=_median_length(fore_len, "forearm", seq),
-        hand=_median_length(np.linalg.norm(hand - wrist, axis=1), "hand", seq) if dof == 7 else HumanArmSpec.hand,
+        hand=_median_length(np.linalg.norm(hand - wrist, axis=1), "hand", seq)
+        if dof == 7
+        else HumanArmSpec.hand,
         dof=dof,
     )
     hand_used = hand if dof == 7 else None
@@ -289,9 +314,7 @@ def fit_human_arm(seq: Body25Sequence, dof: int | None = None, rest_elbow_roll: 
         "shoulder_roll held at its rest value 0: with shoulder, elbow and wrist keypoints it is not "
         "separable from elbow_roll (humeral rotation)"
     ]
-    shoulder_singularity = (
-        "the shoulder singularity (upper arm along the shoulder pitch axis: out to the side or across the chest)"
-    )
+    shoulder_singularity = "the shoulder singularity (upper arm along the shoulder pitch axis: out to the side or across the chest)"
     band_notes = [
         _band_note(shoulder_conditioning, SHOULDER_BAND, shoulder_singularity, "shoulder_pitch"),
         _band_note(elbow_conditioning, ELBOW_BAND, "a straight elbow", "elbow_roll"),
@@ -310,7 +333,9 @@ def fit_human_arm(seq: Body25Sequence, dof: int | None = None, rest_elbow_roll: 
     clamped = np.any(np.abs(np.column_stack(raw) - q[:, 1:]) > _CLAMP_TOLERANCE, axis=1)
     model = human_arm_model(spec)
     if clamped.any():
-        notes.append(f"{int(clamped.sum())} of {seq.num_frames} frames had an angle projected into the joint limits")
+        notes.append(
+            f"{int(clamped.sum())} of {seq.num_frames} frames had an angle projected into the joint limits"
+        )
     notes += [note for note in band_notes if note]
     poses = [model.fk(qt) for qt in q]
     return HumanArmMotion(
@@ -338,16 +363,27 @@ def _displacement(points: np.ndarray) -> np.ndarray:
 
 
 def _allowances(
-    elbow: np.ndarray, wrist: np.ndarray, hand: np.ndarray | None, spec: HumanArmSpec, gain: float, floor: float
+    elbow: np.ndarray,
+    wrist: np.ndarray,
+    hand: np.ndarray | None,
+    spec: HumanArmSpec,
+    gain: float,
+    floor: float,
 ) -> tuple[np.ndarray, np.ndarray]:
     """(T - 1,) joint steps the keypoints' motion explains (see explained_steps): for the arm
     joints, and the extra for the wrist joints (zero without a hand)."""
     arm = gain * (_displacement(elbow) + _displacement(wrist)) / min(spec.upper_arm, spec.forearm) + floor
-    extra = np.zeros_like(arm) if hand is None else gain * (_displacement(wrist) + _displacement(hand)) / spec.hand
+    extra = (
+        np.zeros_like(arm)
+        if hand is None
+        else gain * (_displacement(wrist) + _displacement(hand)) / spec.hand
+    )
     return arm, extra
 
 
-def explained_steps(motion: HumanArmMotion, gain: float = JUMP_GAIN, floor: float = JUMP_FLOOR_RAD) -> np.ndarray:
+def explained_steps(
+    motion: HumanArmMotion, gain: float = JUMP_GAIN, floor: float = JUMP_FLOOR_RAD
+) -> np.ndarray:
     """(T, dof) largest joint step (rad) into each frame that the keypoints' motion explains.
 
     Shoulder and elbow joints: ``gain`` x (|d elbow| + |d wrist|) / the shorter arm segment +
@@ -362,7 +398,10 @@ def explained_steps(motion: HumanArmMotion, gain: float = JUMP_GAIN, floor: floa
 
 
 def unexplained_jumps(
-    motion: HumanArmMotion, q: np.ndarray | None = None, gain: float = JUMP_GAIN, floor: float = JUMP_FLOOR_RAD
+    motion: HumanArmMotion,
+    q: np.ndarray | None = None,
+    gain: float = JUMP_GAIN,
+    floor: float = JUMP_FLOOR_RAD,
 ) -> np.ndarray:
     """Frames whose joint step is larger than the keypoints' motion explains (:func:`explained_steps`).
 

@@ -66,14 +66,31 @@ class IMKParams:
         from lerobot_xekbc.validation import AT_LEAST_0, AT_LEAST_1, POSITIVE, check_fields
 
         # Weights, dampings and tolerances >= 0; step sizes > 0; every float finite.
-        bounds = {name: AT_LEAST_0 for name in ("position_weight", "orientation_weight", "roll_weight", "lambda_x",
-                                                "lambda_q", "adam_above", "tol_x", "tol_step", "tol_improvement",
-                                                "tol_q", "free_joint_inertia", "adam_steps", "max_outer",
-                                                "max_backtracks")}  # fmt: skip
+        bounds = dict.fromkeys(
+            (
+                "position_weight",
+                "orientation_weight",
+                "roll_weight",
+                "lambda_x",
+                "lambda_q",
+                "adam_above",
+                "tol_x",
+                "tol_step",
+                "tol_improvement",
+                "tol_q",
+                "free_joint_inertia",
+                "adam_steps",
+                "max_outer",
+                "max_backtracks",
+            ),
+            AT_LEAST_0,
+        )
         bounds |= {"eta_x": POSITIVE, "eta_q": POSITIVE, "adam_lr": POSITIVE, "max_inner": AT_LEAST_1}
         check_fields(self, bounds)
         if self.position_weight == 0 and self.orientation_weight == 0:
-            reason = "position_weight and orientation_weight are both 0, which leaves no pose error to solve for"
+            reason = (
+                "position_weight and orientation_weight are both 0, which leaves no pose error to solve for"
+            )
             raise ParameterError(f"IMKParams: {reason}", "position_weight", reason)
 
 
@@ -125,7 +142,11 @@ class IMKSolver:
         self._base = pin.SE3(self._data.oMf[robot.base_frame_id])
         self._lower = np.where(np.isfinite(robot.lower), robot.lower, -1e9)
         self._upper = np.where(np.isfinite(robot.upper), robot.upper, 1e9)
-        self._tool_axis = np.array([1.0, 0.0, 0.0]) if tool_axis is None else np.asarray(tool_axis, float) / np.linalg.norm(tool_axis)
+        self._tool_axis = (
+            np.array([1.0, 0.0, 0.0])
+            if tool_axis is None
+            else np.asarray(tool_axis, float) / np.linalg.norm(tool_axis)
+        )
         self._eye = np.eye(robot.dof)
 
     # pose error ----------------------------------------------------------------------------------
@@ -133,7 +154,9 @@ class IMKSolver:
         p = self.params
         W = np.zeros((6, 6))
         W[:3, :3] = p.position_weight * np.eye(3)
-        W[3:, 3:] = rotation_weights(target_rotation[None], self._tool_axis, p.orientation_weight, p.roll_weight)[0]
+        W[3:, 3:] = rotation_weights(
+            target_rotation[None], self._tool_axis, p.orientation_weight, p.roll_weight
+        )[0]
         return W
 
     def _error_and_jacobian(
@@ -147,7 +170,9 @@ class IMKSolver:
         error[3:] = pin.log3(target.rotation @ current.rotation.T)
         if anchor is None:
             return W @ error, W @ J.reshape(6, -1)
-        return np.concatenate((W @ error, anchor.residual(q))), np.vstack((W @ J.reshape(6, -1), anchor.jacobian()))
+        return np.concatenate((W @ error, anchor.residual(q))), np.vstack(
+            (W @ J.reshape(6, -1), anchor.jacobian())
+        )
 
     def _project(self, q: np.ndarray) -> np.ndarray:
         return np.minimum(np.maximum(q, self._lower), self._upper)
@@ -218,7 +243,9 @@ class IMKSolver:
         reached = pose_cost(error) < p.tol_x**2
         return q, math.sqrt(pose_cost(error)), p.max_inner, reached, reached
 
-    def _step(self, q: np.ndarray, JtJ: np.ndarray, Jte: np.ndarray, damping: float, hold_at_limits: bool) -> np.ndarray:
+    def _step(
+        self, q: np.ndarray, JtJ: np.ndarray, Jte: np.ndarray, damping: float, hold_at_limits: bool
+    ) -> np.ndarray:
         """The LM step (eq. 23). With ``hold_at_limits`` the joints that sit on a limit and would
         step past it are held there (an active set) and the others take the whole step: under an
         anchor's small pull a clipped step only creeps along the limit until ``max_inner``."""
@@ -252,7 +279,12 @@ class IMKSolver:
         return JointAnchor(np.array(q_previous, float), weights)
 
     def imk(
-        self, target_base: pin.SE3, q_ik: np.ndarray, q_target: np.ndarray, mask: np.ndarray, anchor: JointAnchor | None = None
+        self,
+        target_base: pin.SE3,
+        q_ik: np.ndarray,
+        q_target: np.ndarray,
+        mask: np.ndarray,
+        anchor: JointAnchor | None = None,
     ) -> tuple[np.ndarray, int, bool]:
         """The outer loop from q_IK toward the joint target; returns (q_IMK, outer iterations, converged).
 
@@ -264,12 +296,16 @@ class IMKSolver:
         q = np.array(q_ik, float)
         q_goal = np.where(mask, q_target, 0.0)
         converged, outer = True, 0
-        for outer in range(1, (p.max_outer if mask.any() else 0) + 1):
-            J = pin.computeFrameJacobian(self._model, self._data, q, self._tip, pin.LOCAL_WORLD_ALIGNED).reshape(6, -1)
+        for outer in range(1, (p.max_outer if mask.any() else 0) + 1):  # noqa: B007 (the count is returned)
+            J = pin.computeFrameJacobian(
+                self._model, self._data, q, self._tip, pin.LOCAL_WORLD_ALIGNED
+            ).reshape(6, -1)
             current = pin.SE3(self._data.oMf[self._tip])
             dq = np.where(mask, q_goal - q, 0.0)
             dx = J @ dq / (1.0 + p.lambda_q)
-            shifted = pin.SE3(pin.exp3(p.eta_q * dx[3:]) @ current.rotation, current.translation + p.eta_q * dx[:3])
+            shifted = pin.SE3(
+                pin.exp3(p.eta_q * dx[3:]) @ current.rotation, current.translation + p.eta_q * dx[:3]
+            )
             q_next, _, _, inner_ok, _ = self.solve_ik(q, shifted, anchor)
             converged &= inner_ok
             if p.null_space_pull:
@@ -287,7 +323,9 @@ class IMKSolver:
         projector = self._eye - np.linalg.pinv(J, rcond=1e-6) @ J
         return self._project(q + self.params.eta_q * projector @ dq)
 
-    def solve(self, target_base: pin.SE3, q_target: np.ndarray, mask: np.ndarray, q_init: np.ndarray) -> FrameSolution:
+    def solve(
+        self, target_base: pin.SE3, q_target: np.ndarray, mask: np.ndarray, q_init: np.ndarray
+    ) -> FrameSolution:
         """q_IK and q_IMK for one frame: pose target in the base frame, joint target with its mask,
         and the warm start (usually the previous frame's q_IK)."""
         q_ik, error, iterations, converged, reached = self.ik(target_base, q_init)

@@ -40,7 +40,9 @@ class JointMatrix:
                 slots.append((unit, int(np.flatnonzero(row == order)[0])))
         names = tuple(self.joint_names) or tuple(f"joint_{i + 1}" for i in range(len(slots)))
         if len(names) != len(slots):
-            raise JointMatrixError(f"the joint matrix {K.tolist()} holds {len(slots)} joints, but {len(names)} names were given")
+            raise JointMatrixError(
+                f"the joint matrix {K.tolist()} holds {len(slots)} joints, but {len(names)} names were given"
+            )
         K.setflags(write=False)
         object.__setattr__(self, "K", K)
         object.__setattr__(self, "joint_names", names)
@@ -65,7 +67,9 @@ class JointMatrix:
         """Joint angle matrix Q(q): (..., units, 3) with every angle at its K position (eq. 6)."""
         q = np.asarray(q, dtype=float)
         if q.shape[-1] != self.dof:
-            raise JointMatrixError(f"expected {self.dof} joint angles {list(self.joint_names)}, got shape {q.shape}")
+            raise JointMatrixError(
+                f"expected {self.dof} joint angles {list(self.joint_names)}, got shape {q.shape}"
+            )
         Q = np.zeros(q.shape[:-1] + (self.units, 3))
         rows, cols = self.slot_arrays()
         Q[..., rows, cols] = q
@@ -83,7 +87,7 @@ class JointMatrix:
         """Row and column index arrays of the joints' slots, in chain order."""
         if not self.slots:
             return np.zeros(0, dtype=int), np.zeros(0, dtype=int)
-        rows, cols = zip(*self.slots)
+        rows, cols = zip(*self.slots, strict=True)
         return np.array(rows), np.array(cols)
 
     def with_virtual_units(self, positions: tuple[int, ...]) -> JointMatrix:
@@ -100,7 +104,11 @@ class JointMatrix:
         return AXIS_NAMES[self.slots[joint][1]]
 
     def __eq__(self, other: object) -> bool:
-        return isinstance(other, JointMatrix) and np.array_equal(self.K, other.K) and self.joint_names == other.joint_names
+        return (
+            isinstance(other, JointMatrix)
+            and np.array_equal(self.K, other.K)
+            and self.joint_names == other.joint_names
+        )
 
     def __hash__(self) -> int:
         return hash((self.K.tobytes(), self.K.shape, self.joint_names))

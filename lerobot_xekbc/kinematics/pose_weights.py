@@ -7,7 +7,9 @@ import math
 import numpy as np
 
 
-def rotation_weights(rotations: np.ndarray, tool_axis: np.ndarray, orientation_weight: float, roll_weight: float) -> np.ndarray:
+def rotation_weights(
+    rotations: np.ndarray, tool_axis: np.ndarray, orientation_weight: float, roll_weight: float
+) -> np.ndarray:
     """Per-frame weighting (T, 3, 3) of the rotation error: the roll about the tool axis keeps
     sqrt(roll_weight) of the orientation weight (a 5-DoF arm cannot match a full orientation)."""
     axes = rotations @ tool_axis

@@ -8,9 +8,9 @@ share a name, as in full-body NAO descriptions).
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Mapping
 
 import numpy as np
 import pinocchio as pin
@@ -24,7 +24,6 @@ from lerobot_xekbc.kinematics.urdf import (
     pinocchio_ready_xml,
     read_urdf,
 )
-
 
 # Below this summed link length (m) a chain cannot scale a demonstration (d of eq. 1 would be ~0).
 MIN_CHAIN_LENGTH = 1e-6
@@ -78,7 +77,9 @@ class RobotModel:
         check_chain_joints(description, chain)
         moving = [joint for joint in chain if joint.type != "fixed"]
         if not moving:
-            raise RobotModelError(f"{description.source}: no moving joint between '{base_link}' and '{tip_link}'")
+            raise RobotModelError(
+                f"{description.source}: no moving joint between '{base_link}' and '{tip_link}'"
+            )
         self.name = name or description.robot_name or Path(description.source).stem
         self.source = description.source
         self.base_link = base_link
@@ -177,7 +178,9 @@ class RobotModel:
             return np.zeros(self.dof)
         q = np.asarray(q, dtype=float)
         if q.shape != (self.dof,):
-            raise ValueError(f"{self.name}: expected {self.dof} joint positions {self.joint_names}, got shape {q.shape}")
+            raise ValueError(
+                f"{self.name}: expected {self.dof} joint positions {self.joint_names}, got shape {q.shape}"
+            )
         return q
 
     def _update(self, q: np.ndarray | None) -> pin.SE3:
@@ -225,7 +228,9 @@ class RobotModel:
         out: dict[str, Pose] = {}
         for frame in self._model.frames:
             if frame.type == pin.FrameType.BODY:
-                placement = base.actInv(self._data.oMf[self._model.getFrameId(frame.name, pin.FrameType.BODY)])
+                placement = base.actInv(
+                    self._data.oMf[self._model.getFrameId(frame.name, pin.FrameType.BODY)]
+                )
                 out[frame.name] = Pose(placement.translation.copy(), placement.rotation.copy())
         return out
 

@@ -144,7 +144,9 @@ def _check_links(root: ET.Element, source: str) -> tuple[str, ...]:
         raise RobotModelError(f"{source}: the URDF has no <link>")
     twice = _duplicates(links)
     if twice:
-        raise RobotModelError(f"{source}: link name{'s' if len(twice) > 1 else ''} {', '.join(map(repr, twice))} used more than once")
+        raise RobotModelError(
+            f"{source}: link name{'s' if len(twice) > 1 else ''} {', '.join(map(repr, twice))} used more than once"
+        )
     return tuple(links)
 
 
@@ -168,10 +170,16 @@ def parse_urdf(xml: str, source: str) -> UrdfDescription:
         if parent is None or child is None:
             raise RobotModelError(f"{where} lacks a <parent> or <child> element")
         jtype = element.get("type", "")
-        axis = _floats(element.find("axis").get("xyz") if element.find("axis") is not None else None,
-                       3, (1.0, 0.0, 0.0), f"{where} axis")
+        axis = _floats(
+            element.find("axis").get("xyz") if element.find("axis") is not None else None,
+            3,
+            (1.0, 0.0, 0.0),
+            f"{where} axis",
+        )
         if jtype in AXIS_JOINTS and math.hypot(*axis) < 1e-12:
-            raise RobotModelError(f"{where} has the zero axis '{element.find('axis').get('xyz')}'; a {jtype} joint needs a direction")  # type: ignore[union-attr]
+            raise RobotModelError(
+                f"{where} has the zero axis '{element.find('axis').get('xyz')}'; a {jtype} joint needs a direction"
+            )  # type: ignore[union-attr]
         xyz, rpy = _origin(element, where)
         limit = element.find("limit")
         if jtype == "revolute" and limit is None:
@@ -195,12 +203,18 @@ def parse_urdf(xml: str, source: str) -> UrdfDescription:
         )
     twice = _duplicates([joint.name for joint in joints])
     if twice:
-        raise RobotModelError(f"{source}: joint name{'s' if len(twice) > 1 else ''} {', '.join(map(repr, twice))} used more than once")
+        raise RobotModelError(
+            f"{source}: joint name{'s' if len(twice) > 1 else ''} {', '.join(map(repr, twice))} used more than once"
+        )
     for joint in joints:
         for link in (joint.parent, joint.child):
             if link not in links:
-                raise RobotModelError(f"{source}: joint '{joint.name}' refers to link '{link}', which does not exist")
-    return UrdfDescription(source=source, robot_name=root.get("name", ""), links=links, joints=tuple(joints), root=root)
+                raise RobotModelError(
+                    f"{source}: joint '{joint.name}' refers to link '{link}', which does not exist"
+                )
+    return UrdfDescription(
+        source=source, robot_name=root.get("name", ""), links=links, joints=tuple(joints), root=root
+    )
 
 
 def read_urdf(path: str | Path) -> UrdfDescription:
@@ -247,7 +261,11 @@ def link_visuals(description: UrdfDescription) -> list[UrdfVisual]:
             rgba = None
             if material is not None:
                 color = material.find("color")
-                rgba = _floats(color.get("rgba"), 4, (0.7, 0.7, 0.7, 1.0), where) if color is not None else colors.get(material.get("name", ""))
+                rgba = (
+                    _floats(color.get("rgba"), 4, (0.7, 0.7, 0.7, 1.0), where)
+                    if color is not None
+                    else colors.get(material.get("name", ""))
+                )
             geometry = visual.find("geometry")
             shape = geometry[0] if geometry is not None and len(geometry) else None
             if shape is None:
@@ -259,7 +277,17 @@ def link_visuals(description: UrdfDescription) -> list[UrdfVisual]:
             elif shape.tag == "sphere":
                 size = (float(shape.get("radius", 0.01)),)
             elif shape.tag == "mesh":
-                out.append(UrdfVisual(name, "mesh", _floats(shape.get("scale"), 3, (1.0, 1.0, 1.0), where), xyz, rpy, rgba, shape.get("filename", "")))
+                out.append(
+                    UrdfVisual(
+                        name,
+                        "mesh",
+                        _floats(shape.get("scale"), 3, (1.0, 1.0, 1.0), where),
+                        xyz,
+                        rpy,
+                        rgba,
+                        shape.get("filename", ""),
+                    )
+                )
                 continue
             else:
                 continue
@@ -292,7 +320,9 @@ def check_chain_joints(description: UrdfDescription, chain: list[UrdfJoint]) -> 
                 f"{description.source}: joint '{joint.name}' has velocity limit {joint.velocity}; it must be positive"
             )
         if joint.effort < 0:
-            raise RobotModelError(f"{description.source}: joint '{joint.name}' has negative effort limit {joint.effort}")
+            raise RobotModelError(
+                f"{description.source}: joint '{joint.name}' has negative effort limit {joint.effort}"
+            )
 
 
 def pinocchio_ready_xml(description: UrdfDescription) -> str:

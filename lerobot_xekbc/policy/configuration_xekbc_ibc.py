@@ -83,27 +83,35 @@ class XekbcIBCConfig(PreTrainedConfig):
     def __post_init__(self) -> None:
         super().__post_init__()
         if self.n_obs_steps != 2:
-            raise ValueError(f"xekbc_ibc uses a two-frame observation window (q_t, q_t - q_(t-1)); n_obs_steps={self.n_obs_steps}")
+            raise ValueError(
+                f"xekbc_ibc uses a two-frame observation window (q_t, q_t - q_(t-1)); n_obs_steps={self.n_obs_steps}"
+            )
         if self.inference not in INFERENCE_METHODS:
             raise ValueError(f"inference must be one of {INFERENCE_METHODS}, got '{self.inference}'")
         if self.energy not in ENERGY_FORMS:
             raise ValueError(f"energy must be one of {ENERGY_FORMS}, got '{self.energy}'")
-        fractions = {"local_negative_fraction": self.local_negative_fraction,
-                     "batch_negative_fraction": self.batch_negative_fraction,
-                     "model_negative_fraction": self.model_negative_fraction}  # fmt: skip
+        fractions = {
+            "local_negative_fraction": self.local_negative_fraction,
+            "batch_negative_fraction": self.batch_negative_fraction,
+            "model_negative_fraction": self.model_negative_fraction,
+        }
         for name, value in fractions.items():
             if not 0.0 <= value <= 1.0:
                 raise ValueError(f"{name} must be in [0, 1], got {value}")
         chosen = [name for name, value in fractions.items() if value > 0]
         if len(chosen) > 1:
-            raise ValueError(f"{' and '.join(chosen)} cannot both be set: each InfoNCE correction covers uniform "
-                             "counter-examples and one other kind")  # fmt: skip
+            raise ValueError(
+                f"{' and '.join(chosen)} cannot both be set: each InfoNCE correction covers uniform "
+                "counter-examples and one other kind"
+            )
         if self.batch_negative_fraction > 0 and self.batch_negative_std <= 0:
             raise ValueError(f"batch_negative_std must be positive, got {self.batch_negative_std}")
         if self.model_negative_fraction > 0 and self.model_negative_std <= 0:
             raise ValueError(f"model_negative_std must be positive, got {self.model_negative_std}")
         if self.num_negatives < 1 or self.inference_samples < 2 or self.inference_iterations < 1:
-            raise ValueError("num_negatives >= 1, inference_samples >= 2 and inference_iterations >= 1 are required")
+            raise ValueError(
+                "num_negatives >= 1, inference_samples >= 2 and inference_iterations >= 1 are required"
+            )
 
     @property
     def observation_delta_indices(self) -> list[int]:

@@ -13,7 +13,14 @@ from lerobot.policies.pretrained import PreTrainedPolicy
 from lerobot.utils.constants import ACTION, OBS_STATE
 from torch import Tensor
 
-from lerobot_xekbc.ebm import EnergyMLP, QuadraticEnergy, SamplerConfig, importance_sampling, info_nce_loss, softmax_resampling
+from lerobot_xekbc.ebm import (
+    EnergyMLP,
+    QuadraticEnergy,
+    SamplerConfig,
+    importance_sampling,
+    info_nce_loss,
+    softmax_resampling,
+)
 from lerobot_xekbc.ebm.denormals import flush_denormals
 from lerobot_xekbc.ebm.loss import (
     batch_counter_examples,
@@ -53,16 +60,26 @@ class XekbcIBCPolicy(PreTrainedPolicy):
     config_class = XekbcIBCConfig
     name = "xekbc_ibc"
 
-    def __init__(self, config: XekbcIBCConfig, dataset_stats: dict | None = None, dataset_meta=None, **kwargs) -> None:  # noqa: ANN001
+    def __init__(
+        self, config: XekbcIBCConfig, dataset_stats: dict | None = None, dataset_meta=None, **kwargs
+    ) -> None:  # noqa: ANN001
         super().__init__(config)
         config.validate_features()
         self.config = config
         dof = config.robot_state_feature.shape[0]
         if config.energy == "quadratic":
-            self.energy = QuadraticEnergy(2 * dof, dof, config.hidden_dim, config.num_layers, config.leaky_relu_slope,
-                                          config.quadratic_log_precision)  # fmt: skip
+            self.energy = QuadraticEnergy(
+                2 * dof,
+                dof,
+                config.hidden_dim,
+                config.num_layers,
+                config.leaky_relu_slope,
+                config.quadratic_log_precision,
+            )
         else:
-            self.energy = EnergyMLP(2 * dof, dof, config.hidden_dim, config.num_layers, config.leaky_relu_slope)
+            self.energy = EnergyMLP(
+                2 * dof, dof, config.hidden_dim, config.num_layers, config.leaky_relu_slope
+            )
         # Statistics of the training data (saved with the checkpoint).
         self.register_buffer("state_low", -torch.ones(dof))
         self.register_buffer("state_high", torch.ones(dof))
@@ -80,7 +97,11 @@ class XekbcIBCPolicy(PreTrainedPolicy):
     # statistics ---------------------------------------------------------------------------------
     def _fit_statistics(self, dataset_meta, dataset_stats: dict | None) -> None:  # noqa: ANN001
         """Bounds of q, of q_t - q_(t-1) and of the joint steps a_t, from the training data."""
-        root = Path(dataset_meta.root) if dataset_meta is not None and getattr(dataset_meta, "root", None) else None
+        root = (
+            Path(dataset_meta.root)
+            if dataset_meta is not None and getattr(dataset_meta, "root", None)
+            else None
+        )
         arrays = _episode_arrays(root) if root is not None and root.is_dir() else None
         margin = self.config.bound_margin
         if arrays is not None:
@@ -93,7 +114,9 @@ class XekbcIBCPolicy(PreTrainedPolicy):
             velocity_scale = np.abs(velocity).max(axis=0) if len(velocity) else np.abs(step).max(axis=0)
             self.action_mean.copy_(torch.as_tensor(step.mean(axis=0), dtype=torch.float32))
         elif dataset_stats is not None and OBS_STATE in dataset_stats:
-            logger.warning("xekbc_ibc: dataset frames not readable; joint-step bounds estimated from the state range")
+            logger.warning(
+                "xekbc_ibc: dataset frames not readable; joint-step bounds estimated from the state range"
+            )
             low = np.asarray(dataset_stats[OBS_STATE]["min"], dtype=np.float64)
             high = np.asarray(dataset_stats[OBS_STATE]["max"], dtype=np.float64)
             step_high = 0.1 * (high - low)
@@ -110,7 +133,9 @@ class XekbcIBCPolicy(PreTrainedPolicy):
         middle = (high + low) / 2
         self.state_low.copy_(torch.as_tensor(middle - (0.5 + margin) * span, dtype=torch.float32))
         self.state_high.copy_(torch.as_tensor(middle + (0.5 + margin) * span, dtype=torch.float32))
-        self.velocity_scale.copy_(torch.as_tensor(np.maximum(velocity_scale, max(sigma, 1e-6)), dtype=torch.float32))
+        self.velocity_scale.copy_(
+            torch.as_tensor(np.maximum(velocity_scale, max(sigma, 1e-6)), dtype=torch.float32)
+        )
         self.action_low.copy_(torch.as_tensor(step_low - margin * step_span - reach, dtype=torch.float32))
         self.action_high.copy_(torch.as_tensor(step_high + margin * step_span + reach, dtype=torch.float32))
         limits = self._joint_limits(root)
@@ -128,7 +153,9 @@ class XekbcIBCPolicy(PreTrainedPolicy):
         lower, upper = limits.get("lower"), limits.get("upper")
         if lower is None or upper is None or len(lower) != names.shape[0]:
             return None
-        return [v if v is not None else -np.inf for v in lower], [v if v is not None else np.inf for v in upper]
+        return [v if v is not None else -np.inf for v in lower], [
+            v if v is not None else np.inf for v in upper
+        ]
 
     @property
     def knows_joint_limits(self) -> bool:
@@ -174,12 +201,20 @@ class XekbcIBCPolicy(PreTrainedPolicy):
         local = int(round(c.local_negative_fraction * c.num_negatives))
         from_batch = int(round(c.batch_negative_fraction * c.num_negatives))
         from_model = int(round(c.model_negative_fraction * c.num_negatives))
-        negatives = [uniform_counter_examples(q.shape[0], c.num_negatives - local - from_batch - from_model, -ones, ones)]
+        negatives = [
+            uniform_counter_examples(
+                q.shape[0], c.num_negatives - local - from_batch - from_model, -ones, ones
+            )
+        ]
         if local:
-            negatives.append(centred_counter_examples(positive[:, 0], local, c.local_negative_std, -ones, ones))
+            negatives.append(
+                centred_counter_examples(positive[:, 0], local, c.local_negative_std, -ones, ones)
+            )
         if from_batch:
             sources = positive[:, 0]
-            negatives.append(batch_counter_examples(sources, q.shape[0], from_batch, c.batch_negative_std, -ones, ones))
+            negatives.append(
+                batch_counter_examples(sources, q.shape[0], from_batch, c.batch_negative_std, -ones, ones)
+            )
         if from_model:
             centre = self._energy_minimum(state, ones)
             negatives.append(centred_counter_examples(centre, from_model, c.model_negative_std, -ones, ones))
@@ -188,11 +223,13 @@ class XekbcIBCPolicy(PreTrainedPolicy):
         log_proposal = None
         if from_batch:
             with torch.no_grad():
-                log_proposal = proposal_log_density(candidates, sources, from_batch / c.num_negatives,
-                                                    c.batch_negative_std, -ones, ones)  # fmt: skip
+                log_proposal = proposal_log_density(
+                    candidates, sources, from_batch / c.num_negatives, c.batch_negative_std, -ones, ones
+                )
         elif from_model:
-            log_proposal = centred_proposal_log_density(candidates, centre, from_model / c.num_negatives,
-                                                        c.model_negative_std, -ones, ones)  # fmt: skip
+            log_proposal = centred_proposal_log_density(
+                candidates, centre, from_model / c.num_negatives, c.model_negative_std, -ones, ones
+            )
         loss = info_nce_loss(energies[:, 0], energies[:, 1:], reduction=reduction, log_proposal=log_proposal)
         value = loss.mean() if reduction == "none" else loss
         return loss, {"info_nce": float(value.detach())}
@@ -207,7 +244,9 @@ class XekbcIBCPolicy(PreTrainedPolicy):
         search = replace(MODEL_SEARCH, sigma=self.config.sigma, shrink=self.config.sigma_shrink)
         return importance_sampling(self.energy, state, start, -ones, ones, search)
 
-    def _first_population(self, batch: int, count: int, ones: Tensor, generator: torch.Generator | None = None) -> Tensor:
+    def _first_population(
+        self, batch: int, count: int, ones: Tensor, generator: torch.Generator | None = None
+    ) -> Tensor:
         """Algorithm 2's starting candidates (batch, count, A): the mean demonstrated step, then uniform ones."""
         candidates = uniform_counter_examples(batch, count, -ones, ones, generator)
         candidates[:, 0] = self._normalise_step(self.action_mean)
@@ -218,11 +257,15 @@ class XekbcIBCPolicy(PreTrainedPolicy):
         """Forget the previous state (new episode)."""
         self._previous_state = None
         if self.config.inference_seed is not None:
-            self._generator = torch.Generator(device=self.state_low.device).manual_seed(self.config.inference_seed)
+            self._generator = torch.Generator(device=self.state_low.device).manual_seed(
+                self.config.inference_seed
+            )
 
     def _sampler(self) -> SamplerConfig:
         c = self.config
-        return SamplerConfig(c.inference_samples, c.inference_iterations, c.sigma, c.sigma_shrink, c.softmax_temperature)
+        return SamplerConfig(
+            c.inference_samples, c.inference_iterations, c.sigma, c.sigma_shrink, c.softmax_temperature
+        )
 
     @torch.no_grad()
     @flush_denormals()
@@ -243,7 +286,9 @@ class XekbcIBCPolicy(PreTrainedPolicy):
         s = self._state(q, q_previous)
         ones = torch.ones(q.shape[-1], device=q.device, dtype=q.dtype)
         candidates = self._first_population(q.shape[0], self.config.inference_samples, ones, self._generator)
-        minimise = importance_sampling if self.config.inference == "importance_sampling" else softmax_resampling
+        minimise = (
+            importance_sampling if self.config.inference == "importance_sampling" else softmax_resampling
+        )
         step_n = minimise(self.energy, s, candidates, -ones, ones, self._sampler(), self._generator)
         target = q + self._denormalise_step(step_n)
         if self.config.clip_to_joint_limits and self.knows_joint_limits:

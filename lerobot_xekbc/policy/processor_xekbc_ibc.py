@@ -13,5 +13,8 @@ from lerobot_xekbc.policy.configuration_xekbc_ibc import XekbcIBCConfig
 
 def make_xekbc_ibc_pre_post_processors(
     config: XekbcIBCConfig, dataset_stats: dict[str, dict[str, torch.Tensor]] | None = None
-) -> tuple[PolicyProcessorPipeline[dict[str, Any], dict[str, Any]], PolicyProcessorPipeline[PolicyAction, PolicyAction]]:
+) -> tuple[
+    PolicyProcessorPipeline[dict[str, Any], dict[str, Any]],
+    PolicyProcessorPipeline[PolicyAction, PolicyAction],
+]:
     return make_default_pre_post_processors(config, dataset_stats)

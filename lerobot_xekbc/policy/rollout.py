@@ -76,7 +76,9 @@ def correction_gain(policy, states: torch.Tensor, offset: float = 0.03) -> float
     for sign in (1.0, -1.0):
         shift = sign * offset * outward
         policy.reset()
-        step = policy.select_action({OBS_STATE: torch.stack((q_previous + shift, q + shift), 1)}) - (q + shift)
+        step = policy.select_action({OBS_STATE: torch.stack((q_previous + shift, q + shift), 1)}) - (
+            q + shift
+        )
         along.append((step * outward).sum(dim=1).mean())
     return float((along[1] - along[0]) / (2 * offset))
 
@@ -86,7 +88,9 @@ def compare_with_hold(rollout: np.ndarray, reference: np.ndarray) -> RolloutComp
     rollout, reference = np.asarray(rollout, float), np.asarray(reference, float)
     if rollout.shape != reference.shape:
         raise ValueError(f"rollout {rollout.shape} and reference {reference.shape} must have the same shape")
-    return RolloutComparison(path_rmse(rollout, reference), path_rmse(np.broadcast_to(reference[0], reference.shape), reference))
+    return RolloutComparison(
+        path_rmse(rollout, reference), path_rmse(np.broadcast_to(reference[0], reference.shape), reference)
+    )
 
 
 def epoch_batches(frames: int, batch_size: int, generator: torch.Generator):  # noqa: ANN201
@@ -96,7 +100,9 @@ def epoch_batches(frames: int, batch_size: int, generator: torch.Generator):  # 
         yield from torch.randperm(frames, generator=generator).split(batch_size)
 
 
-def train_in_process(policy, states: torch.Tensor, actions: torch.Tensor, steps: int, batch_size: int, seed: int) -> None:  # noqa: ANN001
+def train_in_process(
+    policy, states: torch.Tensor, actions: torch.Tensor, steps: int, batch_size: int, seed: int
+) -> None:  # noqa: ANN001
     """``steps`` Adam updates of ``policy`` on one episode's frames with LeRobot's two-frame window
     (frame t-1, t; frame 0 padded with itself) and its loader's batches (``epoch_batches``), as
     ``lerobot-train`` feeds them; a quick path for benchmarks and tests."""

@@ -39,21 +39,37 @@ def infeasibilities(result: RetargetResult, method: str) -> list[Infeasibility]:
     if outside.any():
         t, j = np.argwhere(outside)[0]
         bound = result.lower[j] if q[t, j] < result.lower[j] else result.upper[j]
-        out.append(Infeasibility("position limit", int(t), int(outside.any(axis=1).sum()),
-                                 f"{names[j]} at {q[t, j]:.4f} rad, limit {bound:.4f}"))  # fmt: skip
+        out.append(
+            Infeasibility(
+                "position limit",
+                int(t),
+                int(outside.any(axis=1).sum()),
+                f"{names[j]} at {q[t, j]:.4f} rad, limit {bound:.4f}",
+            )
+        )
     if result.velocity_limit is not None and len(q) > 1:
         ratio = speed_ratios(q, result.velocity_limit, result.fps)
         fast = ratio > 1.0 + SPEED_TOLERANCE
         if fast.any():
             t, j = np.argwhere(fast)[0]
-            out.append(Infeasibility("speed limit", int(t) + 1, int(fast.any(axis=1).sum()),
-                                     f"{names[j]} at {ratio[t, j]:.2f}x its limit of {result.velocity_limit[j]:g} rad/s "
-                                     f"(peak {ratio.max():.2f}x)"))  # fmt: skip
+            out.append(
+                Infeasibility(
+                    "speed limit",
+                    int(t) + 1,
+                    int(fast.any(axis=1).sum()),
+                    f"{names[j]} at {ratio[t, j]:.2f}x its limit of {result.velocity_limit[j]:g} rad/s "
+                    f"(peak {ratio.max():.2f}x)",
+                )
+            )
     for check, distances in (("self-collision", rec.self_distance), ("floor", rec.floor_distance)):
         if distances is None:
             continue
         hit = np.asarray(distances) < 0.0
         if hit.any():
             t = int(np.argmax(hit))
-            out.append(Infeasibility(check, t, int(hit.sum()), f"penetration {-float(np.asarray(distances)[t]) * 1000:.1f} mm"))
+            out.append(
+                Infeasibility(
+                    check, t, int(hit.sum()), f"penetration {-float(np.asarray(distances)[t]) * 1000:.1f} mm"
+                )
+            )
     return out

@@ -6,8 +6,16 @@ import numpy as np
 
 from lerobot_xekbc.kinematics.shape import similarity_shape_error
 
-__all__ = ["joint_error", "largest_step", "limit_violations", "path_rmse", "peak_speed_ratio", "shape_error", "speed_ratios",
-           "similarity_shape_error"]
+__all__ = [
+    "joint_error",
+    "largest_step",
+    "limit_violations",
+    "path_rmse",
+    "peak_speed_ratio",
+    "shape_error",
+    "speed_ratios",
+    "similarity_shape_error",
+]
 
 
 def shape_error(path: np.ndarray, reference: np.ndarray) -> float:

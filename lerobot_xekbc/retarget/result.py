@@ -103,10 +103,17 @@ class RetargetResult:
             }
             if self.velocity_limit is not None:
                 entry["peak_speed_over_limit"] = peak_speed_ratio(rec.q, self.velocity_limit, self.fps)
-            for key, distances in (("self_collision_frames", rec.self_distance), ("floor_frames", rec.floor_distance)):
+            for key, distances in (
+                ("self_collision_frames", rec.self_distance),
+                ("floor_frames", rec.floor_distance),
+            ):
                 if distances is not None:
                     entry[key] = int((np.asarray(distances) < 0.0).sum())
-            finite = [np.asarray(d)[np.isfinite(d)] for d in (rec.self_distance, rec.floor_distance) if d is not None]
+            finite = [
+                np.asarray(d)[np.isfinite(d)]
+                for d in (rec.self_distance, rec.floor_distance)
+                if d is not None
+            ]
             finite = [d for d in finite if d.size]
             if finite:
                 entry["min_clearance_m"] = float(min(d.min() for d in finite))
@@ -154,10 +161,16 @@ class RetargetResult:
             meta = json.loads(str(data["meta"]))
             recs = {
                 name: Reconstruction(
-                    data[f"{name}.q"], data[f"{name}.positions"], data[f"{name}.rotations"],
-                    data[f"{name}.unconverged"], float(data[f"{name}.seconds"]),
-                    *(data[f"{name}.{sub}"] if f"{name}.{sub}" in data.files else None for sub in ("self_distance", "floor_distance")),
-                )  # fmt: skip
+                    data[f"{name}.q"],
+                    data[f"{name}.positions"],
+                    data[f"{name}.rotations"],
+                    data[f"{name}.unconverged"],
+                    float(data[f"{name}.seconds"]),
+                    *(
+                        data[f"{name}.{sub}"] if f"{name}.{sub}" in data.files else None
+                        for sub in ("self_distance", "floor_distance")
+                    ),
+                )
                 for name in METHODS
             }
             plain = {k: data[k] for k in data.files if "." not in k and k != "meta"}

@@ -11,16 +11,15 @@ import numpy as np
 import pinocchio as pin
 
 from lerobot_xekbc.demonstration import Demonstration, DemonstrationOptions, prepare
-from lerobot_xekbc.kinematics.cards import RobotCard, load_card
-from lerobot_xekbc.kinematics.human_fit import HumanArmMotion
 from lerobot_xekbc.errors import RobotModelError, XekbcError
+from lerobot_xekbc.kinematics.cards import RobotCard, load_card
 from lerobot_xekbc.kinematics.collision import CollisionModel
+from lerobot_xekbc.kinematics.human_fit import HumanArmMotion
 from lerobot_xekbc.kinematics.imk import IMKParams, IMKSolver
 from lerobot_xekbc.kinematics.trajectory import TrajectoryIMK, TrajectoryIMKParams
 from lerobot_xekbc.retarget.result import Reconstruction, RetargetResult
 from lerobot_xekbc.retarget.targets import arm_length, robot_targets
 from lerobot_xekbc.skeleton.body25 import Body25Sequence
-
 
 IMK_SOLVERS = ("trajectory", "paper")
 
@@ -52,7 +51,9 @@ def _motion(source: Demonstration | HumanArmMotion | Body25Sequence) -> HumanArm
         return source.motion
     if isinstance(source, Body25Sequence):
         return prepare(source, DemonstrationOptions()).motion
-    raise TypeError(f"retarget needs a Demonstration, HumanArmMotion or Body25Sequence, not {type(source).__name__}")
+    raise TypeError(
+        f"retarget needs a Demonstration, HumanArmMotion or Body25Sequence, not {type(source).__name__}"
+    )
 
 
 def _card(robot: str | Path | RobotCard) -> RobotCard:
@@ -132,7 +133,9 @@ def retarget(
         if per_frame_imk:
             anchor = solver.free_joint_anchor(q_prev_imk, targets.mask)
             q_start, _, _, start_ok, _ = solver.ik(target, q_prev_imk, anchor)
-            q_imk[t], imk_iterations[t], imk_ok[t] = solver.imk(target, q_start, targets.q_target[t], targets.mask, anchor)
+            q_imk[t], imk_iterations[t], imk_ok[t] = solver.imk(
+                target, q_start, targets.q_target[t], targets.mask, anchor
+            )
             imk_ok[t] &= start_ok
             imk_seconds += time.perf_counter() - middle
             q_prev_imk = q_imk[t]
@@ -140,9 +143,16 @@ def retarget(
     if not per_frame_imk:
         trajectory = TrajectoryIMK(model, params.trajectory, targets.tool_axis, collisions)
         solution = trajectory.solve(
-            targets.positions, targets.rotations, targets.q_target, targets.mask, motion.fps, card.home_q,
-            shoulder=targets.shoulder, reach=arm_length(model, card.K), floor=card_floor(card),
-        )  # fmt: skip
+            targets.positions,
+            targets.rotations,
+            targets.q_target,
+            targets.mask,
+            motion.fps,
+            card.home_q,
+            shoulder=targets.shoulder,
+            reach=arm_length(model, card.K),
+            floor=card_floor(card),
+        )
         q_imk, imk_seconds = solution.q, solution.seconds
         imk_iterations[:] = solution.iterations
         imk_ok[:] = solution.converged
@@ -159,9 +169,14 @@ def retarget(
         positions, rotations = _poses(solver, q)
         clearance = None if collisions is None else collisions.clearance(q)
         reconstructions[name] = Reconstruction(
-            q, positions, rotations, unconverged, seconds,
-            None if clearance is None else clearance.self_distance, None if clearance is None else clearance.floor_distance,
-        )  # fmt: skip
+            q,
+            positions,
+            rotations,
+            unconverged,
+            seconds,
+            None if clearance is None else clearance.self_distance,
+            None if clearance is None else clearance.floor_distance,
+        )
     return RetargetResult(
         robot=card.name,
         joint_names=model.joint_names,

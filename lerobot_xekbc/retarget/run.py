@@ -38,8 +38,10 @@ def retarget_all(
     loaded = [(str(robot), load_card(robot)) for robot in robots]
     collision = first_collision((spec, card.name) for spec, card in loaded)
     if collision:
-        raise XekbcError(f"robots '{collision[0]}' and '{collision[1]}' are both the robot card '{collision[2]}'; "
-                         "give each robot once")  # fmt: skip
+        raise XekbcError(
+            f"robots '{collision[0]}' and '{collision[1]}' are both the robot card '{collision[2]}'; "
+            "give each robot once"
+        )
     cards = {card.name: card for _, card in loaded}
     npz = {name: safe_child(out, name, "robot card name", parts=1, suffix=".npz") for name in cards}
     results = [retarget(demo, card, params, progress=progress) for card in cards.values()]

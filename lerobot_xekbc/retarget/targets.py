@@ -18,10 +18,10 @@ import pinocchio as pin
 
 from lerobot_xekbc.kinematics.alignment import Alignment, align
 from lerobot_xekbc.kinematics.cards import RobotCard
+from lerobot_xekbc.kinematics.derive import derive_joint_matrix
 from lerobot_xekbc.kinematics.human_arm import human_arm_model
 from lerobot_xekbc.kinematics.human_fit import HumanArmMotion
 from lerobot_xekbc.kinematics.joint_matrix import JointMatrix
-from lerobot_xekbc.kinematics.derive import derive_joint_matrix
 from lerobot_xekbc.kinematics.robot_model import RobotModel
 
 HUMAN_TOOL_AXIS = np.array([1.0, 0.0, 0.0])  # the forearm (and hand) of the human model lie along tip x
@@ -61,7 +61,7 @@ def robot_shoulder(model: RobotModel, matrix: JointMatrix) -> np.ndarray:
 
 def arm_length(model: RobotModel, matrix: JointMatrix) -> float:
     """d of eq. (1) over the links from the shoulder joint to the tip."""
-    return float(model.link_lengths[shoulder_joint(matrix):].sum())
+    return float(model.link_lengths[shoulder_joint(matrix) :].sum())
 
 
 def forward_heading(model: RobotModel, matrix: JointMatrix, forward: np.ndarray | None = None) -> np.ndarray:
@@ -127,4 +127,6 @@ def robot_targets(motion: HumanArmMotion, card: RobotCard, match_axis_signs: boo
             if source is not None:
                 signs[j] = robot_signs[j] * human_signs[source_of[source]]
         q_target = q_target * signs
-    return RobotTargets(positions, rotations, q_target, mask, alignment, scale, shoulder, heading, axis, signs)
+    return RobotTargets(
+        positions, rotations, q_target, mask, alignment, scale, shoulder, heading, axis, signs
+    )

@@ -6,10 +6,9 @@ import json
 from dataclasses import dataclass
 from pathlib import Path
 
-from lerobot_xekbc.errors import XekbcError
 from dataset_builders.reading import STATE, dataset_identity, read_json
+from lerobot_xekbc.errors import XekbcError
 from lerobot_xekbc.sim.reference import ENVIRONMENT_STATE
-
 
 WEIGHTS_FILE = "model.safetensors"
 
@@ -65,21 +64,31 @@ def check_weights(folder: Path) -> Path:
         head = stream.read(8)
         length = int.from_bytes(head, "little") if len(head) == 8 else -1
         if not 0 < length <= size - 8:
-            raise CheckpointError(f"{file}: truncated or not a safetensors file ({size} bytes, no complete header)")
+            raise CheckpointError(
+                f"{file}: truncated or not a safetensors file ({size} bytes, no complete header)"
+            )
         try:
             header = json.loads(stream.read(length))
-            end = max((int(t["data_offsets"][1]) for k, t in header.items() if k != "__metadata__"), default=0)
+            end = max(
+                (int(t["data_offsets"][1]) for k, t in header.items() if k != "__metadata__"), default=0
+            )
         except (ValueError, TypeError, KeyError, IndexError, AttributeError):
             raise CheckpointError(f"{file}: not a safetensors file (its header does not parse)") from None
     if 8 + length + end != size:
-        raise CheckpointError(f"{file}: truncated or damaged ({size} bytes; its header describes {8 + length + end})")
+        raise CheckpointError(
+            f"{file}: truncated or damaged ({size} bytes; its header describes {8 + length + end})"
+        )
     return file
 
 
 def read_checkpoint(path: str | Path) -> CheckpointInfo:
     """Read config.json and train_config.json of a ``pretrained_model`` folder and check its weights file."""
     path = Path(path)
-    if path.is_dir() and not (path / "config.json").is_file() and (path / "pretrained_model" / "config.json").is_file():
+    if (
+        path.is_dir()
+        and not (path / "config.json").is_file()
+        and (path / "pretrained_model" / "config.json").is_file()
+    ):
         path = path / "pretrained_model"
     config = read_json(path / "config.json", "policy config")
     check_weights(path)
@@ -92,15 +101,25 @@ def read_checkpoint(path: str | Path) -> CheckpointInfo:
         if dataset.get("root"):
             root = _resolve_root(str(dataset["root"]), path)
     robot, names = dataset_identity(root) if root is not None else (None, ())
-    return CheckpointInfo(path=path, policy_type=str(config.get("type", "?")), state_dim=int(state[0]) if state else None,
-                          uses_environment_state=ENVIRONMENT_STATE in inputs, dataset_root=root, robot=robot,
-                          joint_names=names)  # fmt: skip
+    return CheckpointInfo(
+        path=path,
+        policy_type=str(config.get("type", "?")),
+        state_dim=int(state[0]) if state else None,
+        uses_environment_state=ENVIRONMENT_STATE in inputs,
+        dataset_root=root,
+        robot=robot,
+        joint_names=names,
+    )
 
 
 def check_policy_robot(info: CheckpointInfo, robot: str, joint_names: tuple[str, ...]) -> None:
     """Refuse a checkpoint whose training robot or joints differ from the simulated robot's."""
     target = f"robot '{robot}' (joints {list(joint_names)})"
-    same_joints = tuple(info.joint_names) == tuple(joint_names) if info.joint_names else info.state_dim in (None, len(joint_names))
+    same_joints = (
+        tuple(info.joint_names) == tuple(joint_names)
+        if info.joint_names
+        else info.state_dim in (None, len(joint_names))
+    )
     same_robot = info.robot is None or info.robot == robot
     if not (same_joints and same_robot):
         raise RobotMismatchError(

@@ -53,30 +53,46 @@ def _dataset_root(policy: Path | None, dataset: Path | None) -> Path:
         root = read_checkpoint(policy).dataset_root
         if root is not None:
             return root
-        raise XekbcError(f"{policy}: train_config.json names no dataset found on this machine; pass --dataset ROOT")
+        raise XekbcError(
+            f"{policy}: train_config.json names no dataset found on this machine; pass --dataset ROOT"
+        )
     raise XekbcError("pass --dataset ROOT (and --policy CKPT, or --replay)")
 
 
-def sim_eval(policy: Path | None, dataset: Path | None, out: Path, options: SimEvalOptions = SimEvalOptions()) -> SimEvalReport:
+def sim_eval(
+    policy: Path | None, dataset: Path | None, out: Path, options: SimEvalOptions = SimEvalOptions()
+) -> SimEvalReport:
     """Roll ``policy`` (None = replay the episode's actions) out on the dataset's robot; write results to ``out``."""
     root = _dataset_root(policy, dataset)
     reference = load_reference(root, options.episode)
     if options.robot is None and reference.robot is None:
-        raise XekbcError(f"{root / 'meta' / 'xekbc.json'}: not found; pass --robot CARD or use a dataset built by xekbc")
+        raise XekbcError(
+            f"{root / 'meta' / 'xekbc.json'}: not found; pass --robot CARD or use a dataset built by xekbc"
+        )
     try:
         card = load_card(options.robot if options.robot is not None else reference.robot)
     except XekbcError as error:
         if options.robot is not None:
             raise
-        raise XekbcError(f"{root}: the dataset was built for robot '{reference.robot}', which is not a bundled robot card; "
-                         f"pass --robot CARD.toml ({error})") from None  # fmt: skip
+        raise XekbcError(
+            f"{root}: the dataset was built for robot '{reference.robot}', which is not a bundled robot card; "
+            f"pass --robot CARD.toml ({error})"
+        ) from None
     if tuple(card.model.joint_names) != tuple(reference.joint_names):
-        raise XekbcError(f"{root}: dataset joints {list(reference.joint_names)} are not robot '{card.name}' joints "
-                         f"{list(card.model.joint_names)}")  # fmt: skip
-    controller = ReplayController(reference) if policy is None else PolicyController(policy, options.device, reference.task)
+        raise XekbcError(
+            f"{root}: dataset joints {list(reference.joint_names)} are not robot '{card.name}' joints "
+            f"{list(card.model.joint_names)}"
+        )
+    controller = (
+        ReplayController(reference)
+        if policy is None
+        else PolicyController(policy, options.device, reference.task)
+    )
     if isinstance(controller, PolicyController):
         controller.check_robot(card)
-    params = SimParams(fps=reference.fps, substeps=options.substeps, position_gain=options.position_gain, seed=options.seed)
+    params = SimParams(
+        fps=reference.fps, substeps=options.substeps, position_gain=options.position_gain, seed=options.seed
+    )
     out.mkdir(parents=True, exist_ok=True)
     with ArmSimulation(card, params) as sim:
         rollout = run_rollout(sim, reference, controller, progress=options.progress)
@@ -92,17 +108,30 @@ def sim_eval(policy: Path | None, dataset: Path | None, out: Path, options: SimE
     if options.embodiment_model is not None:
         from lerobot_xekbc.sim.energy import trajectory_energies
 
-        energy, reference_energy = trajectory_energies(options.embodiment_model, card, [rollout.q, reference.q], rollout.fps)
-        metrics |= {"energy_mean": float(np.nanmean(energy)), "energy_max": float(np.nanmax(energy)),
-                    "reference_energy_mean": float(np.nanmean(reference_energy)),
-                    "embodiment_model": str(options.embodiment_model)}  # fmt: skip
+        energy, reference_energy = trajectory_energies(
+            options.embodiment_model, card, [rollout.q, reference.q], rollout.fps
+        )
+        metrics |= {
+            "energy_mean": float(np.nanmean(energy)),
+            "energy_max": float(np.nanmax(energy)),
+            "reference_energy_mean": float(np.nanmean(reference_energy)),
+            "embodiment_model": str(options.embodiment_model),
+        }
         files.append(plot_energy(card.name, energy, rollout.fps, out / "energy.png", reference_energy))
     if options.record:
         from lerobot_xekbc.sim.recording import record_rollout
 
-        files.append(record_rollout(out / "sim_eval.rrd", card.model, rollout, ref_path, energy, reference_energy))
-    arrays = {"q": rollout.q, "targets": rollout.targets, "positions": rollout.positions, "reference_q": reference.q,
-              "reference_positions": ref_path, **({"energy": energy} if energy is not None else {})}  # fmt: skip
+        files.append(
+            record_rollout(out / "sim_eval.rrd", card.model, rollout, ref_path, energy, reference_energy)
+        )
+    arrays = {
+        "q": rollout.q,
+        "targets": rollout.targets,
+        "positions": rollout.positions,
+        "reference_q": reference.q,
+        "reference_positions": ref_path,
+        **({"energy": energy} if energy is not None else {}),
+    }
     files.append(write_with(out / "rollout.npz", lambda tmp: np.savez(tmp, **arrays)))
     files.insert(0, write_json(out / "metrics.json", metrics))
     return SimEvalReport(metrics=metrics, rollout=rollout, files=files)

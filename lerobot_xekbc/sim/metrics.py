@@ -117,8 +117,10 @@ def rollout_metrics(rollout: Rollout, reference: Reference, model: RobotModel, t
         "aligned_distance_normalised": aligned / size if size > 0 else 0.0,
         "follows": bool(aligned <= FOLLOW_FRACTION * size),
         "joint_rmse": float(np.sqrt(((rollout.q - ref_q) ** 2).mean())),
-        "joint_rmse_per_joint": dict(zip(model.joint_names, np.sqrt(((rollout.q - ref_q) ** 2).mean(axis=0)).tolist())),
-        "peak_joint_speed": dict(zip(model.joint_names, rollout.peak_speed.tolist())),
+        "joint_rmse_per_joint": dict(
+            zip(model.joint_names, np.sqrt(((rollout.q - ref_q) ** 2).mean(axis=0)).tolist(), strict=True)
+        ),
+        "peak_joint_speed": dict(zip(model.joint_names, rollout.peak_speed.tolist(), strict=True)),
         "peak_joint_speed_ratio": float((rollout.peak_speed / velocity_limit).max()),
         "reference_peak_joint_speed_ratio": float((reference_speed / velocity_limit).max()),
         "tolerance_m": tolerance,

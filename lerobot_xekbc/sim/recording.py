@@ -25,13 +25,21 @@ def sim_blueprint(with_energy: bool) -> rrb.Blueprint:
     if with_energy:
         plots.append(rrb.TimeSeriesView(name="embodiment energy", origin="plots/energy"))
     return rrb.Blueprint(
-        rrb.Vertical(rrb.Spatial3DView(name="rollout", origin="world"), rrb.Horizontal(*plots), row_shares=[3, 2]),
+        rrb.Vertical(
+            rrb.Spatial3DView(name="rollout", origin="world"), rrb.Horizontal(*plots), row_shares=[3, 2]
+        ),
         collapse_panels=True,
     )
 
 
-def _write(path: Path, model: RobotModel, rollout: Rollout, reference_path: np.ndarray,
-           energy: np.ndarray | None, reference_energy: np.ndarray | None) -> None:  # fmt: skip
+def _write(
+    path: Path,
+    model: RobotModel,
+    rollout: Rollout,
+    reference_path: np.ndarray,
+    energy: np.ndarray | None,
+    reference_energy: np.ndarray | None,
+) -> None:
     rec = open_recording(path, recording_name=f"sim-eval {model.name}")
     rec.send_blueprint(sim_blueprint(energy is not None))
     drawing = RobotDrawing(model, "world/robot")
@@ -41,9 +49,15 @@ def _write(path: Path, model: RobotModel, rollout: Rollout, reference_path: np.n
     for frame, q in enumerate(rollout.q):
         set_frame(rec, frame, rollout.fps)
         drawing.log_pose(rec, q)
-        rec.log("world/rollout_tip", rr.Points3D([rollout.positions[frame]], colors=[ROLLOUT_COLOR], radii=0.01))
-        rec.log("world/reference_tip", rr.Points3D([reference_path[frame]], colors=[REFERENCE_COLOR], radii=0.008))
-    send_series(rec, "plots/ee_error_m", np.linalg.norm(rollout.positions - reference_path, axis=1), rollout.fps)
+        rec.log(
+            "world/rollout_tip", rr.Points3D([rollout.positions[frame]], colors=[ROLLOUT_COLOR], radii=0.01)
+        )
+        rec.log(
+            "world/reference_tip", rr.Points3D([reference_path[frame]], colors=[REFERENCE_COLOR], radii=0.008)
+        )
+    send_series(
+        rec, "plots/ee_error_m", np.linalg.norm(rollout.positions - reference_path, axis=1), rollout.fps
+    )
     if energy is not None:
         send_series(rec, "plots/energy/rollout", np.asarray(energy, float), rollout.fps)
     if reference_energy is not None:
@@ -52,7 +66,13 @@ def _write(path: Path, model: RobotModel, rollout: Rollout, reference_path: np.n
     rec.disconnect()
 
 
-def record_rollout(path: str | Path, model: RobotModel, rollout: Rollout, reference_path: np.ndarray,
-                   energy: np.ndarray | None = None, reference_energy: np.ndarray | None = None) -> Path:  # fmt: skip
+def record_rollout(
+    path: str | Path,
+    model: RobotModel,
+    rollout: Rollout,
+    reference_path: np.ndarray,
+    energy: np.ndarray | None = None,
+    reference_energy: np.ndarray | None = None,
+) -> Path:
     """Write the recording to ``path`` (timeline ``frame``, one frame per control step)."""
     return write_with(path, lambda tmp: _write(tmp, model, rollout, reference_path, energy, reference_energy))

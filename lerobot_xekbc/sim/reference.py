@@ -63,5 +63,14 @@ def load_reference(root: str | Path, episode: int = 0) -> Reference:
     positions = column(X_IMK)[:, :3] if X_IMK in info["features"] else None
     tasks = getattr(dataset.meta, "tasks", None)
     task = str(tasks.index[0]) if tasks is not None and len(tasks) else ""
-    return Reference(root=root, episode=episode, robot=robot, joint_names=names, fps=float(info["fps"]), task=task,
-                     states=column(STATE), actions=column("action"), positions=positions)  # fmt: skip
+    return Reference(
+        root=root,
+        episode=episode,
+        robot=robot,
+        joint_names=names,
+        fps=float(info["fps"]),
+        task=task,
+        states=column(STATE),
+        actions=column("action"),
+        positions=positions,
+    )

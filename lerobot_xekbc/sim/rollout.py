@@ -9,9 +9,9 @@ from pathlib import Path
 
 import numpy as np
 
+from dataset_builders.reading import STATE
 from lerobot_xekbc.kinematics.cards import RobotCard
 from lerobot_xekbc.sim.checkpoint import CheckpointInfo, check_policy_robot, read_checkpoint
-from dataset_builders.reading import STATE
 from lerobot_xekbc.sim.reference import ENVIRONMENT_STATE, Reference
 from lerobot_xekbc.sim.simulation import ArmSimulation
 
@@ -55,7 +55,9 @@ class PolicyController:
         self.policy = get_policy_class(config.type).from_pretrained(path, config=config)
         self.policy.eval()
         self.pre, self.post = make_pre_post_processors(
-            self.policy.config, pretrained_path=str(path), preprocessor_overrides={"device_processor": {"device": device}}
+            self.policy.config,
+            pretrained_path=str(path),
+            preprocessor_overrides={"device_processor": {"device": device}},
         )
         self.environment_state = ENVIRONMENT_STATE in (self.policy.config.input_features or {})
         self.task = task
@@ -120,8 +122,12 @@ class ReplayController:
         return self.actions[step]
 
 
-def run_rollout(sim: ArmSimulation, reference: Reference, controller: PolicyController | InProcessController | ReplayController,
-                progress: bool = True) -> Rollout:  # fmt: skip
+def run_rollout(
+    sim: ArmSimulation,
+    reference: Reference,
+    controller: PolicyController | InProcessController | ReplayController,
+    progress: bool = True,
+) -> Rollout:
     """Start at the episode's first state and send the controller's targets for the episode's length."""
     from tqdm import tqdm
 
@@ -129,8 +135,13 @@ def run_rollout(sim: ArmSimulation, reference: Reference, controller: PolicyCont
     controller.reset()
     states, targets = [q], []
     steps = range(reference.steps)
-    bar = tqdm(steps, desc=f"{sim.card.name} rollout", unit="step", leave=False,
-               disable=not progress or reference.steps < PROGRESS_MIN_STEPS)  # fmt: skip
+    bar = tqdm(
+        steps,
+        desc=f"{sim.card.name} rollout",
+        unit="step",
+        leave=False,
+        disable=not progress or reference.steps < PROGRESS_MIN_STEPS,
+    )
     for step in bar:
         target = np.asarray(controller(step, q), dtype=float).reshape(-1)
         targets.append(sim.model.clip(target))
@@ -138,5 +149,11 @@ def run_rollout(sim: ArmSimulation, reference: Reference, controller: PolicyCont
         states.append(q)
     states_array = np.array(states)
     positions = np.array([sim.model.fk(s).position for s in states_array])
-    return Rollout(q=states_array, targets=np.array(targets), positions=positions, peak_speed=sim.peak_speed.copy(),
-                   fps=sim.params.fps, controller=controller.name)  # fmt: skip
+    return Rollout(
+        q=states_array,
+        targets=np.array(targets),
+        positions=positions,
+        peak_speed=sim.peak_speed.copy(),
+        fps=sim.params.fps,
+        controller=controller.name,
+    )

@@ -9,6 +9,7 @@ limit as its speed cap, toward a target clipped into the position limits. Joints
 
 from __future__ import annotations
 
+import contextlib
 import os
 import sys
 from collections.abc import Iterator
@@ -75,9 +76,11 @@ class SimParams:
 
 def _finite_effort(card: RobotCard) -> np.ndarray:
     effort = np.asarray(card.model.effort_limit, dtype=float)
-    for name, value in zip(card.model.joint_names, effort):
+    for name, value in zip(card.model.joint_names, effort, strict=True):
         if not value > 0:
-            raise RobotModelError(f"{card.urdf}: joint '{name}' has effort limit {value}; the simulator needs a positive one")
+            raise RobotModelError(
+                f"{card.urdf}: joint '{name}' has effort limit {value}; the simulator needs a positive one"
+            )
     return np.where(np.isfinite(effort), effort, LOCK_FORCE_N)
 
 
@@ -86,7 +89,9 @@ class ArmSimulation:
 
     def __init__(self, card: RobotCard, params: SimParams = SimParams()) -> None:
         if params.fps <= 0 or params.substeps < 1:
-            raise ValueError(f"fps must be positive and substeps at least 1, got fps={params.fps}, substeps={params.substeps}")
+            raise ValueError(
+                f"fps must be positive and substeps at least 1, got fps={params.fps}, substeps={params.substeps}"
+            )
         self.card = card
         self.model = card.model
         self.params = params
@@ -107,8 +112,12 @@ class ArmSimulation:
         p.setTimeStep(self.params.time_step, physicsClientId=cid)
         p.setPhysicsEngineParameter(deterministicOverlappingPairs=1, physicsClientId=cid)
         try:
-            self.body = p.loadURDF(str(self.card.urdf), useFixedBase=True, flags=p.URDF_USE_INERTIA_FROM_FILE,
-                                   physicsClientId=cid)  # fmt: skip
+            self.body = p.loadURDF(
+                str(self.card.urdf),
+                useFixedBase=True,
+                flags=p.URDF_USE_INERTIA_FROM_FILE,
+                physicsClientId=cid,
+            )
         except p.error as err:
             raise RobotModelError(f"{self.card.urdf}: PyBullet cannot load it ({err})") from None
         joints: dict[str, int] = {}
@@ -132,15 +141,23 @@ class ArmSimulation:
         self.velocity_limit = np.where(np.isfinite(self.model.velocity_limit), self.model.velocity_limit, 1e3)
         for index in self.locked_indices:
             p.resetJointState(self.body, index, 0.0, 0.0, physicsClientId=cid)
-            p.setJointMotorControl2(self.body, index, p.POSITION_CONTROL, targetPosition=0.0, force=LOCK_FORCE_N,
-                                    physicsClientId=cid)  # fmt: skip
+            p.setJointMotorControl2(
+                self.body,
+                index,
+                p.POSITION_CONTROL,
+                targetPosition=0.0,
+                force=LOCK_FORCE_N,
+                physicsClientId=cid,
+            )
 
     # state ---------------------------------------------------------------------------------------
     def reset(self, q: np.ndarray) -> np.ndarray:
         """Place the chain at ``q`` (clipped, plus the seeded initial noise), at rest; returns the state."""
         q = np.asarray(q, dtype=float)
         if q.shape != (self.model.dof,):
-            raise ValueError(f"{self.card.name}: expected {self.model.dof} joint positions {list(self.model.joint_names)}, got shape {q.shape}")
+            raise ValueError(
+                f"{self.card.name}: expected {self.model.dof} joint positions {list(self.model.joint_names)}, got shape {q.shape}"
+            )
         if self.params.initial_noise > 0:
             q = q + self._rng.normal(0.0, self.params.initial_noise, q.shape)
         return self.place(q)
@@ -148,7 +165,7 @@ class ArmSimulation:
     def place(self, q: np.ndarray) -> np.ndarray:
         """Place the chain at ``q`` (clipped), at rest, holding it there; returns the state."""
         q = self.model.clip(np.asarray(q, dtype=float))
-        for index, value in zip(self.joint_indices, q):
+        for index, value in zip(self.joint_indices, q, strict=True):
             p.resetJointState(self.body, index, float(value), 0.0, physicsClientId=self.client)
         for index in self.locked_indices:
             p.resetJointState(self.body, index, 0.0, 0.0, physicsClientId=self.client)
@@ -176,18 +193,29 @@ class ArmSimulation:
 
     # control -------------------------------------------------------------------------------------
     def _command(self, target: np.ndarray) -> None:
-        for index, value, force, speed in zip(self.joint_indices, target, self.effort, self.velocity_limit):
+        for index, value, force, speed in zip(
+            self.joint_indices, target, self.effort, self.velocity_limit, strict=True
+        ):
             p.setJointMotorControl2(
-                self.body, index, p.POSITION_CONTROL, targetPosition=float(value), targetVelocity=0.0,
-                force=float(force), maxVelocity=float(speed), positionGain=self.params.position_gain,
-                velocityGain=self.params.velocity_gain, physicsClientId=self.client,
-            )  # fmt: skip
+                self.body,
+                index,
+                p.POSITION_CONTROL,
+                targetPosition=float(value),
+                targetVelocity=0.0,
+                force=float(force),
+                maxVelocity=float(speed),
+                positionGain=self.params.position_gain,
+                velocityGain=self.params.velocity_gain,
+                physicsClientId=self.client,
+            )
 
     def step(self, target: np.ndarray) -> np.ndarray:
         """Drive toward ``target`` (clipped into the position limits) for one control period; returns q."""
         target = np.asarray(target, dtype=float).reshape(-1)
         if target.shape != (self.model.dof,):
-            raise ValueError(f"{self.card.name}: expected a target of {self.model.dof} joints {list(self.model.joint_names)}, got shape {target.shape}")
+            raise ValueError(
+                f"{self.card.name}: expected a target of {self.model.dof} joints {list(self.model.joint_names)}, got shape {target.shape}"
+            )
         if not np.isfinite(target).all():
             raise ValueError(f"{self.card.name}: joint target is not finite: {target.tolist()}")
         self._command(self.model.clip(target))
@@ -203,7 +231,9 @@ class ArmSimulation:
         if index < 0:
             position, orientation = p.getBasePositionAndOrientation(self.body, physicsClientId=self.client)
         else:
-            state = p.getLinkState(self.body, index, computeForwardKinematics=True, physicsClientId=self.client)
+            state = p.getLinkState(
+                self.body, index, computeForwardKinematics=True, physicsClientId=self.client
+            )
             position, orientation = state[4], state[5]
         out = np.eye(4)
         out[:3, :3] = np.array(p.getMatrixFromQuaternion(orientation)).reshape(3, 3)
@@ -215,12 +245,18 @@ class ArmSimulation:
         transform = self.base_transform()
         return np.asarray(points, float) @ transform[:3, :3].T + transform[:3, 3]
 
-    def add_markers(self, points: np.ndarray, rgba: tuple[float, float, float, float], radius: float = 0.006) -> None:
+    def add_markers(
+        self, points: np.ndarray, rgba: tuple[float, float, float, float], radius: float = 0.006
+    ) -> None:
         """Small visual-only spheres at ``points`` (base frame), drawn by the renderer."""
         shape = p.createVisualShape(p.GEOM_SPHERE, radius=radius, rgbaColor=rgba, physicsClientId=self.client)
         for point in self.to_world(points):
-            p.createMultiBody(baseMass=0, baseVisualShapeIndex=shape, basePosition=point.tolist(),
-                              physicsClientId=self.client)  # fmt: skip
+            p.createMultiBody(
+                baseMass=0,
+                baseVisualShapeIndex=shape,
+                basePosition=point.tolist(),
+                physicsClientId=self.client,
+            )
 
     def camera_eye(self, target: np.ndarray, points: np.ndarray) -> np.ndarray:
         """A viewpoint in front of the robot, to the side of ``points`` (base frame), seeing all of them."""
@@ -228,14 +264,22 @@ class ArmSimulation:
         forward /= np.linalg.norm(forward)
         up = np.array([0.0, 0.0, 1.0])
         side = np.cross(up, forward)
-        offset = float((np.asarray(points, float).mean(axis=0) - self.model.joint_origins(np.zeros(self.model.dof))[0]) @ side)
+        offset = float(
+            (np.asarray(points, float).mean(axis=0) - self.model.joint_origins(np.zeros(self.model.dof))[0])
+            @ side
+        )
         direction = forward + 0.6 * np.sign(offset or 1.0) * side + 0.45 * up
         world = self.to_world(np.asarray(points, float))
         extent = max(float(np.linalg.norm(world - target, axis=1).max()), 0.05)
         return np.asarray(target, float) + 1.5 * extent * direction / np.linalg.norm(direction)
 
-    def render(self, width: int = 320, height: int = 240, target: np.ndarray | None = None,
-               eye: np.ndarray | None = None) -> np.ndarray:  # fmt: skip
+    def render(
+        self,
+        width: int = 320,
+        height: int = 240,
+        target: np.ndarray | None = None,
+        eye: np.ndarray | None = None,
+    ) -> np.ndarray:
         """An RGB image (height, width, 3) uint8 from the CPU renderer (works headless)."""
         if target is None or eye is None:
             points = self.model.joint_origins(self.q())
@@ -244,8 +288,9 @@ class ArmSimulation:
         view = p.computeViewMatrix([float(v) for v in eye], [float(v) for v in target], [0.0, 0.0, 1.0])
         far = 10.0 * float(np.linalg.norm(np.asarray(eye) - np.asarray(target))) + 1.0
         projection = p.computeProjectionMatrixFOV(fov=45.0, aspect=width / height, nearVal=0.01, farVal=far)
-        _, _, rgba, _, _ = p.getCameraImage(width, height, view, projection, renderer=p.ER_TINY_RENDERER,
-                                            physicsClientId=self.client)  # fmt: skip
+        _, _, rgba, _, _ = p.getCameraImage(
+            width, height, view, projection, renderer=p.ER_TINY_RENDERER, physicsClientId=self.client
+        )
         return np.asarray(rgba, dtype=np.uint8).reshape(height, width, 4)[:, :, :3].copy()
 
     # lifetime ------------------------------------------------------------------------------------
@@ -262,8 +307,5 @@ class ArmSimulation:
         self.close()
 
     def __del__(self) -> None:
-        try:
+        with contextlib.suppress(Exception):
             self.close()
-        except Exception:
-            pass
-

@@ -28,27 +28,72 @@ from lerobot_xekbc.skeleton.body25 import (
 )
 
 AZURE_JOINT_NAMES: tuple[str, ...] = (
-    "PELVIS", "SPINE_NAVEL", "SPINE_CHEST", "NECK", "CLAVICLE_LEFT", "SHOULDER_LEFT", "ELBOW_LEFT",
-    "WRIST_LEFT", "HAND_LEFT", "HANDTIP_LEFT", "THUMB_LEFT", "CLAVICLE_RIGHT", "SHOULDER_RIGHT",
-    "ELBOW_RIGHT", "WRIST_RIGHT", "HAND_RIGHT", "HANDTIP_RIGHT", "THUMB_RIGHT", "HIP_LEFT", "KNEE_LEFT",
-    "ANKLE_LEFT", "FOOT_LEFT", "HIP_RIGHT", "KNEE_RIGHT", "ANKLE_RIGHT", "FOOT_RIGHT", "HEAD", "NOSE",
-    "EYE_LEFT", "EAR_LEFT", "EYE_RIGHT", "EAR_RIGHT",
-)  # fmt: skip
+    "PELVIS",
+    "SPINE_NAVEL",
+    "SPINE_CHEST",
+    "NECK",
+    "CLAVICLE_LEFT",
+    "SHOULDER_LEFT",
+    "ELBOW_LEFT",
+    "WRIST_LEFT",
+    "HAND_LEFT",
+    "HANDTIP_LEFT",
+    "THUMB_LEFT",
+    "CLAVICLE_RIGHT",
+    "SHOULDER_RIGHT",
+    "ELBOW_RIGHT",
+    "WRIST_RIGHT",
+    "HAND_RIGHT",
+    "HANDTIP_RIGHT",
+    "THUMB_RIGHT",
+    "HIP_LEFT",
+    "KNEE_LEFT",
+    "ANKLE_LEFT",
+    "FOOT_LEFT",
+    "HIP_RIGHT",
+    "KNEE_RIGHT",
+    "ANKLE_RIGHT",
+    "FOOT_RIGHT",
+    "HEAD",
+    "NOSE",
+    "EYE_LEFT",
+    "EAR_LEFT",
+    "EYE_RIGHT",
+    "EAR_RIGHT",
+)
 """The 32 joints of k4abt, in SDK order (used when a file carries no ``joint_names``)."""
 
 BODY25_FROM_AZURE: Mapping[str, str] = {
-    "Nose": "NOSE", "Neck": "NECK", "RShoulder": "SHOULDER_RIGHT", "RElbow": "ELBOW_RIGHT",
-    "RWrist": "WRIST_RIGHT", "LShoulder": "SHOULDER_LEFT", "LElbow": "ELBOW_LEFT", "LWrist": "WRIST_LEFT",
-    "MidHip": "PELVIS", "RHip": "HIP_RIGHT", "RKnee": "KNEE_RIGHT", "RAnkle": "ANKLE_RIGHT",
-    "LHip": "HIP_LEFT", "LKnee": "KNEE_LEFT", "LAnkle": "ANKLE_LEFT", "REye": "EYE_RIGHT",
-    "LEye": "EYE_LEFT", "REar": "EAR_RIGHT", "LEar": "EAR_LEFT", "LBigToe": "FOOT_LEFT",
+    "Nose": "NOSE",
+    "Neck": "NECK",
+    "RShoulder": "SHOULDER_RIGHT",
+    "RElbow": "ELBOW_RIGHT",
+    "RWrist": "WRIST_RIGHT",
+    "LShoulder": "SHOULDER_LEFT",
+    "LElbow": "ELBOW_LEFT",
+    "LWrist": "WRIST_LEFT",
+    "MidHip": "PELVIS",
+    "RHip": "HIP_RIGHT",
+    "RKnee": "KNEE_RIGHT",
+    "RAnkle": "ANKLE_RIGHT",
+    "LHip": "HIP_LEFT",
+    "LKnee": "KNEE_LEFT",
+    "LAnkle": "ANKLE_LEFT",
+    "REye": "EYE_RIGHT",
+    "LEye": "EYE_LEFT",
+    "REar": "EAR_RIGHT",
+    "LEar": "EAR_LEFT",
+    "LBigToe": "FOOT_LEFT",
     "RBigToe": "FOOT_RIGHT",
-}  # fmt: skip
+}
 """BODY25 keypoint -> Azure joint; LSmallToe, LHeel, RSmallToe and RHeel stay missing."""
 
 HAND_FROM_AZURE: Mapping[str, str] = {
-    "Wrist": "WRIST_RIGHT", "MiddleMCP": "HAND_RIGHT", "MiddleTip": "HANDTIP_RIGHT", "ThumbTip": "THUMB_RIGHT",
-}  # fmt: skip
+    "Wrist": "WRIST_RIGHT",
+    "MiddleMCP": "HAND_RIGHT",
+    "MiddleTip": "HANDTIP_RIGHT",
+    "ThumbTip": "THUMB_RIGHT",
+}
 """OpenPose right-hand keypoint -> Azure joint; the other 17 hand keypoints stay missing."""
 
 CONFIDENCE_FROM_LEVEL: tuple[float, ...] = (0.0, 0.5, 1.0, 1.0)
@@ -65,15 +110,22 @@ def _body_points(body: Any, joints: int, where: str) -> tuple[int | None, np.nda
         raise DemoFormatError(f"{where}: body_id must be an integer, got {body_id!r:.40}")
     positions = body.get("joint_positions")
     if not isinstance(positions, list) or not all(
-        isinstance(p, list) and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in p) for p in positions
+        isinstance(p, list) and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in p)
+        for p in positions
     ):
         raise DemoFormatError(f"{where}: joint_positions must be {joints} [x, y, z] number lists")
     try:
         xyz = np.asarray(positions, dtype=np.float64)
     except (ValueError, OverflowError):
-        raise DemoFormatError(f"{where}: joint_positions must be {joints} [x, y, z] lists of floats") from None
+        raise DemoFormatError(
+            f"{where}: joint_positions must be {joints} [x, y, z] lists of floats"
+        ) from None
     if xyz.shape != (joints, 3):
-        why = f"{len(positions)} joints, joint_names lists {joints}" if len(positions) != joints else f"expected ({joints}, 3)"
+        why = (
+            f"{len(positions)} joints, joint_names lists {joints}"
+            if len(positions) != joints
+            else f"expected ({joints}, 3)"
+        )
         raise DemoFormatError(f"{where}: joint_positions has shape {xyz.shape}: {why}")
     conf = np.ones(joints)
     if body.get("confidence_level") is not None:
@@ -82,7 +134,9 @@ def _body_points(body: Any, joints: int, where: str) -> tuple[int | None, np.nda
         except (TypeError, ValueError, OverflowError):
             raise DemoFormatError(f"{where}: confidence_level must be a list of integers 0..3") from None
         if levels.shape != (joints,) or not np.isin(levels, np.arange(len(CONFIDENCE_FROM_LEVEL))).all():
-            raise DemoFormatError(f"{where}: confidence_level must be {joints} integers 0..3 (NONE, LOW, MEDIUM, HIGH)")
+            raise DemoFormatError(
+                f"{where}: confidence_level must be {joints} integers 0..3 (NONE, LOW, MEDIUM, HIGH)"
+            )
         conf = np.asarray(CONFIDENCE_FROM_LEVEL)[levels.astype(int)]
     return body_id, np.concatenate([xyz, conf[:, None]], axis=1)
 
@@ -91,8 +145,9 @@ MAX_INSERTED_FRAMES = 100_000
 """Most dropped frames timestamp gaps may insert, whatever the gap option."""
 
 
-def _slots(timestamps: list[Any], fps: float | None, max_gap_frames: int | None, where: Callable[[int], str]
-           ) -> tuple[list[int], float, list[str]]:  # fmt: skip
+def _slots(
+    timestamps: list[Any], fps: float | None, max_gap_frames: int | None, where: Callable[[int], str]
+) -> tuple[list[int], float, list[str]]:
     """Frame slot of each frame entry, the frame rate and notes (dropped frames become missing slots).
 
     A timestamp gap of more than ``max_gap_frames`` frames (None: no limit but
@@ -120,7 +175,11 @@ def _slots(timestamps: list[Any], fps: float | None, max_gap_frames: int | None,
     with np.errstate(over="ignore", invalid="ignore"):
         position = np.rint((stamps - stamps[0]) / step)
     if not np.isfinite(position).all() or (np.diff(position) <= 0).any():
-        return in_file_order, rate, [f"fps {rate:g} from timestamps; irregular timestamps, frames kept in file order"]
+        return (
+            in_file_order,
+            rate,
+            [f"fps {rate:g} from timestamps; irregular timestamps, frames kept in file order"],
+        )
     dropped = float(position[-1]) + 1 - len(position)
     jumps = np.diff(position) - 1
     worst = int(np.argmax(jumps))
@@ -161,8 +220,12 @@ def azure_kinect_from_dict(
     lookup = {n.upper(): i for i, n in enumerate(names)}
     absent = sorted({*BODY25_FROM_AZURE.values(), *HAND_FROM_AZURE.values()} - set(lookup))
     if absent:
-        raise DemoFormatError(f"{source}: joint_names lacks {', '.join(absent)}; joints in the file: {', '.join(names)}")
-    if body not in ("first", "largest") and (isinstance(body, bool) or not isinstance(body, (int, np.integer))):
+        raise DemoFormatError(
+            f"{source}: joint_names lacks {', '.join(absent)}; joints in the file: {', '.join(names)}"
+        )
+    if body not in ("first", "largest") and (
+        isinstance(body, bool) or not isinstance(body, (int, np.integer))
+    ):
         raise DemoFormatError(f"body must be 'first', 'largest' or an integer body_id, got {body!r}")
 
     frames = doc["frames"]
@@ -187,18 +250,30 @@ def azure_kinect_from_dict(
     if not ids:
         raise DemoFormatError(f"{source}: no body was tracked in any of the {len(frames)} frames")
     if body == "largest":
-        chosen = [entries[largest_candidate([p for _, p in entries])][1] if entries else None for entries in per_frame]
+        chosen = [
+            entries[largest_candidate([p for _, p in entries])][1] if entries else None
+            for entries in per_frame
+        ]
         notes.append("the largest body (bounding-box diagonal) taken in each frame")
     else:
         wanted = ids[0] if body == "first" else int(body)
         if wanted not in ids:
-            raise DemoFormatError(f"{source}: body_id {wanted} does not occur; body ids present: {sorted(set(ids), key=str)}")
+            raise DemoFormatError(
+                f"{source}: body_id {wanted} does not occur; body ids present: {sorted(set(ids), key=str)}"
+            )
         chosen = [next((p for bid, p in entries if bid == wanted), None) for entries in per_frame]
         absent_frames = sum(c is None for c in chosen)
-        notes.append(f"body_id {wanted} selected" + (f", absent in {absent_frames} frames (missing)" if absent_frames else ""))
+        notes.append(
+            f"body_id {wanted} selected"
+            + (f", absent in {absent_frames} frames (missing)" if absent_frames else "")
+        )
 
-    if max_gap_frames is not None and (isinstance(max_gap_frames, bool) or not isinstance(max_gap_frames, int) or max_gap_frames < 0):
-        raise DemoFormatError(f"max_gap_frames must be a non-negative integer or None, got {max_gap_frames!r}")
+    if max_gap_frames is not None and (
+        isinstance(max_gap_frames, bool) or not isinstance(max_gap_frames, int) or max_gap_frames < 0
+    ):
+        raise DemoFormatError(
+            f"max_gap_frames must be a non-negative integer or None, got {max_gap_frames!r}"
+        )
 
     def where(i: int) -> str:
         return f"{source}: frames[{i}] (frame_id {frames[i].get('frame_id', '?')!r:.20})"
@@ -206,7 +281,7 @@ def azure_kinect_from_dict(
     slots, rate, rate_notes = _slots([f.get("timestamp_usec") for f in frames], fps, max_gap_frames, where)
     notes += rate_notes
     raw = missing_points(slots[-1] + 1, len(names))
-    for slot, points in zip(slots, chosen):
+    for slot, points in zip(slots, chosen, strict=True):
         if points is not None:
             raw[slot] = points
     kp = remap(raw, {index(b): lookup[a] for b, a in BODY25_FROM_AZURE.items()})
@@ -218,13 +293,25 @@ def azure_kinect_from_dict(
     ]
     options = {"body": body, "fps": fps}
     return build_sequence(
-        kp, fps=rate, units="mm", up="-y", fmt="azure_kinect", files=[source], options=options, notes=notes, hand_right=hand,
+        kp,
+        fps=rate,
+        units="mm",
+        up="-y",
+        fmt="azure_kinect",
+        files=[source],
+        options=options,
+        notes=notes,
+        hand_right=hand,
         units_from="the Azure Kinect format",
-    )  # fmt: skip
+    )
 
 
 def read_azure_kinect(
-    path: str | Path, *, body: str | int = "first", fps: float | None = None, max_gap_frames: int | None = None
+    path: str | Path,
+    *,
+    body: str | int = "first",
+    fps: float | None = None,
+    max_gap_frames: int | None = None,
 ) -> Body25Sequence:
     """Read an Azure Kinect body tracking JSON file.
 
@@ -236,6 +323,10 @@ def read_azure_kinect(
     path = Path(path)
     try:
         doc = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, ValueError, RecursionError) as exc:  # ValueError: bad UTF-8, bad JSON, 4300+ digit integers
+    except (
+        OSError,
+        ValueError,
+        RecursionError,
+    ) as exc:  # ValueError: bad UTF-8, bad JSON, 4300+ digit integers
         raise DemoFormatError(f"{path}: not a readable JSON file ({exc})") from None
     return azure_kinect_from_dict(doc, source=str(path), body=body, fps=fps, max_gap_frames=max_gap_frames)

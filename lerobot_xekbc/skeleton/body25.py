@@ -18,10 +18,32 @@ import numpy as np
 from lerobot_xekbc.errors import DemoFormatError
 
 BODY25_NAMES: tuple[str, ...] = (
-    "Nose", "Neck", "RShoulder", "RElbow", "RWrist", "LShoulder", "LElbow", "LWrist",
-    "MidHip", "RHip", "RKnee", "RAnkle", "LHip", "LKnee", "LAnkle", "REye", "LEye", "REar",
-    "LEar", "LBigToe", "LSmallToe", "LHeel", "RBigToe", "RSmallToe", "RHeel",
-)  # fmt: skip
+    "Nose",
+    "Neck",
+    "RShoulder",
+    "RElbow",
+    "RWrist",
+    "LShoulder",
+    "LElbow",
+    "LWrist",
+    "MidHip",
+    "RHip",
+    "RKnee",
+    "RAnkle",
+    "LHip",
+    "LKnee",
+    "LAnkle",
+    "REye",
+    "LEye",
+    "REar",
+    "LEar",
+    "LBigToe",
+    "LSmallToe",
+    "LHeel",
+    "RBigToe",
+    "RSmallToe",
+    "RHeel",
+)
 NUM_KEYPOINTS = len(BODY25_NAMES)
 
 Keypoint = IntEnum("Keypoint", [(name, i) for i, name in enumerate(BODY25_NAMES)])
@@ -29,12 +51,27 @@ Keypoint.__doc__ = "BODY25 keypoint indices in OpenPose order (Keypoint.RWrist =
 
 HAND_NAMES: tuple[str, ...] = (
     "Wrist",
-    "ThumbCMC", "ThumbMCP", "ThumbIP", "ThumbTip",
-    "IndexMCP", "IndexPIP", "IndexDIP", "IndexTip",
-    "MiddleMCP", "MiddlePIP", "MiddleDIP", "MiddleTip",
-    "RingMCP", "RingPIP", "RingDIP", "RingTip",
-    "PinkyMCP", "PinkyPIP", "PinkyDIP", "PinkyTip",
-)  # fmt: skip
+    "ThumbCMC",
+    "ThumbMCP",
+    "ThumbIP",
+    "ThumbTip",
+    "IndexMCP",
+    "IndexPIP",
+    "IndexDIP",
+    "IndexTip",
+    "MiddleMCP",
+    "MiddlePIP",
+    "MiddleDIP",
+    "MiddleTip",
+    "RingMCP",
+    "RingPIP",
+    "RingDIP",
+    "RingTip",
+    "PinkyMCP",
+    "PinkyPIP",
+    "PinkyDIP",
+    "PinkyTip",
+)
 NUM_HAND_KEYPOINTS = len(HAND_NAMES)
 
 TORSO_KEYPOINTS: tuple[str, ...] = ("RShoulder", "LShoulder", "Neck", "MidHip")
@@ -51,6 +88,7 @@ def lacking_source_keypoints(have: set[str]) -> list[str]:
     if "MidHip" not in have and not {"RHip", "LHip"} <= have:
         lacking.append("MidHip (or RHip and LHip)")
     return lacking
+
 
 _BODY_LOOKUP = {name.lower(): i for i, name in enumerate(BODY25_NAMES)}
 _HAND_LOOKUP = {name.lower(): i for i, name in enumerate(HAND_NAMES)}
@@ -122,11 +160,15 @@ def _validated_points(array: Any, count: int, what: str, frames: int | None) -> 
     if arr.dtype.kind not in "biuf":
         raise DemoFormatError(f"{what} must be a numeric array, got dtype {arr.dtype}")
     if arr.ndim != 3 or arr.shape[1:] != (count, 4):
-        raise DemoFormatError(f"{what} must have shape (T, {count}, 4) = x, y, z, confidence; got {arr.shape}")
+        raise DemoFormatError(
+            f"{what} must have shape (T, {count}, 4) = x, y, z, confidence; got {arr.shape}"
+        )
     if frames is not None and arr.shape[0] != frames:
         raise DemoFormatError(f"{what} has {arr.shape[0]} frames but the body has {frames}")
     arr = np.array(arr, dtype=np.float64)
-    require_finite(arr, HAND_NAMES if count == NUM_HAND_KEYPOINTS else BODY25_NAMES, lambda f: f"{what}, frame {f}")
+    require_finite(
+        arr, HAND_NAMES if count == NUM_HAND_KEYPOINTS else BODY25_NAMES, lambda f: f"{what}, frame {f}"
+    )
     mark_missing(arr)
     arr.setflags(write=False)
     return arr
@@ -152,7 +194,9 @@ class Body25Sequence:
         object.__setattr__(self, "keypoints", kp)
         if self.hand_right is not None:
             object.__setattr__(
-                self, "hand_right", _validated_points(self.hand_right, NUM_HAND_KEYPOINTS, "hand_right", kp.shape[0])
+                self,
+                "hand_right",
+                _validated_points(self.hand_right, NUM_HAND_KEYPOINTS, "hand_right", kp.shape[0]),
             )
         try:
             fps = float(self.fps)
@@ -248,7 +292,9 @@ def to_torso_frame(seq: Body25Sequence) -> np.ndarray:
 def hand_to_torso_frame(seq: Body25Sequence) -> np.ndarray:
     """(T, 21, 3) right-hand keypoints in the torso frame; the sequence must carry hand keypoints."""
     if seq.hand_right is None:
-        raise DemoFormatError(f"the sequence from {', '.join(seq.source.files) or seq.source.format} has no hand keypoints")
+        raise DemoFormatError(
+            f"the sequence from {', '.join(seq.source.files) or seq.source.format} has no hand keypoints"
+        )
     return points_in_torso_frame(torso_frames(seq), seq.hand_right[:, :, :3])
 
 
@@ -286,10 +332,21 @@ def up_rotation(up: str) -> np.ndarray:
 
 
 _UNIT_ALIASES = {
-    "metre": "m", "meter": "m", "metres": "m", "meters": "m", "centimetre": "cm", "centimeter": "cm",
-    "centimetres": "cm", "centimeters": "cm", "millimetre": "mm", "millimeter": "mm", "millimetres": "mm",
-    "millimeters": "mm", "in": "inch", "inches": "inch",
-}  # fmt: skip
+    "metre": "m",
+    "meter": "m",
+    "metres": "m",
+    "meters": "m",
+    "centimetre": "cm",
+    "centimeter": "cm",
+    "centimetres": "cm",
+    "centimeters": "cm",
+    "millimetre": "mm",
+    "millimeter": "mm",
+    "millimetres": "mm",
+    "millimeters": "mm",
+    "in": "inch",
+    "inches": "inch",
+}
 
 
 def normalise_units(units: str) -> str:
@@ -317,10 +374,17 @@ def guess_units(keypoints: np.ndarray, source: str) -> tuple[str, str]:
     """Guess the file's length unit from the median shoulder width; returns (units, note)."""
     both = _valid(keypoints, "RShoulder") & _valid(keypoints, "LShoulder")
     if not both.any():
-        raise DemoFormatError(f"{source}: cannot guess the units, no frame has both shoulders; pass units='mm' or similar")
+        raise DemoFormatError(
+            f"{source}: cannot guess the units, no frame has both shoulders; pass units='mm' or similar"
+        )
     with np.errstate(over="ignore", invalid="ignore"):
-        width = float(np.median(np.linalg.norm(
-            keypoints[both, Keypoint.RShoulder, :3] - keypoints[both, Keypoint.LShoulder, :3], axis=1)))  # fmt: skip
+        width = float(
+            np.median(
+                np.linalg.norm(
+                    keypoints[both, Keypoint.RShoulder, :3] - keypoints[both, Keypoint.LShoulder, :3], axis=1
+                )
+            )
+        )
     low, high = PLAUSIBLE_SHOULDER_WIDTH_M
     for units in _GUESSABLE_UNITS:
         if low <= width * UNIT_SCALES[units] <= high:
@@ -341,7 +405,9 @@ def detect_up_axis(keypoints: np.ndarray, source: str) -> tuple[str, str]:
     usable = np.isfinite(norm) & (norm > 0)
     vec = vec[usable] / norm[usable, None]
     if len(vec) == 0:
-        raise DemoFormatError(f"{source}: cannot detect the up axis, no frame has both Neck and MidHip; pass up='y' or similar")
+        raise DemoFormatError(
+            f"{source}: cannot detect the up axis, no frame has both Neck and MidHip; pass up='y' or similar"
+        )
     mean = vec.mean(axis=0)
     axis = int(np.argmax(np.abs(mean)))
     alignment = float(abs(mean[axis]))
@@ -388,7 +454,7 @@ def remap(points: np.ndarray, mapping: Mapping[int, int], count: int = NUM_KEYPO
     """(T, count, 4) array with out[:, target] = points[:, source] for each target: source pair."""
     out = missing_points(points.shape[0], count)
     if mapping:
-        targets, sources = zip(*mapping.items())
+        targets, sources = zip(*mapping.items(), strict=True)
         out[:, list(targets)] = points[:, list(sources)]
     return out
 

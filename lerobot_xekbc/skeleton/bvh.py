@@ -29,25 +29,54 @@ from lerobot_xekbc.skeleton.body25 import (
     missing_points,
 )
 
-CHANNEL_NAMES: tuple[str, ...] = ("Xposition", "Yposition", "Zposition", "Xrotation", "Yrotation", "Zrotation")
+CHANNEL_NAMES: tuple[str, ...] = (
+    "Xposition",
+    "Yposition",
+    "Zposition",
+    "Xrotation",
+    "Yrotation",
+    "Zrotation",
+)
 _CHANNEL_LOOKUP = {c.lower(): c for c in CHANNEL_NAMES}
 
 MOTIONBUILDER_SCHEME: Mapping[str, str] = {
-    "MidHip": "Hips", "Neck": "Neck",
-    "RShoulder": "RightArm", "RElbow": "RightForeArm", "RWrist": "RightHand",
-    "LShoulder": "LeftArm", "LElbow": "LeftForeArm", "LWrist": "LeftHand",
-    "RHip": "RightUpLeg", "RKnee": "RightLeg", "RAnkle": "RightFoot", "RBigToe": "RightToeBase",
-    "LHip": "LeftUpLeg", "LKnee": "LeftLeg", "LAnkle": "LeftFoot", "LBigToe": "LeftToeBase",
-}  # fmt: skip
+    "MidHip": "Hips",
+    "Neck": "Neck",
+    "RShoulder": "RightArm",
+    "RElbow": "RightForeArm",
+    "RWrist": "RightHand",
+    "LShoulder": "LeftArm",
+    "LElbow": "LeftForeArm",
+    "LWrist": "LeftHand",
+    "RHip": "RightUpLeg",
+    "RKnee": "RightLeg",
+    "RAnkle": "RightFoot",
+    "RBigToe": "RightToeBase",
+    "LHip": "LeftUpLeg",
+    "LKnee": "LeftLeg",
+    "LAnkle": "LeftFoot",
+    "LBigToe": "LeftToeBase",
+}
 """BODY25 -> BVH joint, MotionBuilder style: RightShoulder is the clavicle, RightArm the shoulder joint."""
 
 MAX_SCHEME: Mapping[str, str] = {
-    "MidHip": "Hips", "Neck": "Neck",
-    "RShoulder": "RightShoulder", "RElbow": "RightElbow", "RWrist": "RightWrist",
-    "LShoulder": "LeftShoulder", "LElbow": "LeftElbow", "LWrist": "LeftWrist",
-    "RHip": "RightHip", "RKnee": "RightKnee", "RAnkle": "RightAnkle", "RBigToe": "RightToe",
-    "LHip": "LeftHip", "LKnee": "LeftKnee", "LAnkle": "LeftAnkle", "LBigToe": "LeftToe",
-}  # fmt: skip
+    "MidHip": "Hips",
+    "Neck": "Neck",
+    "RShoulder": "RightShoulder",
+    "RElbow": "RightElbow",
+    "RWrist": "RightWrist",
+    "LShoulder": "LeftShoulder",
+    "LElbow": "LeftElbow",
+    "LWrist": "LeftWrist",
+    "RHip": "RightHip",
+    "RKnee": "RightKnee",
+    "RAnkle": "RightAnkle",
+    "RBigToe": "RightToe",
+    "LHip": "LeftHip",
+    "LKnee": "LeftKnee",
+    "LAnkle": "LeftAnkle",
+    "LBigToe": "LeftToe",
+}
 """BODY25 -> BVH joint, 3ds Max style: RightCollar is the clavicle, RightShoulder the shoulder joint."""
 
 _SCHEMES = {"MotionBuilder": MOTIONBUILDER_SCHEME, "3ds Max": MAX_SCHEME}
@@ -104,7 +133,8 @@ def parse_bvh(text: str, source: str = "<bvh>") -> BvhMotion:
     joints: list[dict] = []
     stack: list[int | None] = []  # joint index, or None for an End Site block
     pending: int | None | str = "none"
-    for n in range(n + 1, len(lines)):
+    hierarchy_start = n + 1
+    for n in range(hierarchy_start, len(lines)):
         line = lines[n].strip()
         if not line:
             continue
@@ -134,7 +164,9 @@ def parse_bvh(text: str, source: str = "<bvh>") -> BvhMotion:
                 pending = "none"
         elif line == "{":
             if pending == "none":
-                raise DemoFormatError(f"{source}: line {lineno}: '{{' without a ROOT, JOINT or End Site before it")
+                raise DemoFormatError(
+                    f"{source}: line {lineno}: '{{' without a ROOT, JOINT or End Site before it"
+                )
             stack.append(pending)  # type: ignore[arg-type]
             pending = "none"
         elif line == "}":
@@ -149,8 +181,14 @@ def parse_bvh(text: str, source: str = "<bvh>") -> BvhMotion:
                 joints[stack[-1]]["offset"] = offset
         elif keyword == "CHANNELS":
             parts = rest.split()
-            if not parts or not (parts[0].isascii() and parts[0].isdigit()) or len(parts) != int(parts[0]) + 1:
-                raise DemoFormatError(f"{source}: line {lineno}: CHANNELS must be a count followed by that many names")
+            if (
+                not parts
+                or not (parts[0].isascii() and parts[0].isdigit())
+                or len(parts) != int(parts[0]) + 1
+            ):
+                raise DemoFormatError(
+                    f"{source}: line {lineno}: CHANNELS must be a count followed by that many names"
+                )
             if not stack or stack[-1] is None:
                 raise DemoFormatError(f"{source}: line {lineno}: CHANNELS outside a joint")
             unknown = [p for p in parts[1:] if p.lower() not in _CHANNEL_LOOKUP]
@@ -176,17 +214,25 @@ def parse_bvh(text: str, source: str = "<bvh>") -> BvhMotion:
 
 def _parse_motion(lines: list[str], start: int, joints: list[dict], source: str) -> BvhMotion:
     body = [(i + 1, ln) for i, ln in enumerate(lines[start:], start=start) if ln.strip()]
-    frames_match = re.match(r"frames:\s*([0-9]{1,15})\s*$", body[0][1].strip(), re.IGNORECASE) if body else None
-    time_match = re.match(r"frame\s+time:\s*(\S+)\s*$", body[1][1].strip(), re.IGNORECASE) if len(body) > 1 else None
+    frames_match = (
+        re.match(r"frames:\s*([0-9]{1,15})\s*$", body[0][1].strip(), re.IGNORECASE) if body else None
+    )
+    time_match = (
+        re.match(r"frame\s+time:\s*(\S+)\s*$", body[1][1].strip(), re.IGNORECASE) if len(body) > 1 else None
+    )
     if not frames_match or not time_match:
-        raise DemoFormatError(f"{source}: MOTION must be followed by 'Frames: <n>' and 'Frame Time: <seconds>' lines")
+        raise DemoFormatError(
+            f"{source}: MOTION must be followed by 'Frames: <n>' and 'Frame Time: <seconds>' lines"
+        )
     frames = int(frames_match.group(1))
     if frames == 0:
         raise DemoFormatError(f"{source}: line {body[0][0]}: 'Frames: 0', the file holds no motion")
     try:
         frame_time = float(time_match.group(1))
     except ValueError:
-        raise DemoFormatError(f"{source}: line {body[1][0]}: Frame Time {time_match.group(1)!r} is not a number") from None
+        raise DemoFormatError(
+            f"{source}: line {body[1][0]}: Frame Time {time_match.group(1)!r} is not a number"
+        ) from None
     rows = body[2:]
     width = sum(len(j["channels"]) for j in joints)
     if len(rows) != frames:
@@ -194,7 +240,9 @@ def _parse_motion(lines: list[str], start: int, joints: list[dict], source: str)
     for k, (lineno, ln) in enumerate(rows):
         count = len(ln.split())
         if count != width:
-            raise DemoFormatError(f"{source}: line {lineno} (frame {k}): {count} values, the HIERARCHY has {width} channels")
+            raise DemoFormatError(
+                f"{source}: line {lineno} (frame {k}): {count} values, the HIERARCHY has {width} channels"
+            )
     try:
         values = np.array(" ".join(ln for _, ln in rows).split(), dtype=np.float64)
     except ValueError:
@@ -203,7 +251,9 @@ def _parse_motion(lines: list[str], start: int, joints: list[dict], source: str)
                 try:
                     float(p)
                 except ValueError:
-                    raise DemoFormatError(f"{source}: line {lineno} (frame {k}): {p!r} is not a number") from None
+                    raise DemoFormatError(
+                        f"{source}: line {lineno} (frame {k}): {p!r} is not a number"
+                    ) from None
         raise DemoFormatError(f"{source}: the motion rows do not hold {frames} x {width} numbers") from None
     values = values.reshape(frames, width)
     bad = ~np.isfinite(values)
@@ -271,7 +321,9 @@ def detect_naming_scheme(joint_names: list[str], source: str = "<bvh>") -> tuple
             f"Joints in the file: {', '.join(joint_names)}"
         )
     scheme = matches[0]
-    mapping = {body: by_bare[joint.lower()] for body, joint in _SCHEMES[scheme].items() if joint.lower() in by_bare}
+    mapping = {
+        body: by_bare[joint.lower()] for body, joint in _SCHEMES[scheme].items() if joint.lower() in by_bare
+    }
     return scheme, mapping
 
 
@@ -285,7 +337,9 @@ def _user_mapping(name_map: Mapping[str, str], joint_names: list[str], source: s
         elif _bare(joint) in by_bare:
             mapping[body] = by_bare[_bare(joint)]
         else:
-            raise DemoFormatError(f"{source}: name_map maps {body} to {joint!r}, which is not a joint of the file; joints: {', '.join(joint_names)}")
+            raise DemoFormatError(
+                f"{source}: name_map maps {body} to {joint!r}, which is not a joint of the file; joints: {', '.join(joint_names)}"
+            )
     return mapping
 
 
@@ -315,7 +369,9 @@ def read_bvh(
     if name_map is None:
         scheme, mapping = detect_naming_scheme(names, str(path))
         clavicle = {"MotionBuilder": "RightShoulder", "3ds Max": "RightCollar"}[scheme]
-        notes.append(f"joint names follow the {scheme} scheme ({clavicle} is the clavicle, RShoulder = {mapping['RShoulder']})")
+        notes.append(
+            f"joint names follow the {scheme} scheme ({clavicle} is the clavicle, RShoulder = {mapping['RShoulder']})"
+        )
     else:
         mapping = _user_mapping(name_map, names, str(path))
         notes.append("joint names mapped by the name_map option")
@@ -345,8 +401,22 @@ def read_bvh(
         fps = 1.0 / motion.frame_time
         notes.append(f"fps {fps:g} from Frame Time {motion.frame_time:g} s")
     notes.append(f"units {units} (option), scale {float(scale):g}")
-    options = {"units": units, "scale": scale, "up": up, "fps": fps, "name_map": dict(name_map) if name_map else None}
+    options = {
+        "units": units,
+        "scale": scale,
+        "up": up,
+        "fps": fps,
+        "name_map": dict(name_map) if name_map else None,
+    }
     return build_sequence(
-        kp, fps=fps, units=units, up=up, fmt="bvh", files=[str(path)], options=options, notes=notes, scale=scale,
+        kp,
+        fps=fps,
+        units=units,
+        up=up,
+        fmt="bvh",
+        files=[str(path)],
+        options=options,
+        notes=notes,
+        scale=scale,
         units_from="the units option, default cm",
-    )  # fmt: skip
+    )

@@ -25,7 +25,7 @@ FILL_METHODS: tuple[str, ...] = ("linear", "pchip")
 def missing_runs(mask: np.ndarray) -> list[tuple[int, int]]:
     """(start, stop) index pairs of the runs of True in a 1-D mask (stop exclusive)."""
     edges = np.diff(np.concatenate([[0], mask.astype(np.int8), [0]]))
-    return list(zip(np.flatnonzero(edges == 1).tolist(), np.flatnonzero(edges == -1).tolist()))
+    return list(zip(np.flatnonzero(edges == 1).tolist(), np.flatnonzero(edges == -1).tolist(), strict=True))
 
 
 def _describe(start: int, stop: int, frames: int, count: bool = False) -> str:
@@ -53,8 +53,14 @@ def fill_gaps(
     points get confidence :data:`FILLED_CONFIDENCE`; other keypoints are left as they are.
     """
     if method not in FILL_METHODS:
-        raise DemoFormatError(f"unknown gap filling method {method!r}; expected one of {', '.join(FILL_METHODS)}")
-    if isinstance(max_gap_frames, bool) or not isinstance(max_gap_frames, (int, np.integer)) or max_gap_frames < 0:
+        raise DemoFormatError(
+            f"unknown gap filling method {method!r}; expected one of {', '.join(FILL_METHODS)}"
+        )
+    if (
+        isinstance(max_gap_frames, bool)
+        or not isinstance(max_gap_frames, (int, np.integer))
+        or max_gap_frames < 0
+    ):
         raise DemoFormatError(f"max_gap_frames must be a non-negative integer, got {max_gap_frames!r}")
     targets = sorted({index(k) for k in keypoints})
     kp = np.array(seq.keypoints)
@@ -72,7 +78,9 @@ def fill_gaps(
             continue
         long_runs = [r for r in runs if r[1] - r[0] > max_gap_frames]
         if long_runs:
-            too_long.append(f"{name}: " + ", ".join(_describe(a, b, frames, count=True) for a, b in long_runs))
+            too_long.append(
+                f"{name}: " + ", ".join(_describe(a, b, frames, count=True) for a, b in long_runs)
+            )
             continue
         observed = np.flatnonzero(~missing)
         gaps = np.flatnonzero(missing)
@@ -113,7 +121,9 @@ def _lowpass(points: np.ndarray, sos: np.ndarray) -> np.ndarray:
         for start, stop in missing_runs(points[:, k, 3] > 0):
             if stop - start >= 2:
                 pad = min(default_pad, stop - start - 1)
-                out[start:stop, k, :3] = signal.sosfiltfilt(sos, points[start:stop, k, :3], axis=0, padlen=pad)
+                out[start:stop, k, :3] = signal.sosfiltfilt(
+                    sos, points[start:stop, k, :3], axis=0, padlen=pad
+                )
     return out
 
 
@@ -124,7 +134,9 @@ def smooth(seq: Body25Sequence, cutoff_hz: float | None = 6.0, order: int = 4) -
         return seq
     nyquist = seq.fps / 2
     if not 0 < cutoff_hz < nyquist:
-        raise DemoFormatError(f"smoothing cutoff {cutoff_hz} Hz must lie between 0 and the Nyquist frequency {nyquist:g} Hz")
+        raise DemoFormatError(
+            f"smoothing cutoff {cutoff_hz} Hz must lie between 0 and the Nyquist frequency {nyquist:g} Hz"
+        )
     if isinstance(order, bool) or not isinstance(order, (int, np.integer)) or order < 1:
         raise DemoFormatError(f"smoothing order must be a positive integer, got {order!r}")
     from scipy import signal

@@ -16,12 +16,14 @@ from lerobot_xekbc.skeleton.bvh import read_bvh
 from lerobot_xekbc.skeleton.openpose import keypoint_files, read_openpose_folder
 from lerobot_xekbc.skeleton.trc import read_trc
 
-SUPPORTED_FORMATS = MappingProxyType({
-    "openpose": "a folder of OpenPose *_keypoints.json files with 3D keypoints (--3d)",
-    "trc": "a .trc marker file (OpenSim, Pose2Sim)",
-    "bvh": "a .bvh motion capture file",
-    "azure_kinect": "a .json Azure Kinect body tracking file (offline_processor output)",
-})  # fmt: skip
+SUPPORTED_FORMATS = MappingProxyType(
+    {
+        "openpose": "a folder of OpenPose *_keypoints.json files with 3D keypoints (--3d)",
+        "trc": "a .trc marker file (OpenSim, Pose2Sim)",
+        "bvh": "a .bvh motion capture file",
+        "azure_kinect": "a .json Azure Kinect body tracking file (offline_processor output)",
+    }
+)
 """Format name -> what the path must be."""
 
 
@@ -40,7 +42,11 @@ def _supported() -> str:
 def _load_json(path: Path) -> Any:
     try:
         return json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, ValueError, RecursionError) as exc:  # ValueError: bad UTF-8, bad JSON, 4300+ digit integers
+    except (
+        OSError,
+        ValueError,
+        RecursionError,
+    ) as exc:  # ValueError: bad UTF-8, bad JSON, 4300+ digit integers
         raise DemoFormatError(f"{path}: not a readable JSON file ({exc})") from None
 
 
@@ -52,21 +58,31 @@ def _detect(path: Path) -> tuple[str, Any]:
         if keypoint_files(path):
             return "openpose", None
         content = sorted(p.name for p in path.iterdir())
-        what = "is empty" if not content else f"holds no *_keypoints.json files (e.g. {', '.join(content[:3])})"
+        what = (
+            "is empty" if not content else f"holds no *_keypoints.json files (e.g. {', '.join(content[:3])})"
+        )
         raise DemoFormatError(f"{path}: the folder {what}. Supported formats: {_supported()}")
     suffix = path.suffix.lower()
     if suffix in (".trc", ".bvh"):
         return suffix[1:], None
     if suffix == ".json":
         doc = _load_json(path)
-        if isinstance(doc, dict) and isinstance(doc.get("frames"), list) and ("joint_names" in doc or "k4abt_sdk_version" in doc):
+        if (
+            isinstance(doc, dict)
+            and isinstance(doc.get("frames"), list)
+            and ("joint_names" in doc or "k4abt_sdk_version" in doc)
+        ):
             return "azure_kinect", doc
         if isinstance(doc, dict) and "people" in doc:
             raise DemoFormatError(
                 f"{path}: a single OpenPose frame file; pass the folder holding all *_keypoints.json frames ({path.parent})"
             )
-        raise DemoFormatError(f"{path}: JSON that is neither Azure Kinect body tracking nor OpenPose. Supported formats: {_supported()}")
-    raise DemoFormatError(f"{path}: unsupported extension {path.suffix or '(none)'!r}. Supported formats: {_supported()}")
+        raise DemoFormatError(
+            f"{path}: JSON that is neither Azure Kinect body tracking nor OpenPose. Supported formats: {_supported()}"
+        )
+    raise DemoFormatError(
+        f"{path}: unsupported extension {path.suffix or '(none)'!r}. Supported formats: {_supported()}"
+    )
 
 
 def detect_format(path: str | Path) -> str:
@@ -74,7 +90,9 @@ def detect_format(path: str | Path) -> str:
     return _detect(Path(path))[0]
 
 
-def load_demo(path: str | Path, format: str | None = None, *, max_gap_frames: int | None = None, **options: Any) -> Body25Sequence:
+def load_demo(
+    path: str | Path, format: str | None = None, *, max_gap_frames: int | None = None, **options: Any
+) -> Body25Sequence:
     """Read any supported demonstration into a :class:`Body25Sequence`; options go to the reader.
 
     ``max_gap_frames`` (the gap-filling limit) goes to the readers that insert missing frames for

@@ -35,14 +35,52 @@ from lerobot_xekbc.skeleton.plausibility import shape_faults
 OPENPOSE_MODELS: tuple[str, ...] = ("BODY_25", "BODY_25B", "COCO")
 
 BODY_25B_NAMES: tuple[str, ...] = (
-    "Nose", "LEye", "REye", "LEar", "REar", "LShoulder", "RShoulder", "LElbow", "RElbow", "LWrist",
-    "RWrist", "LHip", "RHip", "LKnee", "RKnee", "LAnkle", "RAnkle", "UpperNeck", "HeadTop",
-    "LBigToe", "LSmallToe", "LHeel", "RBigToe", "RSmallToe", "RHeel",
-)  # fmt: skip
+    "Nose",
+    "LEye",
+    "REye",
+    "LEar",
+    "REar",
+    "LShoulder",
+    "RShoulder",
+    "LElbow",
+    "RElbow",
+    "LWrist",
+    "RWrist",
+    "LHip",
+    "RHip",
+    "LKnee",
+    "RKnee",
+    "LAnkle",
+    "RAnkle",
+    "UpperNeck",
+    "HeadTop",
+    "LBigToe",
+    "LSmallToe",
+    "LHeel",
+    "RBigToe",
+    "RSmallToe",
+    "RHeel",
+)
 COCO_NAMES: tuple[str, ...] = (
-    "Nose", "Neck", "RShoulder", "RElbow", "RWrist", "LShoulder", "LElbow", "LWrist", "RHip",
-    "RKnee", "RAnkle", "LHip", "LKnee", "LAnkle", "REye", "LEye", "REar", "LEar",
-)  # fmt: skip
+    "Nose",
+    "Neck",
+    "RShoulder",
+    "RElbow",
+    "RWrist",
+    "LShoulder",
+    "LElbow",
+    "LWrist",
+    "RHip",
+    "RKnee",
+    "RAnkle",
+    "LHip",
+    "LKnee",
+    "LAnkle",
+    "REye",
+    "LEye",
+    "REar",
+    "LEar",
+)
 
 _MODEL_NAMES = {"BODY_25": BODY25_NAMES, "BODY_25B": BODY_25B_NAMES, "COCO": COCO_NAMES}
 _COUNTS = {len(names) for names in _MODEL_NAMES.values()}
@@ -66,7 +104,9 @@ class _Person:
 
 def natural_key(name: str) -> tuple:
     """Sort key that orders embedded numbers by value (frame_2 before frame_10)."""
-    return tuple((0, int(tok), "") if tok.isdigit() else (1, 0, tok.lower()) for tok in re.split(r"(\d+)", name) if tok)
+    return tuple(
+        (0, int(tok), "") if tok.isdigit() else (1, 0, tok.lower()) for tok in re.split(r"(\d+)", name) if tok
+    )
 
 
 def keypoint_files(folder: str | Path) -> list[Path]:
@@ -77,7 +117,9 @@ def keypoint_files(folder: str | Path) -> list[Path]:
 def _keypoint_array(value: object, path: Path, where: str, per_point: int = 4) -> np.ndarray | None:
     if value is None or (isinstance(value, list) and len(value) == 0):
         return None
-    if not isinstance(value, list) or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value):
+    if not isinstance(value, list) or not all(
+        isinstance(v, (int, float)) and not isinstance(v, bool) for v in value
+    ):
         raise DemoFormatError(f"{path}: {where} must be a flat list of numbers")
     try:
         arr = np.asarray(value, dtype=np.float64)
@@ -85,7 +127,9 @@ def _keypoint_array(value: object, path: Path, where: str, per_point: int = 4) -
         raise DemoFormatError(f"{path}: {where} holds a number too large for a float") from None
     if arr.size % per_point:
         what = "x, y, z, score" if per_point == 4 else "x, y, score"
-        raise DemoFormatError(f"{path}: {where} has {arr.size} numbers, not a multiple of {per_point} ({what} per keypoint)")
+        raise DemoFormatError(
+            f"{path}: {where} has {arr.size} numbers, not a multiple of {per_point} ({what} per keypoint)"
+        )
     return arr.reshape(-1, per_point)
 
 
@@ -121,7 +165,11 @@ def _labels(count: int, model: str) -> list[str]:
 def _read_frame_file(path: Path, model: str) -> list[_Person]:
     try:
         doc = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, ValueError, RecursionError) as exc:  # ValueError: bad UTF-8, bad JSON, 4300+ digit integers
+    except (
+        OSError,
+        ValueError,
+        RecursionError,
+    ) as exc:  # ValueError: bad UTF-8, bad JSON, 4300+ digit integers
         raise DemoFormatError(f"{path}: not a readable OpenPose JSON file ({exc})") from None
     people = doc.get("people") if isinstance(doc, dict) else None
     if not isinstance(people, list):
@@ -131,7 +179,9 @@ def _read_frame_file(path: Path, model: str) -> list[_Person]:
         if not isinstance(person, dict):
             raise DemoFormatError(f"{path}: people[{i}] is not a JSON object")
         pose = _keypoint_array(person.get("pose_keypoints_3d"), path, f"people[{i}].pose_keypoints_3d")
-        pose_2d = _keypoint_array(person.get("pose_keypoints_2d"), path, f"people[{i}].pose_keypoints_2d", per_point=3)
+        pose_2d = _keypoint_array(
+            person.get("pose_keypoints_2d"), path, f"people[{i}].pose_keypoints_2d", per_point=3
+        )
         for arr, name in ((pose, "pose_keypoints_3d"), (pose_2d, "pose_keypoints_2d")):
             if arr is not None:
                 _check_count(len(arr), path, f"people[{i}].{name}")
@@ -139,15 +189,20 @@ def _read_frame_file(path: Path, model: str) -> list[_Person]:
             raise DemoFormatError(
                 f"{path}: people[{i}] has {len(pose_2d)} keypoints in pose_keypoints_2d but {len(pose)} in pose_keypoints_3d"
             )
-        hand = _keypoint_array(person.get("hand_right_keypoints_3d"), path, f"people[{i}].hand_right_keypoints_3d")
+        hand = _keypoint_array(
+            person.get("hand_right_keypoints_3d"), path, f"people[{i}].hand_right_keypoints_3d"
+        )
         if hand is not None and len(hand) != NUM_HAND_KEYPOINTS:
             raise DemoFormatError(
                 f"{path}: people[{i}].hand_right_keypoints_3d has {len(hand)} keypoints, expected {NUM_HAND_KEYPOINTS}"
             )
-        for arr, field_name, names in ((pose, "pose_keypoints_3d", None), (hand, "hand_right_keypoints_3d", HAND_NAMES)):
+        for arr, field_name, names in (
+            (pose, "pose_keypoints_3d", None),
+            (hand, "hand_right_keypoints_3d", HAND_NAMES),
+        ):
             if arr is not None:
                 labels = names if names is not None else _labels(len(arr), model)
-                require_finite(arr[None], labels, lambda _f, fn=field_name: f"{path}: people[{i}].{fn}")
+                require_finite(arr[None], labels, lambda _f, fn=field_name, i=i: f"{path}: people[{i}].{fn}")
                 mark_missing(arr)
         has_2d = pose_2d is not None
         out.append(_Person(_person_id(person.get("person_id"), path, i), pose, hand, has_2d))
@@ -165,9 +220,11 @@ def _frame_indices(files: list[Path], max_gap_frames: int | None) -> tuple[list[
         match = _FRAME_NUMBER.search(f.name[: -len(_SUFFIX)])
         numbers.append(int(match.group(1)) if match else None)
     if any(n is None for n in numbers):
-        return list(range(len(files))), ["some file names carry no frame number; frames taken in natural name order"]
+        return list(range(len(files))), [
+            "some file names carry no frame number; frames taken in natural name order"
+        ]
     seen: dict[int, Path] = {}
-    for n, f in zip(numbers, files):
+    for n, f in zip(numbers, files, strict=True):
         if n in seen:
             raise DemoFormatError(
                 f"{f.parent}: {seen[n].name} and {f.name} carry the same frame number {n}; one folder must hold one recording"
@@ -178,7 +235,9 @@ def _frame_indices(files: list[Path], max_gap_frames: int | None) -> tuple[list[
     gaps = last[0] - first[0] + 1 - len(files)
     if not gaps:
         return [n - first[0] for n in numbers], []
-    (before, before_file), (after, after_file) = max(zip(order, order[1:]), key=lambda pair: pair[1][0] - pair[0][0])
+    (before, before_file), (after, after_file) = max(
+        zip(order, order[1:], strict=True), key=lambda pair: pair[1][0] - pair[0][0]
+    )
     run = after - before - 1
     if max_gap_frames is not None and run > max_gap_frames:
         raise DemoFormatError(
@@ -190,10 +249,14 @@ def _frame_indices(files: list[Path], max_gap_frames: int | None) -> tuple[list[
             f"{after_file}: the frame numbers {first[0]}..{last[0]} of {len(files)} files leave {gaps} absent frames "
             f"(at most {MAX_INSERTED_FRAMES}); the largest jump is {before} ({before_file.name}) to {after}"
         )
-    return [n - first[0] for n in numbers], [f"{gaps} frame numbers absent from the folder were inserted as missing frames"]
+    return [n - first[0] for n in numbers], [
+        f"{gaps} frame numbers absent from the folder were inserted as missing frames"
+    ]
 
 
-def _select(frames: list[list[_Person]], person: str | int, folder: Path, files: list[Path]) -> tuple[list, list[str]]:
+def _select(
+    frames: list[list[_Person]], person: str | int, folder: Path, files: list[Path]
+) -> tuple[list, list[str]]:
     """The chosen person's (pose, hand) per frame (None where absent), and notes."""
     if person == "largest":
         chosen, crowded = [], 0
@@ -201,13 +264,21 @@ def _select(frames: list[list[_Person]], person: str | int, folder: Path, files:
             people = [p for p in people if p.pose is not None]
             crowded += len(people) > 1
             chosen.append(people[largest_candidate([p.pose for p in people])] if people else None)
-        notes = [f"{crowded} frames held several people; the largest (bounding-box diagonal) was taken"] if crowded else []
+        notes = (
+            [f"{crowded} frames held several people; the largest (bounding-box diagonal) was taken"]
+            if crowded
+            else []
+        )
         return chosen, notes
     if isinstance(person, bool) or not isinstance(person, (int, np.integer)):
         raise DemoFormatError(f"person must be 'largest' or an integer person_id, got {person!r}")
     present = sorted({p.person_id for people in frames for p in people})
     if person not in present:
-        hint = " (OpenPose writes -1 when it does not track people; use person='largest')" if present == [-1] else ""
+        hint = (
+            " (OpenPose writes -1 when it does not track people; use person='largest')"
+            if present == [-1]
+            else ""
+        )
         raise DemoFormatError(
             f"{folder}: person_id {person} does not occur in any of the {len(files)} files; ids present: {present}{hint}"
         )
@@ -216,7 +287,9 @@ def _select(frames: list[list[_Person]], person: str | int, folder: Path, files:
         matches = [p for p in people if p.person_id == person and p.pose is not None]
         chosen.append(matches[largest_candidate([p.pose for p in matches])] if matches else None)
     absent = sum(c is None for c in chosen)
-    notes = [f"person_id {person} selected"] + ([f"person_id {person} absent in {absent} frames (missing)"] if absent else [])
+    notes = [f"person_id {person} selected"] + (
+        [f"person_id {person} absent in {absent} frames (missing)"] if absent else []
+    )
     return chosen, notes
 
 
@@ -224,7 +297,9 @@ def _ratio(raw: np.ndarray, c: int, a: int, b: int) -> np.ndarray:
     """|c - (a+b)/2| / |a - b| per frame (NaN when a point is missing)."""
     with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
         mid = (raw[:, a, :3] + raw[:, b, :3]) / 2
-        return np.linalg.norm(raw[:, c, :3] - mid, axis=1) / np.linalg.norm(raw[:, a, :3] - raw[:, b, :3], axis=1)
+        return np.linalg.norm(raw[:, c, :3] - mid, axis=1) / np.linalg.norm(
+            raw[:, a, :3] - raw[:, b, :3], axis=1
+        )
 
 
 def _median(values: np.ndarray) -> float:
@@ -240,7 +315,9 @@ def detect_25_keypoint_model(raw: np.ndarray, source: str) -> tuple[str, str]:
     """
     r25 = _median(np.fmax(_ratio(raw, 1, 2, 5), _ratio(raw, 8, 9, 12)))
     with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
-        eyes = np.linalg.norm(raw[:, 1, :3] - raw[:, 2, :3], axis=1) / np.linalg.norm(raw[:, 5, :3] - raw[:, 6, :3], axis=1)
+        eyes = np.linalg.norm(raw[:, 1, :3] - raw[:, 2, :3], axis=1) / np.linalg.norm(
+            raw[:, 5, :3] - raw[:, 6, :3], axis=1
+        )
     r25b = _median(np.fmax(eyes, _ratio(raw, 17, 5, 6)))
     if r25 < 0.25 and not r25b < 0.5:
         return "BODY_25", f"model detected as BODY_25 by geometry (Neck/MidHip midpoint residual {r25:.3f})"
@@ -256,7 +333,9 @@ def _normalise_model(model: str) -> str:
     key = str(model).upper().replace("-", "_")
     key = {"BODY25": "BODY_25", "BODY25B": "BODY_25B"}.get(key, key)
     if key != "AUTO" and key not in OPENPOSE_MODELS:
-        raise DemoFormatError(f"unknown OpenPose model {model!r}; expected 'auto' or one of {', '.join(OPENPOSE_MODELS)}")
+        raise DemoFormatError(
+            f"unknown OpenPose model {model!r}; expected 'auto' or one of {', '.join(OPENPOSE_MODELS)}"
+        )
     return key.lower() if key == "AUTO" else key
 
 
@@ -266,8 +345,10 @@ def _mapped(raw: np.ndarray, model: str) -> tuple[np.ndarray, list[str]]:
         return raw, []
     kp = remap(raw, _mapping_to_body25(_MODEL_NAMES[model]))
     if model == "BODY_25B":
-        notes = ["BODY_25B mapped to BODY25 by name; UpperNeck and HeadTop dropped",
-                 derive_midpoint(kp, "Neck", "RShoulder", "LShoulder")]  # fmt: skip
+        notes = [
+            "BODY_25B mapped to BODY25 by name; UpperNeck and HeadTop dropped",
+            derive_midpoint(kp, "Neck", "RShoulder", "LShoulder"),
+        ]
     else:
         notes = ["COCO mapped to BODY25 by name; feet (toes, heels) missing"]
     notes.append(derive_midpoint(kp, "MidHip", "RHip", "LHip"))
@@ -283,7 +364,9 @@ def _to_body25(raw: np.ndarray, model: str, source: str) -> tuple[np.ndarray, li
             f"{source}: {count} keypoints per person; supported are 25 (BODY_25, BODY_25B) and 18 (COCO)"
         )
     if model != "auto" and expected[model] != count:
-        raise DemoFormatError(f"{source}: model={model!r} has {expected[model]} keypoints but the files hold {count}")
+        raise DemoFormatError(
+            f"{source}: model={model!r} has {expected[model]} keypoints but the files hold {count}"
+        )
     notes = []
     how = "given"
     if model == "auto":
@@ -304,15 +387,18 @@ def _to_body25(raw: np.ndarray, model: str, source: str) -> tuple[np.ndarray, li
         if fitting:
             raise DemoFormatError(
                 f"{source}: the keypoints do not form a human skeleton as {model} ({how}): {'; '.join(faults)}; "
-                f"they do as {fitting[0]}: pass model='{fitting[0]}'" + (" or 'auto'" if how == "given" else "")
+                f"they do as {fitting[0]}: pass model='{fitting[0]}'"
+                + (" or 'auto'" if how == "given" else "")
             )
         others = f", nor as {' or '.join(same_count)}" if same_count else ""
         raise DemoFormatError(
             f"{source}: the keypoints do not form a human skeleton as {model} ({how}): {'; '.join(faults)}{others}"
         )
     notes += map_notes
-    notes.append(f"skeleton shape fits {model} (limbs alike left and right and in proportion, Neck and MidHip centred, "
-                 f"hips below the shoulders)")  # fmt: skip
+    notes.append(
+        f"skeleton shape fits {model} (limbs alike left and right and in proportion, Neck and MidHip centred, "
+        f"hips below the shoulders)"
+    )
     return kp, notes
 
 
@@ -341,32 +427,46 @@ def read_openpose_folder(
     files = keypoint_files(folder)
     if not files:
         raise DemoFormatError(f"{folder}: no *{_SUFFIX} files in this folder")
-    if max_gap_frames is not None and (isinstance(max_gap_frames, bool) or not isinstance(max_gap_frames, int) or max_gap_frames < 0):
-        raise DemoFormatError(f"max_gap_frames must be a non-negative integer or None, got {max_gap_frames!r}")
+    if max_gap_frames is not None and (
+        isinstance(max_gap_frames, bool) or not isinstance(max_gap_frames, int) or max_gap_frames < 0
+    ):
+        raise DemoFormatError(
+            f"max_gap_frames must be a non-negative integer or None, got {max_gap_frames!r}"
+        )
     slots, notes = _frame_indices(files, max_gap_frames)
     parsed = [_read_frame_file(f, model) for f in files]
     if not any(p.pose is not None for people in parsed for p in people):
         if not any(parsed):
-            raise DemoFormatError(f"{folder}: nobody was detected in any of the {len(files)} files (all 'people' lists empty)")
-        only_2d = "only 2D keypoints (pose_keypoints_2d)" if any(p.has_2d for ps in parsed for p in ps) else "no keypoints"
+            raise DemoFormatError(
+                f"{folder}: nobody was detected in any of the {len(files)} files (all 'people' lists empty)"
+            )
+        only_2d = (
+            "only 2D keypoints (pose_keypoints_2d)"
+            if any(p.has_2d for ps in parsed for p in ps)
+            else "no keypoints"
+        )
         raise DemoFormatError(
             f"{folder}: the files hold {only_2d}; 3D keypoints (pose_keypoints_3d, from OpenPose's 3D "
             f"reconstruction --3d) are required"
         )
     chosen, select_notes = _select(parsed, person, folder, files)
     notes += select_notes
-    counts = {len(c.pose): f for c, f in zip(chosen, files) if c is not None}
+    counts = {len(c.pose): f for c, f in zip(chosen, files, strict=True) if c is not None}
     if not counts:
-        raise DemoFormatError(f"{folder}: person_id {person} has no 3D keypoints (pose_keypoints_3d) in any file")
+        raise DemoFormatError(
+            f"{folder}: person_id {person} has no 3D keypoints (pose_keypoints_3d) in any file"
+        )
     if len(counts) > 1:
         detail = ", ".join(f"{n} in {f.name}" for n, f in counts.items())
-        raise DemoFormatError(f"{folder}: the number of keypoints per person changes between files ({detail})")
+        raise DemoFormatError(
+            f"{folder}: the number of keypoints per person changes between files ({detail})"
+        )
     count = next(iter(counts))
     frames = max(slots) + 1
     raw = missing_points(frames, count)
     hand = missing_points(frames, NUM_HAND_KEYPOINTS)
     has_hand = False
-    for slot, c in zip(slots, chosen):
+    for slot, c in zip(slots, chosen, strict=True):
         if c is not None:
             raw[slot] = c.pose
             if c.hand is not None:
@@ -378,9 +478,17 @@ def read_openpose_folder(
     notes.append(f"fps {float(fps):g} from the fps option (OpenPose files carry no frame rate)")
     options = {"person": person, "model": model, "units": units, "up": up, "fps": fps}
     return build_sequence(
-        kp, fps=fps, units=units, up=up, fmt="openpose", files=[str(folder)], options=options,
-        notes=notes, hand_right=hand if has_hand else None, units_from="given",
-    )  # fmt: skip
+        kp,
+        fps=fps,
+        units=units,
+        up=up,
+        fmt="openpose",
+        files=[str(folder)],
+        options=options,
+        notes=notes,
+        hand_right=hand if has_hand else None,
+        units_from="given",
+    )
 
 
 def write_openpose_folder(
@@ -402,7 +510,9 @@ def write_openpose_folder(
     paths = [folder / f"{prefix}_{i:012d}{_SUFFIX}" for i in range(seq.num_frames)]
     stale = {p.name for p in folder.glob(f"*{_SUFFIX}")} - {p.name for p in paths}
     if stale:
-        raise DemoFormatError(f"{folder}: already holds other keypoint files (e.g. {sorted(stale)[0]}); write into an empty folder")
+        raise DemoFormatError(
+            f"{folder}: already holds other keypoint files (e.g. {sorted(stale)[0]}); write into an empty folder"
+        )
     file_from_world = up_rotation(up) / unit_scale(units)  # row vectors: p_file = p_world @ R / scale
 
     def file_points(points: np.ndarray) -> np.ndarray:
@@ -416,13 +526,18 @@ def write_openpose_folder(
     for i, path in enumerate(paths):
         people = []
         if (body[i, :, 3] > 0).any() or (hand is not None and (hand[i, :, 3] > 0).any()):
-            people.append({
-                "person_id": [-1],
-                "pose_keypoints_2d": [], "face_keypoints_2d": [],
-                "hand_left_keypoints_2d": [], "hand_right_keypoints_2d": [],
-                "pose_keypoints_3d": body[i].ravel().tolist(), "face_keypoints_3d": [],
-                "hand_left_keypoints_3d": [],
-                "hand_right_keypoints_3d": [] if hand is None else hand[i].ravel().tolist(),
-            })  # fmt: skip
+            people.append(
+                {
+                    "person_id": [-1],
+                    "pose_keypoints_2d": [],
+                    "face_keypoints_2d": [],
+                    "hand_left_keypoints_2d": [],
+                    "hand_right_keypoints_2d": [],
+                    "pose_keypoints_3d": body[i].ravel().tolist(),
+                    "face_keypoints_3d": [],
+                    "hand_left_keypoints_3d": [],
+                    "hand_right_keypoints_3d": [] if hand is None else hand[i].ravel().tolist(),
+                }
+            )
         path.write_text(json.dumps({"version": 1.3, "people": people}), encoding="utf-8")
     return paths

@@ -43,6 +43,7 @@ OUT_OF_RANGE_NOTE = "segment lengths outside the human range"
 UNCHECKED_NOTE = "segment lengths not checked"
 """Start of the provenance note naming segments whose keypoints are never observed together."""
 
+
 def _kind(segment: str) -> str:
     return segment.removeprefix("right ").removeprefix("left ")
 
@@ -60,14 +61,20 @@ def segment_lengths(keypoints: np.ndarray) -> dict[str, np.ndarray]:
         for name, (a, b) in SEGMENTS.items():
             ia, ib = Keypoint[a], Keypoint[b]
             length = np.linalg.norm(kp[:, ia, :3] - kp[:, ib, :3], axis=1)
-            length[(kp[:, ia, 3] <= 0) | (kp[:, ib, 3] <= 0) | np.isnan(length)] = np.nan  # inf (overflow) stays
+            length[(kp[:, ia, 3] <= 0) | (kp[:, ib, 3] <= 0) | np.isnan(length)] = (
+                np.nan
+            )  # inf (overflow) stays
             out[name] = length
     return out
 
 
 def median_lengths(keypoints: np.ndarray) -> dict[str, float]:
     """Median length of each segment observed in at least one frame."""
-    return {name: float(np.nanmedian(v)) for name, v in segment_lengths(keypoints).items() if not np.isnan(v).all()}
+    return {
+        name: float(np.nanmedian(v))
+        for name, v in segment_lengths(keypoints).items()
+        if not np.isnan(v).all()
+    }
 
 
 def _in_range(lengths: Mapping[str, float]) -> bool:
@@ -135,9 +142,13 @@ SYMMETRY_LIMIT = 1.6
 MIDPOINT_LIMIT = 0.35
 """Largest accepted median distance of Neck (MidHip) from the shoulders' (hips') midpoint, in shoulder (hip) widths."""
 RELATIVE_TO_SHOULDERS: Mapping[str, tuple[float, float]] = {
-    "upper arm": (0.35, 1.8), "forearm": (0.3, 1.8), "hip width": (0.3, 1.5), "torso": (0.7, 4.0),
-    "nose to the shoulders": (0.0, 1.5), "eye distance": (0.0, 0.5),
-}  # fmt: skip
+    "upper arm": (0.35, 1.8),
+    "forearm": (0.3, 1.8),
+    "hip width": (0.3, 1.5),
+    "torso": (0.7, 4.0),
+    "nose to the shoulders": (0.0, 1.5),
+    "eye distance": (0.0, 0.5),
+}
 """Accepted median lengths in shoulder widths (torso: shoulders' midpoint to MidHip)."""
 CROSSING_LIMIT = 0.5
 """Largest accepted median |cos| between the torso and the shoulder line (hips below the shoulders)."""
@@ -167,19 +178,42 @@ def shape_faults(keypoints: np.ndarray) -> list[str]:
     the knees farther from the shoulders than the hips. Missing keypoints skip their checks.
     """
     kp = np.asarray(keypoints, dtype=np.float64)
-    p = {name: _points(kp, name) for name in ("Nose", "Neck", "RShoulder", "RElbow", "RWrist", "LShoulder", "LElbow",
-                                                "LWrist", "MidHip", "RHip", "RKnee", "RAnkle", "LHip", "LKnee",
-                                                "LAnkle", "REye", "LEye")}  # fmt: skip
+    p = {
+        name: _points(kp, name)
+        for name in (
+            "Nose",
+            "Neck",
+            "RShoulder",
+            "RElbow",
+            "RWrist",
+            "LShoulder",
+            "LElbow",
+            "LWrist",
+            "MidHip",
+            "RHip",
+            "RKnee",
+            "RAnkle",
+            "LHip",
+            "LKnee",
+            "LAnkle",
+            "REye",
+            "LEye",
+        )
+    }
     faults = []
     with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
 
         def length(a: str | np.ndarray, b: str | np.ndarray) -> np.ndarray:
-            return np.linalg.norm((p[a] if isinstance(a, str) else a) - (p[b] if isinstance(b, str) else b), axis=1)
+            return np.linalg.norm(
+                (p[a] if isinstance(a, str) else a) - (p[b] if isinstance(b, str) else b), axis=1
+            )
 
-        for what, right, left in (("upper arm", ("RShoulder", "RElbow"), ("LShoulder", "LElbow")),
-                                  ("forearm", ("RElbow", "RWrist"), ("LElbow", "LWrist")),
-                                  ("thigh", ("RHip", "RKnee"), ("LHip", "LKnee")),
-                                  ("shin", ("RKnee", "RAnkle"), ("LKnee", "LAnkle"))):  # fmt: skip
+        for what, right, left in (
+            ("upper arm", ("RShoulder", "RElbow"), ("LShoulder", "LElbow")),
+            ("forearm", ("RElbow", "RWrist"), ("LElbow", "LWrist")),
+            ("thigh", ("RHip", "RKnee"), ("LHip", "LKnee")),
+            ("shin", ("RKnee", "RAnkle"), ("LKnee", "LAnkle")),
+        ):
             ratio = _median(length(*right) / length(*left))
             if _outside(ratio, 1 / SYMMETRY_LIMIT, SYMMETRY_LIMIT):
                 faults.append(f"right {what} {ratio:.2f} times the left")
@@ -187,8 +221,10 @@ def shape_faults(keypoints: np.ndarray) -> list[str]:
         shoulders = (p["RShoulder"] + p["LShoulder"]) / 2
         hips = (p["RHip"] + p["LHip"]) / 2
         relative = {
-            "upper arm": np.concatenate([length("RShoulder", "RElbow"), length("LShoulder", "LElbow")]) / np.tile(width, 2),
-            "forearm": np.concatenate([length("RElbow", "RWrist"), length("LElbow", "LWrist")]) / np.tile(width, 2),
+            "upper arm": np.concatenate([length("RShoulder", "RElbow"), length("LShoulder", "LElbow")])
+            / np.tile(width, 2),
+            "forearm": np.concatenate([length("RElbow", "RWrist"), length("LElbow", "LWrist")])
+            / np.tile(width, 2),
             "hip width": length("RHip", "LHip") / width,
             "torso": length("MidHip", shoulders) / width,
             "nose to the shoulders": length("Nose", shoulders) / width,
@@ -198,8 +234,10 @@ def shape_faults(keypoints: np.ndarray) -> list[str]:
             value = _median(values)
             if _outside(value, *RELATIVE_TO_SHOULDERS[what]):
                 faults.append(f"{what} {value:.2f} shoulder widths")
-        for centre, mid, span, what in (("Neck", shoulders, width, "shoulder"),
-                                        ("MidHip", hips, length("RHip", "LHip"), "hip")):  # fmt: skip
+        for centre, mid, span, what in (
+            ("Neck", shoulders, width, "shoulder"),
+            ("MidHip", hips, length("RHip", "LHip"), "hip"),
+        ):
             off = _median(length(centre, mid) / span)
             if _outside(off, 0.0, MIDPOINT_LIMIT):
                 faults.append(f"{centre} {off:.2f} {what} widths off the {what}s' midpoint")
@@ -207,9 +245,13 @@ def shape_faults(keypoints: np.ndarray) -> list[str]:
         across = p["LShoulder"] - p["RShoulder"]
         crossing = _median(np.abs(np.sum(torso * across, axis=1)) / (np.linalg.norm(torso, axis=1) * width))
         if _outside(crossing, 0.0, CROSSING_LIMIT):
-            faults.append(f"hips not below the shoulders (torso at |cos| {crossing:.2f} to the shoulder line)")
+            faults.append(
+                f"hips not below the shoulders (torso at |cos| {crossing:.2f} to the shoulder line)"
+            )
         head = p["Nose"] - shoulders
-        facing = _median(np.sum(head * torso, axis=1) / (np.linalg.norm(head, axis=1) * np.linalg.norm(torso, axis=1)))
+        facing = _median(
+            np.sum(head * torso, axis=1) / (np.linalg.norm(head, axis=1) * np.linalg.norm(torso, axis=1))
+        )
         if _outside(facing, -1.0, 0.0):
             faults.append("the nose on the hips' side of the shoulders")
         for side in "RL":

@@ -26,26 +26,54 @@ PATH_SIZE = 0.22
 # Body keypoints in the torso frame (origin right shoulder, x forward, y left, z up), as fractions of
 # body height, for a person standing upright with the left arm hanging.
 _BODY_LAYOUT = {
-    "Nose": (0.055, 0.106, 0.135), "Neck": (0.0, 0.106, 0.035), "LShoulder": (0.0, 0.212, 0.0),
-    "LElbow": (0.0, 0.225, -0.186), "LWrist": (0.02, 0.225, -0.332), "MidHip": (0.0, 0.106, -0.29),
-    "RHip": (0.0, 0.047, -0.29), "LHip": (0.0, 0.165, -0.29), "RKnee": (0.01, 0.05, -0.535),
-    "LKnee": (0.01, 0.162, -0.535), "RAnkle": (0.0, 0.052, -0.77), "LAnkle": (0.0, 0.16, -0.77),
-    "REye": (0.045, 0.088, 0.155), "LEye": (0.045, 0.124, 0.155), "REar": (0.0, 0.065, 0.145),
-    "LEar": (0.0, 0.147, 0.145), "LBigToe": (0.13, 0.17, -0.79), "LSmallToe": (0.11, 0.2, -0.79),
-    "LHeel": (-0.03, 0.16, -0.79), "RBigToe": (0.13, 0.042, -0.79), "RSmallToe": (0.11, 0.012, -0.79),
+    "Nose": (0.055, 0.106, 0.135),
+    "Neck": (0.0, 0.106, 0.035),
+    "LShoulder": (0.0, 0.212, 0.0),
+    "LElbow": (0.0, 0.225, -0.186),
+    "LWrist": (0.02, 0.225, -0.332),
+    "MidHip": (0.0, 0.106, -0.29),
+    "RHip": (0.0, 0.047, -0.29),
+    "LHip": (0.0, 0.165, -0.29),
+    "RKnee": (0.01, 0.05, -0.535),
+    "LKnee": (0.01, 0.162, -0.535),
+    "RAnkle": (0.0, 0.052, -0.77),
+    "LAnkle": (0.0, 0.16, -0.77),
+    "REye": (0.045, 0.088, 0.155),
+    "LEye": (0.045, 0.124, 0.155),
+    "REar": (0.0, 0.065, 0.145),
+    "LEar": (0.0, 0.147, 0.145),
+    "LBigToe": (0.13, 0.17, -0.79),
+    "LSmallToe": (0.11, 0.2, -0.79),
+    "LHeel": (-0.03, 0.16, -0.79),
+    "RBigToe": (0.13, 0.042, -0.79),
+    "RSmallToe": (0.11, 0.012, -0.79),
     "RHeel": (-0.03, 0.052, -0.79),
-}  # fmt: skip
+}
 # Right-hand keypoints in the palm frame (x along the hand, y toward the thumb for a palm-down right
 # hand), as fractions of the wrist-to-middle-knuckle length.
 _HAND_LAYOUT = {
-    "Wrist": (0, 0, 0), "ThumbCMC": (0.25, 0.3, -0.1), "ThumbMCP": (0.45, 0.5, -0.1),
-    "ThumbIP": (0.65, 0.6, -0.1), "ThumbTip": (0.85, 0.68, -0.1), "IndexMCP": (0.95, 0.27, 0),
-    "IndexPIP": (1.4, 0.3, 0), "IndexDIP": (1.65, 0.31, 0), "IndexTip": (1.85, 0.32, 0),
-    "MiddleMCP": (1.0, 0, 0), "MiddlePIP": (1.5, 0, 0), "MiddleDIP": (1.78, 0, 0),
-    "MiddleTip": (2.0, 0, 0), "RingMCP": (0.93, -0.24, 0), "RingPIP": (1.4, -0.26, 0),
-    "RingDIP": (1.65, -0.27, 0), "RingTip": (1.85, -0.28, 0), "PinkyMCP": (0.85, -0.45, 0),
-    "PinkyPIP": (1.2, -0.5, 0), "PinkyDIP": (1.4, -0.52, 0), "PinkyTip": (1.55, -0.54, 0),
-}  # fmt: skip
+    "Wrist": (0, 0, 0),
+    "ThumbCMC": (0.25, 0.3, -0.1),
+    "ThumbMCP": (0.45, 0.5, -0.1),
+    "ThumbIP": (0.65, 0.6, -0.1),
+    "ThumbTip": (0.85, 0.68, -0.1),
+    "IndexMCP": (0.95, 0.27, 0),
+    "IndexPIP": (1.4, 0.3, 0),
+    "IndexDIP": (1.65, 0.31, 0),
+    "IndexTip": (1.85, 0.32, 0),
+    "MiddleMCP": (1.0, 0, 0),
+    "MiddlePIP": (1.5, 0, 0),
+    "MiddleDIP": (1.78, 0, 0),
+    "MiddleTip": (2.0, 0, 0),
+    "RingMCP": (0.93, -0.24, 0),
+    "RingPIP": (1.4, -0.26, 0),
+    "RingDIP": (1.65, -0.27, 0),
+    "RingTip": (1.85, -0.28, 0),
+    "PinkyMCP": (0.85, -0.45, 0),
+    "PinkyPIP": (1.2, -0.5, 0),
+    "PinkyDIP": (1.4, -0.52, 0),
+    "PinkyTip": (1.55, -0.54, 0),
+}
 
 
 @dataclass(frozen=True)
@@ -92,7 +120,9 @@ def _elbow_positions(wrist: np.ndarray, spec: HumanArmSpec, centre_z: float, siz
     out = np.cross(axis, down)
     out *= np.sign(-out[:, 1:2])  # toward -y: away from the body for the right arm
     swivel = 0.35 + 0.3 * (wrist[:, 2] - centre_z) / size
-    return along[:, None] * axis + radius[:, None] * (np.cos(swivel)[:, None] * down + np.sin(swivel)[:, None] * out)
+    return along[:, None] * axis + radius[:, None] * (
+        np.cos(swivel)[:, None] * down + np.sin(swivel)[:, None] * out
+    )
 
 
 def _arm_angles(elbow: np.ndarray, wrist: np.ndarray) -> np.ndarray:
@@ -152,11 +182,15 @@ def synthesize_demo(
     q = _arm_angles(elbow, wrist)
     if with_hand:
         t = np.arange(frames) / fps
-        wrist_angles = np.column_stack((0.35 * np.sin(2 * np.pi * t / 3.1), 0.12 * np.sin(2 * np.pi * t / 4.3 + 1.0)))
+        wrist_angles = np.column_stack(
+            (0.35 * np.sin(2 * np.pi * t / 3.1), 0.12 * np.sin(2 * np.pi * t / 4.3 + 1.0))
+        )
         q = np.column_stack((q, wrist_angles))
     model = human_arm_model(spec)
     q = model.clip(q)
-    torso_points = np.array([[v * height for v in _BODY_LAYOUT.get(name, (0.0, 0.0, 0.0))] for name in BODY25_NAMES])
+    torso_points = np.array(
+        [[v * height for v in _BODY_LAYOUT.get(name, (0.0, 0.0, 0.0))] for name in BODY25_NAMES]
+    )
     body = np.repeat(torso_points[None], frames, axis=0)
     hand = np.full((frames, len(HAND_NAMES), 3), np.nan) if with_hand else None
     palm = np.array([_HAND_LAYOUT[name] for name in HAND_NAMES]) * spec.hand
@@ -178,20 +212,33 @@ def synthesize_demo(
     keypoints = np.concatenate((to_world(body), rng.uniform(0.55, 0.95, (frames, 25, 1))), axis=2)
     hand_kp = None
     if hand is not None:
-        hand_kp = np.concatenate((to_world(hand), rng.uniform(0.5, 0.9, (frames, len(HAND_NAMES), 1))), axis=2)
+        hand_kp = np.concatenate(
+            (to_world(hand), rng.uniform(0.5, 0.9, (frames, len(HAND_NAMES), 1))), axis=2
+        )
     if jitter_m > 0:
         keypoints[..., :3] += rng.normal(0.0, jitter_m, keypoints[..., :3].shape)
         if hand_kp is not None:
             hand_kp[..., :3] += rng.normal(0.0, jitter_m / 2, hand_kp[..., :3].shape)
     drop_names = ("RWrist", "RElbow", "Nose", "LWrist", "REar", "RWrist", "LAnkle", "RElbow")
-    notes = [f"synthetic {motion}: {laps:g} laps in {frames / fps:g} s, height {height} m, jitter {jitter_m} m, seed {seed}"]
+    notes = [
+        f"synthetic {motion}: {laps:g} laps in {frames / fps:g} s, height {height} m, jitter {jitter_m} m, seed {seed}"
+    ]
     for k in range(dropped):
         name = drop_names[k % len(drop_names)]
         length = int(rng.integers(1, 4))
         start = int(rng.integers(5, frames - 5 - length)) if frames > 14 else 0
         keypoints[start : start + length, Keypoint[name]] = [np.nan, np.nan, np.nan, 0.0]
         notes.append(f"{name} dropped in frames {start}..{start + length - 1}")
-    options = {"motion": motion, "frames": frames, "fps": fps, "laps": laps, "height": height,
-               "jitter_m": jitter_m, "dropped": dropped, "with_hand": with_hand, "seed": seed}  # fmt: skip
+    options = {
+        "motion": motion,
+        "frames": frames,
+        "fps": fps,
+        "laps": laps,
+        "height": height,
+        "jitter_m": jitter_m,
+        "dropped": dropped,
+        "with_hand": with_hand,
+        "seed": seed,
+    }
     sequence = Body25Sequence(keypoints, fps, hand_kp, Provenance("synthetic", (), options, tuple(notes)))
     return SyntheticDemo(sequence, q, spec, tips, world)

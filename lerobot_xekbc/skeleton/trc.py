@@ -52,7 +52,7 @@ def normalise_marker_name(name: str) -> str:
     key = re.sub(r"[^0-9a-z]", "", name.lower())
     for word, side in (("right", "r"), ("left", "l")):
         if key.startswith(word):
-            key = side + key[len(word):]
+            key = side + key[len(word) :]
     return key
 
 
@@ -63,21 +63,25 @@ def marker_to_body25(name: str) -> str | None:
 
 def _header(lines: list[str], path: Path) -> tuple[dict[str, str], list[tuple[str, int]], str | None]:
     if len(lines) < 5 or not lines[0].strip().lower().startswith("pathfiletype"):
-        raise DemoFormatError(f"{path}: not a TRC file (line 1 must start with PathFileType, then four header lines)")
+        raise DemoFormatError(
+            f"{path}: not a TRC file (line 1 must start with PathFileType, then four header lines)"
+        )
     keys = [k.strip() for k in lines[1].split("\t")]
     values = [v.strip() for v in lines[2].split("\t")]
-    header = {k.lower(): v for k, v in zip(keys, values) if k}
+    header = {k.lower(): v for k, v in zip(keys, values, strict=True) if k}
     sep = "\t" if "\t" in lines[3] else None
     fields = lines[3].split(sep)
     if len(fields) < 3 or not fields[0].strip().lower().startswith("frame"):
-        raise DemoFormatError(f"{path}: line 4 must be 'Frame#<tab>Time<tab><marker>...', got {lines[3][:60]!r}")
+        raise DemoFormatError(
+            f"{path}: line 4 must be 'Frame#<tab>Time<tab><marker>...', got {lines[3][:60]!r}"
+        )
     if sep is None:
         markers = [(name, 2 + 3 * j) for j, name in enumerate(fields[2:])]
     else:
         markers = [(name.strip(), col) for col, name in enumerate(fields) if col >= 2 and name.strip()]
     if not markers:
         raise DemoFormatError(f"{path}: line 4 names no markers")
-    for (a, col_a), (b, col_b) in zip(markers, markers[1:]):
+    for (a, col_a), (b, col_b) in zip(markers, markers[1:], strict=True):
         if col_b - col_a < 3:
             raise DemoFormatError(
                 f"{path}: line 4: markers {a!r} (column {col_a + 1}) and {b!r} (column {col_b + 1}) overlap; "
@@ -92,8 +96,13 @@ def _split_lines(text: str) -> list[str]:
     return lines[:-1] if lines and lines[-1] == "" else lines
 
 
-def _fit_rows(data: list[tuple[int, str]], markers: list[tuple[str, int]], sep: str | None, path: Path,
-              ends_with_newline: bool) -> tuple[list[tuple[int, str]], list[str]]:  # fmt: skip
+def _fit_rows(
+    data: list[tuple[int, str]],
+    markers: list[tuple[str, int]],
+    sep: str | None,
+    path: Path,
+    ends_with_newline: bool,
+) -> tuple[list[tuple[int, str]], list[str]]:
     """Check each data row's column count against line 4's markers; returns the rows kept and notes.
 
     A row may end early only just before a marker's columns (writers that drop trailing empty
@@ -109,12 +118,18 @@ def _fit_rows(data: list[tuple[int, str]], markers: list[tuple[str, int]], sep: 
         line, text = data[k]
         return f"{path}: line {line} (frame {text.split(sep)[0].strip()[:20]})"
 
-    expected = f"line 4 names {len(markers)} markers, so a row holds {width} (Frame#, Time, then X, Y, Z per marker)"
+    expected = (
+        f"line 4 names {len(markers)} markers, so a row holds {width} (Frame#, Time, then X, Y, Z per marker)"
+    )
     if counts[-1] < width and not ends_with_newline:
         if len(data) == 1:
-            raise DemoFormatError(f"{where(0)}: the only data row holds {counts[0]} columns and the file ends there; {expected}")
-        notes.append(f"{where(len(data) - 1)} holds {counts[-1]} of {width} columns and ends the file without a "
-                     f"newline: a truncated last frame, dropped")  # fmt: skip
+            raise DemoFormatError(
+                f"{where(0)}: the only data row holds {counts[0]} columns and the file ends there; {expected}"
+            )
+        notes.append(
+            f"{where(len(data) - 1)} holds {counts[-1]} of {width} columns and ends the file without a "
+            f"newline: a truncated last frame, dropped"
+        )
         data, counts = data[:-1], counts[:-1]
     full = max(counts) >= width
     for k, count in enumerate(counts):
@@ -126,8 +141,14 @@ def _fit_rows(data: list[tuple[int, str]], markers: list[tuple[str, int]], sep: 
     return data, notes
 
 
-def _number_table(rows: list[str], line_numbers: list[int], width: int, sep: str | None, path: Path,
-                  markers: list[tuple[str, int]]) -> np.ndarray:  # fmt: skip
+def _number_table(
+    rows: list[str],
+    line_numbers: list[int],
+    width: int,
+    sep: str | None,
+    path: Path,
+    markers: list[tuple[str, int]],
+) -> np.ndarray:
     """(rows, width) floats; empty or absent trailing fields become NaN."""
     cells = [(row.split(sep) + [""] * width)[:width] for row in rows]
     text = " ".join(" ".join([c if c.strip() else "nan" for c in row]) for row in cells)
@@ -171,7 +192,9 @@ def _frame_rate(header: dict[str, str], times: np.ndarray, path: Path) -> tuple[
     )
 
 
-def read_trc(path: str | Path, *, units: str | None = None, up: str = "auto", fps: float | None = None) -> Body25Sequence:
+def read_trc(
+    path: str | Path, *, units: str | None = None, up: str = "auto", fps: float | None = None
+) -> Body25Sequence:
     """Read a TRC file; ``units`` overrides the header (or 'auto' guesses), ``up`` 'auto' or an axis.
 
     Markers are matched case-insensitively to BODY25 names (MidHip also as Hip/CHip/Pelvis); missing
@@ -210,7 +233,9 @@ def read_trc(path: str | Path, *, units: str | None = None, up: str = "auto", fp
         notes.append(f"markers naming an already mapped keypoint ignored: {', '.join(duplicates)}")
 
     axis_labels = lines[4].split(sep)
-    first_row = 4 if axis_labels and axis_labels[0].strip().isdigit() else 5  # tolerate a missing X1 Y1 Z1 line
+    first_row = (
+        4 if axis_labels and axis_labels[0].strip().isdigit() else 5
+    )  # tolerate a missing X1 Y1 Z1 line
     data = [(i + 1, ln) for i, ln in enumerate(lines[first_row:], start=first_row) if ln.strip()]
     if not data:
         raise DemoFormatError(f"{path}: the TRC file has no data rows")
@@ -254,8 +279,17 @@ def read_trc(path: str | Path, *, units: str | None = None, up: str = "auto", fp
         units_from = "from the header"
     else:
         units_from = "given"
-    return build_sequence(kp, fps=fps, units=units, up=up, fmt="trc", files=[str(path)], options=options, notes=notes,
-                          units_from=units_from)  # fmt: skip
+    return build_sequence(
+        kp,
+        fps=fps,
+        units=units,
+        up=up,
+        fmt="trc",
+        files=[str(path)],
+        options=options,
+        notes=notes,
+        units_from=units_from,
+    )
 
 
 def write_trc(seq: Body25Sequence, path: str | Path, units: str = "m", up: str = "y") -> Path:
@@ -272,7 +306,7 @@ def write_trc(seq: Body25Sequence, path: str | Path, units: str = "m", up: str =
     ]
     rows = [
         f"{i + 1}\t{t!r}\t" + "\t".join("" if math.isnan(v) else repr(v) for v in frame.ravel().tolist())
-        for i, (t, frame) in enumerate(zip(seq.times.tolist(), pts))
+        for i, (t, frame) in enumerate(zip(seq.times.tolist(), pts, strict=True))
     ]
     path.write_text("\n".join(header + rows) + "\n", encoding="utf-8")
     return path

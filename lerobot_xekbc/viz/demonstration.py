@@ -22,7 +22,9 @@ def demonstration_blueprint() -> rrb.Blueprint:
             rrb.Spatial3DView(name="scene", origin="world"),
             rrb.Vertical(
                 rrb.TimeSeriesView(name="human arm angles (deg)", origin="plots/human/q"),
-                rrb.TimeSeriesView(name="elbow flexion from keypoints (deg)", origin="plots/human/elbow_flexion"),
+                rrb.TimeSeriesView(
+                    name="elbow flexion from keypoints (deg)", origin="plots/human/elbow_flexion"
+                ),
             ),
             column_shares=[3, 2],
         ),

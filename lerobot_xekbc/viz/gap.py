@@ -9,9 +9,9 @@ import numpy as np
 import rerun.blueprint as rrb
 
 from lerobot_xekbc.demonstration import Demonstration
+from lerobot_xekbc.embodiment.config import ABLATIONS
 from lerobot_xekbc.embodiment.evaluate import GapEvaluation
 from lerobot_xekbc.kinematics.cards import RobotCard
-from lerobot_xekbc.embodiment.config import ABLATIONS
 from lerobot_xekbc.retarget.result import RetargetResult
 from lerobot_xekbc.viz.demonstration import log_demonstration
 from lerobot_xekbc.viz.recording import open_recording, send_series
@@ -24,7 +24,12 @@ def gap_blueprint(ablations: tuple[str, ...] = ABLATIONS) -> rrb.Blueprint:
         rrb.Vertical(
             rrb.Spatial3DView(name="demonstrator and robots", origin="world"),
             rrb.TimeSeriesView(name="energy (full model)", origin="plots/energy/full"),
-            rrb.Horizontal(*[rrb.TimeSeriesView(name=a.replace("_", " "), origin=f"plots/energy/{a}") for a in ablations[1:]]),
+            rrb.Horizontal(
+                *[
+                    rrb.TimeSeriesView(name=a.replace("_", " "), origin=f"plots/energy/{a}")
+                    for a in ablations[1:]
+                ]
+            ),
             row_shares=[3, 2, 2],
         ),
         collapse_panels=True,
@@ -46,7 +51,12 @@ def record_gap(
     log_demonstration(rec, demo)
     shoulder = demo.sequence.keypoints[0, 2, :3]
     for i, result in enumerate(results):
-        log_result(rec, result, np.array([shoulder[0], shoulder[1] - ROBOT_SPACING_M * (i + 1), 0.0]), (cards or {}).get(result.robot))
+        log_result(
+            rec,
+            result,
+            np.array([shoulder[0], shoulder[1] - ROBOT_SPACING_M * (i + 1), 0.0]),
+            (cards or {}).get(result.robot),
+        )
     for trace in evaluation.traces:
         if trace.demo != demo.path:
             continue

@@ -25,14 +25,18 @@ def retargeting_blueprint(robots: list[str]) -> rrb.Blueprint:
     return rrb.Blueprint(
         rrb.Vertical(
             rrb.Spatial3DView(name="demonstrator and robots", origin="world"),
-            rrb.Horizontal(*[rrb.TimeSeriesView(name=f"{r} joint angles (deg)", origin=f"plots/{r}") for r in robots]),
+            rrb.Horizontal(
+                *[rrb.TimeSeriesView(name=f"{r} joint angles (deg)", origin=f"plots/{r}") for r in robots]
+            ),
             row_shares=[3, 2],
         ),
         collapse_panels=True,
     )
 
 
-def log_result(rec: rr.RecordingStream, result: RetargetResult, origin: np.ndarray, card: RobotCard | None = None) -> None:
+def log_result(
+    rec: rr.RecordingStream, result: RetargetResult, origin: np.ndarray, card: RobotCard | None = None
+) -> None:
     """One robot: its arm following q_IMK, the target and method trails, and angle plots."""
     entity = f"world/robots/{result.robot}"
     rec.log(entity, rr.Transform3D(translation=origin), static=True)
@@ -44,16 +48,27 @@ def log_result(rec: rr.RecordingStream, result: RetargetResult, origin: np.ndarr
     for frame in range(result.num_frames):
         set_frame(rec, frame, result.fps)
         drawing.log_pose(rec, result.imk.q[frame])
-        rec.log(f"{entity}/tip", rr.Points3D([result.imk.positions[frame]], colors=[METHOD_COLORS["imk"]], radii=0.015))
-        rec.log(f"{entity}/target", rr.Points3D([result.target_positions[frame]], colors=[METHOD_COLORS["target"]], radii=0.012))
+        rec.log(
+            f"{entity}/tip",
+            rr.Points3D([result.imk.positions[frame]], colors=[METHOD_COLORS["imk"]], radii=0.015),
+        )
+        rec.log(
+            f"{entity}/target",
+            rr.Points3D([result.target_positions[frame]], colors=[METHOD_COLORS["target"]], radii=0.012),
+        )
     log_joint_angles(rec, f"plots/{result.robot}/imk", result.joint_names, result.imk.q, result.fps)
     for j, (name, source) in enumerate(result.correspondence):
         if source is not None:
-            send_series(rec, f"plots/{result.robot}/q_target/{name}", np.degrees(result.q_target[:, j]), result.fps)
+            send_series(
+                rec, f"plots/{result.robot}/q_target/{name}", np.degrees(result.q_target[:, j]), result.fps
+            )
 
 
 def record_retargeting(
-    demo: Demonstration, results: list[RetargetResult], path: str | Path, cards: dict[str, RobotCard] | None = None
+    demo: Demonstration,
+    results: list[RetargetResult],
+    path: str | Path,
+    cards: dict[str, RobotCard] | None = None,
 ) -> Path:
     """The skeleton at the origin and each robot 1.5 m further along -y, to ``path`` (``cards`` by robot
     name, for cards that are not bundled)."""

@@ -54,4 +54,7 @@ class RobotDrawing:
         """Link transforms and the joint-origin line for joint positions ``q`` (current time)."""
         for link, pose in self.model.link_placements(q).items():
             rec.log(f"{self.entity}/{link}", rr.Transform3D(translation=pose.position, mat3x3=pose.rotation))
-        rec.log(f"{self.entity}/chain", rr.LineStrips3D([self.model.joint_origins(q)], colors=[(40, 40, 40)], radii=0.004))
+        rec.log(
+            f"{self.entity}/chain",
+            rr.LineStrips3D([self.model.joint_origins(q)], colors=[(40, 40, 40)], radii=0.004),
+        )

@@ -10,10 +10,31 @@ from lerobot_xekbc.viz.recording import send_series, set_frame
 
 # OpenPose's BODY25 limb pairs.
 BODY25_BONES: tuple[tuple[int, int], ...] = (
-    (1, 8), (1, 2), (1, 5), (2, 3), (3, 4), (5, 6), (6, 7), (8, 9), (9, 10), (10, 11), (8, 12),
-    (12, 13), (13, 14), (1, 0), (0, 15), (15, 17), (0, 16), (16, 18), (14, 19), (19, 20), (14, 21),
-    (11, 22), (22, 23), (11, 24),
-)  # fmt: skip
+    (1, 8),
+    (1, 2),
+    (1, 5),
+    (2, 3),
+    (3, 4),
+    (5, 6),
+    (6, 7),
+    (8, 9),
+    (9, 10),
+    (10, 11),
+    (8, 12),
+    (12, 13),
+    (13, 14),
+    (1, 0),
+    (0, 15),
+    (15, 17),
+    (0, 16),
+    (16, 18),
+    (14, 19),
+    (19, 20),
+    (14, 21),
+    (11, 22),
+    (22, 23),
+    (11, 24),
+)
 RIGHT_ARM = (2, 3, 4)
 SKELETON_COLOR = (170, 170, 180)
 RIGHT_ARM_COLOR = (230, 60, 50)
@@ -29,9 +50,14 @@ def log_skeleton(rec: rr.RecordingStream, entity: str, seq: Body25Sequence) -> N
         present = points[frame, :, 3] > 0
         rec.log(
             f"{entity}/keypoints",
-            rr.Points3D(points[frame, present, :3], colors=colors[present], radii=0.012,
-                        labels=[BODY25_NAMES[i] for i in np.flatnonzero(present)], show_labels=False),
-        )  # fmt: skip
+            rr.Points3D(
+                points[frame, present, :3],
+                colors=colors[present],
+                radii=0.012,
+                labels=[BODY25_NAMES[i] for i in np.flatnonzero(present)],
+                show_labels=False,
+            ),
+        )
         strips = [points[frame, [a, b], :3] for a, b in BODY25_BONES if present[a] and present[b]]
         rec.log(f"{entity}/bones", rr.LineStrips3D(strips, colors=SKELETON_COLOR, radii=0.005))
 
@@ -41,7 +67,7 @@ def log_trail(rec: rr.RecordingStream, entity: str, path: np.ndarray, color: tup
     path = np.asarray(path, dtype=float)
     finite = np.isfinite(path).all(axis=1)
     pieces, current = [], []
-    for point, ok in zip(path, finite):
+    for point, ok in zip(path, finite, strict=True):
         if ok:
             current.append(point)
         elif current:
@@ -52,7 +78,9 @@ def log_trail(rec: rr.RecordingStream, entity: str, path: np.ndarray, color: tup
     rec.log(entity, rr.LineStrips3D(pieces, colors=color, radii=0.004), static=True)
 
 
-def log_joint_angles(rec: rr.RecordingStream, entity: str, names: tuple[str, ...], q: np.ndarray, fps: float) -> None:
+def log_joint_angles(
+    rec: rr.RecordingStream, entity: str, names: tuple[str, ...], q: np.ndarray, fps: float
+) -> None:
     """One degree-valued time series per joint under ``entity/<joint>``."""
     for j, name in enumerate(names):
         send_series(rec, f"{entity}/{name}", np.degrees(q[:, j]), fps)

@@ -163,13 +163,17 @@ class PlacementPrior:
     reference_scale: float = 1.0  # and how it scaled it
 
     def _roots(self) -> np.ndarray:
-        return np.sqrt(self.frames * np.array([self.scale_weight * self.radius**2] + [self.offset_weight] * 3))
+        return np.sqrt(
+            self.frames * np.array([self.scale_weight * self.radius**2] + [self.offset_weight] * 3)
+        )
 
     def residuals(self, state: TrajectoryState) -> np.ndarray:
         placement = state.placement
         if not placement.size:
             return np.zeros(0)
-        return self._roots() * np.concatenate(([placement.scale - self.reference_scale], placement.offset - self.reference_offset))
+        return self._roots() * np.concatenate(
+            ([placement.scale - self.reference_scale], placement.offset - self.reference_offset)
+        )
 
     def add_to(self, equations: NormalEquations, state: TrajectoryState) -> None:
         if not state.placement.size:

@@ -31,19 +31,27 @@ class NormalEquations:
         self._block_a, self._block_b = a, b
 
     # accumulation -----------------------------------------------------------------------------
-    def add_frame_terms(self, jacobians: np.ndarray, residuals: np.ndarray, extra_jacobians: np.ndarray | None = None) -> None:
+    def add_frame_terms(
+        self, jacobians: np.ndarray, residuals: np.ndarray, extra_jacobians: np.ndarray | None = None
+    ) -> None:
         """Residuals r_t (T, m) with Jacobians dr_t/dq_t (T, m, n) and optionally dr_t/dp (T, m, k)."""
         blocks = np.einsum("tma,tmb->tab", jacobians, jacobians)
         self.add_frame_blocks(blocks, np.einsum("tma,tm->ta", jacobians, residuals))
         if extra_jacobians is not None:
-            self.border += np.einsum("tma,tmk->tak", jacobians, extra_jacobians).reshape(self.size, self.extra)
+            self.border += np.einsum("tma,tmk->tak", jacobians, extra_jacobians).reshape(
+                self.size, self.extra
+            )
             self.corner += np.einsum("tmk,tml->kl", extra_jacobians, extra_jacobians)
             self.extra_gradient += np.einsum("tmk,tm->k", extra_jacobians, residuals)
 
     def add_frame_blocks(self, blocks: np.ndarray, gradients: np.ndarray) -> None:
         """Per-frame Hessian blocks (T, n, n) and gradients (T, n)."""
         columns = np.arange(self.frames)[:, None] * self.dof + self._block_b[None, :]
-        np.add.at(self.band, (np.broadcast_to(self._block_rows, columns.shape), columns), blocks[:, self._block_a, self._block_b])
+        np.add.at(
+            self.band,
+            (np.broadcast_to(self._block_rows, columns.shape), columns),
+            blocks[:, self._block_a, self._block_b],
+        )
         self.gradient += gradients.reshape(-1)
 
     def add_joint_diagonal(self, weights: np.ndarray, residuals: np.ndarray) -> None:
@@ -51,7 +59,9 @@ class NormalEquations:
         self.band[self.upper] += weights.reshape(-1)
         self.gradient += (weights * residuals).reshape(-1)
 
-    def add_stencil(self, coefficients: tuple[float, ...], weights: np.ndarray, residuals: np.ndarray) -> None:
+    def add_stencil(
+        self, coefficients: tuple[float, ...], weights: np.ndarray, residuals: np.ndarray
+    ) -> None:
         """Residuals r_{t,j} = sum_k c_k q_{t+k,j} - target, weighted by w_{t,j}: weights and residuals
         have shape (T - len(c) + 1, n)."""
         span = len(coefficients)
@@ -61,10 +71,10 @@ class NormalEquations:
         for k, ck in enumerate(coefficients):
             rows = slice(k * self.dof, (k + count) * self.dof)
             self.gradient[rows] += (ck * weights * residuals).reshape(-1)
-            for l in range(k, span):
-                cl = coefficients[l]
-                offset = (l - k) * self.dof
-                columns = slice(l * self.dof, (l + count) * self.dof)
+            for m in range(k, span):
+                cl = coefficients[m]
+                offset = (m - k) * self.dof
+                columns = slice(m * self.dof, (m + count) * self.dof)
                 self.band[self.upper - offset, columns] += (ck * cl * weights).reshape(-1)
 
     def add_extra_terms(self, jacobian: np.ndarray, residual: np.ndarray) -> None:

@@ -19,11 +19,10 @@ import numpy as np
 import pinocchio as pin
 from threadpoolctl import threadpool_limits
 
-from lerobot_xekbc.validation import AT_LEAST_0, AT_LEAST_1, POSITIVE, Bound, check_fields
+from lerobot_xekbc.kinematics.collision import CollisionModel
 from lerobot_xekbc.kinematics.pose_weights import rotation_weights
 from lerobot_xekbc.kinematics.robot_model import RobotModel
 from lerobot_xekbc.kinematics.shape import similarity_shape_error
-from lerobot_xekbc.kinematics.collision import CollisionModel
 from lerobot_xekbc.kinematics.trajectory.costs import (
     CollisionCost,
     ConfigurationLimit,
@@ -36,6 +35,7 @@ from lerobot_xekbc.kinematics.trajectory.costs import (
 )
 from lerobot_xekbc.kinematics.trajectory.normal_equations import NormalEquations
 from lerobot_xekbc.kinematics.trajectory.state import ChainKinematics, Placement, TrajectoryState
+from lerobot_xekbc.validation import AT_LEAST_0, AT_LEAST_1, POSITIVE, Bound, check_fields
 
 
 @dataclass(frozen=True)
@@ -77,8 +77,13 @@ class TrajectoryIMKParams:
     def __post_init__(self) -> None:
         """Refuse wrong types and out-of-range values by field name (a ``ParameterError``)."""
         bounds = {item.name: AT_LEAST_0 for item in dataclasses.fields(self)}
-        bounds |= {"max_iterations": AT_LEAST_1, "velocity_fraction": UNIT_INTERVAL, "reach_ratio": UNIT_INTERVAL,
-                   "shape_tolerance": POSITIVE, "position_weight": POSITIVE}  # fmt: skip
+        bounds |= {
+            "max_iterations": AT_LEAST_1,
+            "velocity_fraction": UNIT_INTERVAL,
+            "reach_ratio": UNIT_INTERVAL,
+            "shape_tolerance": POSITIVE,
+            "position_weight": POSITIVE,
+        }
         check_fields(self, bounds)
 
 
@@ -101,16 +106,27 @@ class TrajectorySolution:
     joint_weight: float = 0.0  # the joint weight the trade-off settled on
 
 
-def project_into_limits(q: np.ndarray, lower: np.ndarray, upper: np.ndarray, max_step: np.ndarray) -> np.ndarray:
+def project_into_limits(
+    q: np.ndarray, lower: np.ndarray, upper: np.ndarray, max_step: np.ndarray
+) -> np.ndarray:
     """The nearest-in-time feasible trajectory: each frame clipped into the position limits and
     within ``max_step`` of the previous (always possible, since the previous frame is inside)."""
     out = np.clip(q, lower, upper)
     for t in range(1, len(out)):
-        out[t] = np.clip(out[t], np.maximum(out[t - 1] - max_step, lower), np.minimum(out[t - 1] + max_step, upper))
+        out[t] = np.clip(
+            out[t], np.maximum(out[t - 1] - max_step, lower), np.minimum(out[t - 1] + max_step, upper)
+        )
     return out
 
 
-def reachable_offset(positions: np.ndarray, shoulder: np.ndarray, reach: float, ratio: float, floor: float | None, clearance: float) -> np.ndarray:
+def reachable_offset(
+    positions: np.ndarray,
+    shoulder: np.ndarray,
+    reach: float,
+    ratio: float,
+    floor: float | None,
+    clearance: float,
+) -> np.ndarray:
     """The shortest shift of a path (base frame) that puts every point within ``ratio`` of the arm's
     reach from its shoulder (along the line from the path's centre to the shoulder, never past it)
     and, with a floor, ``clearance`` above it."""
@@ -158,11 +174,17 @@ def tracking_start(
     for t in range(frames):
         W[3:, 3:] = pose.rotation_weights[t]
         goal = joints.weights * joints.q_target[t] + posture.weights * posture.rest
-        low, high = (lower, upper) if t == 0 else (np.maximum(out[t - 1] - max_step, lower), np.minimum(out[t - 1] + max_step, upper))
+        low, high = (
+            (lower, upper)
+            if t == 0
+            else (np.maximum(out[t - 1] - max_step, lower), np.minimum(out[t - 1] + max_step, upper))
+        )
         for _ in range(first_iterations if t == 0 else steps_per_frame):
             J = pin.computeFrameJacobian(model, data, q, tip, pin.LOCAL_WORLD_ALIGNED)
             current = data.oMf[tip]
-            error = np.concatenate((pose.positions[t] - current.translation, pin.log3(pose.rotations[t] @ current.rotation.T)))
+            error = np.concatenate(
+                (pose.positions[t] - current.translation, pin.log3(pose.rotations[t] @ current.rotation.T))
+            )
             WJ, We = W @ J, W @ error
             rhs = WJ.T @ We + goal - regulariser @ q
             if rhs @ rhs < tolerance**2:
@@ -191,19 +213,34 @@ class TrajectoryIMK:
         data = robot.pinocchio_model.createData()
         pin.framesForwardKinematics(robot.pinocchio_model, data, np.zeros(robot.dof))
         self.base = pin.SE3(data.oMf[robot.base_frame_id])
-        self.tool_axis = np.array([1.0, 0.0, 0.0]) if tool_axis is None else np.asarray(tool_axis, float) / np.linalg.norm(tool_axis)
+        self.tool_axis = (
+            np.array([1.0, 0.0, 0.0])
+            if tool_axis is None
+            else np.asarray(tool_axis, float) / np.linalg.norm(tool_axis)
+        )
         self.lower = np.where(np.isfinite(robot.lower), robot.lower, -1e3)
         self.upper = np.where(np.isfinite(robot.upper), robot.upper, 1e3)
 
     def costs(
-        self, positions: np.ndarray, rotations: np.ndarray, q_target: np.ndarray, mask: np.ndarray, rest: np.ndarray, dt: float,
+        self,
+        positions: np.ndarray,
+        rotations: np.ndarray,
+        q_target: np.ndarray,
+        mask: np.ndarray,
+        rest: np.ndarray,
+        dt: float,
         reference_offset: np.ndarray | None = None,
     ) -> list:
         """The objective's terms for world-frame targets."""
         p = self.params
         mask = np.asarray(mask, bool)
         terms: list = [
-            PoseCost(positions, rotations, p.position_weight, rotation_weights(rotations, self.tool_axis, p.orientation_weight, p.roll_weight)),
+            PoseCost(
+                positions,
+                rotations,
+                p.position_weight,
+                rotation_weights(rotations, self.tool_axis, p.orientation_weight, p.roll_weight),
+            ),
             JointTargetCost(np.clip(q_target, self.lower, self.upper), np.where(mask, p.joint_weight, 0.0)),
             PostureCost(rest, np.where(mask, 0.0, p.posture_weight)),
             SmoothnessCost(1, p.velocity_weight, dt),
@@ -236,9 +273,13 @@ class TrajectoryIMK:
         it before the solve refines the placement. Starts from ``q_init`` or a tracking pass."""
         # The banded factorisations are small: BLAS threads only contend with each other on them.
         with threadpool_limits(limits=1, user_api="blas"):
-            return self._solve(target_positions, target_rotations, q_target, mask, fps, rest, shoulder, reach, floor, q_init)
+            return self._solve(
+                target_positions, target_rotations, q_target, mask, fps, rest, shoulder, reach, floor, q_init
+            )
 
-    def _solve(self, target_positions, target_rotations, q_target, mask, fps, rest, shoulder, reach, floor, q_init) -> TrajectorySolution:  # noqa: ANN001
+    def _solve(
+        self, target_positions, target_rotations, q_target, mask, fps, rest, shoulder, reach, floor, q_init
+    ) -> TrajectorySolution:  # noqa: ANN001
         start = time.perf_counter()
         p = self.params
         mask = np.asarray(mask, bool)
@@ -247,22 +288,62 @@ class TrajectoryIMK:
         rotations = R @ np.asarray(target_rotations, float)
         dt = 1.0 / float(fps)
         offset = np.zeros(3)
-        terms = self.costs(positions, rotations, np.asarray(q_target, float), mask, np.asarray(rest, float), dt, offset)
+        terms = self.costs(
+            positions, rotations, np.asarray(q_target, float), mask, np.asarray(rest, float), dt, offset
+        )
         max_step = self.robot.velocity_limit * dt
         if q_init is None:
-            q_init = tracking_start(self.kinematics, terms[0], terms[1], terms[2], self.lower, self.upper, max_step * p.velocity_fraction)
+            q_init = tracking_start(
+                self.kinematics,
+                terms[0],
+                terms[1],
+                terms[2],
+                self.lower,
+                self.upper,
+                max_step * p.velocity_fraction,
+            )
             if p.free_placement and shoulder is not None and reach is not None:
-                missed = np.linalg.norm(self.kinematics.evaluate(q_init)[0] - positions, axis=1) > p.reach_tolerance
-                below = floor is not None and float(np.asarray(target_positions)[:, 2].min()) < floor + p.floor_clearance
+                missed = (
+                    np.linalg.norm(self.kinematics.evaluate(q_init)[0] - positions, axis=1)
+                    > p.reach_tolerance
+                )
+                below = (
+                    floor is not None
+                    and float(np.asarray(target_positions)[:, 2].min()) < floor + p.floor_clearance
+                )
                 if missed.mean() > p.unreached_fraction or below:
                     # The path leaves the arm's reach (or enters the floor) where the scaling put it: move it.
-                    offset = R @ reachable_offset(np.asarray(target_positions, float), np.asarray(shoulder, float), reach,
-                                                  p.reach_ratio, floor, p.floor_clearance)  # fmt: skip
-                    terms = self.costs(positions, rotations, np.asarray(q_target, float), mask, np.asarray(rest, float), dt, offset)
+                    offset = R @ reachable_offset(
+                        np.asarray(target_positions, float),
+                        np.asarray(shoulder, float),
+                        reach,
+                        p.reach_ratio,
+                        floor,
+                        p.floor_clearance,
+                    )
+                    terms = self.costs(
+                        positions,
+                        rotations,
+                        np.asarray(q_target, float),
+                        mask,
+                        np.asarray(rest, float),
+                        dt,
+                        offset,
+                    )
                     placed = dataclasses.replace(terms[0], positions=positions + offset)
-                    q_init = tracking_start(self.kinematics, placed, terms[1], terms[2], self.lower, self.upper, max_step * p.velocity_fraction)
+                    q_init = tracking_start(
+                        self.kinematics,
+                        placed,
+                        terms[1],
+                        terms[2],
+                        self.lower,
+                        self.upper,
+                        max_step * p.velocity_fraction,
+                    )
         q = np.clip(np.asarray(q_init, float), self.lower, self.upper)
-        state = TrajectoryState.at(self.kinematics, q, Placement(positions.mean(axis=0), offset=offset, free=p.free_placement))
+        state = TrajectoryState.at(
+            self.kinematics, q, Placement(positions.mean(axis=0), offset=offset, free=p.free_placement)
+        )
         feasible = max_step if p.feasible_iterates else None
         state, cost, iterations, converged = self._minimise(terms, state, feasible)
         joint_weight = p.joint_weight
@@ -273,10 +354,18 @@ class TrajectoryIMK:
             trial_terms = [heavier if term is terms[1] else term for term in terms]
             trial, trial_cost, more, trial_converged = self._minimise(trial_terms, state, feasible)
             iterations += more
-            drawn = self.kinematics.evaluate(project_into_limits(trial.q, self.lower, self.upper, max_step))[0]
+            drawn = self.kinematics.evaluate(project_into_limits(trial.q, self.lower, self.upper, max_step))[
+                0
+            ]
             if similarity_shape_error(drawn, positions) > p.shape_tolerance:
                 break
-            terms, state, cost, converged, joint_weight = trial_terms, trial, trial_cost, trial_converged, 2.0 * joint_weight
+            terms, state, cost, converged, joint_weight = (
+                trial_terms,
+                trial,
+                trial_cost,
+                trial_converged,
+                2.0 * joint_weight,
+            )
         final = project_into_limits(state.q, self.lower, self.upper, max_step)
         guarded = np.zeros(len(final), dtype=bool)
         for _ in range(p.collision_rounds if self.collision is not None and self.collision.num_pairs else 0):
@@ -289,7 +378,11 @@ class TrajectoryIMK:
             nearest = np.array([self.collision.distances(final[t]) for t in frames_guarded]).min(axis=0)
             pairs = np.flatnonzero(nearest < 3.0 * p.collision_margin).tolist()
             terms = [term for term in terms if not isinstance(term, CollisionCost)]
-            terms.append(CollisionCost(self.collision.restricted(pairs), p.collision_weight, p.collision_margin, frames_guarded))
+            terms.append(
+                CollisionCost(
+                    self.collision.restricted(pairs), p.collision_weight, p.collision_margin, frames_guarded
+                )
+            )
             state, cost, more, converged = self._minimise(terms, state, feasible)
             iterations += more
             final = project_into_limits(state.q, self.lower, self.upper, max_step)
@@ -323,7 +416,11 @@ class TrajectoryIMK:
             improved = False
             while damping < 1e10:
                 dq, dp = equations.solve(damping)
-                stepped = state.q + dq if max_step is None else project_into_limits(state.q + dq, self.lower, self.upper, max_step)
+                stepped = (
+                    state.q + dq
+                    if max_step is None
+                    else project_into_limits(state.q + dq, self.lower, self.upper, max_step)
+                )
                 trial = TrajectoryState.at(self.kinematics, stepped, state.placement.stepped(dp))
                 trial_cost = total_cost(terms, trial)
                 if trial_cost < cost:
