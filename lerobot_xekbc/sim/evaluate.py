@@ -9,10 +9,10 @@ import numpy as np
 
 from lerobot_xekbc.errors import XekbcError
 from lerobot_xekbc.kinematics.cards import load_card
+from lerobot_xekbc.outputs import write_json, write_with
 from lerobot_xekbc.sim.checkpoint import read_checkpoint
 from lerobot_xekbc.sim.figures import plot_ee_paths, plot_energy
 from lerobot_xekbc.sim.metrics import reference_positions, rollout_metrics
-from lerobot_xekbc.sim.outputs import write_json, write_with
 from lerobot_xekbc.sim.reference import load_reference
 from lerobot_xekbc.sim.rollout import PolicyController, ReplayController, Rollout, run_rollout
 from lerobot_xekbc.sim.simulation import ArmSimulation, SimParams

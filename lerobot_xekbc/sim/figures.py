@@ -10,7 +10,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from lerobot_xekbc.sim.outputs import write_with  # noqa: E402
+from lerobot_xekbc.outputs import write_with  # noqa: E402
 
 SNAPSHOT_FRACTIONS = (0.125, 0.375, 0.625, 0.875)
 SNAPSHOT_LABELS = ("(i)", "(ii)", "(iii)", "(iv)")

@@ -9,7 +9,7 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from lerobot_xekbc.kinematics.robot_model import RobotModel
-from lerobot_xekbc.sim.outputs import write_with
+from lerobot_xekbc.outputs import write_with
 from lerobot_xekbc.sim.rollout import Rollout
 from lerobot_xekbc.viz.recording import open_recording, send_series, set_frame
 from lerobot_xekbc.viz.robot import RobotDrawing
