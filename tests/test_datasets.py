@@ -19,7 +19,7 @@ from lerobot_xekbc.errors import XekbcError
 from lerobot_xekbc.resources import bundled_demo
 from lerobot_xekbc.retarget import retarget
 from lerobot_xekbc.skeleton import write_openpose_folder, write_trc
-from lerobot_xekbc.skeleton.synthetic import synthesize_demo
+from lerobot_xekbc.demonstration.synthetic import synthesize_demo
 
 ROBOTS = ["nao", "amir", "mh5", "lbr"]
 QUIET = BuildOptions(progress=False)

@@ -30,7 +30,7 @@ from lerobot_xekbc.errors import XekbcError
 from lerobot_xekbc.kinematics import RobotCard, load_card
 from lerobot_xekbc.resources import bundled_demo
 from lerobot_xekbc.retarget import retarget
-from lerobot_xekbc.skeleton.synthetic import synthesize_demo
+from lerobot_xekbc.demonstration.synthetic import synthesize_demo
 
 SMALL = EmbodimentConfig(hidden_dim=128, num_layers=3, epochs=80, seed=3)
 

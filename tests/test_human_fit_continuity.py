@@ -29,7 +29,7 @@ from lerobot_xekbc.resources import bundled_demo
 from lerobot_xekbc.retarget.targets import robot_targets
 from lerobot_xekbc.skeleton import Body25Sequence
 from lerobot_xekbc.skeleton.body25 import Keypoint
-from lerobot_xekbc.skeleton.synthetic import synthesize_demo
+from lerobot_xekbc.demonstration.synthetic import synthesize_demo
 
 FPS = 60.0
 FRAMES = 240

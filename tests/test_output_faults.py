@@ -37,7 +37,7 @@ from lerobot_xekbc.outputs import (
 from lerobot_xekbc.resources import robot_cards_dir, robots_dir
 from lerobot_xekbc.retarget.retarget import RetargetParams
 from lerobot_xekbc.skeleton import write_trc
-from lerobot_xekbc.skeleton.synthetic import synthesize_demo
+from lerobot_xekbc.demonstration.synthetic import synthesize_demo
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -19,7 +19,7 @@ from lerobot_xekbc.resources import bundled_demo
 from lerobot_xekbc.retarget import RetargetResult, retarget, shape_error
 from lerobot_xekbc.retarget.retarget import RetargetParams
 from lerobot_xekbc.retarget.targets import tool_axis
-from lerobot_xekbc.skeleton.synthetic import synthesize_demo
+from lerobot_xekbc.demonstration.synthetic import synthesize_demo
 
 ROBOTS = ("nao", "amir", "mh5", "lbr")
 

@@ -63,8 +63,8 @@ def demonstration_stage(out: Path):  # noqa: ANN201
     """Read the bundled demo, fit the human arm, print the summary, save it and a recording."""
     from lerobot_xekbc.cli.demo_info_cmd import format_summary
     from lerobot_xekbc.demonstration import load_demonstration, summarize
+    from lerobot_xekbc.demonstration.recording import record_demonstration
     from lerobot_xekbc.resources import bundled_demo
-    from lerobot_xekbc.viz.demonstration import record_demonstration
 
     demo = load_demonstration(bundled_demo())
     summary = summarize(demo)

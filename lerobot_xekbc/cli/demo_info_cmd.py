@@ -31,8 +31,8 @@ def run(args: argparse.Namespace) -> int:
     demo = load_demonstration(args.path, demo_options(args))
     summary = summarize(demo)
     if args.rrd:
+        from lerobot_xekbc.demonstration.recording import record_demonstration
         from lerobot_xekbc.outputs import write_with
-        from lerobot_xekbc.viz.demonstration import record_demonstration
 
         summary["rrd"] = str(write_with(args.rrd, lambda tmp: record_demonstration(demo, tmp)))
     if args.json:

@@ -39,8 +39,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from lerobot_xekbc.demonstration.synthetic import synthesize_demo
     from lerobot_xekbc.skeleton import write_openpose_folder, write_trc
-    from lerobot_xekbc.skeleton.synthetic import synthesize_demo
 
     for option, value, bound, integer in (
         ("--frames", args.frames, Bound(minimum=2), True),

@@ -22,9 +22,9 @@ from lerobot_xekbc.kinematics.human_fit import HumanArmMotion
 from lerobot_xekbc.kinematics.joint_matrix import JointMatrix
 from lerobot_xekbc.retarget.targets import (
     HUMAN_TOOL_AXIS,
-    _rotation_between,
     forward_heading,
     robot_shoulder,
+    rotation_between,
     tool_axis,
 )
 
@@ -97,7 +97,7 @@ def robot_features(
         raise XekbcError(f"{card.name}: joint trajectory has a non-finite value at frame {bad}")
     heading = forward_heading(robot, matrix, None if card.forward is None else np.array(card.forward))
     shoulder = robot_shoulder(robot, matrix)
-    tool_map = _rotation_between(tool_axis(robot), HUMAN_TOOL_AXIS)
+    tool_map = rotation_between(tool_axis(robot), HUMAN_TOOL_AXIS)
     poses = [robot.fk(qt) for qt in q]
     positions = np.array([p.position for p in poses])
     rotations = np.array([p.rotation for p in poses])

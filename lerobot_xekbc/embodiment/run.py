@@ -136,7 +136,7 @@ def run_gap(
             )
         files.append(write_with(out / "energy_candidates.png", lambda tmp: plot_candidates(evaluation, tmp)))
     if record and demos:
-        from lerobot_xekbc.viz.gap import record_gap
+        from lerobot_xekbc.embodiment.recording import record_gap
 
         files.append(
             write_with(

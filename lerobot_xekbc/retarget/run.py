@@ -61,7 +61,7 @@ def retarget_all(
         plot_trajectories(results, staged.stage(figures[0]))
         plot_joint_angles(results, staged.stage(figures[1]))
         if recording is not None:
-            from lerobot_xekbc.viz.retargeting import record_retargeting
+            from lerobot_xekbc.retarget.recording import record_retargeting
 
             record_retargeting(demo, results, staged.stage(recording), cards)
     return RetargetRun(results, metrics_path, figures, recording)

@@ -89,7 +89,7 @@ def tool_axis(model: RobotModel) -> np.ndarray:
     return np.array([1.0, 0.0, 0.0])
 
 
-def _rotation_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+def rotation_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """The smallest rotation taking unit vector a onto unit vector b."""
     a, b = a / np.linalg.norm(a), b / np.linalg.norm(b)
     axis = np.cross(a, b)
@@ -114,7 +114,7 @@ def robot_targets(motion: HumanArmMotion, card: RobotCard, match_axis_signs: boo
     heading = forward_heading(robot, robot_K, None if card.forward is None else np.array(card.forward))
     axis = tool_axis(robot)
     # Robot tip rotation R_r with R_r @ axis = R_h @ x_human: R_r = H @ R_h @ M, M @ axis = x_human.
-    M = _rotation_between(axis, HUMAN_TOOL_AXIS)
+    M = rotation_between(axis, HUMAN_TOOL_AXIS)
     positions = shoulder + scale * motion.ee_position @ heading.T
     rotations = heading @ motion.ee_rotation @ M
     q_target, mask = alignment.source_to_target(motion.q)

@@ -9,13 +9,13 @@ import numpy as np
 import rerun.blueprint as rrb
 
 from lerobot_xekbc.demonstration import Demonstration
+from lerobot_xekbc.demonstration.recording import log_demonstration
 from lerobot_xekbc.embodiment.config import ABLATIONS
 from lerobot_xekbc.embodiment.evaluate import GapEvaluation
 from lerobot_xekbc.kinematics.cards import RobotCard
+from lerobot_xekbc.retarget.recording import ROBOT_SPACING_M, log_result
 from lerobot_xekbc.retarget.result import RetargetResult
-from lerobot_xekbc.viz.demonstration import log_demonstration
 from lerobot_xekbc.viz.recording import open_recording, send_series
-from lerobot_xekbc.viz.retargeting import ROBOT_SPACING_M, log_result
 
 
 def gap_blueprint(ablations: tuple[str, ...] = ABLATIONS) -> rrb.Blueprint:

@@ -9,9 +9,9 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from lerobot_xekbc.demonstration import Demonstration
+from lerobot_xekbc.demonstration.recording import log_demonstration
 from lerobot_xekbc.kinematics.cards import RobotCard, load_card
 from lerobot_xekbc.retarget.result import RetargetResult
-from lerobot_xekbc.viz.demonstration import log_demonstration
 from lerobot_xekbc.viz.recording import open_recording, send_series, set_frame
 from lerobot_xekbc.viz.robot import RobotDrawing
 from lerobot_xekbc.viz.skeleton import log_joint_angles, log_trail
