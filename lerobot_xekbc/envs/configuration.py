@@ -1,8 +1,9 @@
 """The LeRobot ``EnvConfig`` ``xekbc_pybullet``: ``lerobot-eval --env.type=xekbc_pybullet --env.robot=NAME``.
 
-The reference episode comes from ``--env.dataset_root`` or, when it is not given, from the dataset
-the evaluated checkpoint (``--policy.path``) was trained on. Before any env is built, a checkpoint
-trained for another robot is refused.
+Everything the env knows comes from its fields. The reference episode comes from ``--env.dataset_root``
+or, when it is not given, from the dataset the checkpoint named by ``--env.policy_path`` was trained
+on; with ``--env.policy_path`` a checkpoint trained for another robot is refused before any env is
+built, and a checkpoint that takes ``observation.environment_state`` is fed it.
 """
 
 from __future__ import annotations
@@ -18,20 +19,31 @@ from lerobot_xekbc.envs import GYM_ID
 from lerobot_xekbc.errors import XekbcError
 
 
-def _cli_policy_path() -> str | None:
-    """The ``--policy.path`` of the running LeRobot command, if any."""
-    try:
-        from lerobot.configs import parser
-
-        return parser.get_path_arg("policy")
-    except Exception:
-        return None
-
-
 @EnvConfig.register_subclass("xekbc_pybullet")
 @dataclass
 class XekbcPyBulletEnvConfig(EnvConfig):
-    """One robot card simulated in PyBullet, tracking an episode of its dataset."""
+    """One robot card simulated in PyBullet, tracking an episode of its dataset.
+
+    Args:
+        task: The task name LeRobot reports; the env has one task, tracking the reference episode.
+        robot: The robot card (bundled name or path to a ``.toml`` card) to simulate.
+        dataset_root: The LeRobotDataset of that robot holding the reference episode; when None, the
+            training dataset of the checkpoint at ``policy_path``.
+        episode_index: The episode of the dataset to track.
+        substeps: Physics steps per control step.
+        position_gain: The PyBullet position controller's gain.
+        success_tolerance_m: An episode succeeds when the end effector stayed within this distance (m)
+            of the reference on every frame.
+        environment_state: Also observe the joint state as ``observation.environment_state`` (ACT and
+            Diffusion policies); switched on when the checkpoint at ``policy_path`` takes it.
+        policy_path: The checkpoint folder to be evaluated (pass the same path as ``--policy.path``):
+            its robot is checked against ``robot``, and its training dataset is the default reference.
+        episode_length: Control steps per episode; None for the reference episode's length.
+        render_width: Width (pixels) of ``render()``'s frames.
+        render_height: Height (pixels) of ``render()``'s frames.
+        features: The policy features of the env, derived from the robot's degrees of freedom.
+        features_map: Env keys to LeRobot feature names.
+    """
 
     task: str | None = "track"
     robot: str = "nao"
@@ -53,7 +65,6 @@ class XekbcPyBulletEnvConfig(EnvConfig):
     def __post_init__(self) -> None:
         from lerobot_xekbc.kinematics.cards import load_card
 
-        self.policy_path = self.policy_path or _cli_policy_path()
         checkpoint = self._checkpoint()
         if checkpoint is not None and checkpoint.uses_environment_state:
             self.environment_state = True
@@ -66,8 +77,13 @@ class XekbcPyBulletEnvConfig(EnvConfig):
             self.features["environment_state"] = PolicyFeature(type=FeatureType.ENV, shape=(dof,))
 
     def _checkpoint(self):  # noqa: ANN202
-        if not self.policy_path or not Path(self.policy_path).is_dir():
+        if not self.policy_path:
             return None
+        if not Path(self.policy_path).is_dir():
+            raise XekbcError(
+                f"env xekbc_pybullet: --env.policy_path {self.policy_path}: not a checkpoint folder "
+                "(the pretrained_model folder given to --policy.path)"
+            )
         from lerobot_xekbc.sim.checkpoint import read_checkpoint
 
         return read_checkpoint(self.policy_path)
@@ -91,7 +107,7 @@ class XekbcPyBulletEnvConfig(EnvConfig):
             return checkpoint.dataset_root
         raise XekbcError(
             "env xekbc_pybullet: no reference dataset; pass --env.dataset_root=ROOT "
-            "(a dataset of the robot, e.g. outputs/demo/datasets/local/xekbc_nao)"
+            "(a dataset of the robot, e.g. outputs/demo/datasets/local/xekbc_nao) or --env.policy_path=CKPT"
         )
 
     @property
