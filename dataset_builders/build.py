@@ -26,6 +26,7 @@ from lerobot_xekbc.outputs import OutputSet, clean_stale, first_collision, repo_
 from lerobot_xekbc.retarget.executability import infeasibilities
 from lerobot_xekbc.retarget.result import METHODS
 from lerobot_xekbc.retarget.retarget import RetargetParams
+from lerobot_xekbc.video_backend import video_backend
 
 DEFAULT_REPO_ID = "local/xekbc_{robot}"
 DEFAULT_TASK = "imitate the demonstrated right-arm motion"
@@ -134,7 +135,15 @@ def _write_dataset(
     first = outputs[0].results[robot][0]
     features = dataset_features(first, card.K, options.environment_state)
     fps = int(round(outputs[0].fps))
-    dataset = LeRobotDataset.create(repo_id, fps, features, root=root, robot_type=card.name, use_videos=False)
+    dataset = LeRobotDataset.create(
+        repo_id,
+        fps,
+        features,
+        root=root,
+        robot_type=card.name,
+        use_videos=False,
+        video_backend=video_backend(features),
+    )
     frames = 0
     try:
         for output in outputs:
