@@ -6,6 +6,7 @@ the camera calibration's unit and frame. Score 0 means missing (OpenPose writes 
 
 from __future__ import annotations
 
+import itertools
 import json
 import re
 from collections.abc import Sequence
@@ -236,7 +237,7 @@ def _frame_indices(files: list[Path], max_gap_frames: int | None) -> tuple[list[
     if not gaps:
         return [n - first[0] for n in numbers], []
     (before, before_file), (after, after_file) = max(
-        zip(order, order[1:], strict=True), key=lambda pair: pair[1][0] - pair[0][0]
+        itertools.pairwise(order), key=lambda pair: pair[1][0] - pair[0][0]
     )
     run = after - before - 1
     if max_gap_frames is not None and run > max_gap_frames:

@@ -11,6 +11,7 @@ final newline is a truncated frame and is dropped (noted).
 
 from __future__ import annotations
 
+import itertools
 import math
 import re
 import warnings
@@ -68,7 +69,7 @@ def _header(lines: list[str], path: Path) -> tuple[dict[str, str], list[tuple[st
         )
     keys = [k.strip() for k in lines[1].split("\t")]
     values = [v.strip() for v in lines[2].split("\t")]
-    header = {k.lower(): v for k, v in zip(keys, values, strict=True) if k}
+    header = {k.lower(): v for k, v in zip(keys, values, strict=False) if k}
     sep = "\t" if "\t" in lines[3] else None
     fields = lines[3].split(sep)
     if len(fields) < 3 or not fields[0].strip().lower().startswith("frame"):
@@ -81,7 +82,7 @@ def _header(lines: list[str], path: Path) -> tuple[dict[str, str], list[tuple[st
         markers = [(name.strip(), col) for col, name in enumerate(fields) if col >= 2 and name.strip()]
     if not markers:
         raise DemoFormatError(f"{path}: line 4 names no markers")
-    for (a, col_a), (b, col_b) in zip(markers, markers[1:], strict=True):
+    for (a, col_a), (b, col_b) in itertools.pairwise(markers):
         if col_b - col_a < 3:
             raise DemoFormatError(
                 f"{path}: line 4: markers {a!r} (column {col_a + 1}) and {b!r} (column {col_b + 1}) overlap; "
