@@ -38,8 +38,22 @@ def time_columns(frames: int, fps: float) -> list[rr.TimeColumn]:
     return [rr.TimeColumn("frame", sequence=index), rr.TimeColumn("time", duration=index / float(fps))]
 
 
-def send_series(rec: rr.RecordingStream, entity: str, values: np.ndarray, fps: float) -> None:
-    """A scalar time series (NaN entries are skipped) under ``entity``."""
+def send_series(
+    rec: rr.RecordingStream,
+    entity: str,
+    values: np.ndarray,
+    fps: float,
+    color: tuple[int, int, int] | None = None,
+    name: str | None = None,
+) -> None:
+    """A scalar time series (NaN entries are skipped) under ``entity``, drawn in ``color`` and named
+    ``name`` in the legend when given (otherwise Rerun picks them)."""
+    if color is not None or name is not None:
+        rec.log(
+            entity,
+            rr.SeriesLines(colors=None if color is None else [color], names=None if name is None else [name]),
+            static=True,
+        )
     values = np.asarray(values, dtype=float)
     keep = np.isfinite(values)
     index = np.flatnonzero(keep)

@@ -12,8 +12,9 @@ import pinocchio as pin
 import rerun as rr
 
 from lerobot_xekbc.kinematics.robot_model import RobotModel
+from lerobot_xekbc.viz.palette import ROBOT_BODY_COLOR, ROBOT_CHAIN_COLOR
 
-DEFAULT_COLOR = (180, 180, 190, 255)
+DEFAULT_COLOR = (*ROBOT_BODY_COLOR, 255)
 
 
 def _rgba(rgba: tuple[float, float, float, float] | None) -> tuple[int, int, int, int]:
@@ -56,5 +57,12 @@ class RobotDrawing:
             rec.log(f"{self.entity}/{link}", rr.Transform3D(translation=pose.position, mat3x3=pose.rotation))
         rec.log(
             f"{self.entity}/chain",
-            rr.LineStrips3D([self.model.joint_origins(q)], colors=[(40, 40, 40)], radii=0.004),
+            rr.LineStrips3D([self.model.joint_origins(q)], colors=[ROBOT_CHAIN_COLOR], radii=0.004),
         )
+
+    def motion_points(self, q: np.ndarray, samples: int = 24) -> np.ndarray:
+        """The joint origins (base frame) at ``samples`` frames spread over the motion ``q`` (T, dof):
+        where the arm goes, for framing a view on it."""
+        q = np.atleast_2d(np.asarray(q, dtype=float))
+        frames = np.unique(np.linspace(0, len(q) - 1, min(samples, len(q))).round().astype(int))
+        return np.concatenate([self.model.joint_origins(q[frame]) for frame in frames])

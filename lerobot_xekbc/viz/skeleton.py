@@ -6,6 +6,7 @@ import numpy as np
 import rerun as rr
 
 from lerobot_xekbc.skeleton.body25 import BODY25_NAMES, Body25Sequence
+from lerobot_xekbc.viz.palette import HUMAN, SKELETON_COLOR, method_color
 from lerobot_xekbc.viz.recording import send_series, set_frame
 
 # OpenPose's BODY25 limb pairs.
@@ -36,8 +37,7 @@ BODY25_BONES: tuple[tuple[int, int], ...] = (
     (11, 24),
 )
 RIGHT_ARM = (2, 3, 4)
-SKELETON_COLOR = (170, 170, 180)
-RIGHT_ARM_COLOR = (230, 60, 50)
+RIGHT_ARM_COLOR = method_color(HUMAN)
 
 
 def log_skeleton(rec: rr.RecordingStream, entity: str, seq: Body25Sequence) -> None:
@@ -60,6 +60,14 @@ def log_skeleton(rec: rr.RecordingStream, entity: str, seq: Body25Sequence) -> N
         )
         strips = [points[frame, [a, b], :3] for a, b in BODY25_BONES if present[a] and present[b]]
         rec.log(f"{entity}/bones", rr.LineStrips3D(strips, colors=SKELETON_COLOR, radii=0.005))
+
+
+def skeleton_points(seq: Body25Sequence, samples: int = 24) -> np.ndarray:
+    """The keypoints present at ``samples`` frames spread over ``seq``: where the body goes, for
+    framing a view on it."""
+    frames = np.unique(np.linspace(0, seq.num_frames - 1, min(samples, seq.num_frames)).round().astype(int))
+    points = seq.keypoints[frames]
+    return points[points[..., 3] > 0][:, :3]
 
 
 def log_trail(rec: rr.RecordingStream, entity: str, path: np.ndarray, color: tuple[int, int, int]) -> None:
