@@ -11,9 +11,12 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from lerobot_xekbc.outputs import write_with  # noqa: E402
+from lerobot_xekbc.viz.palette import method_color, mpl  # noqa: E402
 
 SNAPSHOT_FRACTIONS = (0.125, 0.375, 0.625, 0.875)
 SNAPSHOT_LABELS = ("(i)", "(ii)", "(iii)", "(iv)")
+REFERENCE_COLOR = mpl(method_color("reference"))
+ROLLOUT_COLOR = mpl(method_color("rollout"))
 
 
 def snapshot_frames(frames: int) -> list[int]:
@@ -37,10 +40,10 @@ def plot_ee_paths(
     """Rollout and IMK end-effector paths in 3D (equal axes) with the snapshot points (i)-(iv)."""
     fig = plt.figure(figsize=(6.5, 5.5))
     ax = fig.add_subplot(1, 1, 1, projection="3d")
-    ax.plot(*reference.T, color="tab:green", lw=2.2, label="x_IMK (reference)")
-    ax.plot(*rollout.T, color="tab:blue", lw=1.4, ls="--", label="rollout")
+    ax.plot(*reference.T, color=REFERENCE_COLOR, lw=2.2, label="x_IMK (reference)")
+    ax.plot(*rollout.T, color=ROLLOUT_COLOR, lw=1.4, ls="--", label="rollout")
     for frame, label in zip(snapshot_frames(len(rollout)), SNAPSHOT_LABELS, strict=True):
-        ax.scatter(*rollout[frame], color="tab:blue", s=18)
+        ax.scatter(*rollout[frame], color=ROLLOUT_COLOR, s=18)
         ax.text(*rollout[frame], f" {label}", fontsize=9)
     stacked = np.concatenate((rollout, reference))
     centre, half = stacked.mean(axis=0), (stacked.max(axis=0) - stacked.min(axis=0)).max() / 2 + 1e-3
@@ -67,12 +70,12 @@ def plot_energy(
     """The human embodiment model's energy of the rollout over time (lower = closer to the human)."""
     fig, ax = plt.subplots(figsize=(7, 3.5))
     time = np.arange(len(energy)) / fps
-    ax.plot(time, energy, color="tab:blue", lw=1.6, label=f"{robot} rollout")
+    ax.plot(time, energy, color=ROLLOUT_COLOR, lw=1.6, label=f"{robot} rollout")
     if reference is not None:
         ax.plot(
             np.arange(len(reference)) / fps,
             reference,
-            color="tab:green",
+            color=REFERENCE_COLOR,
             lw=1.2,
             ls="--",
             label=f"{robot} IMK",

@@ -11,25 +11,29 @@ import rerun.blueprint as rrb
 from lerobot_xekbc.kinematics.robot_model import RobotModel
 from lerobot_xekbc.outputs import write_with
 from lerobot_xekbc.sim.rollout import Rollout
+from lerobot_xekbc.viz.palette import method_color
 from lerobot_xekbc.viz.recording import open_recording, send_series, set_frame
 from lerobot_xekbc.viz.robot import RobotDrawing
 from lerobot_xekbc.viz.skeleton import log_trail
+from lerobot_xekbc.viz.views import facing, framed_view
 
-REFERENCE_COLOR = (40, 170, 80)
-ROLLOUT_COLOR = (60, 120, 230)
+REFERENCE_COLOR = method_color("reference")
+ROLLOUT_COLOR = method_color("rollout")
 
 
-def sim_blueprint(with_energy: bool) -> rrb.Blueprint:
-    """The 3D scene on top; the end-effector error and the energy below."""
+def sim_blueprint(scene: rrb.Spatial3DView, with_energy: bool) -> rrb.Blueprint:
+    """The 3D scene on top; the end-effector error and the energy (reference and rollout) below."""
     plots = [rrb.TimeSeriesView(name="end-effector error (m)", origin="plots/ee_error_m")]
     if with_energy:
         plots.append(rrb.TimeSeriesView(name="embodiment energy", origin="plots/energy"))
-    return rrb.Blueprint(
-        rrb.Vertical(
-            rrb.Spatial3DView(name="rollout", origin="world"), rrb.Horizontal(*plots), row_shares=[3, 2]
-        ),
-        collapse_panels=True,
-    )
+    return rrb.Blueprint(rrb.Vertical(scene, rrb.Horizontal(*plots), row_shares=[3, 2]), collapse_panels=True)
+
+
+def scene_view(drawing: RobotDrawing, rollout: Rollout, reference_path: np.ndarray) -> rrb.Spatial3DView:
+    """The robot's 3D view, framed on where its arm went and on both end-effector paths, facing the
+    reference path."""
+    points = np.concatenate((drawing.motion_points(rollout.q), rollout.positions, reference_path))
+    return framed_view("rollout", "world", points, facing(reference_path, base=np.zeros(3)))
 
 
 def _write(
@@ -41,8 +45,8 @@ def _write(
     reference_energy: np.ndarray | None,
 ) -> None:
     rec = open_recording(path, recording_name=f"sim-eval {model.name}")
-    rec.send_blueprint(sim_blueprint(energy is not None))
     drawing = RobotDrawing(model, "world/robot")
+    rec.send_blueprint(sim_blueprint(scene_view(drawing, rollout, reference_path), energy is not None))
     drawing.log_geometry(rec)
     log_trail(rec, "world/reference_trail", reference_path, REFERENCE_COLOR)
     log_trail(rec, "world/rollout_trail", rollout.positions, ROLLOUT_COLOR)
@@ -55,13 +59,21 @@ def _write(
         rec.log(
             "world/reference_tip", rr.Points3D([reference_path[frame]], colors=[REFERENCE_COLOR], radii=0.008)
         )
-    send_series(
-        rec, "plots/ee_error_m", np.linalg.norm(rollout.positions - reference_path, axis=1), rollout.fps
-    )
+    error = np.linalg.norm(rollout.positions - reference_path, axis=1)
+    send_series(rec, "plots/ee_error_m", error, rollout.fps, ROLLOUT_COLOR, "rollout - reference")
     if energy is not None:
-        send_series(rec, "plots/energy/rollout", np.asarray(energy, float), rollout.fps)
+        send_series(
+            rec, "plots/energy/rollout", np.asarray(energy, float), rollout.fps, ROLLOUT_COLOR, "rollout"
+        )
     if reference_energy is not None:
-        send_series(rec, "plots/energy/reference", np.asarray(reference_energy, float), rollout.fps)
+        send_series(
+            rec,
+            "plots/energy/reference",
+            np.asarray(reference_energy, float),
+            rollout.fps,
+            REFERENCE_COLOR,
+            "reference (IMK)",
+        )
     rec.flush()
     rec.disconnect()
 
