@@ -12,7 +12,15 @@ import json
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
-from skeleton_fixtures import FOREARM, STANDING, UPPER_ARM
+from skeleton_fixtures import (
+    FOREARM,
+    STANDING,
+    UPPER_ARM,
+    azure_document,
+    bvh_motion,
+    bvh_text,
+    max_hierarchy,
+)
 
 from lerobot_xekbc.demonstration import DemonstrationOptions, load_demonstration, prepare
 from lerobot_xekbc.kinematics import load_card
@@ -137,3 +145,24 @@ def test_the_capture_read_from_a_file_retargets_the_same_way(tmp_path, capture, 
         result = retarget(demo, load_card(robot))
         assert infeasibilities(result, "imk") == [], (form, robot)
         assert result.metrics()["imk"]["unconverged_frames"] == 0
+
+
+@pytest.mark.parametrize("form", ["bvh", "azure_kinect"])
+def test_captures_of_the_other_formats_retarget_executably(tmp_path, form: str) -> None:  # noqa: ANN001
+    """A mocap BVH whose body walks and turns while the right arm swings below the shoulder (its
+    wrist path runs through the floor-mounted arms' bases), and an Azure Kinect body-tracking file
+    with a second body in view: every robot's IMK motion stays inside its limits, out of itself and
+    out of the floor."""
+    if form == "bvh":
+        path = tmp_path / "take.bvh"
+        path.write_text(bvh_text(max_hierarchy(), bvh_motion(120)))
+    else:
+        path = tmp_path / "take.json"
+        path.write_text(json.dumps(azure_document(120, extra_body_offset_m=2.0)))
+    demo = load_demonstration(path)
+    for robot in ROBOTS:
+        result = retarget(demo, load_card(robot))
+        metrics = result.metrics()["imk"]
+        assert infeasibilities(result, "imk") == [], (form, robot)
+        assert metrics["unconverged_frames"] == 0
+        assert metrics["self_collision_frames"] == 0 and metrics["floor_frames"] == 0

@@ -80,19 +80,29 @@ def add_imk_arguments(parser: argparse.ArgumentParser) -> None:
         help="a parameter of the chosen IMK solver, e.g. joint_weight=0.02 (trajectory) or "
         "eta_q=0.2 (paper) (repeatable)",
     )
+    parser.add_argument(
+        "--retime",
+        action="store_true",
+        help="where the demonstrator moves faster than the robot may, play the episode slower "
+        "(by the reported factor) instead of following within the speed limits (the default)",
+    )
 
 
 def retarget_params(args: argparse.Namespace):  # noqa: ANN201
-    """RetargetParams from ``--imk-solver``, ``--imk`` and ``--no-axis-signs``."""
+    """RetargetParams from ``--imk-solver``, ``--imk``, ``--retime`` and ``--no-axis-signs``."""
     from lerobot_xekbc.kinematics.trajectory import TrajectoryIMKParams
     from lerobot_xekbc.retarget.retarget import RetargetParams
 
     solver = getattr(args, "imk_solver", "trajectory")
     signs = not getattr(args, "no_axis_signs", False)
+    retime = bool(getattr(args, "retime", False))
     if solver == "paper":
-        return RetargetParams(imk=imk_params(args.imk), solver=solver, match_axis_signs=signs)
+        return RetargetParams(imk=imk_params(args.imk), solver=solver, match_axis_signs=signs, retime=retime)
     return RetargetParams(
-        trajectory=imk_params(args.imk, TrajectoryIMKParams), solver=solver, match_axis_signs=signs
+        trajectory=imk_params(args.imk, TrajectoryIMKParams),
+        solver=solver,
+        match_axis_signs=signs,
+        retime=retime,
     )
 
 

@@ -66,6 +66,7 @@ class RetargetResult:
     velocity_limit: np.ndarray | None = None  # (dof,) rad/s
     placement_scale: float = 1.0  # IMK's placement of the target path: scale about its centre
     placement_offset: np.ndarray | None = None  # (3,) and offset (m, base frame)
+    retime_factor: float = 1.0  # how many times slower than the demonstration the episode plays
 
     @property
     def num_frames(self) -> int:
@@ -100,6 +101,7 @@ class RetargetResult:
                 "ms_per_frame": 1000.0 * rec.seconds / max(self.num_frames, 1),
                 "position_rmse_m": path_rmse(rec.positions, self.target_positions),
                 "largest_step_rad": largest_step(rec.q),
+                "retime_factor": self.retime_factor,
             }
             if self.velocity_limit is not None:
                 entry["peak_speed_over_limit"] = peak_speed_ratio(rec.q, self.velocity_limit, self.fps)
@@ -144,6 +146,7 @@ class RetargetResult:
             "correspondence": [list(pair) for pair in self.correspondence],
             "params": self.params,
             "placement_scale": self.placement_scale,
+            "retime_factor": self.retime_factor,
         }
         arrays["meta"] = np.array(json.dumps(meta))
         from lerobot_xekbc.outputs import write_with
@@ -183,6 +186,7 @@ class RetargetResult:
             correspondence=tuple((a, b) for a, b in meta["correspondence"]),
             params=meta["params"],
             placement_scale=float(meta.get("placement_scale", 1.0)),
+            retime_factor=float(meta.get("retime_factor", 1.0)),
             **recs,
             **{k: v for k, v in plain.items() if k != "scale"},
         )

@@ -18,8 +18,10 @@ from lerobot_xekbc.kinematics.human_fit import HumanArmMotion
 from lerobot_xekbc.kinematics.imk import IMKParams, IMKSolver
 from lerobot_xekbc.kinematics.trajectory import TrajectoryIMK, TrajectoryIMKParams
 from lerobot_xekbc.retarget.result import Reconstruction, RetargetResult
+from lerobot_xekbc.retarget.retime import retime, retime_factor
 from lerobot_xekbc.retarget.targets import arm_length, robot_targets
 from lerobot_xekbc.skeleton.body25 import Body25Sequence
+from lerobot_xekbc.validation import Bound, check_fields
 
 IMK_SOLVERS = ("trajectory", "paper")
 
@@ -29,16 +31,31 @@ class RetargetParams:
     """Which imitation-kinematics solver makes q_IMK, its parameters, and how human angles are
     carried to the robot. ``solver="trajectory"`` (the default) solves the whole episode at once
     inside the robot's limits (``trajectory``); ``"paper"`` runs Algorithm 1 frame by frame
-    (``imk``), as the paper does. The IK baseline is Algorithm 1's inner solve either way."""
+    (``imk``), as the paper does. The IK baseline is Algorithm 1's inner solve either way.
+
+    Where the demonstrator moves faster than the robot may, IMK follows within the speed limits
+    (the default); with ``retime`` the episode instead plays slower, by the factor that brings
+    the joint target within ``retime_speed_fraction`` of every copied joint's limit (at most
+    ``max_retime_factor``; beyond it the solver again follows within the limits)."""
 
     imk: IMKParams = field(default_factory=IMKParams)
     trajectory: TrajectoryIMKParams = field(default_factory=TrajectoryIMKParams)
     solver: str = "trajectory"
     match_axis_signs: bool = True
+    retime: bool = False
+    retime_speed_fraction: float = 0.9
+    max_retime_factor: float = 8.0
 
     def __post_init__(self) -> None:
         if self.solver not in IMK_SOLVERS:
             raise XekbcError(f"IMK solver must be one of {', '.join(IMK_SOLVERS)}, not '{self.solver}'")
+        check_fields(
+            self,
+            {
+                "retime_speed_fraction": Bound(above=0.0, maximum=1.0),
+                "max_retime_factor": Bound(minimum=1.0, maximum=100.0),
+            },
+        )
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -103,6 +120,23 @@ def retarget(
     card = _card(robot)
     model = card.model
     targets = robot_targets(motion, card, params.match_axis_signs)
+    slower = 1.0
+    if params.retime:
+        slower = min(
+            retime_factor(
+                targets.q_target,
+                targets.mask,
+                motion.fps,
+                model.velocity_limit,
+                model.lower,
+                model.upper,
+                params.retime_speed_fraction,
+            ),
+            params.max_retime_factor,
+        )
+        if slower > 1.0:
+            motion = retime(motion, slower)
+            targets = robot_targets(motion, card, params.match_axis_signs)
     solver = IMKSolver(model, params.imk, targets.tool_axis)
     collisions = collision_model(card)
     frames = motion.num_frames
@@ -202,5 +236,6 @@ def retarget(
         velocity_limit=model.velocity_limit.copy(),
         placement_scale=placement_scale,
         placement_offset=placement_offset,
+        retime_factor=slower,
         **reconstructions,
     )

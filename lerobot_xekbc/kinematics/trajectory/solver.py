@@ -68,7 +68,7 @@ class TrajectoryIMKParams:
     floor_clearance: float = 0.02
     max_iterations: int = 80
     collision_margin: float = 0.01
-    collision_weight: float = 1e4
+    collision_weight: float = 1e5
     collision_rounds: int = 4
     feasible_iterates: bool = True  # every trial trajectory projected into the limits before it is scored
     tolerance: float = 1e-7
