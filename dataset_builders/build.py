@@ -19,6 +19,7 @@ from dataset_builders.episodes import EpisodeJob, EpisodeOutput, convert
 from dataset_builders.inputs import expand_inputs
 from dataset_builders.schema import dataset_features, episode_columns
 from lerobot_xekbc import __version__
+from lerobot_xekbc.datasets import PROVENANCE_FILE
 from lerobot_xekbc.demonstration import DemonstrationOptions
 from lerobot_xekbc.errors import XekbcError
 from lerobot_xekbc.kinematics.cards import RobotCard, load_card
@@ -30,7 +31,6 @@ from lerobot_xekbc.video_backend import video_backend
 
 DEFAULT_REPO_ID = "local/xekbc_{robot}"
 DEFAULT_TASK = "imitate the demonstrated right-arm motion"
-META_FILE = "meta/xekbc.json"
 
 
 class DatasetExistsError(XekbcError, FileExistsError):
@@ -195,7 +195,7 @@ def _write_dataset(
             "episodes": executability(outputs, robot, options.motion),
         },
     }
-    (root / META_FILE).write_text(json.dumps(meta, indent=2))
+    (root / PROVENANCE_FILE).write_text(json.dumps(meta, indent=2))
     write_card(root, dataset_description(meta, frames, fps))
     return frames
 

@@ -11,18 +11,15 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
+from lerobot_xekbc.datasets import ACTION, ENVIRONMENT_STATE, EXTRA_PREFIX, STATE
 from lerobot_xekbc.kinematics.joint_matrix import AXIS_NAMES, JointMatrix
 from lerobot_xekbc.retarget.result import RetargetResult
 
 POSE_NAMES = ["x", "y", "z", "qx", "qy", "qz", "qw"]
-EXTRA_PREFIX = "xekbc."
 
 
 def _vector(names: list[str]) -> dict:
     return {"dtype": "float32", "shape": (len(names),), "names": list(names)}
-
-
-ENVIRONMENT_STATE = "observation.environment_state"
 
 
 def dataset_features(
@@ -36,7 +33,7 @@ def dataset_features(
     """
     joints = list(result.joint_names)
     jam_names = [f"unit{u + 1}_{axis}" for u in range(matrix.units) for axis in AXIS_NAMES]
-    features = {"observation.state": _vector(joints), "action": _vector(joints)}
+    features = {STATE: _vector(joints), ACTION: _vector(joints)}
     if environment_state:
         features[ENVIRONMENT_STATE] = _vector(joints)
     for name in ("q_target", "q_ik", "q_jam", "q_imk"):
@@ -60,8 +57,8 @@ def episode_columns(
     """Per-frame arrays of one episode (T - 1 frames: each frame's action is the next q)."""
     q = result.method(motion).q
     columns = {
-        "observation.state": q[:-1],
-        "action": q[1:],
+        STATE: q[:-1],
+        ACTION: q[1:],
         EXTRA_PREFIX + "q_target": result.q_target[:-1],
         EXTRA_PREFIX + "q_ik": result.ik.q[:-1],
         EXTRA_PREFIX + "q_jam": result.jam.q[:-1],

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from dataset_builders.reading import dataset_identity, read_json
+from lerobot_xekbc.datasets import STATE, DatasetError, read_frames, read_info
 from lerobot_xekbc.demonstration import Demonstration
 from lerobot_xekbc.embodiment.config import ABLATIONS, EmbodimentConfig
 from lerobot_xekbc.embodiment.evaluate import HUMAN, GapEvaluation
@@ -18,7 +18,6 @@ from lerobot_xekbc.embodiment.figures import FIGURE_FILES, plot_candidates, plot
 from lerobot_xekbc.embodiment.model import EmbodimentModel
 from lerobot_xekbc.embodiment.report import report_dict, report_markdown
 from lerobot_xekbc.embodiment.train import train_embodiment_model
-from lerobot_xekbc.errors import XekbcError
 from lerobot_xekbc.kinematics.cards import RobotCard, load_card
 from lerobot_xekbc.outputs import atomic_output, write_text, write_with
 from lerobot_xekbc.retarget.result import METHODS, RetargetResult
@@ -47,26 +46,13 @@ def save_model(model: EmbodimentModel, path: Path, info: dict) -> Path:
 
 def dataset_trajectories(root: Path) -> tuple[str, float, list[tuple[str, np.ndarray]]]:
     """The robot named by a LeRobotDataset, its fps, and each episode's observation.state."""
-    import pyarrow.parquet as pq
-
-    if not (root / "meta" / "info.json").exists():
-        raise XekbcError(f"{root}: not a LeRobotDataset (no meta/info.json)")
-    info = read_json(root / "meta" / "info.json", "LeRobot dataset info")
-    robot = dataset_identity(root)[0] or info.get("robot_type")
+    info = read_info(root)
+    robot = info.robot or info.robot_type
     if not robot:
-        raise XekbcError(
-            f"{root}: the dataset names no robot (meta/xekbc.json or robot_type in meta/info.json)"
-        )
-    files = sorted((root / "data").glob("*/*.parquet"))
-    if not files:
-        raise XekbcError(f"{root}: no data/*/*.parquet files")
-    states, episodes = [], []
-    for file in files:
-        table = pq.read_table(file, columns=["observation.state", "episode_index"])
-        states.append(np.stack(table.column("observation.state").to_numpy(zero_copy_only=False)))
-        episodes.append(table.column("episode_index").to_numpy())
-    q, index = np.concatenate(states), np.concatenate(episodes)
-    return robot, float(info["fps"]), [(f"{root.name}/episode_{e}", q[index == e]) for e in np.unique(index)]
+        raise DatasetError(f"{root}: the dataset names no robot (meta/xekbc.json or its robot_type)")
+    frames = read_frames(info, (STATE,))
+    q, index = frames[STATE], frames["episode_index"]
+    return robot, info.fps, [(f"{root.name}/episode_{e}", q[index == e]) for e in np.unique(index)]
 
 
 def run_gap(

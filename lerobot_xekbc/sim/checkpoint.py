@@ -6,9 +6,8 @@ import json
 from dataclasses import dataclass
 from pathlib import Path
 
-from dataset_builders.reading import STATE, dataset_identity, read_json
+from lerobot_xekbc.datasets import ENVIRONMENT_STATE, STATE, is_dataset, read_info
 from lerobot_xekbc.errors import XekbcError
-from lerobot_xekbc.sim.reference import ENVIRONMENT_STATE
 
 WEIGHTS_FILE = "model.safetensors"
 
@@ -40,6 +39,16 @@ class CheckpointInfo:
         return f"robot '{name}' (joints {joints})"
 
 
+def _read_json(path: Path, what: str) -> dict:
+    """A JSON file of the checkpoint, or an error naming the file."""
+    try:
+        return json.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise CheckpointError(f"{path}: {what} not found") from None
+    except json.JSONDecodeError as err:
+        raise CheckpointError(f"{path}: not valid JSON ({err})") from None
+
+
 def _resolve_root(root: str, checkpoint: Path) -> Path | None:
     """The training dataset folder: as written, else relative to the checkpoint's ancestors."""
     candidate = Path(root).expanduser()
@@ -48,7 +57,7 @@ def _resolve_root(root: str, checkpoint: Path) -> Path | None:
     if candidate.is_dir():
         return candidate.resolve()
     for parent in checkpoint.resolve().parents:
-        if (parent / candidate / "meta" / "info.json").is_file():
+        if is_dataset(parent / candidate):
             return parent / candidate
     return None
 
@@ -90,25 +99,25 @@ def read_checkpoint(path: str | Path) -> CheckpointInfo:
         and (path / "pretrained_model" / "config.json").is_file()
     ):
         path = path / "pretrained_model"
-    config = read_json(path / "config.json", "policy config")
+    config = _read_json(path / "config.json", "policy config")
     check_weights(path)
     inputs = config.get("input_features") or {}
     state = inputs.get(STATE, {}).get("shape")
     root = None
     train_path = path / "train_config.json"
     if train_path.is_file():
-        dataset = read_json(train_path, "training config").get("dataset") or {}
+        dataset = _read_json(train_path, "training config").get("dataset") or {}
         if dataset.get("root"):
             root = _resolve_root(str(dataset["root"]), path)
-    robot, names = dataset_identity(root) if root is not None else (None, ())
+    dataset = read_info(root) if root is not None else None
     return CheckpointInfo(
         path=path,
         policy_type=str(config.get("type", "?")),
         state_dim=int(state[0]) if state else None,
         uses_environment_state=ENVIRONMENT_STATE in inputs,
         dataset_root=root,
-        robot=robot,
-        joint_names=names,
+        robot=dataset.robot if dataset is not None else None,
+        joint_names=dataset.joint_names if dataset is not None else (),
     )
 
 

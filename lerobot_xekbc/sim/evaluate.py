@@ -7,14 +7,16 @@ from pathlib import Path
 
 import numpy as np
 
+from lerobot_xekbc.datasets import PROVENANCE_FILE
 from lerobot_xekbc.errors import XekbcError
 from lerobot_xekbc.kinematics.cards import load_card
 from lerobot_xekbc.outputs import write_json, write_with
 from lerobot_xekbc.sim.checkpoint import read_checkpoint
+from lerobot_xekbc.sim.controllers import Controller, PolicyController, ReplayController
 from lerobot_xekbc.sim.figures import plot_ee_paths, plot_energy
 from lerobot_xekbc.sim.metrics import reference_positions, rollout_metrics
 from lerobot_xekbc.sim.reference import load_reference
-from lerobot_xekbc.sim.rollout import PolicyController, ReplayController, Rollout, run_rollout
+from lerobot_xekbc.sim.rollout import Rollout, run_rollout
 from lerobot_xekbc.sim.simulation import ArmSimulation, SimParams
 
 DEFAULT_TOLERANCE_M = 0.03
@@ -67,7 +69,7 @@ def sim_eval(
     reference = load_reference(root, options.episode)
     if options.robot is None and reference.robot is None:
         raise XekbcError(
-            f"{root / 'meta' / 'xekbc.json'}: not found; pass --robot CARD or use a dataset built by xekbc"
+            f"{root / PROVENANCE_FILE}: not found; pass --robot CARD or use a dataset built by xekbc"
         )
     try:
         card = load_card(options.robot if options.robot is not None else reference.robot)
@@ -83,13 +85,12 @@ def sim_eval(
             f"{root}: dataset joints {list(reference.joint_names)} are not robot '{card.name}' joints "
             f"{list(card.model.joint_names)}"
         )
-    controller = (
+    controller: Controller = (
         ReplayController(reference)
         if policy is None
         else PolicyController(policy, options.device, reference.task)
     )
-    if isinstance(controller, PolicyController):
-        controller.check_robot(card)
+    controller.check_robot(card)
     params = SimParams(
         fps=reference.fps, substeps=options.substeps, position_gain=options.position_gain, seed=options.seed
     )

@@ -7,11 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from dataset_builders.reading import STATE, dataset_identity, read_json
-from lerobot_xekbc.errors import XekbcError
-
-ENVIRONMENT_STATE = "observation.environment_state"
-X_IMK = "xekbc.x_imk"
+from lerobot_xekbc.datasets import ACTION, STATE, X_IMK, read_frames, read_info
 
 
 @dataclass(frozen=True)
@@ -41,36 +37,18 @@ class Reference:
 
 def load_reference(root: str | Path, episode: int = 0) -> Reference:
     """Episode ``episode`` of the LeRobot dataset at ``root``."""
-    from lerobot.datasets.lerobot_dataset import LeRobotDataset
-
-    root = Path(root)
-    robot, names = dataset_identity(root)
-    info = read_json(root / "meta" / "info.json", "LeRobot dataset info")
-    total = int(info.get("total_episodes", 0))
-    if not 0 <= episode < total:
-        raise XekbcError(f"{root}: episode {episode} does not exist (the dataset has {total} episodes)")
-    dataset = LeRobotDataset(f"local/{root.name}", root=root, episodes=[episode])
-    columns = dataset.hf_dataset.with_format("numpy")
-    index = np.asarray(columns["episode_index"]).reshape(-1)
-    keep = np.flatnonzero(index == episode)
-    order = keep[np.argsort(np.asarray(columns["frame_index"]).reshape(-1)[keep])]
-
-    def column(name: str) -> np.ndarray:
-        return np.stack(columns[name])[order].astype(float).reshape(len(order), -1)
-
-    if "action" not in info["features"]:
-        raise XekbcError(f"{root / 'meta' / 'info.json'}: the dataset has no 'action' feature")
-    positions = column(X_IMK)[:, :3] if X_IMK in info["features"] else None
-    tasks = getattr(dataset.meta, "tasks", None)
-    task = str(tasks.index[0]) if tasks is not None and len(tasks) else ""
+    info = read_info(root)
+    info.require(STATE, ACTION)
+    keys = (STATE, ACTION) + ((X_IMK,) if X_IMK in info.features else ())
+    frames = read_frames(info, keys, episodes=[episode])
     return Reference(
-        root=root,
+        root=info.root,
         episode=episode,
-        robot=robot,
-        joint_names=names,
-        fps=float(info["fps"]),
-        task=task,
-        states=column(STATE),
-        actions=column("action"),
-        positions=positions,
+        robot=info.robot,
+        joint_names=info.joint_names,
+        fps=info.fps,
+        task=info.tasks[0] if info.tasks else "",
+        states=frames[STATE].astype(float),
+        actions=frames[ACTION].astype(float),
+        positions=frames[X_IMK][:, :3].astype(float) if X_IMK in frames else None,
     )

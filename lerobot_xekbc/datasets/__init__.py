@@ -1,0 +1,34 @@
+"""Our datasets as LeRobot datasets: the feature names the stages share and the one reader.
+
+Import-light: LeRobot loads only when a dataset is read.
+"""
+
+from lerobot_xekbc.datasets.reader import (
+    ACTION,
+    ENVIRONMENT_STATE,
+    EXTRA_PREFIX,
+    PROVENANCE_FILE,
+    STATE,
+    X_IMK,
+    DatasetError,
+    DatasetInfo,
+    is_dataset,
+    read_frames,
+    read_info,
+    read_provenance,
+)
+
+__all__ = [
+    "ACTION",
+    "ENVIRONMENT_STATE",
+    "EXTRA_PREFIX",
+    "PROVENANCE_FILE",
+    "STATE",
+    "X_IMK",
+    "DatasetError",
+    "DatasetInfo",
+    "is_dataset",
+    "read_frames",
+    "read_info",
+    "read_provenance",
+]

@@ -1,0 +1,118 @@
+"""What drives a simulated rollout: the ``Controller`` protocol and its three kinds (a LeRobot
+checkpoint, a policy object trained in this process, the episode's own actions replayed)."""
+
+from __future__ import annotations
+
+import logging
+from pathlib import Path
+from typing import Protocol
+
+import numpy as np
+
+from lerobot_xekbc.datasets import ENVIRONMENT_STATE, STATE
+from lerobot_xekbc.kinematics.cards import RobotCard
+from lerobot_xekbc.sim.checkpoint import CheckpointInfo, check_policy_robot, read_checkpoint
+from lerobot_xekbc.sim.reference import Reference
+
+
+class Controller(Protocol):
+    """Maps the step index and the simulated joint state to the next joint target."""
+
+    name: str
+
+    def check_robot(self, card: RobotCard) -> None:
+        """Refuse to drive ``card``'s robot if the controller was made for another."""
+
+    def reset(self) -> None:
+        """Forget everything from a previous rollout."""
+
+    def __call__(self, step: int, q: np.ndarray) -> np.ndarray:
+        """The joint target for control step ``step`` from joint state ``q``."""
+
+
+class PolicyController:
+    """A checkpoint loaded with LeRobot's own code; maps the simulated joint state to the next target."""
+
+    def __init__(self, path: str | Path, device: str = "cpu", task: str = "") -> None:
+        logging.getLogger("lerobot.utils.import_utils").setLevel(logging.ERROR)
+        import torch
+        from lerobot.configs.policies import PreTrainedConfig
+        from lerobot.policies.factory import get_policy_class, make_pre_post_processors
+        from lerobot.utils.import_utils import register_third_party_plugins
+
+        register_third_party_plugins()
+        self.info: CheckpointInfo = read_checkpoint(path)
+        path = self.info.path
+        config = PreTrainedConfig.from_pretrained(path)
+        config.device = device
+        self.policy = get_policy_class(config.type).from_pretrained(path, config=config)
+        self.policy.eval()
+        self.pre, self.post = make_pre_post_processors(
+            self.policy.config,
+            pretrained_path=str(path),
+            preprocessor_overrides={"device_processor": {"device": device}},
+        )
+        self.environment_state = ENVIRONMENT_STATE in (self.policy.config.input_features or {})
+        self.task = task
+        self.name = str(path)
+        self._torch = torch
+
+    def check_robot(self, card: RobotCard) -> None:
+        """Refuse to drive a robot other than the one the checkpoint was trained for."""
+        check_policy_robot(self.info, card.name, tuple(card.model.joint_names))
+
+    def reset(self) -> None:
+        """Clear the policy's observation window and action queue."""
+        self.policy.reset()
+
+    def __call__(self, step: int, q: np.ndarray) -> np.ndarray:
+        torch = self._torch
+        state = torch.as_tensor(np.asarray(q, dtype=np.float32)).unsqueeze(0)
+        observation = {STATE: state, "task": [self.task]}
+        if self.environment_state:
+            observation[ENVIRONMENT_STATE] = state.clone()
+        with torch.inference_mode():
+            action = self.post(self.policy.select_action(self.pre(observation)))
+        return action.detach().to("cpu").numpy().reshape(-1).astype(float)
+
+
+class InProcessController:
+    """A policy object trained in this process whose ``select_action`` takes the raw joint state
+    (``xekbc_ibc`` normalises with its own statistics): for benchmarks that skip the checkpoint."""
+
+    def __init__(self, policy, name: str = "in-process policy") -> None:  # noqa: ANN001
+        import torch
+
+        self.policy = policy
+        self.name = name
+        self._torch = torch
+
+    def check_robot(self, card: RobotCard) -> None:
+        """Nothing to check: the caller built the policy for this robot's dataset."""
+
+    def reset(self) -> None:
+        """Clear the policy's observation window."""
+        self.policy.reset()
+
+    def __call__(self, step: int, q: np.ndarray) -> np.ndarray:
+        state = self._torch.as_tensor(np.asarray(q, dtype=np.float32)).unsqueeze(0)
+        with self._torch.inference_mode():
+            return self.policy.select_action({STATE: state}).reshape(-1).numpy().astype(float)
+
+
+class ReplayController:
+    """The episode's own actions, open loop: checks the simulator, not a policy."""
+
+    name = "replay"
+
+    def __init__(self, reference: Reference) -> None:
+        self.actions = reference.actions
+
+    def check_robot(self, card: RobotCard) -> None:
+        """Nothing to check: the episode's actions are its own robot's (the caller matches the joints)."""
+
+    def reset(self) -> None:
+        """Nothing to clear."""
+
+    def __call__(self, step: int, q: np.ndarray) -> np.ndarray:
+        return self.actions[step]
