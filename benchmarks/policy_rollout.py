@@ -2,7 +2,7 @@
 holding the first pose, per training seed (goal: below 0.5); with ``--sim`` also closed loop in
 PyBullet: the aligned distance to the IMK end-effector path over the path size (follows: <= 0.25),
 and the path's RMS radius and length over the reference's. It also prints the teacher-forced step
-error and the correction gain (policy.rollout). Run:
+error and the correction gain (policy.offline_metrics). Run:
 
     .venv/bin/python benchmarks/policy_rollout.py [--robot nao] [--steps 600] [--batch-size 150] [--seeds 1000 1 2 3 4 5] \
         [--sim] [--set energy=mlp --set model_negative_fraction=0 ...] [--imk free_joint_inertia=0.01 ...] \
@@ -29,16 +29,16 @@ import torch
 
 from dataset_builders import BuildOptions, build_datasets
 from lerobot_xekbc.cli.retarget_cmd import imk_params
+from lerobot_xekbc.datasets import read_info
 from lerobot_xekbc.demonstration import DEFAULT_SMOOTHING_HZ, DemonstrationOptions
 from lerobot_xekbc.policy import XekbcIBCConfig, XekbcIBCPolicy
-from lerobot_xekbc.policy.rollout import (
+from lerobot_xekbc.policy.offline_metrics import (
     compare_with_hold,
     correction_gain,
-    dataset_frames,
     own_action_rollout,
     teacher_forced_error,
-    train_in_process,
 )
+from lerobot_xekbc.policy.training import dataset_tensors, train_in_process
 from lerobot_xekbc.resources import bundled_demo, configs_dir
 from lerobot_xekbc.retarget.retarget import RetargetParams
 from lerobot_xekbc.sim.metrics import FOLLOW_FRACTION
@@ -84,9 +84,10 @@ def simulated_follow(policy, root: Path) -> SimulatedFollow:  # noqa: ANN001
     ``policy`` is anything with ``reset()`` and ``select_action`` on the raw joint state (xekbc_ibc,
     or step_regression.py's regressor)."""
     from lerobot_xekbc.kinematics.cards import load_card
+    from lerobot_xekbc.sim.controllers import InProcessController
     from lerobot_xekbc.sim.metrics import path_size, reference_positions, rollout_metrics
     from lerobot_xekbc.sim.reference import load_reference
-    from lerobot_xekbc.sim.rollout import InProcessController, run_rollout
+    from lerobot_xekbc.sim.rollout import run_rollout
     from lerobot_xekbc.sim.simulation import ArmSimulation, SimParams
 
     reference = load_reference(root)
@@ -121,11 +122,11 @@ def untrained_policy(
 ) -> tuple[XekbcIBCPolicy, torch.Tensor, torch.Tensor]:
     """A new xekbc_ibc policy on the dataset's statistics (torch seeded with ``seed`` first), and the
     dataset's states and actions."""
-    from lerobot.datasets.lerobot_dataset import LeRobotDatasetMetadata
     from lerobot.utils.feature_utils import dataset_to_policy_features
 
-    meta = LeRobotDatasetMetadata(repo_id, root=root)
-    states, actions = dataset_frames(repo_id, root)
+    info = read_info(root, repo_id)
+    meta = info.meta
+    states, actions = dataset_tensors(info)
     features = dataset_to_policy_features(meta.features)
     torch.manual_seed(seed)
     config = XekbcIBCConfig(

@@ -1,7 +1,7 @@
 """What a mean-squared-error regressor learns from the data xekbc_ibc trains on: the same input
 (q_t, q_t - q_(t-1)), normalisation, state noise, network size, batch and steps, but the joint step
 fitted by least squares instead of an energy. Prints, per training seed, the teacher-forced step
-error, the correction gain (policy.rollout.correction_gain), the gain per joint (+-0.01 rad on that
+error, the correction gain (policy.offline_metrics.correction_gain), the gain per joint (+-0.01 rad on that
 joint alone, both frames) and the own-action ratio, beside the same figures for xekbc_ibc; with
 ``--sim`` also the closed-loop PyBullet measures of benchmarks/policy_rollout.py. Run:
 
@@ -29,14 +29,13 @@ from policy_rollout import DEMO, demo_dataset, demo_options, overrides, simulate
 from torch import Tensor, nn
 
 from lerobot_xekbc.policy import XekbcIBCPolicy
-from lerobot_xekbc.policy.rollout import (
+from lerobot_xekbc.policy.offline_metrics import (
     compare_with_hold,
     correction_gain,
-    epoch_batches,
     own_action_rollout,
     teacher_forced_error,
-    train_in_process,
 )
+from lerobot_xekbc.policy.training import epoch_batches, train_in_process
 
 PER_JOINT_OFFSET = 0.01
 

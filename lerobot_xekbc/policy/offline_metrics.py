@@ -1,8 +1,8 @@
-"""A policy fed its own actions (no simulator), and how far that drifts from the demonstration.
+"""How a joint-space policy does on its demonstration without a simulator.
 
-The issue's yardstick for a joint-space policy: start from an episode's first state, take each
-action as the next state, and compare the joint RMSE to the demonstration with that of holding the
-first pose still (below 0.5 means the rollout follows the motion).
+A policy fed its own actions (start from an episode's first state, take each action as the next
+state), compared by joint RMSE with holding the first pose still (below 0.5 means the rollout
+follows the motion); its teacher-forced step error; and how much of an offset it corrects.
 """
 
 from __future__ import annotations
@@ -13,7 +13,6 @@ import numpy as np
 import torch
 from lerobot.utils.constants import OBS_STATE
 
-from lerobot_xekbc.ebm.denormals import flush_denormals
 from lerobot_xekbc.retarget.metrics import path_rmse
 
 
@@ -27,15 +26,6 @@ class RolloutComparison:
     @property
     def ratio(self) -> float:
         return self.rollout_rmse / self.hold_rmse if self.hold_rmse > 0 else float("inf")
-
-
-def dataset_frames(repo_id: str, root) -> tuple[torch.Tensor, torch.Tensor]:  # noqa: ANN001
-    """(T, A) ``observation.state`` and ``action`` of every frame of a local LeRobotDataset, as float32."""
-    from lerobot.datasets.lerobot_dataset import LeRobotDataset
-
-    columns = LeRobotDataset(repo_id, root=root).hf_dataset.with_format("numpy")
-    states = torch.as_tensor(np.stack(columns[OBS_STATE])).float()
-    return states, torch.as_tensor(np.stack(columns["action"])).float()
 
 
 @torch.no_grad()
@@ -91,32 +81,3 @@ def compare_with_hold(rollout: np.ndarray, reference: np.ndarray) -> RolloutComp
     return RolloutComparison(
         path_rmse(rollout, reference), path_rmse(np.broadcast_to(reference[0], reference.shape), reference)
     )
-
-
-def epoch_batches(frames: int, batch_size: int, generator: torch.Generator):  # noqa: ANN201
-    """Frame indices batch by batch, as ``lerobot-train``'s loader draws them: every epoch a new
-    shuffle of all frames, cut into batches of ``batch_size`` and a last, smaller one (no drop_last)."""
-    while True:
-        yield from torch.randperm(frames, generator=generator).split(batch_size)
-
-
-def train_in_process(
-    policy, states: torch.Tensor, actions: torch.Tensor, steps: int, batch_size: int, seed: int
-) -> None:  # noqa: ANN001
-    """``steps`` Adam updates of ``policy`` on one episode's frames with LeRobot's two-frame window
-    (frame t-1, t; frame 0 padded with itself) and its loader's batches (``epoch_batches``), as
-    ``lerobot-train`` feeds them; a quick path for benchmarks and tests."""
-    optimiser = torch.optim.Adam(policy.parameters(), lr=policy.config.optimizer_lr)
-    generator = torch.Generator().manual_seed(seed)
-    batches = epoch_batches(len(states), batch_size, generator)
-    with flush_denormals():
-        policy.train()
-        for _ in range(steps):
-            index = next(batches)
-            previous = (index - 1).clamp_min(0)
-            batch = {OBS_STATE: torch.stack((states[previous], states[index]), 1), "action": actions[index]}
-            loss, _ = policy.forward(batch)
-            optimiser.zero_grad()
-            loss.backward()
-            optimiser.step()
-    policy.eval()

@@ -1,0 +1,50 @@
+"""Training an ``xekbc_ibc`` policy in this process as ``lerobot-train`` would, for tests and benchmarks.
+
+Batches are drawn as LeRobot's loader draws them and each frame gets LeRobot's two-frame window, so
+results match the trainer's without writing a checkpoint.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+
+import torch
+from lerobot.utils.constants import OBS_STATE
+
+from lerobot_xekbc.datasets import ACTION, STATE, DatasetInfo, read_frames
+from lerobot_xekbc.ebm.denormals import flush_denormals
+
+
+def dataset_tensors(info: DatasetInfo) -> tuple[torch.Tensor, torch.Tensor]:
+    """(T, A) ``observation.state`` and ``action`` of every frame of a dataset, as float32 tensors."""
+    frames = read_frames(info, (STATE, ACTION))
+    return torch.as_tensor(frames[STATE]).float(), torch.as_tensor(frames[ACTION]).float()
+
+
+def epoch_batches(frames: int, batch_size: int, generator: torch.Generator) -> Iterator[torch.Tensor]:
+    """Frame indices batch by batch, as ``lerobot-train``'s loader draws them: every epoch a new
+    shuffle of all frames, cut into batches of ``batch_size`` and a last, smaller one (no drop_last)."""
+    while True:
+        yield from torch.randperm(frames, generator=generator).split(batch_size)
+
+
+def train_in_process(
+    policy, states: torch.Tensor, actions: torch.Tensor, steps: int, batch_size: int, seed: int
+) -> None:  # noqa: ANN001
+    """``steps`` Adam updates of ``policy`` on one episode's frames with LeRobot's two-frame window
+    (frame t-1, t; frame 0 padded with itself) and its loader's batches (``epoch_batches``), as
+    ``lerobot-train`` feeds them; a quick path for benchmarks and tests."""
+    optimiser = torch.optim.Adam(policy.parameters(), lr=policy.config.optimizer_lr)
+    generator = torch.Generator().manual_seed(seed)
+    batches = epoch_batches(len(states), batch_size, generator)
+    with flush_denormals():
+        policy.train()
+        for _ in range(steps):
+            index = next(batches)
+            previous = (index - 1).clamp_min(0)
+            batch = {OBS_STATE: torch.stack((states[previous], states[index]), 1), "action": actions[index]}
+            loss, _ = policy.forward(batch)
+            optimiser.zero_grad()
+            loss.backward()
+            optimiser.step()
+    policy.eval()
