@@ -22,6 +22,7 @@ from lerobot_xekbc.viz.palette import (
     embodiment_color,
     method_color,
     mpl,
+    series_color,
 )
 from lerobot_xekbc.viz.views import FIELD_OF_VIEW_DEG, eye_controls, facing
 
@@ -53,6 +54,10 @@ def test_methods_and_robots_each_have_their_own_colour() -> None:
     assert embodiment_color("my_arm") == embodiment_color("my_arm") in OTHER_ROBOT_COLORS
     assert embodiment_color("my_arm") not in EMBODIMENT_COLORS.values()
     assert mpl((255, 0, 51)) == (1.0, 0.0, 0.2)
+    shades = {(r, m): series_color(r, m) for r in ROBOTS[1:] for m in ("ik", "jam", "imk")}
+    assert len(set(shades.values())) == len(shades)  # every robot's every method apart in a shared plot
+    assert series_color("nao", "imk") == embodiment_color("nao")
+    assert series_color("human", "human") == embodiment_color("human")
 
 
 finite = st.floats(-3, 3, allow_nan=False)
@@ -134,3 +139,37 @@ def test_the_energy_figure_uses_the_recordings_colours(tmp_path: Path) -> None:
     pixels = (matplotlib.image.imread(png)[..., :3] * 255).round().reshape(-1, 3)
     for method in ("rollout", "reference"):
         assert (np.abs(pixels - method_color(method)).max(axis=1) <= 2).sum() > 50, method
+
+
+def test_the_retargeting_recording_opens_one_view_per_embodiment_framed_on_its_motion(tmp_path: Path) -> None:
+    from rrd_tools import column_values
+
+    from lerobot_xekbc.demonstration import prepare
+    from lerobot_xekbc.demonstration.synthetic import synthesize_demo
+    from lerobot_xekbc.retarget import retarget
+    from lerobot_xekbc.retarget.recording import record_retargeting
+
+    demo = prepare(synthesize_demo("circle", frames=40, laps=0.5, seed=1).sequence)
+    results = [retarget(demo, robot) for robot in ("nao", "amir", "mh5", "lbr")]
+    path = record_retargeting(demo, results, tmp_path / "retargeting.rrd")
+    assert blueprint_count(path) == 1
+    scenes = {v.origin: v for v in views(path) if v.kind == "3D"}
+    assert set(scenes) == {"world/human", *(f"world/robots/{r.robot}" for r in results)}
+    keypoints = demo.sequence.keypoints
+    body = keypoints[keypoints[..., 3] > 0][:, :3]
+    human = scenes["world/human"]
+    assert _max_angle_deg(body, human.eye_position, human.eye_target) <= FIELD_OF_VIEW_DEG / 2 + 0.5
+    distance = {}
+    for result in results:
+        view = scenes[f"world/robots/{result.robot}"]
+        model = load_card(result.robot).model
+        arm = np.concatenate([model.joint_origins(q) for q in result.imk.q])  # in the robot's own frame
+        angle = _max_angle_deg(
+            np.concatenate((arm, result.imk.positions)), view.eye_position, view.eye_target
+        )
+        assert FIELD_OF_VIEW_DEG / 5 < angle <= FIELD_OF_VIEW_DEG / 2 + 0.5, result.robot
+        distance[result.robot] = np.linalg.norm(view.eye_position - view.eye_target)
+    assert distance["nao"] < 0.5 < distance["lbr"]  # each view scaled to its robot, not to the whole row
+    for method in ("target", "ik", "jam", "imk"):
+        packed = column_values(path, f"/world/robots/nao/trails/{method}", "LineStrips3D:colors")[0][0]
+        assert ((packed >> 24) & 255, (packed >> 16) & 255, (packed >> 8) & 255) == method_color(method)

@@ -9,17 +9,27 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from lerobot_xekbc.demonstration import Demonstration, world_arm_points
+from lerobot_xekbc.viz.palette import ARM_MODEL_COLOR
 from lerobot_xekbc.viz.recording import open_recording, send_series, set_frame
-from lerobot_xekbc.viz.skeleton import log_joint_angles, log_skeleton, log_trail
+from lerobot_xekbc.viz.skeleton import log_joint_angles, log_skeleton, log_trail, skeleton_points
+from lerobot_xekbc.viz.views import facing, framed_view
 
-FIT_COLOR = (40, 120, 230)
+FIT_COLOR = ARM_MODEL_COLOR
 
 
-def demonstration_blueprint() -> rrb.Blueprint:
-    """3D scene on the left, the arm angles and elbow flexion on the right."""
+def demonstrator_view(demo: Demonstration, entity: str = "world/human") -> rrb.Spatial3DView:
+    """A 3D view of the demonstrator (``entity``), framed on the body over the whole demo and facing
+    the path of the wrist from in front of the shoulder."""
+    arm = world_arm_points(demo)
+    direction = facing(arm[:, -1], base=arm[0, 0])
+    return framed_view("demonstrator", entity, skeleton_points(demo.sequence), direction)
+
+
+def demonstration_blueprint(demo: Demonstration) -> rrb.Blueprint:
+    """The demonstrator's 3D view on the left, the arm angles and elbow flexion on the right."""
     return rrb.Blueprint(
         rrb.Horizontal(
-            rrb.Spatial3DView(name="scene", origin="world"),
+            demonstrator_view(demo),
             rrb.Vertical(
                 rrb.TimeSeriesView(name="human arm angles (deg)", origin="plots/human/q"),
                 rrb.TimeSeriesView(
@@ -49,7 +59,7 @@ def record_demonstration(demo: Demonstration, path: str | Path) -> Path:
     """Write a recording of ``demo`` to ``path`` and return it."""
     path = Path(path)
     rec = open_recording(path, recording_name=f"demo {Path(demo.path).name}")
-    rec.send_blueprint(demonstration_blueprint())
+    rec.send_blueprint(demonstration_blueprint(demo))
     log_demonstration(rec, demo)
     rec.flush()
     rec.disconnect()

@@ -12,15 +12,10 @@ import numpy as np  # noqa: E402
 
 from lerobot_xekbc.embodiment.config import ABLATIONS  # noqa: E402
 from lerobot_xekbc.embodiment.evaluate import HUMAN, GapEvaluation  # noqa: E402
+from lerobot_xekbc.viz.palette import embodiment_color, method_color, mpl  # noqa: E402
 
-# The paper's colours: red human, purple NAO, green AMIR, blue MH5, orange LBR.
-EMBODIMENT_COLORS = {
-    HUMAN: "tab:red",
-    "nao": "tab:purple",
-    "amir": "tab:green",
-    "mh5": "tab:blue",
-    "lbr": "tab:orange",
-}
+# The paper's colours (red human, purple NAO, green AMIR, blue MH5, orange LBR), from the palette.
+EMBODIMENT_COLORS = {name: mpl(embodiment_color(name)) for name in (HUMAN, "nao", "amir", "mh5", "lbr")}
 TITLES = {
     "full": "Embodiment gap: energy of each reconstruction (cf. Fig. 14)",
     "no_joint_angles": "Joint angles removed (cf. Fig. 15)",
@@ -30,8 +25,9 @@ TITLES = {
 FIGURE_FILES = {a: f"energy_{a}.png" for a in ABLATIONS}
 
 
-def color(embodiment: str, index: int) -> str:
-    return EMBODIMENT_COLORS.get(embodiment, f"C{(index + 5) % 10}")
+def color(embodiment: str, index: int) -> tuple[float, float, float]:
+    """The palette's colour of ``embodiment`` (``index`` is unused: every robot keeps its colour)."""
+    return mpl(embodiment_color(embodiment))
 
 
 def plot_energy(evaluation: GapEvaluation, method: str, ablation: str, path: str | Path) -> Path:
@@ -88,6 +84,7 @@ def plot_candidates(evaluation: GapEvaluation, path: str | Path) -> Path:
                 values,
                 width,
                 label=method.upper(),
+                color=mpl(method_color(method)) if method.lower() in ("ik", "jam", "imk") else None,
             )
             for bar, robot in zip(bars, robots, strict=True):
                 if ablation == "full" and selection[robot] == method:

@@ -13,16 +13,18 @@ from lerobot_xekbc.demonstration.recording import log_demonstration
 from lerobot_xekbc.embodiment.config import ABLATIONS
 from lerobot_xekbc.embodiment.evaluate import GapEvaluation
 from lerobot_xekbc.kinematics.cards import RobotCard
-from lerobot_xekbc.retarget.recording import ROBOT_SPACING_M, log_result
+from lerobot_xekbc.retarget.recording import ROBOT_SPACING_M, log_result, scene_views
 from lerobot_xekbc.retarget.result import RetargetResult
+from lerobot_xekbc.viz.palette import series_color
 from lerobot_xekbc.viz.recording import open_recording, send_series
 
 
-def gap_blueprint(ablations: tuple[str, ...] = ABLATIONS) -> rrb.Blueprint:
-    """The scene on top, the full model's energy below it, the ablations in a row at the bottom."""
+def gap_blueprint(scenes: list[rrb.Spatial3DView], ablations: tuple[str, ...] = ABLATIONS) -> rrb.Blueprint:
+    """The embodiments' 3D views on top, the full model's energy below them, the ablations in a row at
+    the bottom."""
     return rrb.Blueprint(
         rrb.Vertical(
-            rrb.Spatial3DView(name="demonstrator and robots", origin="world"),
+            rrb.Grid(*scenes),
             rrb.TimeSeriesView(name="energy (full model)", origin="plots/energy/full"),
             rrb.Horizontal(
                 *[
@@ -47,7 +49,7 @@ def record_gap(
     ``plots/energy/<ablation>/<embodiment>/<method>`` for the traces of this demo."""
     path = Path(path)
     rec = open_recording(path, recording_name=f"embodiment gap {Path(demo.path).name}")
-    rec.send_blueprint(gap_blueprint())
+    rec.send_blueprint(gap_blueprint(scene_views(demo, results, cards)))
     log_demonstration(rec, demo)
     shoulder = demo.sequence.keypoints[0, 2, :3]
     for i, result in enumerate(results):
@@ -61,7 +63,16 @@ def record_gap(
         if trace.demo != demo.path:
             continue
         for ablation, energy in trace.energy.items():
-            send_series(rec, f"plots/energy/{ablation}/{trace.embodiment}/{trace.method}", energy, trace.fps)
+            send_series(
+                rec,
+                f"plots/energy/{ablation}/{trace.embodiment}/{trace.method}",
+                energy,
+                trace.fps,
+                series_color(trace.embodiment, trace.method),
+                trace.embodiment
+                if trace.embodiment == trace.method
+                else f"{trace.embodiment} {trace.method.upper()}",
+            )
     rec.flush()
     rec.disconnect()
     return path

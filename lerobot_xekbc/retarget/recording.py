@@ -1,4 +1,5 @@
-"""A Rerun recording of a retargeting run: the demonstrator and every robot side by side."""
+"""A Rerun recording of a retargeting run: the demonstrator and every robot side by side, each in a
+3D view of its own that opens framed on its motion."""
 
 from __future__ import annotations
 
@@ -9,22 +10,42 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from lerobot_xekbc.demonstration import Demonstration
-from lerobot_xekbc.demonstration.recording import log_demonstration
+from lerobot_xekbc.demonstration.recording import demonstrator_view, log_demonstration
 from lerobot_xekbc.kinematics.cards import RobotCard, load_card
 from lerobot_xekbc.retarget.result import RetargetResult
+from lerobot_xekbc.viz.palette import method_color
 from lerobot_xekbc.viz.recording import open_recording, send_series, set_frame
 from lerobot_xekbc.viz.robot import RobotDrawing
 from lerobot_xekbc.viz.skeleton import log_joint_angles, log_trail
+from lerobot_xekbc.viz.views import facing, framed_view
 
-METHOD_COLORS = {"target": (230, 60, 50), "ik": (60, 120, 230), "jam": (240, 160, 30), "imk": (40, 170, 80)}
+METHODS = ("ik", "jam", "imk")
+METHOD_COLORS = {method: method_color(method) for method in ("target", *METHODS)}
 ROBOT_SPACING_M = 1.5
 
 
-def retargeting_blueprint(robots: list[str]) -> rrb.Blueprint:
-    """The 3D scene on top, each robot's IMK joint angles and targets below."""
+def scene_views(
+    demo: Demonstration, results: list[RetargetResult], cards: dict[str, RobotCard] | None = None
+) -> list[rrb.Spatial3DView]:
+    """One 3D view per embodiment: the demonstrator framed on its body, facing the wrist's path; each
+    robot (``world/robots/<name>``) framed on its arm over the motion and its target and method
+    paths, facing the IMK path."""
+    views = [demonstrator_view(demo)]
+    for result in results:
+        card = (cards or {}).get(result.robot) or load_card(result.robot)
+        drawing = RobotDrawing(card.model, f"world/robots/{result.robot}/arm")
+        paths = [result.target_positions] + [result.method(method).positions for method in METHODS]
+        points = np.concatenate([drawing.motion_points(result.imk.q), *paths])
+        direction = facing(result.imk.positions, base=np.zeros(3))
+        views.append(framed_view(result.robot, f"world/robots/{result.robot}", points, direction))
+    return views
+
+
+def retargeting_blueprint(scenes: list[rrb.Spatial3DView], robots: list[str]) -> rrb.Blueprint:
+    """The embodiments' 3D views in a grid on top, each robot's IMK joint angles and targets below."""
     return rrb.Blueprint(
         rrb.Vertical(
-            rrb.Spatial3DView(name="demonstrator and robots", origin="world"),
+            rrb.Grid(*scenes),
             rrb.Horizontal(
                 *[rrb.TimeSeriesView(name=f"{r} joint angles (deg)", origin=f"plots/{r}") for r in robots]
             ),
@@ -43,7 +64,7 @@ def log_result(
     drawing = RobotDrawing((card or load_card(result.robot)).model, f"{entity}/arm")
     drawing.log_geometry(rec)
     log_trail(rec, f"{entity}/trails/target", result.target_positions, METHOD_COLORS["target"])
-    for method in ("ik", "jam", "imk"):
+    for method in METHODS:
         log_trail(rec, f"{entity}/trails/{method}", result.method(method).positions, METHOD_COLORS[method])
     for frame in range(result.num_frames):
         set_frame(rec, frame, result.fps)
@@ -74,7 +95,7 @@ def record_retargeting(
     name, for cards that are not bundled)."""
     path = Path(path)
     rec = open_recording(path, recording_name=f"retarget {Path(demo.path).name}")
-    rec.send_blueprint(retargeting_blueprint([r.robot for r in results]))
+    rec.send_blueprint(retargeting_blueprint(scene_views(demo, results, cards), [r.robot for r in results]))
     log_demonstration(rec, demo)
     shoulder = demo.sequence.keypoints[0, 2, :3]
     for i, result in enumerate(results):

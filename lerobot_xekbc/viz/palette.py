@@ -42,9 +42,13 @@ OTHER_ROBOT_COLORS: tuple[Rgb, ...] = (
     (0, 0, 128),
 )
 
+# How far each method's series is lightened towards white in plots of every embodiment's motions.
+METHOD_LIGHTNESS = {"imk": 0.0, "jam": 0.35, "ik": 0.6}
+
 SKELETON_COLOR: Rgb = (170, 170, 180)
 ROBOT_BODY_COLOR: Rgb = (180, 180, 190)
 ROBOT_CHAIN_COLOR: Rgb = (40, 40, 40)
+ARM_MODEL_COLOR: Rgb = (0, 128, 128)  # the human arm model fitted to the keypoints
 
 
 def method_color(method: str) -> Rgb:
@@ -61,6 +65,14 @@ def embodiment_color(name: str) -> Rgb:
     if key in EMBODIMENT_COLORS:
         return EMBODIMENT_COLORS[key]
     return OTHER_ROBOT_COLORS[zlib.crc32(key.encode("utf-8")) % len(OTHER_ROBOT_COLORS)]
+
+
+def series_color(embodiment: str, method: str) -> Rgb:
+    """The colour of one embodiment's ``method`` motion where all of them share a plot: the
+    embodiment's hue, full for IMK (and the human), lighter for JAM, lightest for IK."""
+    color = embodiment_color(embodiment)
+    lightness = METHOD_LIGHTNESS.get(method.lower(), 0.0) if embodiment.lower() != HUMAN else 0.0
+    return tuple(int(round(c + (255 - c) * lightness)) for c in color)  # type: ignore[return-value]
 
 
 def mpl(color: Rgb) -> tuple[float, float, float]:
