@@ -13,7 +13,9 @@ from hypothesis import strategies as st
 from lerobot.datasets.lerobot_dataset import LeRobotDataset, LeRobotDatasetMetadata
 
 from dataset_builders import BuildOptions, build_datasets
+from lerobot_xekbc.datasets.reader import read_frames, read_info
 from lerobot_xekbc.resources import bundled_demo
+from lerobot_xekbc.sim.reference import load_reference
 from lerobot_xekbc.video_backend import NO_VIDEO_BACKEND, has_video, video_backend
 
 DTYPES = st.sampled_from(["float32", "int64", "string", "image", "video", "bool"])
@@ -57,6 +59,9 @@ def test_building_and_loading_our_dataset_probes_no_decoder(
     dataset = LeRobotDataset("local/xekbc_nao", root=root, video_backend=video_backend(meta.features))
     frame = dataset[len(dataset) - 1]
     assert frame["observation.state"].shape == (5,) and len(dataset) == meta.total_frames > 0
+    info = read_info(root)  # the project's one reader, and the simulator's reference through it
+    assert len(read_frames(info, ["observation.state"])["observation.state"]) == meta.total_frames
+    assert load_reference(root, 0).steps > 0
     assert _decoder_messages(caplog, capfd.readouterr().err) == []
 
 
