@@ -1,8 +1,8 @@
 """Blueprint pieces: 3D views whose eye is framed on what they show.
 
 A recording sends one blueprint; its 3D views open looking at the content's bounding sphere from a
-distance at which it fills the view (Rerun's vertical field of view is taken as 50 degrees, a little
-under its default, so the content keeps a margin), from in front of the drawn path: along its plane's
+distance at which it fills a 50-degree vertical field of view (the viewer's own is somewhat wider,
+about 55 degrees, so the content keeps a margin), from in front of the drawn path: along its plane's
 normal, on the side away from the arm's base, tilted up and to the side so the arm's depth shows.
 """
 
