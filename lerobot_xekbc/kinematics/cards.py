@@ -68,6 +68,7 @@ class RobotCard:
     source: str = ""
     forward: tuple[float, float, float] | None = None
     floor: float | None = None  # height (m) of the floor or table plane in the base frame; None: none
+    acceleration_limits: tuple[tuple[str, float], ...] | None = None  # (joint, rad/s^2): URDFs state none
     card_path: Path | None = None
     human_spec: HumanArmSpec | None = field(default=None, compare=False)
 
@@ -90,7 +91,7 @@ class RobotCard:
 
     def checked(self) -> RobotCard:
         """This card after building its chain, home pose and joint matrix, so that their errors show now."""
-        _ = self.home_q, self.K
+        _ = self.home_q, self.K, self.acceleration_limit
         return self
 
     @cached_property
@@ -111,6 +112,22 @@ class RobotCard:
                     f"{self.where}: 'joint_matrix' does not fit the chain: {err}"
                 ) from None
         return derive_joint_matrix(self.model)
+
+    @property
+    def acceleration_limit(self) -> np.ndarray | None:
+        """Acceleration limits (rad/s^2) in chain order, inf for joints the card leaves out; None
+        when the card states none."""
+        if not self.acceleration_limits:
+            return None
+        names = list(self.model.joint_names)
+        out = np.full(len(names), np.inf)
+        for joint, value in self.acceleration_limits:
+            if joint not in names:
+                raise RobotModelError(
+                    f"{self.where}: 'acceleration_limits' names '{joint}', not a joint of the chain {names}"
+                )
+            out[names.index(joint)] = value
+        return out
 
     @property
     def home_q(self) -> np.ndarray:
@@ -230,6 +247,16 @@ def _height(value: object, where: str) -> float:
     return float(value)  # type: ignore[arg-type]
 
 
+def _joint_rates(value: object, where: str) -> tuple[tuple[str, float], ...]:
+    if not isinstance(value, dict) or not value:
+        raise RobotModelError(f"{where} must be a table of joint = limit (rad/s^2), not {kind_of(value)}")
+    for joint, item in value.items():
+        problem = number_problem(item, POSITIVE)
+        if problem is not None:
+            raise RobotModelError(f"{where}.{joint} (rad/s^2) {problem}")
+    return tuple((str(joint), float(item)) for joint, item in value.items())
+
+
 CARD_KINDS = ("robot", "human")
 # key -> (reader, required); every other key of a card is an error.
 CARD_SCHEMA: dict[str, tuple[Callable[[object, str], object], bool]] = {
@@ -245,6 +272,7 @@ CARD_SCHEMA: dict[str, tuple[Callable[[object, str], object], bool]] = {
     "source": (_string, False),
     "forward": (_direction, False),
     "floor": (_height, False),
+    "acceleration_limits": (_joint_rates, False),
     "human_arm": (_human_arm, False),
 }
 
@@ -312,6 +340,7 @@ def read_card(path: str | Path) -> RobotCard:
         source=values.get("source", ""),
         forward=values.get("forward"),
         floor=values.get("floor"),
+        acceleration_limits=values.get("acceleration_limits"),
         card_path=path,
         human_spec=spec,
     )

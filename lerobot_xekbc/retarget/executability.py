@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from lerobot_xekbc.retarget.metrics import speed_ratios
+from lerobot_xekbc.retarget.metrics import acceleration_ratios, speed_ratios
 from lerobot_xekbc.retarget.result import RetargetResult
 
 SPEED_TOLERANCE = 1e-6  # relative: a joint at exactly its speed limit is executable
@@ -20,7 +20,7 @@ SPEED_TOLERANCE = 1e-6  # relative: a joint at exactly its speed limit is execut
 class Infeasibility:
     """One way a motion breaks what the robot can do, at its first frame."""
 
-    check: str  # "position limit", "speed limit", "self-collision", "floor"
+    check: str  # "position limit", "speed limit", "acceleration limit", "self-collision", "floor"
     frame: int
     frames: int  # how many frames break it
     detail: str
@@ -58,6 +58,20 @@ def infeasibilities(result: RetargetResult, method: str) -> list[Infeasibility]:
                     int(t) + 1,
                     int(fast.any(axis=1).sum()),
                     f"{names[j]} at {ratio[t, j]:.2f}x its limit of {result.velocity_limit[j]:g} rad/s "
+                    f"(peak {ratio.max():.2f}x)",
+                )
+            )
+    if result.acceleration_limit is not None and len(q) > 2:
+        ratio = acceleration_ratios(q, result.acceleration_limit, result.fps)
+        hard = ratio > 1.0 + SPEED_TOLERANCE
+        if hard.any():
+            t, j = np.argwhere(hard)[0]
+            out.append(
+                Infeasibility(
+                    "acceleration limit",
+                    int(t) + 1,
+                    int(hard.any(axis=1).sum()),
+                    f"{names[j]} at {ratio[t, j]:.2f}x its limit of {result.acceleration_limit[j]:g} rad/s^2 "
                     f"(peak {ratio.max():.2f}x)",
                 )
             )

@@ -56,6 +56,16 @@ def speed_ratios(q: np.ndarray, velocity_limit: np.ndarray, fps: float) -> np.nd
     return np.abs(np.diff(np.asarray(q, float), axis=0)) * fps / np.asarray(velocity_limit, float)
 
 
+def acceleration_ratios(q: np.ndarray, acceleration_limit: np.ndarray, fps: float) -> np.ndarray:
+    """Each joint's acceleration (second difference times fps^2) over its limit, (T - 2, n)."""
+    return np.abs(np.diff(np.asarray(q, float), n=2, axis=0)) * fps**2 / np.asarray(acceleration_limit, float)
+
+
+def peak_acceleration_ratio(q: np.ndarray, acceleration_limit: np.ndarray, fps: float) -> float:
+    """The largest joint acceleration as a fraction of that joint's limit (1 = at it)."""
+    return float(acceleration_ratios(q, acceleration_limit, fps).max()) if len(q) > 2 else 0.0
+
+
 def peak_speed_ratio(q: np.ndarray, velocity_limit: np.ndarray, fps: float) -> float:
     """The largest joint speed over the trajectory as a fraction of that joint's limit (1 = at it)."""
     return float(speed_ratios(q, velocity_limit, fps).max()) if len(q) > 1 else 0.0

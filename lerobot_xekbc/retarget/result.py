@@ -14,6 +14,7 @@ from lerobot_xekbc.retarget.metrics import (
     largest_step,
     limit_violations,
     path_rmse,
+    peak_acceleration_ratio,
     peak_speed_ratio,
     shape_error,
     similarity_shape_error,
@@ -64,6 +65,7 @@ class RetargetResult:
     correspondence: tuple[tuple[str, str | None], ...]
     params: dict[str, Any] = field(default_factory=dict)
     velocity_limit: np.ndarray | None = None  # (dof,) rad/s
+    acceleration_limit: np.ndarray | None = None  # (dof,) rad/s^2 (inf: none) when the card states them
     placement_scale: float = 1.0  # IMK's placement of the target path: scale about its centre
     placement_offset: np.ndarray | None = None  # (3,) and offset (m, base frame)
     retime_factor: float = 1.0  # how many times slower than the demonstration the episode plays
@@ -105,6 +107,10 @@ class RetargetResult:
             }
             if self.velocity_limit is not None:
                 entry["peak_speed_over_limit"] = peak_speed_ratio(rec.q, self.velocity_limit, self.fps)
+            if self.acceleration_limit is not None:
+                entry["peak_acceleration_over_limit"] = peak_acceleration_ratio(
+                    rec.q, self.acceleration_limit, self.fps
+                )
             for key, distances in (
                 ("self_collision_frames", rec.self_distance),
                 ("floor_frames", rec.floor_distance),

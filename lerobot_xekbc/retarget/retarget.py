@@ -131,6 +131,7 @@ def retarget(
                 model.lower,
                 model.upper,
                 params.retime_speed_fraction,
+                card.acceleration_limit,
             ),
             params.max_retime_factor,
         )
@@ -234,6 +235,7 @@ def retarget(
         correspondence=tuple(targets.alignment.correspondence()),
         params=params.to_dict(),
         velocity_limit=model.velocity_limit.copy(),
+        acceleration_limit=card.acceleration_limit,
         placement_scale=placement_scale,
         placement_offset=placement_offset,
         retime_factor=slower,
