@@ -5,7 +5,7 @@ and the path's RMS radius and length over the reference's. It also prints the te
 error and the correction gain (policy.offline_metrics). Run:
 
     .venv/bin/python benchmarks/policy_rollout.py [--robot nao] [--steps 600] [--batch-size 150] [--seeds 1000 1 2 3 4 5] \
-        [--sim] [--set energy=mlp --set model_negative_fraction=0 ...] [--imk free_joint_inertia=0.01 ...] \
+        [--sim] [--set energy=mlp --set model_negative_fraction=0 ...] [--imk joint_weight=0.02 ...] [--imk-solver paper] \
         [--smooth HZ]
 
 Trains the demo's policy (the options of configs/train/xekbc_ibc_demo.json, each ``--set`` changing
@@ -28,7 +28,7 @@ import numpy as np
 import torch
 
 from dataset_builders import BuildOptions, build_datasets
-from lerobot_xekbc.cli.retarget_cmd import imk_params
+from lerobot_xekbc.cli.retarget_cmd import add_imk_arguments, retarget_params
 from lerobot_xekbc.datasets import read_info
 from lerobot_xekbc.demonstration import DEFAULT_SMOOTHING_HZ, DemonstrationOptions
 from lerobot_xekbc.policy import XekbcIBCConfig, XekbcIBCPolicy
@@ -106,12 +106,16 @@ def simulated_follow(policy, root: Path) -> SimulatedFollow:  # noqa: ANN001
 
 
 def demo_dataset(
-    robot: str, out: Path, imk: list[str], smoothing_hz: float | None = DEFAULT_SMOOTHING_HZ
+    robot: str,
+    out: Path,
+    params: RetargetParams | None = None,
+    smoothing_hz: float | None = DEFAULT_SMOOTHING_HZ,
 ) -> Path:
-    """The bundled demo's dataset for one robot under ``out``, with the given IMK parameters and smoothing."""
+    """The bundled demo's dataset for one robot under ``out``, retargeted with ``params`` (the
+    default trajectory IMK when None) and the given smoothing."""
     build = BuildOptions(
         progress=False,
-        params=RetargetParams(imk=imk_params(imk)),
+        params=RetargetParams() if params is None else params,
         demo_options=DemonstrationOptions(smoothing_hz=smoothing_hz or None),
     )
     return build_datasets([bundled_demo()], [robot], out, build).datasets[robot]
@@ -170,13 +174,7 @@ def main() -> None:
         metavar="KEY=VALUE",
         help="xekbc_ibc option over the demo's (repeatable)",
     )
-    parser.add_argument(
-        "--imk",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="imitation-kinematics parameter of the dataset's reference (repeatable)",
-    )
+    add_imk_arguments(parser)
     parser.add_argument(
         "--smooth",
         type=float,
@@ -188,7 +186,7 @@ def main() -> None:
     changed = overrides(args.set)
     options = demo_options() | changed
     with tempfile.TemporaryDirectory() as tmp:
-        root = demo_dataset(args.robot, Path(tmp), args.imk, args.smooth)
+        root = demo_dataset(args.robot, Path(tmp), retarget_params(args), args.smooth)
         results = [
             rollout_ratio(
                 root, f"local/xekbc_{args.robot}", args.steps, seed, options, args.sim, args.batch_size

@@ -6,7 +6,7 @@ joint alone, both frames) and the own-action ratio, beside the same figures for 
 ``--sim`` also the closed-loop PyBullet measures of benchmarks/policy_rollout.py. Run:
 
     .venv/bin/python benchmarks/step_regression.py [--robot nao] [--steps 600] [--batch-size 150] \
-        [--seeds 1000 1 2] [--noise 0.01] [--set energy=mlp ...] [--imk free_joint_inertia=0.01 ...] [--sim]
+        [--seeds 1000 1 2] [--noise 0.01] [--set energy=mlp ...] [--imk joint_weight=0.02 ...] [--imk-solver paper] [--sim]
 
 xekbc_ibc is trained with the demo's options (configs/train/xekbc_ibc_demo.json; ``--set`` changes
 one), the regressor with the same network, steps and batches.
@@ -28,6 +28,7 @@ from lerobot.utils.constants import OBS_STATE
 from policy_rollout import DEMO, demo_dataset, demo_options, overrides, simulated_follow, untrained_policy
 from torch import Tensor, nn
 
+from lerobot_xekbc.cli.retarget_cmd import add_imk_arguments, retarget_params
 from lerobot_xekbc.policy import XekbcIBCPolicy
 from lerobot_xekbc.policy.offline_metrics import (
     compare_with_hold,
@@ -136,13 +137,7 @@ def main() -> None:
     parser.add_argument("--batch-size", type=int, default=DEMO["batch_size"])
     parser.add_argument("--seeds", type=int, nargs="+", default=[1000, 1, 2])
     parser.add_argument("--noise", type=float, default=0.01, help="state_noise_std (rad; the demo's 0.01)")
-    parser.add_argument(
-        "--imk",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="imitation-kinematics parameter of the dataset's reference (repeatable)",
-    )
+    add_imk_arguments(parser)
     parser.add_argument("--sim", action="store_true", help="also roll both out closed loop in PyBullet")
     parser.add_argument(
         "--set",
@@ -154,7 +149,7 @@ def main() -> None:
     args = parser.parse_args()
     options = demo_options() | {"state_noise_std": args.noise} | overrides(args.set)
     with tempfile.TemporaryDirectory() as tmp:
-        root = demo_dataset(args.robot, Path(tmp), args.imk)
+        root = demo_dataset(args.robot, Path(tmp), retarget_params(args))
         rows = {"xekbc_ibc": [], "regressor": []}
         for seed in args.seeds:
             policy, states, actions = untrained_policy(root, f"local/xekbc_{args.robot}", seed, options)
@@ -166,7 +161,7 @@ def main() -> None:
             train_regressor(regressor, states, actions, args.steps, args.batch_size, seed)
             rows["regressor"].append(measure(regressor, states, actions, sim_root))
     print(
-        f"{args.robot}, {args.steps} steps of {args.batch_size}, state noise {args.noise:g} rad, seeds {args.seeds}, imk {args.imk or 'default'}:"
+        f"{args.robot}, {args.steps} steps of {args.batch_size}, state noise {args.noise:g} rad, seeds {args.seeds}, imk {args.imk_solver} {args.imk or 'default'}:"
     )
     for name, results in rows.items():
         joints = np.mean([r["per joint"] for r in results], axis=0)
