@@ -11,14 +11,9 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from lerobot_xekbc.retarget.result import RetargetResult  # noqa: E402
+from lerobot_xekbc.viz.palette import method_color, mpl  # noqa: E402
 
-COLORS = {
-    "target": "tab:red",
-    "placed": "tab:pink",
-    "ik": "tab:blue",
-    "jam": "tab:orange",
-    "imk": "tab:green",
-}
+COLORS = {name: mpl(method_color(name)) for name in ("target", "placed", "ik", "jam", "imk")}
 LABELS = {
     "target": "human (scaled)",
     "placed": "human, placed for IMK",
