@@ -108,8 +108,9 @@ for i in range(0, 60, 3):
     frame = {{"observation.state": dataset[i]["observation.state"]}}
     actions.append(post(policy.select_action(pre(frame))).squeeze(0).tolist())
 meta = json.load(open("{nao_dataset / "meta" / "xekbc.json"}"))
+step = next(s for s in pre.steps if type(s).__name__ == "JointNormalizerStep")
 print(json.dumps({{"type": cfg.type, "actions": actions, "lower": meta["joint_limits"]["lower"],
-                  "upper": meta["joint_limits"]["upper"], "bounds": policy.action_high.tolist()}}))
+                  "upper": meta["joint_limits"]["upper"], "bounds": step.statistics.step_high.tolist()}}))
 """
     loaded = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, env=ENV, cwd="/")
     assert loaded.returncode == 0, loaded.stderr[-3000:]
@@ -121,7 +122,7 @@ print(json.dumps({{"type": cfg.type, "actions": actions, "lower": meta["joint_li
     ).all()
     assert (
         np.abs(np.array(report["bounds"])).max() > 0
-    )  # bounds learned from the data travelled in the checkpoint
+    )  # bounds learned from the data travelled in the checkpoint's processor files
 
 
 def test_every_training_config_parses_with_lerobot(tmp_path: Path, nao_dataset: Path) -> None:
@@ -156,7 +157,8 @@ def test_every_training_config_parses_with_lerobot(tmp_path: Path, nao_dataset: 
         (tmp_path / "run" / "checkpoints" / "last" / "pretrained_model" / "config.json").read_text()
     )
     assert saved["hidden_dim"] == 128 and saved["num_negatives"] == 128
-    assert saved["energy"] == "quadratic" and saved["model_negative_fraction"] == 0.5
+    assert saved["energy"] == "quadratic"
+    assert saved["counter_examples"] == {"type": "model", "fraction": 0.5, "std": 0.15}
 
 
 def _toy_dataset(root: Path) -> Path:
@@ -190,15 +192,35 @@ def _batches(dataset, steps: int, size: int, seed: int = 0):  # noqa: ANN001, AN
         yield {"observation.state": torch.stack((states[index], states[index]), 1), "action": actions[index]}
 
 
-@pytest.mark.parametrize("batch_negative_fraction", [0.0, 0.5])
+def _three_joint_policy(meta, **options):  # noqa: ANN001, ANN003, ANN202
+    """A small policy with its processors on ``policy_fixtures``' dataset."""
+    from lerobot.utils.feature_utils import dataset_to_policy_features
+
+    from lerobot_xekbc.policy import XekbcIBCConfig
+    from lerobot_xekbc.policy.with_processors import PolicyWithProcessors
+
+    features = dataset_to_policy_features(meta.features)
+    config = XekbcIBCConfig(
+        input_features={"observation.state": features["observation.state"]},
+        output_features={"action": features["action"]},
+        device="cpu",
+        hidden_dim=16,
+        num_layers=1,
+        **options,
+    )
+    return PolicyWithProcessors.for_dataset(config, meta)
+
+
+@pytest.mark.parametrize("counter_examples", ["uniform", "batch"])
 def test_ibc_lands_on_the_modes_where_an_mse_regressor_averages(
-    tmp_path: Path, batch_negative_fraction: float
+    tmp_path: Path, counter_examples: str
 ) -> None:
     from lerobot.datasets.lerobot_dataset import LeRobotDataset, LeRobotDatasetMetadata
     from lerobot.utils.feature_utils import dataset_to_policy_features
 
     from lerobot_xekbc.ebm import EnergyMLP
-    from lerobot_xekbc.policy import XekbcIBCConfig, XekbcIBCPolicy
+    from lerobot_xekbc.policy import XekbcIBCConfig
+    from lerobot_xekbc.policy.with_processors import PolicyWithProcessors
 
     root = _toy_dataset(tmp_path / "toy")
     meta = LeRobotDatasetMetadata("local/toy", root=root)
@@ -213,9 +235,9 @@ def test_ibc_lands_on_the_modes_where_an_mse_regressor_averages(
         num_layers=2,
         num_negatives=64,
         inference_seed=0,
-        batch_negative_fraction=batch_negative_fraction,
+        counter_examples={"type": counter_examples},
     )
-    policy = XekbcIBCPolicy(config, dataset_stats=meta.stats, dataset_meta=meta)
+    policy = PolicyWithProcessors.for_dataset(config, meta)
     optimiser = torch.optim.Adam(policy.parameters(), lr=1e-3)
     for batch in _batches(dataset, 400, 128):
         loss, _ = policy.forward(batch)
@@ -248,25 +270,24 @@ def test_counter_example_options_that_cannot_work_are_refused() -> None:
     from lerobot.configs.types import FeatureType, PolicyFeature
 
     from lerobot_xekbc.policy import XekbcIBCConfig
+    from lerobot_xekbc.policy.counter_examples import BatchCounterExamples, ModelCounterExamples
 
     features = {
         "input_features": {"observation.state": PolicyFeature(type=FeatureType.STATE, shape=(3,))},
         "output_features": {"action": PolicyFeature(type=FeatureType.ACTION, shape=(3,))},
     }
-    with pytest.raises(ValueError, match="cannot both be set"):
-        XekbcIBCConfig(**features, batch_negative_fraction=0.5, local_negative_fraction=0.2)
-    with pytest.raises(ValueError, match="batch_negative_fraction must be in"):
-        XekbcIBCConfig(**features, batch_negative_fraction=1.5)
-    with pytest.raises(ValueError, match="batch_negative_std must be positive"):
-        XekbcIBCConfig(**features, batch_negative_fraction=0.5, batch_negative_std=0.0)
-    with pytest.raises(
-        ValueError, match="batch_negative_fraction and model_negative_fraction cannot both be set"
-    ):
-        XekbcIBCConfig(**features, batch_negative_fraction=0.5, model_negative_fraction=0.5)
-    with pytest.raises(ValueError, match="model_negative_std must be positive"):
-        XekbcIBCConfig(**features, model_negative_fraction=0.5, model_negative_std=-0.1)
+    with pytest.raises(ValueError, match=r"counter_examples \(batch\): fraction must be in \(0, 1\]"):
+        BatchCounterExamples(fraction=1.5)
+    with pytest.raises(ValueError, match=r"counter_examples \(model\): fraction must be in"):
+        ModelCounterExamples(fraction=0.0)
+    with pytest.raises(ValueError, match=r"counter_examples \(batch\): std must be positive"):
+        XekbcIBCConfig(**features, counter_examples={"type": "batch", "std": 0.0})
+    with pytest.raises(ValueError, match="counter_examples type must be one of"):
+        XekbcIBCConfig(**features, counter_examples={"type": "gaussian"})
     with pytest.raises(ValueError, match="energy must be one of"):
         XekbcIBCConfig(**features, energy="gaussian")
+    chosen = XekbcIBCConfig(**features, counter_examples={"type": "model", "fraction": 0.25})
+    assert chosen.counter_examples == ModelCounterExamples(fraction=0.25, std=0.15)
 
 
 @pytest.mark.parametrize("energy", ["mlp", "quadratic"])
@@ -274,65 +295,73 @@ def test_model_counter_examples_lie_around_the_energys_minimum(energy: str) -> N
     from lerobot.configs.types import FeatureType, PolicyFeature
 
     from lerobot_xekbc.policy import XekbcIBCConfig, XekbcIBCPolicy
+    from lerobot_xekbc.policy.action_search import energy_minimum
+    from lerobot_xekbc.policy.processor_steps import MEAN_STEP, OBS_VELOCITY
 
     features = {
         "input_features": {"observation.state": PolicyFeature(type=FeatureType.STATE, shape=(3,))},
         "output_features": {"action": PolicyFeature(type=FeatureType.ACTION, shape=(3,))},
     }
     torch.manual_seed(0)
-    policy = XekbcIBCPolicy(
-        XekbcIBCConfig(
-            **features, device="cpu", energy=energy, model_negative_fraction=0.5, hidden_dim=16, num_layers=2
-        )
+    config = XekbcIBCConfig(
+        **features,
+        device="cpu",
+        energy=energy,
+        counter_examples={"type": "model"},
+        hidden_dim=16,
+        num_layers=2,
     )
-    state, ones = torch.rand(64, 6) * 2 - 1, torch.ones(3)
-    centre = policy._energy_minimum(state, ones)
+    policy = XekbcIBCPolicy(config)
+    state, mean_step = torch.rand(64, 6) * 2 - 1, torch.tensor([0.1, -0.2, 0.0])
+    centre = energy_minimum(policy.energy, state, mean_step, config.sigma, config.sigma_shrink)
     assert centre.shape == (64, 3) and (centre.abs() <= 1).all()
     if energy == "quadratic":
         assert torch.allclose(centre, policy.energy.minimum(state).clamp(-1, 1))
     # Lower than where the search starts (the mean step) and than uniform draws, for every state.
-    start = policy._normalise_step(policy.action_mean).expand(64, 1, 3)
+    start = mean_step.expand(64, 1, 3)
     with torch.no_grad():
         at_centre = policy.energy(state, centre.unsqueeze(1))[:, 0]
         assert (at_centre <= policy.energy(state, start)[:, 0] + 1e-6).all()
         uniform = policy.energy(state, torch.rand(64, 32, 3) * 2 - 1).min(dim=1).values
         assert (at_centre <= uniform + 1e-6).float().mean() > 0.9
     policy.train()
-    loss, _ = policy.forward({"observation.state": torch.rand(64, 2, 3), "action": torch.rand(64, 3)})
+    batch = {
+        "observation.state": state[:, :3],
+        OBS_VELOCITY: state[:, 3:],
+        "action": torch.rand(64, 3) * 2 - 1,
+        MEAN_STEP: mean_step,
+    }
+    loss, _ = policy.forward(batch)
     loss.backward()
     assert torch.isfinite(loss) and all(
         p.grad is not None and torch.isfinite(p.grad).all() for p in policy.parameters()
     )
 
 
-def test_state_noise_perturbs_training_states_only() -> None:
-    from lerobot.configs.types import FeatureType, PolicyFeature
+def test_state_noise_perturbs_training_states_only(tmp_path: Path) -> None:
+    """The pre-processor perturbs q_t and q_(t-1) of windows that carry an action (training batches),
+    by the configured standard deviation, and leaves observations without an action alone."""
+    from lerobot.datasets.lerobot_dataset import LeRobotDatasetMetadata
+    from policy_fixtures import REPO_ID, write_dataset
 
-    from lerobot_xekbc.policy import XekbcIBCConfig, XekbcIBCPolicy
+    from lerobot_xekbc.policy.processor_steps import OBS_VELOCITY
 
-    features = {
-        "input_features": {"observation.state": PolicyFeature(type=FeatureType.STATE, shape=(3,))},
-        "output_features": {"action": PolicyFeature(type=FeatureType.ACTION, shape=(3,))},
-    }
-    torch.manual_seed(0)
-    noisy = XekbcIBCPolicy(
-        XekbcIBCConfig(**features, device="cpu", state_noise_std=0.05, hidden_dim=16, num_layers=1)
-    )
-    clean = XekbcIBCPolicy(
-        XekbcIBCConfig(**features, device="cpu", state_noise_std=0.0, hidden_dim=16, num_layers=1)
-    )
-    clean.load_state_dict(noisy.state_dict())
-    batch = {"observation.state": torch.rand(32, 2, 3), "action": torch.rand(32, 3)}
-
-    def loss(policy, seed: int) -> float:  # noqa: ANN001
-        torch.manual_seed(seed)
-        return float(policy.forward(batch)[0])
-
-    noisy.train()
-    clean.train()
-    assert loss(noisy, 1) == loss(noisy, 1) != loss(clean, 1)
-    noisy.eval()
-    assert loss(noisy, 1) == loss(clean, 1)
+    meta = LeRobotDatasetMetadata(REPO_ID, root=write_dataset(tmp_path / "data"))
+    noisy = _three_joint_policy(meta, state_noise_std=0.05)
+    window = torch.tensor([[0.1, 0.2, 0.3], [0.12, 0.19, 0.3]]).expand(4096, 2, 3)
+    batch = {"observation.state": window, "action": window[:, 1] + 0.01}
+    torch.manual_seed(1)
+    perturbed = noisy.pre(batch)
+    normaliser = noisy.pre.steps[-1].normaliser(window)
+    q, q_previous = window[:, 1], window[:, 0]
+    half_range = (normaliser.statistics.state_high - normaliser.statistics.state_low) / 2
+    measured = (perturbed["observation.state"] - normaliser.position(q)).std(dim=0) * half_range
+    assert torch.allclose(measured, torch.full((3,), 0.05), rtol=0.05), measured
+    assert not torch.allclose(perturbed[OBS_VELOCITY], normaliser.velocity(q, q_previous))
+    assert not torch.allclose(perturbed["action"], normaliser.step(batch["action"] - q))  # from the noisy q_t
+    observed = noisy.pre({"observation.state": window})
+    assert torch.equal(observed["observation.state"], normaliser.position(q))
+    assert torch.equal(observed[OBS_VELOCITY], normaliser.velocity(q, q_previous))
 
 
 def test_push_to_hub_uploads_a_checkpoint_that_loads_back(
@@ -395,7 +424,11 @@ def test_push_to_hub_uploads_a_checkpoint_that_loads_back(
     assert {"config.json", "model.safetensors", "train_config.json", "README.md"} <= {
         p.name for p in uploaded.iterdir()
     }
-    assert "xekbc_ibc" in (uploaded / "README.md").read_text()
+    card = (uploaded / "README.md").read_text()
+    assert (
+        "pip install lerobot_policy_xekbc" in card
+        and "`observation.state` | (5,) | joint positions, rad" in card
+    )
     reloaded = get_policy_class("xekbc_ibc").from_pretrained(uploaded)
     for name, tensor in policy.state_dict().items():
         assert torch.equal(tensor, reloaded.state_dict()[name]), name
@@ -408,9 +441,10 @@ def test_nao_policy_fed_its_own_actions_follows_the_demonstration(nao_dataset: P
     from lerobot.utils.feature_utils import dataset_to_policy_features
 
     from lerobot_xekbc.datasets import read_info
-    from lerobot_xekbc.policy import XekbcIBCConfig, XekbcIBCPolicy
+    from lerobot_xekbc.policy import XekbcIBCConfig
     from lerobot_xekbc.policy.offline_metrics import compare_with_hold, own_action_rollout
     from lerobot_xekbc.policy.training import dataset_tensors, train_in_process
+    from lerobot_xekbc.policy.with_processors import PolicyWithProcessors
 
     spec = json.loads((configs_dir() / "train" / "xekbc_ibc_demo.json").read_text())
     options = {k: v for k, v in spec["policy"].items() if k not in ("type", "device", "push_to_hub")}
@@ -428,7 +462,7 @@ def test_nao_policy_fed_its_own_actions_follows_the_demonstration(nao_dataset: P
             inference_seed=0,
             **options,
         )
-        policy = XekbcIBCPolicy(config, dataset_stats=meta.stats, dataset_meta=meta)
+        policy = PolicyWithProcessors.for_dataset(config, meta)
         train_in_process(policy, states, actions, spec["steps"], spec["batch_size"], seed)
         rollout = own_action_rollout(policy, states).numpy()
         assert np.isfinite(rollout).all()
@@ -444,7 +478,8 @@ def test_a_joint_the_data_never_moves_stays_bounded_under_state_noise(tmp_path: 
     from lerobot.datasets.lerobot_dataset import LeRobotDataset, LeRobotDatasetMetadata
     from lerobot.utils.feature_utils import dataset_to_policy_features
 
-    from lerobot_xekbc.policy import XekbcIBCConfig, XekbcIBCPolicy
+    from lerobot_xekbc.policy import JointStepNormaliser, XekbcIBCConfig
+    from lerobot_xekbc.policy.processor_xekbc_ibc import statistics_for
 
     features = {
         "observation.state": {"dtype": "float32", "shape": (2,), "names": ["moving", "still"]},
@@ -472,14 +507,14 @@ def test_a_joint_the_data_never_moves_stays_bounded_under_state_noise(tmp_path: 
         hidden_dim=16,
         num_layers=1,
     )
-    policy = XekbcIBCPolicy(config, dataset_stats=meta.stats, dataset_meta=meta)
+    statistics = statistics_for(config, meta.stats, meta)
     torch.manual_seed(0)
     noisy = torch.tensor([[0.0, 0.5]]) + 0.01 * torch.randn(256, 2)
     previous = torch.tensor([[0.0, 0.5]]) + 0.01 * torch.randn(256, 2)
-    state = policy._state(noisy, previous)
+    state = JointStepNormaliser(statistics).state(noisy, previous)
     assert state.abs().max() < 10, state.abs().max()
-    assert float(policy.action_high[1] - policy.action_low[1]) >= 6 * 0.01 - 1e-6
-    assert float(policy.state_high[1] - policy.state_low[1]) >= 6 * 0.01 - 1e-6
+    assert float(statistics.step_high[1] - statistics.step_low[1]) >= 6 * 0.01 - 1e-6
+    assert float(statistics.state_high[1] - statistics.state_low[1]) >= 6 * 0.01 - 1e-6
 
 
 def test_teacher_forced_error_is_zero_for_the_demonstration_and_one_for_holding_still() -> None:

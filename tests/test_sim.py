@@ -45,7 +45,7 @@ def nao_checkpoint(nao_dataset: Path, tmp_path_factory) -> Path:  # noqa: ANN001
             "--policy.hidden_dim=32",
             "--policy.num_layers=2",
             "--policy.energy=quadratic",
-            "--policy.model_negative_fraction=0.5",
+            "--policy.counter_examples.type=model",
             "--policy.push_to_hub=false",
             "--policy.device=cpu",
             "--num_workers=0",

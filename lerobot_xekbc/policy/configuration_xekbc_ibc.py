@@ -8,6 +8,8 @@ from lerobot.configs import NormalizationMode, PreTrainedConfig
 from lerobot.optim import AdamConfig
 from lerobot.utils.constants import ACTION, OBS_STATE
 
+from lerobot_xekbc.policy.counter_examples import CounterExampleConfig, UniformCounterExamples
+
 INFERENCE_METHODS = ("importance_sampling", "softmax_resampling")
 ENERGY_FORMS = ("mlp", "quadratic")
 
@@ -15,36 +17,51 @@ ENERGY_FORMS = ("mlp", "quadratic")
 @PreTrainedConfig.register_subclass("xekbc_ibc")
 @dataclass
 class XekbcIBCConfig(PreTrainedConfig):
-    """Implicit behavioral cloning of joint motion (paper §3.4.2, eq. 31).
+    """Configuration of implicit behavioral cloning of joint motion (paper §3.4.2, eq. 31).
 
-    State s_t = (q_t, q_t - q_(t-1)) from a two-frame observation window, action
-    a_t = q_(t+1) - q_t from the dataset's absolute actions; the energy E(s, a) is an MLP with
-    Leaky ReLU trained with InfoNCE against ``num_negatives`` uniform counter-examples inside the
-    action bounds, which are learned from the training data (``bound_margin`` of their range added
-    on each side) and saved with the checkpoint. ``local_negative_fraction`` of the counter-examples
-    can instead be drawn around the demonstrated step (normal, ``local_negative_std`` in the
-    normalised [-1, 1] action box): uniform counter-examples in a 5-7-D box lie far from the
-    positive, which leaves the energy blunt near it. ``batch_negative_fraction`` of them are the
-    demonstrated steps of other frames of the batch (moved by ``batch_negative_std``, normalised),
-    so that telling a state's step from the others' takes the state; InfoNCE then subtracts the log
-    of their proposal density from every logit, so the energy still models p(a|s) and its minimum
-    is not pushed away from the common steps. ``model_negative_fraction`` of them are drawn around
-    the energy's current minimum for the state (normal, ``model_negative_std``, normalised), with
-    the same correction: where the model puts its mass, so the loss does not saturate once the
-    uniform ones all score far above the demonstrated step. ``state_noise_std`` (rad) perturbs
-    q_t and q_(t-1) independently during training while the target stays the demonstrated q_(t+1),
-    so the policy learns the step back toward the demonstration from off-path states and not to
-    trust a velocity that disagrees with them; fed its own actions, it drifts away otherwise (the
-    action bounds widen by three standard deviations to hold those steps). ``energy`` is the paper's
-    ``"mlp"`` over (s, a) (eq. 32), or ``"quadratic"``: 1/2 sum_j exp(l_j) (a_j - mu_j(s))^2 with mu
-    the same MLP over s alone and learned log-precisions l (initial value
-    ``quadratic_log_precision``), whose minimum follows the state as a network output does, with one
-    mode per state. Inference minimises E by Algorithm 2
-    (``importance_sampling``) or IBC's ``softmax_resampling``. Paper values: lr 1e-3, batch 256,
-    128 negatives, sigma 0.3, k 0.4.
+    State s_t = (q_t, q_t - q_(t-1)) from a two-frame observation window, action the joint step
+    a_t = q_(t+1) - q_t (the dataset's ``action`` is the absolute q_(t+1)); an energy E(s, a) is
+    trained with InfoNCE against counter-examples and minimised over a at every control step.
+    Paper values are the defaults: lr 1e-3, 128 negatives, sigma 0.3, k 0.4 (batch 256 is the
+    trainer's ``--batch_size``).
 
-    The policy normalises internally with statistics of the training data, so LeRobot's
-    processors pass states and actions through unchanged (IDENTITY).
+    ``input_features`` must hold ``observation.state`` and ``output_features`` ``action``, both joint
+    positions (rad) of one size. The statistics that normalise them live in the pre/post-processors
+    (``processor_xekbc_ibc``), fitted from the dataset's LeRobot statistics and saved with them.
+
+    Args:
+        n_obs_steps: Observation frames per sample; must be 2 (q_(t-1), q_t).
+        normalization_mapping: LeRobot's per-feature normalisation, IDENTITY for every type: the
+            policy's own normaliser steps in the processors do the work.
+        energy: ``"mlp"``, the paper's MLP over (s, a) with Leaky ReLU (eq. 32), or ``"quadratic"``,
+            1/2 sum_j exp(l_j) (a_j - mu_j(s))^2 with mu the same MLP over s alone: its minimum follows
+            the state as a network output does, with one mode per state.
+        hidden_dim: Width of every hidden layer of the energy's MLP.
+        num_layers: Number of hidden layers of the energy's MLP.
+        leaky_relu_slope: Negative slope of the Leaky ReLU activations.
+        quadratic_log_precision: Initial log-precision l_j of every joint of the quadratic energy.
+        num_negatives: Counter-examples per training sample in InfoNCE (eqs. 26-28).
+        bound_margin: Share of the demonstrated step range (and state range) added on each side of the
+            normalised action box (and state range); IBC's uniform_boundary_buffer.
+        counter_examples: Which proposal draws the counter-examples (``type``: ``uniform``, ``local``,
+            ``batch`` or ``model``; see ``lerobot_xekbc.policy.counter_examples``), each with its own
+            ``fraction`` and ``std``, and corrected by its own log-density where it applies.
+        state_noise_std: Standard deviation (rad) of the noise the pre-processor adds to q_t and
+            q_(t-1) of training samples, the target staying the demonstrated q_(t+1); the state and
+            step ranges widen by three of it. 0 turns it off.
+        inference: ``"importance_sampling"`` (the paper's Algorithm 2) or ``"softmax_resampling"``
+            (IBC's derivative-free optimiser) to minimise E(s, .) at inference.
+        inference_samples: Candidates per round of the inference search (N_sample).
+        inference_iterations: Rounds of the inference search (N_iter).
+        sigma: Initial standard deviation of the search's perturbations (normalised action units).
+        sigma_shrink: Factor k applied to sigma after every round.
+        softmax_temperature: Temperature of ``softmax_resampling``'s resampling weights.
+        inference_seed: Seed of the search's random numbers, renewed by ``reset()``; None draws from
+            torch's global generator.
+        clip_to_joint_limits: Whether the post-processor clips targets to the robot's joint limits
+            (when the dataset states them in ``meta/xekbc.json``).
+        optimizer_lr: Adam's learning rate (the trainer's optimiser preset).
+        optimizer_weight_decay: Adam's weight decay.
     """
 
     n_obs_steps: int = 2
@@ -60,12 +77,7 @@ class XekbcIBCConfig(PreTrainedConfig):
     # InfoNCE.
     num_negatives: int = 128
     bound_margin: float = 0.05
-    local_negative_fraction: float = 0.0
-    local_negative_std: float = 0.1
-    batch_negative_fraction: float = 0.0
-    batch_negative_std: float = 0.05
-    model_negative_fraction: float = 0.0
-    model_negative_std: float = 0.15
+    counter_examples: CounterExampleConfig = field(default_factory=UniformCounterExamples)
     state_noise_std: float = 0.01
     # Inference (Algorithm 2).
     inference: str = "importance_sampling"
@@ -90,28 +102,25 @@ class XekbcIBCConfig(PreTrainedConfig):
             raise ValueError(f"inference must be one of {INFERENCE_METHODS}, got '{self.inference}'")
         if self.energy not in ENERGY_FORMS:
             raise ValueError(f"energy must be one of {ENERGY_FORMS}, got '{self.energy}'")
-        fractions = {
-            "local_negative_fraction": self.local_negative_fraction,
-            "batch_negative_fraction": self.batch_negative_fraction,
-            "model_negative_fraction": self.model_negative_fraction,
-        }
-        for name, value in fractions.items():
-            if not 0.0 <= value <= 1.0:
-                raise ValueError(f"{name} must be in [0, 1], got {value}")
-        chosen = [name for name, value in fractions.items() if value > 0]
-        if len(chosen) > 1:
+        if isinstance(self.counter_examples, dict):  # as JSON spells it: {"type": ..., options}
+            options = dict(self.counter_examples)
+            kind = options.pop("type", "uniform")
+            if kind not in CounterExampleConfig.get_known_choices():
+                raise ValueError(
+                    f"counter_examples type must be one of {sorted(CounterExampleConfig.get_known_choices())}, "
+                    f"got '{kind}'"
+                )
+            self.counter_examples = CounterExampleConfig.get_choice_class(kind)(**options)
+        if not isinstance(self.counter_examples, CounterExampleConfig):
             raise ValueError(
-                f"{' and '.join(chosen)} cannot both be set: each InfoNCE correction covers uniform "
-                "counter-examples and one other kind"
+                f"counter_examples must be one of {sorted(CounterExampleConfig.get_known_choices())}"
             )
-        if self.batch_negative_fraction > 0 and self.batch_negative_std <= 0:
-            raise ValueError(f"batch_negative_std must be positive, got {self.batch_negative_std}")
-        if self.model_negative_fraction > 0 and self.model_negative_std <= 0:
-            raise ValueError(f"model_negative_std must be positive, got {self.model_negative_std}")
         if self.num_negatives < 1 or self.inference_samples < 2 or self.inference_iterations < 1:
             raise ValueError(
                 "num_negatives >= 1, inference_samples >= 2 and inference_iterations >= 1 are required"
             )
+        if self.state_noise_std < 0 or self.bound_margin < 0:
+            raise ValueError("state_noise_std and bound_margin must be >= 0")
 
     @property
     def observation_delta_indices(self) -> list[int]:

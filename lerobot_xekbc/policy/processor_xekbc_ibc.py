@@ -1,20 +1,85 @@
-"""Pre/post-processors of ``xekbc_ibc``: LeRobot's default pipelines (rename, batch, device,
-identity normalisation); the policy normalises with its own saved statistics."""
+"""Pre/post-processors of ``xekbc_ibc``: where its normalisation lives.
+
+Pre-processor: rename, batch, device, the two-frame window split, the training state noise, LeRobot's
+relative-action step (action -= q_t), LeRobot's normaliser (identity: kept so that ``lerobot-train``'s
+overrides find it), and our joint normaliser. Post-processor: LeRobot's unnormaliser (identity), our
+joint unnormaliser, LeRobot's absolute-action step (+ q_t), the joint-limit clip, and back to the CPU.
+
+LeRobot's normaliser scales each dataset feature by that feature's statistics; the policy's inputs
+are the step a_t = action - q_t and the velocity q_t - q_(t-1), which are not dataset features, with
+ranges widened for the training noise. Those statistics live in our own registered steps, saved with
+the checkpoint's processor files and restored by ``make_pre_post_processors(pretrained_path=...)``.
+"""
 
 from __future__ import annotations
 
 from typing import Any
 
 import torch
-from lerobot.processor import PolicyAction, PolicyProcessorPipeline, make_default_pre_post_processors
+from lerobot.processor import (
+    AbsoluteActionsProcessorStep,
+    PolicyAction,
+    PolicyProcessorPipeline,
+    RelativeActionsProcessorStep,
+)
+from lerobot.processor.factory import make_default_policy_processor_steps, make_policy_processor_pipelines
 
 from lerobot_xekbc.policy.configuration_xekbc_ibc import XekbcIBCConfig
+from lerobot_xekbc.policy.normalisation import JointStepStatistics, dataset_info, fit_statistics
+from lerobot_xekbc.policy.processor_steps import (
+    JointLimitsStep,
+    JointNormalizerStep,
+    JointUnnormalizerStep,
+    ObservationWindowStep,
+    StateNoiseStep,
+)
+
+
+def statistics_for(
+    config: XekbcIBCConfig, dataset_stats: dict[str, Any] | None, dataset_meta: Any = None
+) -> JointStepStatistics | None:
+    """The policy's statistics from LeRobot's dataset statistics and metadata, or None without them."""
+    if not dataset_stats:
+        return None
+    dof = config.robot_state_feature.shape[0]
+    return fit_statistics(
+        dataset_stats, dof, config.state_noise_std, config.bound_margin, dataset_info(dataset_meta)
+    )
 
 
 def make_xekbc_ibc_pre_post_processors(
-    config: XekbcIBCConfig, dataset_stats: dict[str, dict[str, torch.Tensor]] | None = None
+    config: XekbcIBCConfig,
+    dataset_stats: dict[str, dict[str, torch.Tensor]] | None = None,
+    dataset_meta: Any = None,
+    statistics: JointStepStatistics | None = None,
 ) -> tuple[
     PolicyProcessorPipeline[dict[str, Any], dict[str, Any]],
     PolicyProcessorPipeline[PolicyAction, PolicyAction],
 ]:
-    return make_default_pre_post_processors(config, dataset_stats)
+    """The processors of a new policy. ``dataset_stats`` are LeRobot's (``stats.json``); the dataset's
+    metadata (``dataset_meta``, or the one ``make_policy`` leaves on the config) gives its joint limits
+    and, when the statistics lack the joint steps, its frames. ``statistics`` replaces both."""
+    if statistics is None:
+        meta = dataset_meta if dataset_meta is not None else getattr(config, "_runtime_dataset_meta", None)
+        statistics = statistics_for(config, dataset_stats, meta)
+    defaults = make_default_policy_processor_steps(config, None)
+    relative = RelativeActionsProcessorStep(enabled=True)
+    return make_policy_processor_pipelines(
+        input_steps=[
+            defaults.rename_observations,
+            defaults.add_batch_dim,
+            defaults.to_device,
+            ObservationWindowStep(),
+            StateNoiseStep(std=config.state_noise_std),
+            relative,
+            defaults.normalize,
+            JointNormalizerStep(statistics=statistics),
+        ],
+        output_steps=[
+            defaults.unnormalize,
+            JointUnnormalizerStep(statistics=statistics),
+            AbsoluteActionsProcessorStep(enabled=True, relative_step=relative),
+            JointLimitsStep(statistics=statistics, enabled=config.clip_to_joint_limits),
+            defaults.to_cpu,
+        ],
+    )

@@ -1,0 +1,56 @@
+"""Where the policy's energy is lowest: the derivative-free searches over the normalised action box
+[-1, 1]^A at inference, and the energy's current minimum that model counter-examples centre on."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import torch
+from torch import Tensor, nn
+
+from lerobot_xekbc.ebm import QuadraticEnergy, SamplerConfig, importance_sampling, softmax_resampling
+from lerobot_xekbc.ebm.loss import uniform_counter_examples
+
+SEARCHES = {"importance_sampling": importance_sampling, "softmax_resampling": softmax_resampling}
+# Algorithm 2 as it finds the centre of the model counter-examples of an MLP energy during training.
+MODEL_SEARCH = SamplerConfig(samples=64, iterations=2)
+
+
+def first_population(
+    batch: int, count: int, mean_step: Tensor, generator: torch.Generator | None = None
+) -> Tensor:
+    """The search's starting candidates (batch, count, A): the mean demonstrated step, then uniform ones."""
+    ones = torch.ones_like(mean_step)
+    candidates = uniform_counter_examples(batch, count, -ones, ones, generator)
+    candidates[:, 0] = mean_step
+    return candidates
+
+
+@torch.no_grad()
+def search(
+    method: str,
+    energy: nn.Module,
+    state: Tensor,
+    mean_step: Tensor,
+    sampler: SamplerConfig,
+    generator: torch.Generator | None = None,
+) -> Tensor:
+    """argmin_a E(state, a) (B, A) by ``method`` (a key of ``SEARCHES``), from ``first_population``."""
+    candidates = first_population(state.shape[0], sampler.samples, mean_step, generator)
+    ones = torch.ones_like(mean_step)
+    return SEARCHES[method](energy, state, candidates, -ones, ones, sampler, generator)
+
+
+@torch.no_grad()
+def energy_minimum(
+    energy: nn.Module, state: Tensor, mean_step: Tensor, sigma: float, shrink: float
+) -> Tensor:
+    """Where E(s, .) is lowest now (B, A): mu(s) of the quadratic energy (kept in the box), or a short
+    Algorithm 2 (``MODEL_SEARCH``) over any other energy."""
+    ones = torch.ones_like(mean_step)
+    if isinstance(energy, QuadraticEnergy):
+        return torch.maximum(torch.minimum(energy.minimum(state), ones), -ones)
+    start = first_population(state.shape[0], MODEL_SEARCH.samples, mean_step)
+    return importance_sampling(
+        energy, state, start, -ones, ones, replace(MODEL_SEARCH, sigma=sigma, shrink=shrink)
+    )

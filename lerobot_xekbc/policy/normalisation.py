@@ -1,0 +1,216 @@
+"""The statistics ``xekbc_ibc`` normalises with, where they come from, and the normaliser itself.
+
+The policy's state is s_t = (q_t, q_t - q_(t-1)) and its action the joint step a_t = q_(t+1) - q_t:
+q maps to [-1, 1] over its range, the velocity by its largest magnitude, the step to [-1, 1] over
+its range plus ``bound_margin`` each side. The ranges widen by three standard deviations of the
+training state noise to hold the steps back from perturbed states. The result is clipped to the
+robot's joint limits when the dataset states them.
+
+Sources, in order: the dataset's LeRobot statistics (``stats.json``: ``observation.state``, and, when
+the dataset has them, the features ``xekbc.joint_step`` and ``xekbc.joint_velocity``); otherwise the
+step and velocity ranges of a local dataset's frames, read once through ``lerobot_xekbc.datasets``;
+otherwise (a streamed dataset without those statistics) an estimate from the joint speed limits.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass, fields
+from typing import Any
+
+import numpy as np
+import torch
+from torch import Tensor
+
+from lerobot_xekbc.datasets import ACTION, STATE, DatasetInfo, read_frames, read_provenance
+from lerobot_xekbc.errors import XekbcError
+
+logger = logging.getLogger(__name__)
+STEP_STATS = "xekbc.joint_step"  # statistics of a_t = action - observation.state, when a dataset has them
+VELOCITY_STATS = "xekbc.joint_velocity"  # statistics of q_t - q_(t-1) within an episode
+NOISE_BOUND_SIGMAS = 3.0
+ESTIMATED_STEP_SHARE = 0.1  # of the state range, when neither frames nor speed limits are known
+
+
+class StatisticsError(XekbcError, ValueError):
+    """The dataset statistics cannot give the policy's normalisation."""
+
+
+@dataclass(frozen=True)
+class JointStepStatistics:
+    """Per-joint float32 tensors (A,): normalisation ranges and the robot's joint limits."""
+
+    state_low: Tensor
+    state_high: Tensor
+    velocity_scale: Tensor
+    step_low: Tensor
+    step_high: Tensor
+    step_mean: Tensor
+    joint_lower: Tensor
+    joint_upper: Tensor
+
+    def state_dict(self) -> dict[str, Tensor]:
+        """The tensors by field name (what the processor steps save)."""
+        return {f.name: getattr(self, f.name).detach().cpu() for f in fields(self)}
+
+    @classmethod
+    def from_state_dict(cls, state: dict[str, Tensor]) -> JointStepStatistics:
+        """Back from ``state_dict``; refuses a dictionary without every field."""
+        missing = [f.name for f in fields(cls) if f.name not in state]
+        if missing:
+            raise StatisticsError(f"xekbc_ibc statistics lack {', '.join(missing)}")
+        return cls(**{f.name: torch.as_tensor(state[f.name], dtype=torch.float32) for f in fields(cls)})
+
+    def to(self, device: torch.device | str) -> JointStepStatistics:
+        """The same statistics on ``device``."""
+        return JointStepStatistics(**{f.name: getattr(self, f.name).to(device) for f in fields(self)})
+
+    @property
+    def knows_joint_limits(self) -> bool:
+        """Whether any joint has a finite limit."""
+        return bool(torch.isfinite(self.joint_lower).any() or torch.isfinite(self.joint_upper).any())
+
+
+class JointStepNormaliser:
+    """Maps joint positions, velocities and steps to the policy's normalised units and back."""
+
+    def __init__(self, statistics: JointStepStatistics) -> None:
+        self.statistics = statistics
+
+    def position(self, q: Tensor) -> Tensor:
+        """q in [-1, 1] over the (widened) state range."""
+        s = self.statistics
+        return 2 * (q - s.state_low) / (s.state_high - s.state_low) - 1
+
+    def scaled_position(self, q: Tensor) -> Tensor:
+        """q about the centre of the state range in velocity units: two frames' difference is their
+        normalised velocity."""
+        s = self.statistics
+        return (q - (s.state_low + s.state_high) / 2) / s.velocity_scale
+
+    def velocity(self, q: Tensor, q_previous: Tensor) -> Tensor:
+        """(q_t - q_(t-1)) over the velocity scale."""
+        return (q - q_previous) / self.statistics.velocity_scale
+
+    def state(self, q: Tensor, q_previous: Tensor) -> Tensor:
+        """The policy's input s = (normalised q_t, normalised q_t - q_(t-1)), (..., 2A)."""
+        return torch.cat((self.position(q), self.velocity(q, q_previous)), dim=-1)
+
+    def step(self, step: Tensor) -> Tensor:
+        """A joint step a_t = q_(t+1) - q_t in [-1, 1] over the step bounds."""
+        s = self.statistics
+        return 2 * (step - s.step_low) / (s.step_high - s.step_low) - 1
+
+    def unstep(self, step_n: Tensor) -> Tensor:
+        """The joint step (rad) of a normalised one."""
+        s = self.statistics
+        return s.step_low + (step_n + 1) * (s.step_high - s.step_low) / 2
+
+    def mean_step(self) -> Tensor:
+        """The mean demonstrated step, normalised (Algorithm 2's first candidate)."""
+        return self.step(self.statistics.step_mean)
+
+    def clip(self, target: Tensor) -> Tensor:
+        """Absolute joint targets clipped to the joint limits."""
+        s = self.statistics
+        return torch.maximum(torch.minimum(target, s.joint_upper), s.joint_lower)
+
+
+def _vector(stats: dict[str, Any], key: str, name: str) -> np.ndarray:
+    value = stats.get(key, {}).get(name)
+    if value is None:
+        raise StatisticsError(f"the dataset statistics have no '{key}' '{name}'")
+    return np.asarray(value.cpu() if isinstance(value, Tensor) else value, dtype=np.float32).reshape(-1)
+
+
+def _frame_ranges(info: DatasetInfo) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Step low, high, mean and the largest velocity magnitude from every frame of a local dataset."""
+    frames = read_frames(info, (STATE, ACTION))
+    state, action, episode = frames[STATE], frames[ACTION], frames["episode_index"]
+    step = action - state
+    velocity = (state[1:] - state[:-1])[episode[1:] == episode[:-1]]
+    scale = np.abs(velocity).max(axis=0) if len(velocity) else np.abs(step).max(axis=0)
+    return step.min(axis=0), step.max(axis=0), step.mean(axis=0), scale
+
+
+def _has_local_frames(info: DatasetInfo | None) -> bool:
+    return info is not None and (info.root / "data").is_dir()
+
+
+def _step_ranges(
+    stats: dict[str, Any], info: DatasetInfo | None, low: np.ndarray, high: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Step low, high, mean and velocity scale from the first source that has them."""
+    if STEP_STATS in stats and VELOCITY_STATS in stats:
+        velocity = np.maximum(
+            np.abs(_vector(stats, VELOCITY_STATS, "min")), np.abs(_vector(stats, VELOCITY_STATS, "max"))
+        )
+        return (
+            _vector(stats, STEP_STATS, "min"),
+            _vector(stats, STEP_STATS, "max"),
+            _vector(stats, STEP_STATS, "mean"),
+            velocity,
+        )
+    if _has_local_frames(info):
+        return _frame_ranges(info)
+    speed = (info.provenance.get("joint_limits") or {}).get("velocity") if info is not None else None
+    if speed is not None and len(speed) == len(low) and all(v is not None for v in speed):
+        reach = np.asarray(speed, dtype=np.float32) / np.float32(info.fps)
+        logger.warning("xekbc_ibc: no joint-step statistics; step bounds from the joint speed limits")
+    else:
+        reach = np.float32(ESTIMATED_STEP_SHARE) * (high - low)
+        logger.warning("xekbc_ibc: no joint-step statistics; step bounds estimated from the state range")
+    mean = _vector(stats, ACTION, "mean") - _vector(stats, STATE, "mean") if ACTION in stats else 0 * reach
+    return -reach, reach, mean.astype(np.float32), reach
+
+
+def fit_statistics(
+    stats: dict[str, Any],
+    dof: int,
+    state_noise_std: float,
+    bound_margin: float,
+    info: DatasetInfo | None = None,
+) -> JointStepStatistics:
+    """The policy's statistics from LeRobot's dataset statistics (and, through ``info``, the dataset's
+    joint limits, and its frames when the statistics lack the joint steps)."""
+    low, high = _vector(stats, STATE, "min"), _vector(stats, STATE, "max")
+    if len(low) != dof:
+        raise StatisticsError(f"'{STATE}' statistics have {len(low)} entries, the policy {dof} joints")
+    step_low, step_high, step_mean, velocity_scale = _step_ranges(stats, info, low, high)
+    # Perturbed states and the steps back from them lie up to NOISE_BOUND_SIGMAS x state_noise_std
+    # further out; a joint the data never moves still gets that much room (and a velocity scale of
+    # one standard deviation), so that the noise does not blow up its normalised value.
+    sigma, margin = state_noise_std, bound_margin
+    reach = NOISE_BOUND_SIGMAS * sigma
+    span = np.maximum(high - low, max(2 * reach, 1e-6))
+    step_span = np.maximum(step_high - step_low, 1e-6)
+    middle = (high + low) / 2
+    lower, upper = np.full(dof, -np.inf), np.full(dof, np.inf)
+    limits = info.joint_limits() if info is not None else None
+    if limits is not None:
+        lower, upper = np.asarray(limits[0]), np.asarray(limits[1])
+
+    def tensor(value: np.ndarray) -> Tensor:
+        return torch.as_tensor(value, dtype=torch.float32)
+
+    return JointStepStatistics(
+        state_low=tensor(middle - (0.5 + margin) * span),
+        state_high=tensor(middle + (0.5 + margin) * span),
+        velocity_scale=tensor(np.maximum(velocity_scale, max(sigma, 1e-6))),
+        step_low=tensor(step_low - margin * step_span - reach),
+        step_high=tensor(step_high + margin * step_span + reach),
+        step_mean=tensor(step_mean),
+        joint_lower=tensor(lower),
+        joint_upper=tensor(upper),
+    )
+
+
+def dataset_info(meta: Any) -> DatasetInfo | None:
+    """Our view of LeRobot's dataset metadata (its root, and our provenance file there), or None."""
+    root = getattr(meta, "root", None)
+    if meta is None or root is None:
+        return None
+    from pathlib import Path
+
+    root = Path(root)
+    return DatasetInfo(root=root, repo_id=str(meta.repo_id), meta=meta, provenance=read_provenance(root))

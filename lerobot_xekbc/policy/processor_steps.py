@@ -1,0 +1,170 @@
+"""The processor steps of ``xekbc_ibc``: the observation window, the training state noise, the joint
+normaliser and its inverse, and the joint-limit clip. Registered with LeRobot, so checkpoints' processor
+files name them and ``make_pre_post_processors(pretrained_path=...)`` rebuilds them with their statistics.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import torch
+from lerobot.configs import PipelineFeatureType, PolicyFeature
+from lerobot.lerobot_types import EnvTransition, TransitionKey
+from lerobot.processor import ProcessorStep, ProcessorStepRegistry
+from lerobot.utils.constants import OBS_STATE
+from torch import Tensor
+
+from lerobot_xekbc.policy.normalisation import JointStepNormaliser, JointStepStatistics, StatisticsError
+
+# Keys the pre-processor hands the policy besides observation.state (the normalised q_t).
+OBS_PREVIOUS_STATE = "observation.xekbc_previous_state"  # q_(t-1), between the window and the normaliser
+OBS_VELOCITY = "observation.xekbc_velocity"  # normalised q_t - q_(t-1), when a window was given
+OBS_SCALED_STATE = "observation.xekbc_scaled_state"  # q_t in velocity units, for the next call's velocity
+MEAN_STEP = "xekbc_mean_step"  # complementary data: the normalised mean demonstrated step (A,)
+
+
+def _observation(transition: EnvTransition) -> dict[str, Any]:
+    return dict(transition.get(TransitionKey.OBSERVATION) or {})
+
+
+@ProcessorStepRegistry.register("xekbc_observation_window")
+@dataclass
+class ObservationWindowStep(ProcessorStep):
+    """Splits a two-frame window (B, 2, A) of ``observation.state`` into q_t (``observation.state``)
+    and q_(t-1); a single frame (B, A) passes unchanged (the policy keeps the previous one)."""
+
+    def __call__(self, transition: EnvTransition) -> EnvTransition:
+        observation = _observation(transition)
+        state = observation.get(OBS_STATE)
+        if state is None or state.ndim != 3:
+            return transition
+        observation[OBS_STATE], observation[OBS_PREVIOUS_STATE] = state[:, -1], state[:, 0]
+        return {**transition, TransitionKey.OBSERVATION: observation}
+
+    def transform_features(
+        self, features: dict[PipelineFeatureType, dict[str, PolicyFeature]]
+    ) -> dict[PipelineFeatureType, dict[str, PolicyFeature]]:
+        return features
+
+
+@ProcessorStepRegistry.register("xekbc_state_noise")
+@dataclass
+class StateNoiseStep(ProcessorStep):
+    """While training (a window with its action), perturbs q_t and q_(t-1) independently by
+    N(0, ``std``²) rad; the action stays the demonstrated q_(t+1), so the policy learns the step back
+    to the demonstration from off-path states and not to trust a velocity that disagrees with them."""
+
+    std: float = 0.0
+
+    def __call__(self, transition: EnvTransition) -> EnvTransition:
+        observation = _observation(transition)
+        if (
+            self.std <= 0
+            or transition.get(TransitionKey.ACTION) is None
+            or OBS_PREVIOUS_STATE not in observation
+        ):
+            return transition
+        q, q_previous = observation[OBS_STATE], observation[OBS_PREVIOUS_STATE]
+        observation[OBS_STATE] = q + self.std * torch.randn_like(q)
+        observation[OBS_PREVIOUS_STATE] = q_previous + self.std * torch.randn_like(q_previous)
+        return {**transition, TransitionKey.OBSERVATION: observation}
+
+    def get_config(self) -> dict[str, Any]:
+        return {"std": self.std}
+
+    def transform_features(
+        self, features: dict[PipelineFeatureType, dict[str, PolicyFeature]]
+    ) -> dict[PipelineFeatureType, dict[str, PolicyFeature]]:
+        return features
+
+
+@dataclass
+class _StatisticsStep(ProcessorStep):
+    """A step holding the policy's statistics, saved in the processor's safetensors file."""
+
+    statistics: JointStepStatistics | None = None
+    _normaliser: JointStepNormaliser | None = field(default=None, init=False, repr=False)
+
+    def normaliser(self, like: Tensor) -> JointStepNormaliser:
+        """The normaliser, its statistics on ``like``'s device."""
+        if self.statistics is None:
+            raise StatisticsError(
+                f"{self._registry_name}: no dataset statistics; make the processors with the dataset's "
+                "statistics or load them from a checkpoint"
+            )
+        if self._normaliser is None or self._normaliser.statistics.state_low.device != like.device:
+            self.statistics = self.statistics.to(like.device)
+            self._normaliser = JointStepNormaliser(self.statistics)
+        return self._normaliser
+
+    def state_dict(self) -> dict[str, Tensor]:
+        return {} if self.statistics is None else self.statistics.state_dict()
+
+    def load_state_dict(self, state: dict[str, Tensor]) -> None:
+        self.statistics = JointStepStatistics.from_state_dict(state)
+        self._normaliser = None
+
+    def transform_features(
+        self, features: dict[PipelineFeatureType, dict[str, PolicyFeature]]
+    ) -> dict[PipelineFeatureType, dict[str, PolicyFeature]]:
+        return features
+
+
+@ProcessorStepRegistry.register("xekbc_joint_normalizer")
+@dataclass
+class JointNormalizerStep(_StatisticsStep):
+    """q_t to [-1, 1], q_t - q_(t-1) by the velocity scale, the joint step (the action, made relative
+    to q_t before this step) to [-1, 1]; adds the normalised mean step for the policy's search."""
+
+    def __call__(self, transition: EnvTransition) -> EnvTransition:
+        observation = _observation(transition)
+        q = observation.get(OBS_STATE)
+        if q is None:
+            return transition
+        normaliser = self.normaliser(q)
+        previous = observation.pop(OBS_PREVIOUS_STATE, None)
+        observation[OBS_STATE] = normaliser.position(q)
+        observation[OBS_SCALED_STATE] = normaliser.scaled_position(q)
+        if previous is not None:
+            observation[OBS_VELOCITY] = normaliser.velocity(q, previous)
+        result = {**transition, TransitionKey.OBSERVATION: observation}
+        action = transition.get(TransitionKey.ACTION)
+        if action is not None:
+            result[TransitionKey.ACTION] = normaliser.step(action)
+        complementary = dict(transition.get(TransitionKey.COMPLEMENTARY_DATA) or {})
+        complementary[MEAN_STEP] = normaliser.mean_step()
+        result[TransitionKey.COMPLEMENTARY_DATA] = complementary
+        return result
+
+
+@ProcessorStepRegistry.register("xekbc_joint_unnormalizer")
+@dataclass
+class JointUnnormalizerStep(_StatisticsStep):
+    """The policy's normalised joint step back to radians (made absolute by the next step)."""
+
+    def __call__(self, transition: EnvTransition) -> EnvTransition:
+        action = transition.get(TransitionKey.ACTION)
+        if action is None:
+            return transition
+        return {**transition, TransitionKey.ACTION: self.normaliser(action).unstep(action)}
+
+
+@ProcessorStepRegistry.register("xekbc_joint_limits")
+@dataclass
+class JointLimitsStep(_StatisticsStep):
+    """Absolute joint targets clipped to the robot's joint limits (when the dataset stated them)."""
+
+    enabled: bool = True
+
+    def __call__(self, transition: EnvTransition) -> EnvTransition:
+        action = transition.get(TransitionKey.ACTION)
+        if action is None or not self.enabled:
+            return transition
+        normaliser = self.normaliser(action)
+        if not normaliser.statistics.knows_joint_limits:
+            return transition
+        return {**transition, TransitionKey.ACTION: normaliser.clip(action)}
+
+    def get_config(self) -> dict[str, Any]:
+        return {"enabled": self.enabled}
