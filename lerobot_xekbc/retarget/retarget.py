@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import time
 import warnings
 from dataclasses import asdict, dataclass, field
@@ -77,9 +78,11 @@ def _card(robot: str | Path | RobotCard) -> RobotCard:
     return robot if isinstance(robot, RobotCard) else load_card(robot)
 
 
+@functools.lru_cache(maxsize=16)
 def collision_model(card: RobotCard) -> CollisionModel | None:
     """The card's collision model (its URDF's collision geometry and its floor), or None for the
-    human arm models, which have no body to collide with."""
+    human arm models, which have no body to collide with. Built once per card and process: the
+    pair screening samples hundreds of configurations, and a dataset retargets every episode."""
     if card.human_spec is not None:
         return None
     try:
