@@ -5,14 +5,13 @@ from __future__ import annotations
 from pathlib import Path
 
 from dataset_builders.card import PAPER
+from lerobot_xekbc.datasets import open_dataset, read_info
 
 TAGS = ["lerobot_xekbc", "x-ekbc", "retargeting", "imitation-kinematics"]
 
 
 def push_dataset(root: Path, repo_id: str, private: bool = False, description: str | None = None) -> None:
     """Upload one dataset folder; LeRobot creates the repo, uploads, writes the card and tags v3.0."""
-    from lerobot.datasets.lerobot_dataset import LeRobotDataset
-
-    dataset = LeRobotDataset(repo_id, root=root)
+    dataset = open_dataset(read_info(root, repo_id))
     text = description if description is not None else (root / "README.md").read_text().split("\n", 2)[-1]
     dataset.push_to_hub(tags=TAGS, private=private, dataset_description=text, paper=PAPER)

@@ -141,28 +141,33 @@ def read_info(root: str | Path, repo_id: str | None = None) -> DatasetInfo:
     )
 
 
-def read_frames(
-    info: DatasetInfo, keys: tuple[str, ...] | list[str], episodes: list[int] | None = None
-) -> dict[str, np.ndarray]:
-    """The columns ``keys`` of every frame of ``episodes`` (all when None), through ``LeRobotDataset``,
-    in episode then frame order: each an array with one row per frame, plus ``episode_index`` and
-    ``frame_index``. A dataset without video names LeRobot's pyav decoder, so none is probed."""
+def open_dataset(info: DatasetInfo, episodes: list[int] | None = None) -> Any:
+    """LeRobot's ``LeRobotDataset`` over ``episodes`` (all when None) of a dataset read by ``read_info``;
+    a dataset without video names LeRobot's pyav decoder, so none is probed."""
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
-    info.require(*keys)
     for episode in episodes or ():
         if not 0 <= episode < info.episodes:
             raise DatasetError(
                 f"{info.root}: episode {episode} does not exist (the dataset has {info.episodes} episodes)"
             )
     try:
-        dataset = LeRobotDataset(
+        return LeRobotDataset(
             info.repo_id, root=info.root, episodes=episodes, video_backend=video_backend(info.features)
         )
     except (OSError, ValueError, KeyError) as err:
         first = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
         raise DatasetError(f"{info.root}: LeRobot cannot read the dataset's frames ({first})") from None
-    columns = dataset.hf_dataset.with_format("numpy")
+
+
+def read_frames(
+    info: DatasetInfo, keys: tuple[str, ...] | list[str], episodes: list[int] | None = None
+) -> dict[str, np.ndarray]:
+    """The columns ``keys`` of every frame of ``episodes`` (all when None), through ``LeRobotDataset``,
+    in episode then frame order: each an array with one row per frame, plus ``episode_index`` and
+    ``frame_index``."""
+    info.require(*keys)
+    columns = open_dataset(info, episodes).hf_dataset.with_format("numpy")
     index = {name: np.asarray(columns[name]).reshape(-1) for name in _ORDER}
     keep = np.arange(len(index["episode_index"]))
     if episodes is not None:
