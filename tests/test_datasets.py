@@ -15,11 +15,11 @@ from rrd_tools import entity_frames
 from dataset_builders import BuildOptions, build_datasets
 from dataset_builders.build import DatasetExistsError
 from lerobot_xekbc.demonstration import load_demonstration
+from lerobot_xekbc.demonstration.synthetic import synthesize_demo
 from lerobot_xekbc.errors import XekbcError
 from lerobot_xekbc.resources import bundled_demo
 from lerobot_xekbc.retarget import retarget
 from lerobot_xekbc.skeleton import write_openpose_folder, write_trc
-from lerobot_xekbc.demonstration.synthetic import synthesize_demo
 
 ROBOTS = ["nao", "amir", "mh5", "lbr"]
 QUIET = BuildOptions(progress=False)

@@ -14,6 +14,7 @@ import torch
 from rrd_tools import column_values, entity_frames
 
 from lerobot_xekbc.demonstration import load_demonstration, prepare
+from lerobot_xekbc.demonstration.synthetic import synthesize_demo
 from lerobot_xekbc.ebm.denormals import denormals_flushed
 from lerobot_xekbc.embodiment import (
     EmbodimentConfig,
@@ -30,7 +31,6 @@ from lerobot_xekbc.errors import XekbcError
 from lerobot_xekbc.kinematics import RobotCard, load_card
 from lerobot_xekbc.resources import bundled_demo
 from lerobot_xekbc.retarget import retarget
-from lerobot_xekbc.demonstration.synthetic import synthesize_demo
 
 SMALL = EmbodimentConfig(hidden_dim=128, num_layers=3, epochs=80, seed=3)
 

@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 
 from lerobot_xekbc.demonstration import DemonstrationOptions, load_demonstration, prepare
+from lerobot_xekbc.demonstration.synthetic import MOTIONS, synthesize_demo
 from lerobot_xekbc.errors import DemoFormatError
 from lerobot_xekbc.kinematics import HumanArmSpec, human_arm_model
 from lerobot_xekbc.kinematics.human_fit import fit_human_arm
 from lerobot_xekbc.skeleton import write_openpose_folder, write_trc
-from lerobot_xekbc.demonstration.synthetic import MOTIONS, synthesize_demo
 
 EXACT = DemonstrationOptions(smoothing_hz=None, dof=None)
 # Stated tolerance with the default jitter (6 mm per keypoint) and the default 4 Hz smoothing.

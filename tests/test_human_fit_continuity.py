@@ -17,6 +17,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from lerobot_xekbc.demonstration import load_demonstration
+from lerobot_xekbc.demonstration.synthetic import synthesize_demo
 from lerobot_xekbc.kinematics import HUMAN_JOINTS_5DOF, HumanArmSpec, RobotCard, human_arm_model, load_card
 from lerobot_xekbc.kinematics.human_arm import HUMAN_JOINT_LIMITS
 from lerobot_xekbc.kinematics.human_fit import (
@@ -29,7 +30,6 @@ from lerobot_xekbc.resources import bundled_demo
 from lerobot_xekbc.retarget.targets import robot_targets
 from lerobot_xekbc.skeleton import Body25Sequence
 from lerobot_xekbc.skeleton.body25 import Keypoint
-from lerobot_xekbc.demonstration.synthetic import synthesize_demo
 
 FPS = 60.0
 FRAMES = 240

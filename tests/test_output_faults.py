@@ -25,6 +25,7 @@ from dataset_builders.build import BuildOptions, write_datasets
 from dataset_builders.episodes import EpisodeJob, convert
 from lerobot_xekbc.cli.main import main
 from lerobot_xekbc.demonstration import DemonstrationOptions
+from lerobot_xekbc.demonstration.synthetic import synthesize_demo
 from lerobot_xekbc.outputs import (
     STEPS,
     OutputPathError,
@@ -37,7 +38,6 @@ from lerobot_xekbc.outputs import (
 from lerobot_xekbc.resources import robot_cards_dir, robots_dir
 from lerobot_xekbc.retarget.retarget import RetargetParams
 from lerobot_xekbc.skeleton import write_trc
-from lerobot_xekbc.demonstration.synthetic import synthesize_demo
 
 ROOT = Path(__file__).resolve().parents[1]
 

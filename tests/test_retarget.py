@@ -13,13 +13,13 @@ import pytest
 from rrd_tools import entity_frames
 
 from lerobot_xekbc.demonstration import DemonstrationOptions, load_demonstration, prepare
+from lerobot_xekbc.demonstration.synthetic import synthesize_demo
 from lerobot_xekbc.kinematics import RobotCard, load_card
 from lerobot_xekbc.kinematics.imk import IMKParams, IMKSolver
 from lerobot_xekbc.resources import bundled_demo
 from lerobot_xekbc.retarget import RetargetResult, retarget, shape_error
 from lerobot_xekbc.retarget.retarget import RetargetParams
 from lerobot_xekbc.retarget.targets import tool_axis
-from lerobot_xekbc.demonstration.synthetic import synthesize_demo
 
 ROBOTS = ("nao", "amir", "mh5", "lbr")
 
