@@ -285,8 +285,8 @@ def test_guessed_units_say_what_was_guessed_when_the_arms_do_not_fit(tmp_path):
     path.write_text(fx.trc_text(ALL, fx.opensim_from_world(world) * 1000, units="mm"))
     with pytest.raises(
         DemoFormatError,
-        match=r"with units mm \(units guessed as mm from median shoulder width 360 mm over 6 "
-        r"frames\) are not human.*no unit of m, cm, mm, inch makes them human",
+        match=r"long.trc: median segment lengths right upper arm 3000, .* shoulder width 360 \(file units\) "
+        r"are human-sized in none of m, cm, mm, inch",
     ):
         read_trc(path, units="auto")
 

@@ -229,10 +229,13 @@ def test_unit_guess_and_up_detection():
     kp = fx.with_confidence(fx.world_body(4))
     mm = kp.copy()
     mm[..., :3] *= 1000
-    assert guess_units(mm, "f")[0] == "mm" and "360 mm" in guess_units(mm, "f")[1]
+    assert guess_units(mm, "f")[0] == "mm" and "shoulder width 360 file units" in guess_units(mm, "f")[1]
     assert guess_units(kp, "f")[0] == "m"
+    inches = kp.copy()
+    inches[..., :3] /= 0.0254
+    assert guess_units(inches, "f")[0] == "inch"
     mm[..., :3] *= 10
-    with pytest.raises(DemoFormatError, match="f: median shoulder width 3600 .*implausible"):
+    with pytest.raises(DemoFormatError, match="f: median segment lengths .*shoulder width 3600 .*in none of"):
         guess_units(mm, "f")
     cam = kp.copy()
     cam[..., :3] = fx.camera_from_world(kp[..., :3], 1.0)
@@ -253,7 +256,7 @@ def test_build_sequence_converts_and_records():
     seq = build_sequence(kp, fps=25, units="auto", up="auto", fmt="x", files=["f"], options={"units": "auto"})
     np.testing.assert_allclose(seq.keypoints[..., :3], fx.world_body(2), atol=1e-12)
     assert seq.source.format == "x" and seq.source.files == ("f",) and seq.fps == 25.0
-    assert any("units guessed as mm" in n for n in seq.source.notes)
+    assert any("units decided as mm" in n for n in seq.source.notes)
     assert any("up axis detected as -y" in n for n in seq.source.notes)
 
 

@@ -117,7 +117,7 @@ def test_units_scale_and_up(tmp_path):
         )
         with pytest.raises(
             DemoFormatError,
-            match=rf"with units {units} \(the units option, default cm\) are not human.*"
+            match=rf"with units {units} \(the units option\) are not human.*"
             r"in cm they read as 0.3 m, 0.25 m",
         ):
             read_bvh(path, units=units)
@@ -126,7 +126,7 @@ def test_units_scale_and_up(tmp_path):
     )
     auto = read_bvh(path, units="auto", up="auto", fps=50)
     np.testing.assert_allclose(auto.positions("RWrist"), fx.world_from_bvh(wrist_cm), atol=1e-9)
-    assert auto.fps == 50.0 and any("units guessed as cm" in n for n in auto.source.notes)
+    assert auto.fps == 50.0 and any("units decided as cm" in n for n in auto.source.notes)
     z_up = read_bvh(path, up="z")
     np.testing.assert_allclose(z_up.positions("RWrist"), wrist_cm / 100, atol=1e-12)
     with pytest.raises(DemoFormatError, match="unknown units 'feet'"):
@@ -262,3 +262,31 @@ def test_ten_thousand_frames_read_fast(tmp_path):
         seq.positions("RWrist")[-1], fx.world_from_bvh(truth["RightHand"][-1]), atol=1e-9
     )
     assert elapsed < 2.0, f"reading 10k BVH frames took {elapsed:.2f} s"
+
+
+@pytest.mark.parametrize("units, per_cm", [("m", 0.01), ("cm", 1.0), ("inch", 1 / 2.54), ("mm", 10.0)])
+def test_a_bvh_in_any_unit_reads_as_the_same_arm(tmp_path, units: str, per_cm: float) -> None:
+    """BVH states no unit: the same take written in metres (CMU's converted clips), centimetres,
+    inches or millimetres is read as the same human-sized arm, and the decision is noted."""
+    hierarchy = [(n, p, tuple(per_cm * v for v in o), c) for n, p, o, c in fx.MB_HIERARCHY]
+    motion = fx.bvh_motion(60)
+    motion[:, :3] *= per_cm  # the root's position channels
+    path = tmp_path / f"take_{units}.bvh"
+    path.write_text(fx.bvh_text(hierarchy, motion))
+    reference = tmp_path / "take_cm.bvh"
+    reference.write_text(fx.bvh_text(fx.MB_HIERARCHY, fx.bvh_motion(60)))
+    seq, truth = read_bvh(path), read_bvh(reference, units="cm")
+    np.testing.assert_allclose(seq.positions("RWrist"), truth.positions("RWrist"), atol=1e-7)  # 6 decimals
+    upper_arm = np.linalg.norm(seq.positions("RElbow") - seq.positions("RShoulder"), axis=1)
+    assert 0.2 < np.median(upper_arm) < 0.4
+    assert any(f"units decided as {units}" in note for note in seq.source.notes)
+
+
+def test_a_bvh_that_is_human_sized_in_no_unit_is_refused(tmp_path) -> None:
+    hierarchy = [(n, p, tuple(40.0 * v for v in o), c) for n, p, o, c in fx.MB_HIERARCHY]
+    path = tmp_path / "giant.bvh"
+    path.write_text(fx.bvh_text(hierarchy, fx.bvh_motion(10)))
+    with pytest.raises(
+        DemoFormatError, match=r"giant.bvh: median segment lengths .* human-sized in none of m, cm, mm, inch"
+    ):
+        read_bvh(path)

@@ -30,7 +30,7 @@ def test_camera_frame_millimetres_become_world_metres(tmp_path):
     np.testing.assert_allclose(seq.keypoints[..., 3], 0.9)
     np.testing.assert_allclose(seq.hand_right[..., :3], fx.world_hand(), atol=1e-9)
     notes = " | ".join(seq.source.notes)
-    assert "units guessed as mm from median shoulder width 360 mm" in notes
+    assert "units decided as mm from the median segment lengths" in notes and "shoulder width 360" in notes
     assert "up axis detected as -y" in notes and "BODY_25" in notes and "carry no frame rate" in notes
     assert seq.source.files == (str(tmp_path / "op"),)
 

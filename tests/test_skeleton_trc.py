@@ -123,7 +123,7 @@ def test_units_from_the_header_and_overrides(tmp_path):
     np.testing.assert_allclose(seq.positions("RWrist"), fx.world_body(4)[:, Keypoint.RWrist], atol=1e-9)
     assert seq.fps == 120.0 and "units cm from the header" in seq.source.notes
     guessed = read_trc(path, units="auto", fps=60)
-    assert guessed.fps == 60.0 and any("units guessed as cm" in n for n in guessed.source.notes)
+    assert guessed.fps == 60.0 and any("units decided as cm" in n for n in guessed.source.notes)
     with pytest.raises(
         DemoFormatError,
         match=r"right forearm 0.025 m.* with units mm \(given\) are not human.*"

@@ -303,9 +303,6 @@ def hand_to_torso_frame(seq: Body25Sequence) -> np.ndarray:
 UNIT_SCALES: Mapping[str, float] = {"m": 1.0, "cm": 0.01, "mm": 0.001, "inch": 0.0254}
 """Metres per file unit."""
 
-_GUESSABLE_UNITS = ("m", "cm", "mm")
-PLAUSIBLE_SHOULDER_WIDTH_M = (0.2, 0.7)
-"""Range of median shoulder widths (m) accepted when guessing units; an adult's is about 0.3-0.45 m."""
 
 _R = {
     "z": ((1, 0, 0), (0, 1, 0), (0, 0, 1)),
@@ -371,29 +368,10 @@ def _valid(kp: np.ndarray, name: str) -> np.ndarray:
 
 
 def guess_units(keypoints: np.ndarray, source: str) -> tuple[str, str]:
-    """Guess the file's length unit from the median shoulder width; returns (units, note)."""
-    both = _valid(keypoints, "RShoulder") & _valid(keypoints, "LShoulder")
-    if not both.any():
-        raise DemoFormatError(
-            f"{source}: cannot guess the units, no frame has both shoulders; pass units='mm' or similar"
-        )
-    with np.errstate(over="ignore", invalid="ignore"):
-        width = float(
-            np.median(
-                np.linalg.norm(
-                    keypoints[both, Keypoint.RShoulder, :3] - keypoints[both, Keypoint.LShoulder, :3], axis=1
-                )
-            )
-        )
-    low, high = PLAUSIBLE_SHOULDER_WIDTH_M
-    for units in _GUESSABLE_UNITS:
-        if low <= width * UNIT_SCALES[units] <= high:
-            note = f"units guessed as {units} from median shoulder width {width:.4g} {units} over {int(both.sum())} frames"
-            return units, note
-    raise DemoFormatError(
-        f"{source}: median shoulder width {width:.4g} (file units) is implausible in m, cm and mm "
-        f"(an adult's is about 0.3-0.45 m); pass units= explicitly"
-    )
+    """The file's length unit from the skeleton's segment lengths; returns (units, note)."""
+    from lerobot_xekbc.skeleton.plausibility import decide_units
+
+    return decide_units(keypoints, source)
 
 
 def detect_up_axis(keypoints: np.ndarray, source: str) -> tuple[str, str]:

@@ -346,7 +346,7 @@ def _user_mapping(name_map: Mapping[str, str], joint_names: list[str], source: s
 def read_bvh(
     path: str | Path,
     *,
-    units: str = "cm",
+    units: str = "auto",
     scale: float = 1.0,
     up: str = "y",
     fps: float | None = None,
@@ -354,8 +354,9 @@ def read_bvh(
 ) -> Body25Sequence:
     """Read a BVH file into BODY25 keypoints by forward kinematics.
 
-    ``units``: the file's length unit ('cm' default; 'm', 'mm', 'inch', or 'auto' from shoulder width),
-    then multiplied by ``scale``. ``up``: the file's up axis ('y', the BVH convention). ``fps``
+    ``units``: the file's length unit ('auto', the default: BVH states none, so it is decided from
+    the skeleton's segment lengths against human ranges; or 'cm', 'm', 'mm', 'inch'), then
+    multiplied by ``scale``. ``up``: the file's up axis ('y', the BVH convention). ``fps``
     overrides 1 / Frame Time. ``name_map`` (BODY25 name -> joint name) replaces scheme detection.
     """
     path = Path(path)
@@ -400,7 +401,8 @@ def read_bvh(
             raise DemoFormatError(f"{path}: Frame Time {motion.frame_time} is not positive; pass fps=")
         fps = 1.0 / motion.frame_time
         notes.append(f"fps {fps:g} from Frame Time {motion.frame_time:g} s")
-    notes.append(f"units {units} (option), scale {float(scale):g}")
+    if units != "auto":
+        notes.append(f"units {units} (option), scale {float(scale):g}")
     options = {
         "units": units,
         "scale": scale,
@@ -418,5 +420,5 @@ def read_bvh(
         options=options,
         notes=notes,
         scale=scale,
-        units_from="the units option, default cm",
+        units_from="the units option",
     )

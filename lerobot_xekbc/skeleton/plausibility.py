@@ -37,6 +37,12 @@ HUMAN_RANGE_M: Mapping[str, tuple[float, float]] = {
 """Accepted median lengths (m) per kind of segment: an adult's upper arm is about 0.3 m, forearm
 0.25 m, shoulder width 0.35 m; the lower ends leave room for children."""
 
+TYPICAL_M: Mapping[str, float] = {"upper arm": 0.30, "forearm": 0.25, "shoulder width": 0.35}
+"""An adult's lengths (m), to choose between units that all make a skeleton human-sized."""
+
+DECIDABLE_UNITS = ("m", "cm", "mm", "inch")
+"""Units a file that states none may be in (the BVH, TRC and OpenPose writers' choices)."""
+
 OUT_OF_RANGE_NOTE = "segment lengths outside the human range"
 """Start of the provenance note listing frames whose segment lengths leave :data:`HUMAN_RANGE_M`."""
 
@@ -87,6 +93,35 @@ def _listing(lengths: Mapping[str, float]) -> str:
 
 def _ranges() -> str:
     return ", ".join(f"{kind} {low:g}-{high:g} m" for kind, (low, high) in HUMAN_RANGE_M.items())
+
+
+def decide_units(keypoints: np.ndarray, source: str) -> tuple[str, str]:
+    """The length unit of a file that states none, from the skeleton's own median segment lengths
+    (file units): the unit of :data:`DECIDABLE_UNITS` in which they are human-sized, the one
+    nearest an adult's lengths (in log ratio) when several are; returns (units, note)."""
+    medians = median_lengths(keypoints)
+    if not medians:
+        raise DemoFormatError(
+            f"{source}: cannot decide the units, no frame shows both ends of an upper arm, forearm or "
+            f"the shoulders; pass units='cm' or similar"
+        )
+    fitting = {}
+    for units in DECIDABLE_UNITS:
+        scaled = {n: v * UNIT_SCALES[units] for n, v in medians.items()}
+        if _in_range(scaled):
+            fitting[units] = sum(np.log(v / TYPICAL_M[_kind(n)]) ** 2 for n, v in scaled.items())
+    listing = ", ".join(f"{n} {v:.4g}" for n, v in medians.items())
+    if not fitting:
+        raise DemoFormatError(
+            f"{source}: median segment lengths {listing} (file units) are human-sized in none of "
+            f"{', '.join(DECIDABLE_UNITS)} (expected {_ranges()}); pass units= and scale= explicitly"
+        )
+    units = min(fitting, key=fitting.__getitem__)
+    others = [u for u in fitting if u != units]
+    note = f"units decided as {units} from the median segment lengths ({listing} file units)" + (
+        f"; {', '.join(others)} would also be human-sized, {units} is nearest an adult's" if others else ""
+    )
+    return units, note
 
 
 def check_segment_lengths(keypoints_m: np.ndarray, source: str, units: str, how: str) -> list[str]:
