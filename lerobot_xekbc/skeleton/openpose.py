@@ -403,6 +403,27 @@ def _to_body25(raw: np.ndarray, model: str, source: str) -> tuple[np.ndarray, li
     return kp, notes
 
 
+def to_body25(raw: np.ndarray, model: str, source: str) -> tuple[np.ndarray, str, list[str]]:
+    """(T, K, 4) keypoints of ``model`` ('auto': detected) in BODY25 order, the model and notes.
+
+    Refuses keypoints whose mapped skeleton is not human-shaped (used for triangulated 2D views)."""
+    model = _normalise_model(model)
+    detected = None
+    if model == "auto":
+        model, detected = (
+            ("COCO", "model detected as COCO (18 keypoints)")
+            if raw.shape[1] == len(COCO_NAMES)
+            else detect_25_keypoint_model(raw, source)
+        )
+    kp, notes = _to_body25(raw, model, source)
+    return kp, model, ([detected] + notes[1:]) if detected else notes
+
+
+def model_keypoint_names(model: str) -> tuple[str, ...]:
+    """Keypoint names of an OpenPose model in its own order."""
+    return _MODEL_NAMES[_normalise_model(model)]
+
+
 def read_openpose_folder(
     folder: str | Path,
     *,
@@ -448,7 +469,8 @@ def read_openpose_folder(
         )
         raise DemoFormatError(
             f"{folder}: the files hold {only_2d}; 3D keypoints (pose_keypoints_3d, from OpenPose's 3D "
-            f"reconstruction --3d) are required"
+            f"reconstruction --3d) are required; 2D folders of two or more calibrated cameras become one with "
+            f"xekbc triangulate CAMDIR CAMDIR --calibration FILE --out DIR"
         )
     chosen, select_notes = _select(parsed, person, folder, files)
     notes += select_notes

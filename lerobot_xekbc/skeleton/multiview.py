@@ -1,0 +1,547 @@
+"""Several OpenPose 2D camera folders and a calibration -> the demonstrator as a :class:`Body25Sequence`.
+
+Steps: the files are synchronised by frame number (:mod:`openpose2d`), the points undistorted,
+the people of each frame associated across views, tracked over time, the demonstrator chosen, and
+their keypoints (and right hand) triangulated with outlier views dropped (:mod:`triangulation`).
+
+Association: two detections in two cameras are the same person when the median symmetric epipolar
+distance of their common keypoints is at most ``association_px``; detections are merged greedily
+(lowest distance first) into groups of at most one detection per camera, every pair in a group
+within the limit. A group seen by two or more cameras is a person in 3D; its centre is the mean of
+its triangulated keypoints.
+
+Tracking: each frame's people are linked to the tracks of earlier frames, nearest first, when the
+centre moved at most ``track_gate_m`` plus ``max_speed_m_s`` times the time since the track was last
+seen; a track unseen for ``max_lost_s`` ends. The demonstrator (``person``): ``most-views``, the
+track with the most camera detections over the capture (ties: nearest the rig centre), or
+``centre``, among the tracks present at least half as long as the longest, the one whose median
+distance to the rig centre (the point nearest every camera's optical axis) is smallest.
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from lerobot_xekbc.errors import DemoFormatError
+from lerobot_xekbc.skeleton.body25 import NUM_HAND_KEYPOINTS, Body25Sequence, build_sequence
+from lerobot_xekbc.skeleton.calibration import (
+    Camera,
+    Rig,
+    check_image_size,
+    describe_rig,
+    match_cameras,
+    read_calibration,
+)
+from lerobot_xekbc.skeleton.openpose import OPENPOSE_MODELS, model_keypoint_names, to_body25
+from lerobot_xekbc.skeleton.openpose2d import SyncedViews, read_camera_folder, synchronise
+from lerobot_xekbc.skeleton.triangulation import Triangulated, triangulate, undistort
+
+PERSON_RULES = ("most-views", "centre")
+
+
+@dataclass(frozen=True)
+class TriangulationOptions:
+    """How views are combined (see the module docstring for the association and person rules)."""
+
+    min_views: int = 2
+    min_confidence: float = 0.1
+    max_error_px: float = 15.0
+    association_px: float = 25.0
+    person: str = "most-views"
+    model: str = "auto"
+    fps: float = 30.0
+    up: str = "auto"
+    offsets: tuple[int, ...] | None = None
+    calibration_units: str | None = None
+    track_gate_m: float = 0.4
+    max_speed_m_s: float = 2.5
+    max_lost_s: float = 1.0
+
+    def check(self) -> None:
+        """Refuse values outside their ranges, naming the option."""
+        if not isinstance(self.min_views, int) or self.min_views < 2:
+            raise DemoFormatError(
+                f"min_views must be an integer >= 2 (a point needs two views), got {self.min_views!r}"
+            )
+        for name in ("max_error_px", "association_px", "fps", "track_gate_m", "max_speed_m_s", "max_lost_s"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and np.isfinite(value) and value > 0):
+                raise DemoFormatError(f"{name} must be a positive number, got {value!r}")
+        if not (0 <= self.min_confidence <= 1):
+            raise DemoFormatError(f"min_confidence must be within 0..1, got {self.min_confidence!r}")
+        if self.person not in PERSON_RULES:
+            raise DemoFormatError(f"person must be one of {', '.join(PERSON_RULES)}, got {self.person!r}")
+        if self.model != "auto" and self.model not in OPENPOSE_MODELS:
+            raise DemoFormatError(
+                f"model must be 'auto' or one of {', '.join(OPENPOSE_MODELS)}, got {self.model!r}"
+            )
+
+
+@dataclass(frozen=True, eq=False)
+class MultiviewCapture:
+    """The demonstrator triangulated, with per frame and keypoint the views used and the error."""
+
+    sequence: Body25Sequence
+    cameras: tuple[Camera, ...]
+    first_frame: int
+    error_px: np.ndarray  # (T, K) mean reprojection error (undistorted px) in the files' keypoint order
+    used: np.ndarray  # (T, K, C) views used
+    view_error_px: np.ndarray  # (T, K, C)
+    dropped: np.ndarray  # (T, K, C) views rejected as outliers
+    report: dict[str, Any] = field(default_factory=dict)
+
+
+SINGLE_VIEW_MESSAGE = (
+    "one camera folder gives no depth; add a second calibrated camera's folder (xekbc triangulate CAM1 CAM2 "
+    "--calibration FILE --out DIR), or use a 3D source (OpenPose --3d, TRC, BVH, Azure Kinect)"
+)
+
+
+def _normalised(cameras: Sequence[Camera], synced: SyncedViews, hand: bool) -> tuple[np.ndarray, np.ndarray]:
+    """(C, T, P, K, 2) undistorted points and (C, T, P, K) confidences on the common clock."""
+    arrays = [v.hand if hand else v.body for v in synced.views]
+    k = NUM_HAND_KEYPOINTS if hand else synced.views[0].keypoint_count
+    most = max(v.body.shape[1] for v in synced.views)
+    c, t = len(cameras), synced.num_frames
+    uv = np.zeros((c, t, most, k, 2))
+    conf = np.zeros((c, t, most, k))
+    for i, (cam, arr, slot) in enumerate(zip(cameras, arrays, synced.slots, strict=True)):
+        if arr is None:
+            continue
+        p = arr.shape[1]
+        uv[i, slot, :p] = undistort(cam, arr[..., :2])
+        conf[i, slot, :p] = arr[..., 2]
+    return uv, conf
+
+
+def _essential(a: Camera, b: Camera) -> np.ndarray:
+    """E with x_b^T E x_a = 0 for normalised homogeneous points of one world point."""
+    rot = b.R @ a.R.T
+    t = b.t - rot @ a.t
+    tx = np.array([[0, -t[2], t[1]], [t[2], 0, -t[0]], [-t[1], t[0], 0]])
+    return tx @ rot
+
+
+def _pair_costs(
+    cameras: Sequence[Camera], uv: np.ndarray, seen: np.ndarray
+) -> dict[tuple[int, int], np.ndarray]:
+    """Per camera pair (a, b): (T, Pa, Pb) median symmetric epipolar distance (px), inf where under 3 common keypoints."""
+    costs = {}
+    for a, b in itertools.combinations(range(len(cameras)), 2):
+        e = _essential(cameras[a], cameras[b])
+        xa = np.concatenate([uv[a], np.ones(uv[a].shape[:-1] + (1,))], axis=-1)[:, :, None]  # (T, P, 1, K, 3)
+        xb = np.concatenate([uv[b], np.ones(uv[b].shape[:-1] + (1,))], axis=-1)[:, None]  # (T, 1, P, K, 3)
+        line_b = xa @ e.T  # epipolar lines in b
+        line_a = xb @ e  # in a
+        num = np.abs((xb * line_b).sum(-1))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            d = 0.5 * (
+                num / np.linalg.norm(line_b[..., :2], axis=-1) * cameras[b].focal
+                + num / np.linalg.norm(line_a[..., :2], axis=-1) * cameras[a].focal
+            )
+        common = seen[a][:, :, None] & seen[b][:, None]
+        d = np.where(common, d, np.nan)
+        enough = common.sum(-1) >= 3
+        with np.errstate(all="ignore"):
+            med = np.sort(d, axis=-1)  # NaN last
+            count = common.sum(-1)
+            pick = np.clip((count - 1) // 2, 0, None)
+            cost = np.take_along_axis(med, pick[..., None], axis=-1)[..., 0]
+        costs[(a, b)] = np.where(enough, cost, np.inf)
+    return costs
+
+
+def _groups_of_frame(t: int, costs: dict, limit: float, detections: list[list[int]]) -> list[dict[int, int]]:
+    """Greedy complete-linkage grouping of one frame's detections (camera -> person index)."""
+    edges = []
+    for (a, b), cost in costs.items():
+        for pa in detections[a]:
+            for pb in detections[b]:
+                value = cost[t, pa, pb]
+                if value <= limit:
+                    edges.append((float(value), a, pa, b, pb))
+    edges.sort()
+    group_of: dict[tuple[int, int], int] = {}
+    groups: dict[int, dict[int, int]] = {}
+
+    def cost_of(c1: int, p1: int, c2: int, p2: int) -> float:
+        return float(costs[(c1, c2)][t, p1, p2] if c1 < c2 else costs[(c2, c1)][t, p2, p1])
+
+    for _, a, pa, b, pb in edges:
+        ga, gb = group_of.get((a, pa)), group_of.get((b, pb))
+        if ga is not None and ga == gb:
+            continue
+        members_a = groups[ga] if ga is not None else {a: pa}
+        members_b = groups[gb] if gb is not None else {b: pb}
+        if set(members_a) & set(members_b):
+            continue
+        if any(
+            cost_of(c1, p1, c2, p2) > limit for c1, p1 in members_a.items() for c2, p2 in members_b.items()
+        ):
+            continue
+        merged = {**members_a, **members_b}
+        gid = ga if ga is not None else gb if gb is not None else len(groups) + len(group_of) + 1000
+        for old in (ga, gb):
+            if old is not None and old != gid:
+                del groups[old]
+        groups[gid] = merged
+        for cam, person in merged.items():
+            group_of[(cam, person)] = gid
+    return list(groups.values())
+
+
+@dataclass
+class _Track:
+    ident: int
+    frames: list[int] = field(default_factory=list)
+    groups: list[int] = field(default_factory=list)
+    centres: list[np.ndarray] = field(default_factory=list)
+    views: int = 0
+
+
+def _track(
+    frames: np.ndarray, centres: np.ndarray, views: np.ndarray, fps: float, options: TriangulationOptions
+) -> list[_Track]:
+    """Link the groups (frame, centre, view count) over time, nearest first, within the moving gate."""
+    tracks: list[_Track] = []
+    active: list[_Track] = []
+    max_lost = options.max_lost_s * fps
+    order = np.argsort(frames, kind="stable")
+    for t in np.unique(frames):
+        idx = [i for i in order if frames[i] == t and np.isfinite(centres[i]).all()]
+        active = [tr for tr in active if t - tr.frames[-1] <= max_lost]
+        pairs = []
+        for tr in active:
+            gate = options.track_gate_m + options.max_speed_m_s * (t - tr.frames[-1]) / fps
+            for i in idx:
+                d = float(np.linalg.norm(centres[i] - tr.centres[-1]))
+                if d <= gate:
+                    pairs.append((d, tr.ident, i))
+        pairs.sort()
+        taken_tracks, taken_groups = set(), set()
+        by_id = {tr.ident: tr for tr in active}
+        for _, ident, i in pairs:
+            if ident in taken_tracks or i in taken_groups:
+                continue
+            taken_tracks.add(ident)
+            taken_groups.add(i)
+            tr = by_id[ident]
+            tr.frames.append(int(t))
+            tr.groups.append(int(i))
+            tr.centres.append(centres[i])
+            tr.views += int(views[i])
+        for i in idx:
+            if i not in taken_groups:
+                tr = _Track(len(tracks), [int(t)], [int(i)], [centres[i]], int(views[i]))
+                tracks.append(tr)
+                active.append(tr)
+    return tracks
+
+
+def _choose(tracks: list[_Track], centre: np.ndarray, rule: str) -> tuple[_Track, str]:
+    def distance(tr: _Track) -> float:
+        return float(np.median(np.linalg.norm(np.array(tr.centres) - centre, axis=1)))
+
+    if rule == "most-views":
+        best = max(tracks, key=lambda tr: (tr.views, -distance(tr)))
+        why = f"the person with the most camera detections ({best.views} over {len(best.frames)} frames)"
+    else:
+        longest = max(len(tr.frames) for tr in tracks)
+        candidates = [tr for tr in tracks if len(tr.frames) >= longest / 2]
+        best = min(candidates, key=distance)
+        why = f"the person nearest the rig centre (median {distance(best):.2f} m) among those present at least half as long as the longest"
+    return best, why
+
+
+def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
+    """(first, last) index of each run of True."""
+    padded = np.concatenate([[False], mask, [False]])
+    edges = np.flatnonzero(np.diff(padded.astype(int)))
+    return [(int(a), int(b) - 1) for a, b in zip(edges[::2], edges[1::2], strict=True)]
+
+
+def _solve_groups(
+    cameras: Sequence[Camera],
+    uv: np.ndarray,
+    conf: np.ndarray,
+    frames: np.ndarray,
+    members: list[dict[int, int]],
+    options: TriangulationOptions,
+) -> Triangulated:
+    """Triangulate every group's keypoints at once: result points are (G * K)."""
+    c, k = len(cameras), uv.shape[3]
+    g = len(members)
+    guv = np.zeros((g, k, c, 2))
+    gconf = np.zeros((g, k, c))
+    for i, (t, group) in enumerate(zip(frames, members, strict=True)):
+        for cam, person in group.items():
+            guv[i, :, cam] = uv[cam, t, person]
+            gconf[i, :, cam] = conf[cam, t, person]
+    return triangulate(
+        cameras,
+        guv.reshape(g * k, c, 2),
+        gconf.reshape(g * k, c),
+        min_views=options.min_views,
+        min_confidence=options.min_confidence,
+        max_error_px=options.max_error_px,
+    )
+
+
+def _stats(values: np.ndarray) -> dict[str, float | None]:
+    values = values[np.isfinite(values)]
+    if not len(values):
+        return {"mean": None, "median": None, "p95": None}
+    return {
+        "mean": round(float(values.mean()), 3),
+        "median": round(float(np.median(values)), 3),
+        "p95": round(float(np.percentile(values, 95)), 3),
+    }
+
+
+def triangulate_views(
+    folders: Sequence[str | Path],
+    calibration: str | Path | Rig,
+    options: TriangulationOptions = TriangulationOptions(),
+) -> MultiviewCapture:
+    """Read the camera folders, match them to the calibration's cameras and triangulate the demonstrator."""
+    options.check()
+    folders = [Path(f) for f in folders]
+    if len(folders) < 2:
+        raise DemoFormatError(f"{folders[0] if folders else 'no folder'}: {SINGLE_VIEW_MESSAGE}")
+    rig = (
+        calibration
+        if isinstance(calibration, Rig)
+        else read_calibration(calibration, units=options.calibration_units)
+    )
+    cameras, match_note = match_cameras(rig, [f.name for f in folders])
+    views = [read_camera_folder(f) for f in folders]
+    counts = {v.keypoint_count for v in views}
+    if len(counts) > 1:
+        detail = ", ".join(f"{v.name} {v.keypoint_count}" for v in views)
+        raise DemoFormatError(
+            f"the camera folders hold different keypoint models ({detail} keypoints per person)"
+        )
+    notes = list(rig.notes) + [match_note]
+    for cam, view in zip(cameras, views, strict=True):
+        note = check_image_size(
+            cam, view.body, f"{view.folder} (calibration {rig.source}, camera {cam.name!r})"
+        )
+        if note:
+            notes.append(note)
+    synced = synchronise(views, options.offsets)
+    notes += synced.notes
+    uv, conf = _normalised(cameras, synced, hand=False)
+    seen = conf >= max(options.min_confidence, 1e-12)
+    costs = _pair_costs(cameras, uv, seen)
+    present = seen.any(-1)  # (C, T, P)
+    group_frames, members = [], []
+    for t in range(synced.num_frames):
+        detections = [list(np.flatnonzero(present[c, t])) for c in range(len(cameras))]
+        for group in _groups_of_frame(t, costs, options.association_px, detections):
+            group_frames.append(t)
+            members.append(group)
+    if not members:
+        raise DemoFormatError(
+            f"{', '.join(map(str, folders))}: no person is seen consistently by two cameras in any frame "
+            f"(epipolar distance within {options.association_px:g} px); is the calibration for these cameras, "
+            "matched in the right order, and in the right units?"
+        )
+    group_frames = np.asarray(group_frames)
+    k = uv.shape[3]
+    solved = _solve_groups(cameras, uv, conf, group_frames, members, options)
+    pts = solved.points.reshape(len(members), k, 3)
+    with np.errstate(all="ignore"):
+        centres = np.nanmean(pts, axis=1)
+    views_per_group = np.array([len(m) for m in members])
+    tracks = _track(group_frames, centres, views_per_group, options.fps, options)
+    if not tracks:
+        raise DemoFormatError(f"{', '.join(map(str, folders))}: no person could be triangulated in any frame")
+    rig_centre = rig.centre()
+    chosen, why = _choose(tracks, rig_centre, options.person)
+    t_total, c = synced.num_frames, len(cameras)
+    raw = np.full((t_total, k, 4), np.nan)
+    raw[..., 3] = 0.0
+    error = np.full((t_total, k), np.nan)
+    used = np.zeros((t_total, k, c), dtype=bool)
+    view_error = np.full((t_total, k, c), np.nan)
+    dropped = np.zeros((t_total, k, c), dtype=bool)
+    groups = np.asarray(chosen.groups)
+    frames = np.asarray(chosen.frames)
+    gi = (groups[:, None] * k + np.arange(k)[None]).ravel()
+    raw[frames, :, :3] = solved.points[gi].reshape(len(frames), k, 3)
+    raw[frames, :, 3] = solved.confidence[gi].reshape(len(frames), k)
+    raw[np.isnan(raw[..., 0]), 3] = 0.0
+    error[frames] = solved.error_px[gi].reshape(len(frames), k)
+    used[frames] = solved.used[gi].reshape(len(frames), k, c)
+    view_error[frames] = solved.view_error_px[gi].reshape(len(frames), k, c)
+    dropped[frames] = solved.dropped[gi].reshape(len(frames), k, c)
+    hand_raw = None
+    if any(v.hand is not None for v in views):
+        huv, hconf = _normalised(cameras, synced, hand=True)
+        hsolved = _solve_groups(cameras, huv, hconf, frames, [members[i] for i in groups], options)
+        hand_raw = np.full((t_total, NUM_HAND_KEYPOINTS, 4), np.nan)
+        hand_raw[..., 3] = 0.0
+        hand_raw[frames, :, :3] = hsolved.points.reshape(len(frames), NUM_HAND_KEYPOINTS, 3)
+        hand_raw[frames, :, 3] = hsolved.confidence.reshape(len(frames), NUM_HAND_KEYPOINTS)
+        hand_raw[np.isnan(hand_raw[..., 0]), 3] = 0.0
+        notes.append(
+            f"right hand triangulated where two views saw it: {int((hand_raw[..., 3] > 0).sum())} hand keypoints"
+        )
+    source = ", ".join(map(str, folders))
+    kp, model, model_notes = to_body25(raw, options.model, source)
+    notes += model_notes
+    lost = np.ones(t_total, dtype=bool)
+    lost[frames] = False
+    lost_runs = [(synced.first_frame + a, synced.first_frame + b) for a, b in _runs(lost)]
+    few_cameras = synced.present().sum(axis=0) < options.min_views
+    notes.append(f"demonstrator: {why}; {len(tracks)} people tracked in all")
+    if lost.any():
+        notes.append(
+            f"demonstrator not seen by two consistent views in {int(lost.sum())} frames (first {lost_runs[0][0]}..{lost_runs[0][1]}); missing there"
+        )
+    notes.append(f"fps {options.fps:g} from the fps option (OpenPose files carry no frame rate)")
+    sequence = build_sequence(
+        kp,
+        fps=options.fps,
+        units="m",
+        up=options.up,
+        fmt="openpose_multiview",
+        files=[str(f) for f in folders] + [rig.source],
+        options={
+            "min_views": options.min_views,
+            "min_confidence": options.min_confidence,
+            "max_error_px": options.max_error_px,
+            "person": options.person,
+            "model": options.model,
+            "fps": options.fps,
+        },
+        notes=notes,
+        hand_right=hand_raw,
+        units_from="the calibration",
+    )
+    report = _report(
+        cameras,
+        folders,
+        synced,
+        tracks,
+        chosen,
+        why,
+        rig_centre,
+        error,
+        used,
+        view_error,
+        dropped,
+        lost_runs,
+        few_cameras,
+        options,
+        sequence,
+        model,
+    )
+    return MultiviewCapture(
+        sequence, tuple(cameras), synced.first_frame, error, used, view_error, dropped, report
+    )
+
+
+def _report(
+    cameras: Sequence[Camera],
+    folders: Sequence[Path],
+    synced: SyncedViews,
+    tracks: list[_Track],
+    chosen: _Track,
+    why: str,
+    rig_centre: np.ndarray,
+    error: np.ndarray,
+    used: np.ndarray,
+    view_error: np.ndarray,
+    dropped: np.ndarray,
+    lost_runs: list[tuple[int, int]],
+    few_cameras: np.ndarray,
+    options: TriangulationOptions,
+    sequence: Body25Sequence,
+    model: str,
+) -> dict[str, Any]:
+    """The JSON-ready report: sync, people, views and errors per keypoint and per camera."""
+    names = list(model_keypoint_names(model))
+    solved = np.isfinite(error)
+    per_keypoint = {}
+    for j, name in enumerate(names):
+        frames_solved = int(solved[:, j].sum())
+        per_keypoint[name] = {
+            "frames_triangulated": frames_solved,
+            "mean_views": round(float(used[solved[:, j], j].sum(-1).mean()), 3) if frames_solved else 0.0,
+            "error_px": _stats(error[:, j]),
+        }
+    per_camera = []
+    for ci, (cam, folder) in enumerate(zip(cameras, folders, strict=True)):
+        per_camera.append(
+            {
+                "camera": cam.name,
+                "folder": str(folder),
+                "points_used": int(used[..., ci].sum()),
+                "points_dropped_as_outliers": int(dropped[..., ci].sum()),
+                "error_px_used": _stats(np.where(used[..., ci], view_error[..., ci], np.nan)),
+                "error_px_dropped": _stats(np.where(dropped[..., ci], view_error[..., ci], np.nan)),
+            }
+        )
+    first = synced.first_frame
+    return {
+        "frames": int(error.shape[0]),
+        "first_frame": first,
+        "fps": options.fps,
+        "options": {
+            "min_views": options.min_views,
+            "min_confidence": options.min_confidence,
+            "max_error_px": options.max_error_px,
+            "association_px": options.association_px,
+            "person": options.person,
+            "offsets": list(options.offsets) if options.offsets else None,
+        },
+        "sync": synced.report,
+        "frames_dropped": {
+            "fewer_than_min_views_cameras": [[first + a, first + b] for a, b in _runs(few_cameras)],
+            "demonstrator_lost": [list(r) for r in lost_runs],
+            "count": int(sum(b - a + 1 for a, b in lost_runs)),
+        },
+        "person": {
+            "rule": options.person,
+            "chosen": chosen.ident,
+            "why": why,
+            "frames_present": len(chosen.frames),
+            "camera_detections": chosen.views,
+            "rig_centre_m": [round(float(v), 4) for v in rig_centre],
+            "tracks": [
+                {
+                    "id": tr.ident,
+                    "frames": [first + tr.frames[0], first + tr.frames[-1]],
+                    "frames_present": len(tr.frames),
+                    "camera_detections": tr.views,
+                    "median_distance_to_rig_centre_m": round(
+                        float(np.median(np.linalg.norm(np.array(tr.centres) - rig_centre, axis=1))), 3
+                    ),
+                }
+                for tr in tracks
+            ],
+        },
+        "model": model,
+        "keypoints": per_keypoint,
+        "cameras": per_camera,
+        "calibration": describe_rig_cameras(cameras),
+        "per_frame": {
+            "keypoint_names": names,
+            "error_px": np.round(np.nan_to_num(error, nan=-1.0), 2).tolist(),
+            "views_bitmask": (used * (1 << np.arange(used.shape[2]))).sum(-1).astype(int).tolist(),
+            "note": "error -1: not triangulated; bit c of views_bitmask set when camera c (in 'cameras' order) was used",
+        },
+        "notes": list(sequence.source.notes),
+    }
+
+
+def describe_rig_cameras(cameras: Sequence[Camera]) -> list[dict[str, Any]]:
+    """Summaries of the matched cameras (name, centre, focal length, size, fisheye)."""
+    return describe_rig(Rig(tuple(cameras), ""))
