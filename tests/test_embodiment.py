@@ -250,3 +250,49 @@ def test_a_dataset_episode_scores_like_the_motion_it_was_built_from(trained, dem
     )
     with pytest.raises(XekbcError, match="not a LeRobotDataset"):
         dataset_trajectories(tmp_path)
+
+
+def test_xekbc_gap_retargets_with_the_options_the_datasets_take() -> None:
+    """`xekbc gap` takes build-dataset's IMK options, so its IMK rows score the motions a dataset built
+    with them holds."""
+    from lerobot_xekbc.cli.main import build_parser
+    from lerobot_xekbc.cli.retarget_cmd import retarget_params
+
+    for command in ("gap", "build-dataset"):
+        args = build_parser().parse_args(
+            [command, "demo", "--robot", "nao", "--out", "x", "--imk", "joint_weight=0.04", "--retime"]
+        )
+        params = retarget_params(args)
+        assert params.trajectory.joint_weight == 0.04 and params.retime and params.solver == "trajectory"
+    paper = retarget_params(
+        build_parser().parse_args(["gap", "d", "--robot", "nao", "--out", "x", "--imk-solver", "paper"])
+    )
+    assert paper.solver == "paper"
+
+
+def test_frames_that_do_not_move_are_reported_and_left_out_of_the_means(trained, human) -> None:  # noqa: ANN001
+    """A capture that freezes at its end (the last pose repeated 40 times) scores like the same
+    capture without the frozen frames, and the frozen run is counted; a short pause is not frozen."""
+    from lerobot_xekbc.embodiment.evaluate import GapEvaluation, still_frames
+
+    model, _ = trained
+    frozen = replace(
+        human,
+        Q=np.concatenate((human.Q, np.repeat(human.Q[-1:], 40, axis=0))),
+        positions=np.concatenate((human.positions, np.repeat(human.positions[-1:], 40, axis=0))),
+        rotations=np.concatenate((human.rotations, np.repeat(human.rotations[-1:], 40, axis=0))),
+    )
+    still = still_frames(frozen)
+    assert still[-41:].all() and not still[: human.num_frames - 1].any()
+    paused = replace(
+        frozen, Q=frozen.Q[: human.num_frames + 2], positions=frozen.positions[: human.num_frames + 2]
+    )
+    assert not still_frames(paused).any()  # three equal frames are a pause, not a freeze
+    evaluation = GapEvaluation()
+    evaluation.add(model, human, "human", "human", "clean")
+    evaluation.add(model, frozen, "human", "frozen", "frozen")
+    assert evaluation.still_count("human", "frozen") == 41 and evaluation.still_count("human", "human") == 0
+    clean, kept = evaluation.mean("human", "human"), evaluation.mean("human", "frozen")
+    frozen_all = float(np.nanmean(evaluation.select("human", "frozen")[0].energy["full"]))
+    assert abs(kept - clean) < 0.05 * abs(clean) + 0.05  # the frozen frames no longer move the mean
+    assert abs(frozen_all - clean) > abs(kept - clean)

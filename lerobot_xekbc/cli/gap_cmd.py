@@ -6,6 +6,7 @@ import argparse
 from pathlib import Path
 
 from lerobot_xekbc.cli.demo_options import add_demo_arguments, demo_options
+from lerobot_xekbc.cli.retarget_cmd import add_imk_arguments, retarget_params
 from lerobot_xekbc.errors import ParameterError, XekbcError
 
 
@@ -67,6 +68,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     )
     parser.add_argument("--no-rrd", action="store_true", help="skip the Rerun recording")
     add_demo_arguments(parser)
+    add_imk_arguments(parser)  # retarget as the datasets were built, so the IMK rows score those motions
     parser.set_defaults(run=run)
 
 
@@ -116,7 +118,8 @@ def run(args: argparse.Namespace) -> int:
         except Exception as error:  # noqa: BLE001
             raise XekbcError(f"{args.embodiment_model}: cannot load an embodiment model ({error})") from None
     demos = [load_demonstration(path, demo_options(args)) for path in args.paths]
-    results = {demo.path: [retarget(demo, card) for card in cards.values()] for demo in demos}
+    params = retarget_params(args)
+    results = {demo.path: [retarget(demo, card, params) for card in cards.values()] for demo in demos}
     gap = run_gap(demos, results, args.out, config, model, args.dataset, record=not args.no_rrd, cards=cards)
     print((args.out / "report.md").read_text())
     print("wrote " + ", ".join(str(f) for f in gap.files) + f", {gap.model_path}")

@@ -13,6 +13,34 @@ from lerobot_xekbc.embodiment.model import EmbodimentModel
 from lerobot_xekbc.kinematics.cards import RobotCard
 
 HUMAN = "human"
+STILL_RUN = 5  # frames: a run at least this long without motion is held, frozen or padded
+STILL_TOLERANCE = 1e-6  # largest joint-angle (rad) and normalised-position step of a frame that does not move
+
+
+def still_frames(
+    motion: EmbodimentMotion, run: int = STILL_RUN, tolerance: float = STILL_TOLERANCE
+) -> np.ndarray:
+    """(T,) True on frames inside a run of at least ``run`` frames in which neither the joint angles
+    nor the tip moves (a capture that froze, a held pose, padding): they are reported and left out
+    of mean energies, which they would otherwise dominate."""
+    frames = motion.num_frames
+    if frames < 2:
+        return np.zeros(frames, dtype=bool)
+    steps = np.maximum(
+        np.abs(np.diff(motion.Q.reshape(frames, -1), axis=0)).max(axis=1),
+        np.abs(np.diff(motion.positions, axis=0)).max(axis=1),
+    )
+    moving = np.concatenate(([True], steps > tolerance))  # frame t moved since t - 1
+    still = np.zeros(frames, dtype=bool)
+    start = None
+    for t in range(frames + 1):
+        if t < frames and not moving[t]:
+            start = t - 1 if start is None else start  # the frame it stopped at is still too
+        else:
+            if start is not None and t - start >= run:
+                still[start:t] = True
+            start = None
+    return still
 
 
 def motion_energy(model: EmbodimentModel, motion: EmbodimentMotion, ablation: str = "full") -> np.ndarray:
@@ -39,9 +67,20 @@ class EnergyTrace:
     demo: str
     fps: float
     energy: dict[str, np.ndarray]  # ablation -> (T,)
+    still: np.ndarray | None = None  # (T,) frames that do not move (see still_frames)
+
+    def scored(self, ablation: str = "full") -> np.ndarray:
+        """Energies of the frames that count: finite, and moving."""
+        energy = self.energy[ablation]
+        keep = np.isfinite(energy) if self.still is None else np.isfinite(energy) & ~self.still
+        return energy[keep]
 
     def mean(self, ablation: str = "full") -> float:
-        return float(np.nanmean(self.energy[ablation]))
+        return float(self.scored(ablation).mean())
+
+    @property
+    def still_count(self) -> int:
+        return 0 if self.still is None else int(self.still.sum())
 
 
 @dataclass
@@ -54,7 +93,12 @@ class GapEvaluation:
         self, model: EmbodimentModel, motion: EmbodimentMotion, embodiment: str, method: str, demo: str
     ) -> EnergyTrace:
         trace = EnergyTrace(
-            embodiment, method, demo, motion.fps, {a: motion_energy(model, motion, a) for a in ABLATIONS}
+            embodiment,
+            method,
+            demo,
+            motion.fps,
+            {a: motion_energy(model, motion, a) for a in ABLATIONS},
+            still_frames(motion),
         )
         self.traces.append(trace)
         return trace
@@ -70,9 +114,12 @@ class GapEvaluation:
         return [t for t in self.traces if t.embodiment == embodiment and t.method == method]
 
     def pooled(self, embodiment: str, method: str, ablation: str = "full") -> np.ndarray:
-        """Finite per-frame energies of one embodiment and method over all demos."""
-        values = np.concatenate([t.energy[ablation] for t in self.select(embodiment, method)])
-        return values[np.isfinite(values)]
+        """Per-frame energies of one embodiment and method over all demos, finite and moving."""
+        return np.concatenate([t.scored(ablation) for t in self.select(embodiment, method)])
+
+    def still_count(self, embodiment: str, method: str) -> int:
+        """Frames of one embodiment and method left out of its means because they do not move."""
+        return sum(t.still_count for t in self.select(embodiment, method))
 
     def mean(self, embodiment: str, method: str, ablation: str = "full") -> float:
         return float(self.pooled(embodiment, method, ablation).mean())

@@ -30,11 +30,13 @@ def report_dict(evaluation: GapEvaluation, model_info: dict) -> dict:
                 entry[ablation] = {
                     **_stats(pooled),
                     "gap_to_human": float(pooled.mean() - evaluation.human_mean(ablation)),
+                    "still_frames": evaluation.still_count(embodiment, method),
                     "per_frame": {
                         t.demo: {
                             "first_frame": 1,
                             "fps": t.fps,
                             "energy": [float(v) for v in t.energy[ablation][1:-1]],
+                            "still": [int(i) for i in np.flatnonzero(t.still)] if t.still is not None else [],
                         }
                         for t in evaluation.select(embodiment, method)
                     },
@@ -77,6 +79,17 @@ def report_markdown(evaluation: GapEvaluation) -> str:
                 f"| {embodiment} | {label} | {full:.2f} | {full - human:+.2f} | {ablations} | {chosen} |"
             )
     lines.append("")
+    still = {
+        f"{e} {m}": evaluation.still_count(e, m)
+        for e in evaluation.embodiments
+        for m in evaluation.methods(e)
+        if evaluation.still_count(e, m)
+    }
+    if still:
+        lines.append(
+            "Frames that do not move (held, frozen or padded; left out of the means): "
+            + ", ".join(f"{k} {v}" for k, v in still.items())
+        )
     lines.append(
         "Ranking (smallest gap first), selected reconstructions: " + " < ".join(evaluation.ranking())
     )
