@@ -19,6 +19,7 @@ from lerobot_xekbc.cli import (
     retarget_cmd,
     robots_cmd,
     sim_eval_cmd,
+    triangulate_cmd,
 )
 from lerobot_xekbc.errors import XekbcError
 
@@ -27,6 +28,7 @@ COMMANDS = (
     robots_cmd,
     joint_matrix_cmd,
     make_demo_cmd,
+    triangulate_cmd,
     demo_info_cmd,
     retarget_cmd,
     build_dataset_cmd,

@@ -205,15 +205,17 @@ def _read_xml_camera(path: Path, scale: float) -> Camera:
         raise CalibrationError(f"{path}: not an OpenCV FileStorage XML file (no <opencv_storage>)")
     try:
         storage = cv2.FileStorage(str(path), cv2.FILE_STORAGE_READ | cv2.FILE_STORAGE_FORMAT_XML)
-    except cv2.error as exc:
-        raise CalibrationError(
-            f"{path}: OpenCV cannot parse it ({str(exc).strip().splitlines()[-1]})"
-        ) from None
+    except (cv2.error, SystemError) as exc:  # SystemError: OpenCV's parser failing inside the binding
+        reason = (str(exc).strip().splitlines() or ["unreadable"])[-1]
+        raise CalibrationError(f"{path}: OpenCV cannot parse it as FileStorage XML ({reason})") from None
     try:
         values = {}
         for key in ("CameraMatrix", "Intrinsics", "Distortion"):
-            node = storage.getNode(key)
-            mat = None if node.empty() else node.mat()
+            try:
+                node = storage.getNode(key)
+                mat = None if node.empty() else node.mat()
+            except (cv2.error, SystemError):
+                mat = None
             if mat is None:
                 raise CalibrationError(f"{path}: field {key} is missing or not an opencv-matrix")
             values[key] = mat
@@ -411,8 +413,8 @@ def check_image_size(camera: Camera, points: np.ndarray, source: str, margin: fl
     lo = xy.min(axis=0)
     if hi[0] > w * (1 + margin) or hi[1] > h * (1 + margin) or (lo < -margin * np.array([w, h])).any():
         raise CalibrationError(
-            f"{source}: keypoints reach x {lo[0]:.0f}..{hi[0]:.0f}, y {lo[1]:.0f}..{hi[1]:.0f} px, outside camera "
-            f"{camera.name!r}'s calibrated image size {w}x{h} (field size); is the calibration for another "
+            f"{source}: keypoints reach x {lo[0]:.0f}..{hi[0]:.0f}, y {lo[1]:.0f}..{hi[1]:.0f} px, outside the "
+            f"calibrated image size {w}x{h} (field size) of camera {camera.name!r}; is the calibration for another "
             "resolution or camera?"
         )
     if hi[0] < w / 2 and hi[1] < h / 2:

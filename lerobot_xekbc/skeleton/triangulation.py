@@ -105,8 +105,16 @@ def triangulate(
     A view observes a point when its confidence is at least ``min_confidence``; a point needs
     ``min_views`` inlier views (reprojection error at most ``max_error_px``, in front of the camera).
     """
-    extr = np.stack([c.extrinsics for c in cameras])
-    focal = np.array([c.focal for c in cameras])
+    # Solve in coordinates centred on the cameras and scaled by their spread: better conditioned,
+    # and the same solution whatever world frame and unit the calibration uses.
+    centres = np.stack([cam.centre for cam in cameras])
+    origin = centres.mean(axis=0)
+    spread = float(np.linalg.norm(centres - origin, axis=1).mean()) or 1.0
+    world_from_solve = np.eye(4)
+    world_from_solve[:3, :3] *= spread
+    world_from_solve[:3, 3] = origin
+    extr = np.stack([cam.extrinsics for cam in cameras]) @ world_from_solve
+    focal = np.array([cam.focal for cam in cameras])
     n, c = confidence.shape
     observed = (confidence >= min_confidence) & (confidence > 0) & np.isfinite(uv).all(axis=-1)
     uv = np.where(observed[..., None], uv, 0.0)
@@ -145,6 +153,7 @@ def triangulate(
         points[idx] = x
         used[idx] = best_inliers[idx]
     err, _ = reprojection_errors(extr, focal, uv, np.nan_to_num(points))
+    points = origin + spread * points
     view_error = np.where(observed & np.isfinite(points).all(axis=1)[:, None], err, np.nan)
     with np.errstate(invalid="ignore"):
         mean_err = np.where(used, view_error, 0.0).sum(axis=1) / used.sum(axis=1)

@@ -1,0 +1,153 @@
+"""``xekbc triangulate``: OpenPose 2D folders of calibrated cameras -> an OpenPose 3D folder and a report."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from lerobot_xekbc.errors import XekbcError
+from lerobot_xekbc.validation import POSITIVE, Bound, check_option
+
+REPORT_NAME = "triangulation_report.json"
+PREFIX = "triangulated"
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> None:
+    parser = subparsers.add_parser(
+        "triangulate",
+        help="triangulate OpenPose 2D folders of two or more calibrated cameras",
+        description="Synchronise the cameras' OpenPose 2D JSON files by frame number, associate the people "
+        "across views, track the demonstrator and triangulate their BODY_25 keypoints (and right hand), "
+        f"dropping outlier views; write an OpenPose 3D folder (every command reads it) with {REPORT_NAME}.",
+    )
+    parser.add_argument(
+        "camdirs", nargs="+", type=Path, metavar="CAMDIR", help="one OpenPose 2D folder per camera"
+    )
+    parser.add_argument(
+        "--calibration",
+        type=Path,
+        required=True,
+        help="Pose2Sim/anipose .toml, a .json of K, dist, R, t, or OpenPose's camera .xml files (a folder)",
+    )
+    parser.add_argument(
+        "--out", type=Path, required=True, help="output folder (replaced if it is an earlier output)"
+    )
+    parser.add_argument(
+        "--calibration-units",
+        help="units of the calibration's translations (default: mm for OpenPose XML, m for TOML, JSON's 'units')",
+    )
+    parser.add_argument("--fps", type=float, default=30.0, help="frame rate of the cameras (default 30)")
+    parser.add_argument("--min-views", type=int, default=2, help="views a keypoint needs (default 2)")
+    parser.add_argument(
+        "--confidence", type=float, default=0.1, help="least OpenPose score a 2D keypoint needs (default 0.1)"
+    )
+    parser.add_argument(
+        "--max-error",
+        type=float,
+        default=15.0,
+        metavar="PX",
+        help="largest reprojection error of an inlier view in pixels (default 15)",
+    )
+    parser.add_argument(
+        "--association",
+        type=float,
+        default=25.0,
+        metavar="PX",
+        help="largest median epipolar distance of one person's detections in two views (default 25)",
+    )
+    parser.add_argument(
+        "--person",
+        choices=["most-views", "centre"],
+        default="most-views",
+        help="demonstrator: the person with the most camera detections, or the one nearest the rig centre",
+    )
+    parser.add_argument("--model", default="auto", help="keypoint model: auto, BODY_25, BODY_25B, COCO")
+    parser.add_argument("--up", default="auto", help="up axis of the calibration's world: auto, z, -y, ...")
+    parser.add_argument(
+        "--offsets",
+        help="comma-separated frame offsets, one per CAMDIR (common frame = file number + offset), e.g. 0,-3",
+    )
+    parser.set_defaults(run=run)
+
+
+def _offsets(text: str | None, count: int) -> tuple[int, ...] | None:
+    if text is None:
+        return None
+    try:
+        values = tuple(int(v) for v in text.split(","))
+    except ValueError:
+        raise XekbcError(
+            f"--offsets {text}: must be comma-separated integers, one per camera folder"
+        ) from None
+    if len(values) != count:
+        raise XekbcError(
+            f"--offsets {text}: {len(values)} offsets for {count} camera folders; give one per folder"
+        )
+    return values
+
+
+def _check_out(out: Path) -> None:
+    if out.exists() and (not out.is_dir() or (any(out.iterdir()) and not (out / REPORT_NAME).exists())):
+        raise XekbcError(
+            f"--out {out}: exists and is not an earlier triangulation output; choose a new folder"
+        )
+
+
+def run(args: argparse.Namespace) -> int:
+    from lerobot_xekbc.outputs import atomic_output
+    from lerobot_xekbc.skeleton import write_openpose_folder
+    from lerobot_xekbc.skeleton.multiview import SINGLE_VIEW_MESSAGE, TriangulationOptions, triangulate_views
+
+    check_option("--fps", args.fps, POSITIVE)
+    check_option("--min-views", args.min_views, Bound(minimum=2), integer=True)
+    check_option("--confidence", args.confidence, Bound(minimum=0, maximum=1))
+    check_option("--max-error", args.max_error, POSITIVE)
+    check_option("--association", args.association, POSITIVE)
+    if len(args.camdirs) < 2:
+        raise XekbcError(f"{args.camdirs[0]}: {SINGLE_VIEW_MESSAGE}")
+    _check_out(args.out)
+    options = TriangulationOptions(
+        min_views=args.min_views,
+        min_confidence=args.confidence,
+        max_error_px=args.max_error,
+        association_px=args.association,
+        person=args.person,
+        model=args.model.upper().replace("-", "_") if args.model.lower() != "auto" else "auto",
+        fps=args.fps,
+        up=args.up,
+        offsets=_offsets(args.offsets, len(args.camdirs)),
+        calibration_units=args.calibration_units,
+    )
+    capture = triangulate_views(args.camdirs, args.calibration, options)
+    report = capture.report
+    with atomic_output(args.out) as tmp:
+        write_openpose_folder(capture.sequence, tmp, prefix=PREFIX, units="mm", up="z")
+        (tmp / REPORT_NAME).write_text(json.dumps(report, indent=1) + "\n", encoding="utf-8")
+    print(format_report(report, args.out))
+    return 0
+
+
+def format_report(report: dict, out: Path) -> str:
+    """The report's headline figures as a few lines."""
+    person = report["person"]
+    lines = [
+        f"wrote {report['frames']} frames (from file frame {report['first_frame']}) to {out} "
+        f"and {out / REPORT_NAME}",
+        f"  demonstrator: {person['why']}; {len(person['tracks'])} people tracked",
+        f"  frames lost: {report['frames_dropped']['count']}"
+        + (
+            f" ({', '.join(f'{a}..{b}' for a, b in report['frames_dropped']['demonstrator_lost'][:5])})"
+            if report["frames_dropped"]["count"]
+            else ""
+        ),
+    ]
+    for cam in report["cameras"]:
+        err = cam["error_px_used"]
+        med = "n/a" if err["median"] is None else f"{err['median']:.2f} px median, {err['p95']:.2f} px p95"
+        lines.append(
+            f"  {cam['camera']:<12} {cam['points_used']:>7} points used ({med}), "
+            f"{cam['points_dropped_as_outliers']} dropped as outliers"
+        )
+    lines += [f"  note: {note}" for note in report["notes"]]
+    return "\n".join(lines)

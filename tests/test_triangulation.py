@@ -1,0 +1,279 @@
+"""Multi-view triangulation on a synthetic rig: the bundled demo's 3D keypoints projected with OpenCV
+into four distorted cameras with pixel noise, a spectator, dropped detections and one camera's wrong
+wrist; the demonstrator is recovered within a few millimetres and the wrong view dropped."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from rig_fixtures import (
+    MISSED_CAMERA,
+    MISSED_FRAMES,
+    RWRIST,
+    WRONG_CAMERA,
+    WRONG_FRAMES,
+    build_scene,
+    look_at,
+    make_rig,
+    write_camera_folder,
+    write_toml,
+)
+
+from lerobot_xekbc.cli.main import main
+from lerobot_xekbc.errors import DemoFormatError
+from lerobot_xekbc.skeleton import BODY25_NAMES, load_demo
+from lerobot_xekbc.skeleton.calibration import Camera, read_calibration
+from lerobot_xekbc.skeleton.multiview import TriangulationOptions, triangulate_views
+from lerobot_xekbc.skeleton.openpose import BODY_25B_NAMES, COCO_NAMES
+from lerobot_xekbc.skeleton.openpose2d import frame_number
+from lerobot_xekbc.skeleton.triangulation import project, triangulate, undistort
+
+# 1 px noise at about 3.2 m with f = 1100 px: about 3 mm per view
+MEDIAN_ERROR_M = 0.006
+P99_ERROR_M = 0.02
+
+
+@pytest.fixture(scope="module")
+def scene(tmp_path_factory: pytest.TempPathFactory):
+    root = tmp_path_factory.mktemp("rig")
+    scene = build_scene(root)
+    write_toml(root / "calibration.toml", scene.cams)
+    return scene, root / "calibration.toml"
+
+
+@pytest.fixture(scope="module")
+def capture(scene):
+    sc, calibration = scene
+    return triangulate_views(sc.folders, calibration, TriangulationOptions(offsets=sc.offsets))
+
+
+def _errors(seq_points: np.ndarray, truth: np.ndarray) -> np.ndarray:
+    return np.linalg.norm(seq_points[..., :3] - truth, axis=-1)
+
+
+def test_the_demonstrator_is_recovered_within_millimetres(scene, capture) -> None:
+    sc, _ = scene
+    err = _errors(capture.sequence.keypoints, sc.truth)
+    known = np.isfinite(sc.truth[..., 0])
+    solved = np.isfinite(err)
+    assert solved[known].mean() > 0.99  # 3% of 2D keypoints dropped at random, 3-4 views each
+    assert np.nanmedian(err) < MEDIAN_ERROR_M
+    assert np.nanpercentile(err, 99) < P99_ERROR_M
+    assert capture.sequence.num_frames == sc.truth.shape[0]
+    assert capture.report["frames_dropped"]["count"] == 0
+
+
+def test_the_spectator_is_not_chosen_and_is_tracked_apart(capture) -> None:
+    person = capture.report["person"]
+    assert len(person["tracks"]) == 2
+    chosen = next(t for t in person["tracks"] if t["id"] == person["chosen"])
+    other = next(t for t in person["tracks"] if t["id"] != person["chosen"])
+    assert chosen["camera_detections"] > other["camera_detections"]
+    assert chosen["frames_present"] == capture.sequence.num_frames
+
+
+def test_the_wrong_view_is_dropped_and_the_wrist_stays_right(scene, capture) -> None:
+    sc, _ = scene
+    frames = list(WRONG_FRAMES)
+    assert capture.dropped[frames, RWRIST, WRONG_CAMERA].all()
+    assert not capture.used[frames, RWRIST, WRONG_CAMERA].any()
+    wrist_err = _errors(capture.sequence.keypoints[frames, RWRIST], sc.truth[frames, RWRIST])
+    assert np.nanmax(wrist_err) < P99_ERROR_M
+    camera = capture.report["cameras"][WRONG_CAMERA]
+    assert camera["points_dropped_as_outliers"] >= len(frames)
+    assert camera["error_px_dropped"]["median"] > 60  # the planted 90 px
+    assert all(c["error_px_used"]["median"] < 2 for c in capture.report["cameras"])
+
+
+def test_a_camera_missing_the_demonstrator_is_left_out_of_those_frames(capture) -> None:
+    frames = list(MISSED_FRAMES)
+    assert not capture.used[frames, :, MISSED_CAMERA].any()
+    assert capture.used[frames].sum(-1).max() == 3
+    assert (capture.sequence.keypoints[frames, :, 3] > 0).mean() > 0.95
+
+
+def test_without_the_offset_the_last_camera_shares_no_frame(scene) -> None:
+    sc, calibration = scene
+    with pytest.raises(
+        DemoFormatError, match=r"cam04: frames 100\.\.147 \(offset 0\) share no frame.*--offsets"
+    ):
+        triangulate_views(sc.folders, calibration)
+
+
+def test_per_keypoint_and_frame_views_and_errors_are_kept(capture) -> None:
+    report = capture.report
+    assert report["keypoints"]["RWrist"]["mean_views"] > 2.5
+    per_frame = report["per_frame"]
+    assert len(per_frame["error_px"]) == capture.sequence.num_frames
+    mask = np.array(per_frame["views_bitmask"])
+    assert (mask[list(WRONG_FRAMES), RWRIST] & (1 << WRONG_CAMERA) == 0).all()
+    np.testing.assert_allclose(
+        np.array(per_frame["error_px"]), np.round(np.nan_to_num(capture.error_px, nan=-1), 2)
+    )
+
+
+def test_frame_numbers_from_openpose_and_other_names() -> None:
+    assert frame_number(Path("video_000000000042_keypoints.json")) == 42
+    assert frame_number(Path("cam01_run2_000000000007_keypoints.json")) == 7
+    assert frame_number(Path("cam01.0042.json")) == 42
+    assert frame_number(Path("cam.json")) is None
+
+
+def _body25b(points: np.ndarray) -> np.ndarray:
+    return np.stack(
+        [
+            points[:, BODY25_NAMES.index(n)] if n in BODY25_NAMES else np.full(points[:, 0].shape, np.nan)
+            for n in BODY_25B_NAMES
+        ],
+        axis=1,
+    )
+
+
+def _coco(points: np.ndarray) -> np.ndarray:
+    return np.stack([points[:, BODY25_NAMES.index(n)] for n in COCO_NAMES], axis=1)
+
+
+@pytest.mark.parametrize(
+    ("body_map", "model", "says"),
+    [(_body25b, "BODY_25B", "HeadTop dropped"), (_coco, "COCO", "feet (toes, heels) missing")],
+)
+def test_other_models_are_mapped_to_body25_order(tmp_path: Path, body_map, model: str, says: str) -> None:
+    sc = build_scene(tmp_path, frames=20, cameras=3, body_map=body_map)
+    write_toml(tmp_path / "calibration.toml", sc.cams)
+    cap = triangulate_views(
+        sc.folders, tmp_path / "calibration.toml", TriangulationOptions(offsets=sc.offsets)
+    )
+    assert cap.report["model"] == model
+    assert any(says in note for note in cap.sequence.source.notes)
+    arm = [BODY25_NAMES.index(n) for n in ("RShoulder", "RElbow", "RWrist", "LShoulder")]
+    err = _errors(cap.sequence.keypoints[:, arm], sc.truth[:, arm])
+    assert np.nanmedian(err) < MEDIAN_ERROR_M
+    if model == "COCO":
+        assert (cap.sequence.keypoints[:, BODY25_NAMES.index("RHeel"), 3] == 0).all()
+    neck = cap.sequence.keypoints[:, BODY25_NAMES.index("Neck"), :3]
+    if model == "BODY_25B":  # BODY_25B has no Neck: derived from the shoulders
+        np.testing.assert_allclose(neck, cap.sequence.keypoints[:, [2, 5], :3].mean(axis=1), atol=1e-9)
+    else:
+        assert np.nanmedian(_errors(neck, sc.truth[:, 1])) < MEDIAN_ERROR_M
+
+
+def test_the_right_hand_is_triangulated(tmp_path: Path) -> None:
+    sc = build_scene(tmp_path, frames=20, cameras=3, hand=True)
+    write_toml(tmp_path / "calibration.toml", sc.cams)
+    cap = triangulate_views(
+        sc.folders, tmp_path / "calibration.toml", TriangulationOptions(offsets=sc.offsets)
+    )
+    hand = cap.sequence.hand_right
+    assert hand is not None
+    err = _errors(hand, sc.hand_truth)
+    assert np.isfinite(err).mean() > 0.95
+    assert np.nanmedian(err) < MEDIAN_ERROR_M
+
+
+def test_a_fisheye_camera_is_undistorted_with_the_fisheye_model(tmp_path: Path) -> None:
+    sc = build_scene(tmp_path, frames=12, cameras=3, fisheye=(1,))
+    write_toml(tmp_path / "calibration.toml", sc.cams)
+    rig = read_calibration(tmp_path / "calibration.toml")
+    assert [c.fisheye for c in rig.cameras] == [False, True, False]
+    cap = triangulate_views(sc.folders, rig, TriangulationOptions(offsets=sc.offsets))
+    assert np.nanmedian(_errors(cap.sequence.keypoints, sc.truth)) < MEDIAN_ERROR_M
+    assert cap.report["cameras"][1]["error_px_used"]["median"] < 2
+
+
+def test_the_demonstrator_lost_for_some_frames_is_reported(tmp_path: Path) -> None:
+    truth = load_demo(Path(__file__).resolve().parents[1] / "lerobot_xekbc/skeleton/demos/circle").keypoints[
+        :30, :, :3
+    ]
+    cams = make_rig(np.nanmean(truth.reshape(-1, 3), axis=0), 2)
+    rng = np.random.default_rng(0)
+    from rig_fixtures import detections
+
+    for c, cam in enumerate(cams):
+        body = detections(cam, truth, rng, drop=0.0)
+        people = [[] if 12 <= t < 16 and c == 0 else [{"body": body[t]}] for t in range(30)]
+        write_camera_folder(tmp_path / cam.name, people)
+    write_toml(tmp_path / "calibration.toml", cams)
+    cap = triangulate_views([tmp_path / c.name for c in cams], tmp_path / "calibration.toml")
+    assert cap.report["frames_dropped"]["demonstrator_lost"] == [[12, 15]]
+    assert (cap.sequence.keypoints[12:16, :, 3] == 0).all()
+    assert any("not seen by two consistent views in 4 frames" in n for n in cap.sequence.source.notes)
+    assert len(cap.report["person"]["tracks"]) == 1  # picked up again as the same person
+
+
+def test_cli_triangulate_end_to_end_and_demo_info_reads_the_output(scene, tmp_path: Path, capsys) -> None:
+    sc, calibration = scene
+    out = tmp_path / "out"
+    offsets = ",".join(map(str, sc.offsets))
+    args = ["triangulate", *map(str, sc.folders), "--calibration", str(calibration), "--out", str(out)]
+    assert main([*args, "--offsets", offsets]) == 0
+    printed = capsys.readouterr().out
+    assert "demonstrator: the person with the most camera detections" in printed
+    report = json.loads((out / "triangulation_report.json").read_text())
+    assert report["frames"] == sc.truth.shape[0]
+    assert len(list(out.glob("*_keypoints.json"))) == sc.truth.shape[0]
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # nothing left staged
+    assert main(["demo-info", str(out), "--json"]) == 0
+    info = json.loads(capsys.readouterr().out)
+    truth_seq = load_demo(Path(__file__).resolve().parents[1] / "lerobot_xekbc/skeleton/demos/circle")
+    upper = np.nanmedian(
+        np.linalg.norm(truth_seq.keypoints[:48, 3, :3] - truth_seq.keypoints[:48, 2, :3], axis=1)
+    )
+    assert info["frames"] == sc.truth.shape[0]
+    assert info["upper_arm_m"] == pytest.approx(upper, abs=0.01)
+    assert main([*args, "--offsets", offsets]) == 0  # an earlier output is replaced
+    capsys.readouterr()
+
+
+def test_cli_refuses_a_single_view_and_says_what_to_add(scene, tmp_path: Path, capsys) -> None:
+    sc, calibration = scene
+    code = main(
+        ["triangulate", str(sc.folders[0]), "--calibration", str(calibration), "--out", str(tmp_path / "o")]
+    )
+    err = capsys.readouterr().err
+    assert code == 2
+    assert "one camera folder gives no depth; add a second calibrated camera" in err
+    assert len(err.strip().splitlines()) == 1
+    assert not (tmp_path / "o").exists()
+
+
+def test_cli_refuses_an_out_folder_holding_other_files(scene, tmp_path: Path, capsys) -> None:
+    sc, calibration = scene
+    (tmp_path / "keep.txt").write_text("x")
+    args = ["triangulate", *map(str, sc.folders), "--calibration", str(calibration), "--out", str(tmp_path)]
+    assert main(args) == 2
+    assert "is not an earlier triangulation output" in capsys.readouterr().err
+    assert (tmp_path / "keep.txt").exists()
+
+
+def test_the_2d_reader_points_to_triangulate(scene) -> None:
+    sc, _ = scene
+    with pytest.raises(DemoFormatError, match="only 2D keypoints.*xekbc triangulate CAMDIR CAMDIR"):
+        load_demo(sc.folders[0])
+
+
+@settings(max_examples=25, deadline=None)
+@given(
+    points=st.lists(st.tuples(*[st.floats(-0.8, 0.8)] * 3), min_size=1, max_size=12),
+    distortion=st.floats(-0.3, 0.3),
+    cameras=st.integers(2, 5),
+)
+def test_exact_projections_are_triangulated_exactly(points, distortion: float, cameras: int) -> None:
+    """Any point in front of any rig, projected through distortion and undistorted again, is found
+    again to well under a millimetre, with every view used."""
+    world = np.array(points) + np.array([0.0, 0.0, 1.0])
+    cams = []
+    for i in range(cameras):
+        angle = np.radians(-70 + 140 * i / (cameras - 1))
+        rot, t = look_at(np.array([3 * np.cos(angle), 3 * np.sin(angle), 1.4]), np.array([0.0, 0.0, 1.0]))
+        dist = np.array([distortion, distortion / 4, 0.0, 0.0, 0.0])
+        cams.append(Camera(f"c{i}", np.array([[900.0, 0, 640], [0, 900.0, 360], [0, 0, 1]]), dist, rot, t))
+    uv = np.stack([undistort(c, project(c, world)) for c in cams], axis=1)
+    result = triangulate(cams, uv, np.ones((len(world), cameras)))
+    assert result.used.all()
+    np.testing.assert_allclose(result.points, world, atol=1e-4)
+    assert np.nanmax(result.error_px) < 0.05
