@@ -5,7 +5,7 @@ and the path's RMS radius and length over the reference's. It also prints the te
 error and the correction gain (policy.offline_metrics). Run:
 
     .venv/bin/python benchmarks/policy_rollout.py [--robot nao] [--steps 600] [--batch-size 150] [--seeds 1000 1 2 3 4 5] \
-        [--sim] [--set energy=mlp --set model_negative_fraction=0 ...] [--imk joint_weight=0.02 ...] [--imk-solver paper] \
+        [--sim] [--set energy=mlp --set counter_examples=uniform ...] [--imk joint_weight=0.02 ...] [--imk-solver paper] \
         [--smooth HZ]
 
 Trains the demo's policy (the options of configs/train/xekbc_ibc_demo.json, each ``--set`` changing
@@ -31,7 +31,7 @@ from dataset_builders import BuildOptions, build_datasets
 from lerobot_xekbc.cli.retarget_cmd import add_imk_arguments, retarget_params
 from lerobot_xekbc.datasets import read_info
 from lerobot_xekbc.demonstration import DEFAULT_SMOOTHING_HZ, DemonstrationOptions
-from lerobot_xekbc.policy import XekbcIBCConfig, XekbcIBCPolicy
+from lerobot_xekbc.policy import XekbcIBCConfig
 from lerobot_xekbc.policy.offline_metrics import (
     compare_with_hold,
     correction_gain,
@@ -39,6 +39,7 @@ from lerobot_xekbc.policy.offline_metrics import (
     teacher_forced_error,
 )
 from lerobot_xekbc.policy.training import dataset_tensors, train_in_process
+from lerobot_xekbc.policy.with_processors import PolicyWithProcessors
 from lerobot_xekbc.resources import bundled_demo, configs_dir
 from lerobot_xekbc.retarget.retarget import RetargetParams
 from lerobot_xekbc.sim.metrics import FOLLOW_FRACTION
@@ -54,16 +55,24 @@ def demo_options() -> dict:
     return {k: v for k, v in DEMO["policy"].items() if k not in ("type", "device", "push_to_hub")}
 
 
-def overrides(pairs: list[str]) -> dict:
-    """``KEY=VALUE`` pairs as XekbcIBCConfig fields, each converted to the field's type."""
+def overrides(pairs: list[str], base: dict | None = None) -> dict:
+    """``base`` with ``KEY=VALUE`` pairs as XekbcIBCConfig fields, each converted to the field's type;
+    ``counter_examples=TYPE`` picks a proposal and ``counter_examples.fraction=0.3`` (or ``.std``)
+    sets its options."""
     defaults = {
         f.name: f.default
         for f in dataclasses.fields(XekbcIBCConfig)
         if not isinstance(f.default, dataclasses._MISSING_TYPE)
     }
-    values = {}
+    values = dict(base or {})
     for pair in pairs:
         key, _, text = pair.partition("=")
+        if key == "counter_examples" or key.startswith("counter_examples."):
+            chosen = dict(values.get("counter_examples") or {})
+            option = key.partition(".")[2]
+            chosen = {"type": text} if not option else chosen | {option: float(text)}
+            values["counter_examples"] = chosen
+            continue
         if key not in defaults:
             raise SystemExit(f"--set {pair}: unknown xekbc_ibc option '{key}'")
         kind = type(defaults[key]) if defaults[key] is not None else float
@@ -123,9 +132,9 @@ def demo_dataset(
 
 def untrained_policy(
     root: Path, repo_id: str, seed: int, options: dict
-) -> tuple[XekbcIBCPolicy, torch.Tensor, torch.Tensor]:
-    """A new xekbc_ibc policy on the dataset's statistics (torch seeded with ``seed`` first), and the
-    dataset's states and actions."""
+) -> tuple[PolicyWithProcessors, torch.Tensor, torch.Tensor]:
+    """A new xekbc_ibc policy with processors fitted to the dataset (torch seeded with ``seed``
+    first), and the dataset's states and actions."""
     from lerobot.utils.feature_utils import dataset_to_policy_features
 
     info = read_info(root, repo_id)
@@ -140,7 +149,7 @@ def untrained_policy(
         inference_seed=0,
         **options,
     )
-    return XekbcIBCPolicy(config, dataset_stats=meta.stats, dataset_meta=meta), states, actions
+    return PolicyWithProcessors.for_dataset(config, meta), states, actions
 
 
 def rollout_ratio(
@@ -184,7 +193,7 @@ def main() -> None:
     )
     args = parser.parse_args()
     changed = overrides(args.set)
-    options = demo_options() | changed
+    options = overrides(args.set, demo_options())
     with tempfile.TemporaryDirectory() as tmp:
         root = demo_dataset(args.robot, Path(tmp), retarget_params(args), args.smooth)
         results = [

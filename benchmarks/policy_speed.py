@@ -1,8 +1,9 @@
-"""xekbc_ibc speed on this CPU: select_action latency (batch 1, default sampler) and training
-throughput (samples/s at the paper's batch 256 and 128 negatives). Run:
+"""xekbc_ibc speed on this CPU: select_action latency (batch 1, default sampler, through the pre- and
+post-processors as a robot or LeRobot's evaluation calls it) and training throughput (samples/s at the
+paper's batch 256 and 128 negatives, pre-processor included). Run:
 
     .venv/bin/python benchmarks/policy_speed.py [--dof 7] [--calls 300] [--steps 20] \
-        [--set energy=quadratic --set model_negative_fraction=0.5 --set inference_iterations=6 ...]
+        [--set energy=quadratic --set counter_examples=model --set inference_iterations=6 ...]
 """
 
 from __future__ import annotations
@@ -15,7 +16,10 @@ import torch
 from lerobot.configs.types import FeatureType, PolicyFeature
 from policy_rollout import overrides
 
-from lerobot_xekbc.policy import XekbcIBCConfig, XekbcIBCPolicy
+from lerobot_xekbc.policy import XekbcIBCConfig, XekbcIBCPolicy, fit_statistics
+from lerobot_xekbc.policy.normalisation import STEP_STATS, VELOCITY_STATS
+from lerobot_xekbc.policy.processor_xekbc_ibc import make_xekbc_ibc_pre_post_processors
+from lerobot_xekbc.policy.with_processors import PolicyWithProcessors
 
 GOAL_P50_MS = 5.0
 
@@ -41,7 +45,16 @@ def main() -> None:
         device="cpu",
         **overrides(args.set),
     )
-    policy = XekbcIBCPolicy(config)
+    ones = np.ones(args.dof)
+    stats = {  # joints within +-1 rad, steps within +-0.05 rad
+        "observation.state": {"min": -ones, "max": ones},
+        STEP_STATS: {"min": -0.05 * ones, "max": 0.05 * ones, "mean": 0 * ones},
+        VELOCITY_STATS: {"min": -0.05 * ones, "max": 0.05 * ones},
+    }
+    statistics = fit_statistics(stats, args.dof, config.state_noise_std, config.bound_margin)
+    policy = PolicyWithProcessors(
+        XekbcIBCPolicy(config), *make_xekbc_ibc_pre_post_processors(config, statistics=statistics)
+    )
     print(
         f"torch {torch.__version__}, {torch.get_num_threads()} threads; {config.energy} energy, MLP {config.num_layers} x "
         f"{config.hidden_dim}, {args.dof} joints; sampler {config.inference_samples} samples x "
@@ -64,7 +77,8 @@ def main() -> None:
     )
     policy.train()
     optimiser = torch.optim.Adam(policy.parameters(), lr=config.optimizer_lr)
-    batch = {"observation.state": torch.randn(256, 2, args.dof), "action": torch.randn(256, args.dof)}
+    window = torch.rand(256, 2, args.dof) * 2 - 1
+    batch = {"observation.state": window, "action": window[:, 1] + 0.05 * (torch.rand(256, args.dof) * 2 - 1)}
     for _ in range(3):
         loss, _ = policy.forward(batch)
         optimiser.zero_grad()
@@ -78,8 +92,8 @@ def main() -> None:
         optimiser.step()
     seconds = time.perf_counter() - start
     print(
-        f"training (batch 256, {config.num_negatives} negatives, {config.model_negative_fraction:g} of them around the "
-        f"minimum): {args.steps * 256 / seconds:,.0f} samples/s, "
+        f"training (batch 256, {config.num_negatives} negatives, counter-examples {config.counter_examples}): "
+        f"{args.steps * 256 / seconds:,.0f} samples/s, "
         f"{1000 * seconds / args.steps:.0f} ms per step"
     )
 

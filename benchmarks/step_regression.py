@@ -29,7 +29,6 @@ from policy_rollout import DEMO, demo_dataset, demo_options, overrides, simulate
 from torch import Tensor, nn
 
 from lerobot_xekbc.cli.retarget_cmd import add_imk_arguments, retarget_params
-from lerobot_xekbc.policy import XekbcIBCPolicy
 from lerobot_xekbc.policy.offline_metrics import (
     compare_with_hold,
     correction_gain,
@@ -37,6 +36,7 @@ from lerobot_xekbc.policy.offline_metrics import (
     teacher_forced_error,
 )
 from lerobot_xekbc.policy.training import epoch_batches, train_in_process
+from lerobot_xekbc.policy.with_processors import PolicyWithProcessors
 
 PER_JOINT_OFFSET = 0.01
 
@@ -45,9 +45,9 @@ class StepRegressor(nn.Module):
     """The next joint target q_t + f(s_t), f an MLP fitted to the demonstrated step; it borrows the
     policy's input and step normalisation so that only the learning rule differs."""
 
-    def __init__(self, policy: XekbcIBCPolicy) -> None:
+    def __init__(self, policy: PolicyWithProcessors) -> None:
         super().__init__()
-        dof = policy.state_low.shape[0]
+        dof = policy.config.robot_state_feature.shape[0]
         c = policy.config
         layers: list[nn.Module] = []
         width = 2 * dof
@@ -55,7 +55,7 @@ class StepRegressor(nn.Module):
             layers += [nn.Linear(width, c.hidden_dim), nn.LeakyReLU(c.leaky_relu_slope)]
             width = c.hidden_dim
         self.net = nn.Sequential(*layers, nn.Linear(width, dof))
-        self.policy = policy
+        self.normaliser = policy.normaliser
         self.config = c
         self._previous: Tensor | None = None
 
@@ -64,8 +64,8 @@ class StepRegressor(nn.Module):
         q, q_previous = window[:, -1], window[:, 0]
         sigma = self.config.state_noise_std
         q, q_previous = q + sigma * torch.randn_like(q), q_previous + sigma * torch.randn_like(q_previous)
-        target = self.policy._normalise_step(action - q)
-        return ((self.net(self.policy._state(q, q_previous)) - target) ** 2).mean()
+        target = self.normaliser.step(action - q)
+        return ((self.net(self.normaliser.state(q, q_previous)) - target) ** 2).mean()
 
     def reset(self) -> None:
         self._previous = None
@@ -78,7 +78,7 @@ class StepRegressor(nn.Module):
         else:
             q, q_previous = state, self._previous if self._previous is not None else state
             self._previous = q.clone()
-        return q + self.policy._denormalise_step(self.net(self.policy._state(q, q_previous)))
+        return q + self.normaliser.unstep(self.net(self.normaliser.state(q, q_previous)))
 
 
 def train_regressor(
@@ -147,7 +147,7 @@ def main() -> None:
         help="xekbc_ibc option over the demo's (repeatable)",
     )
     args = parser.parse_args()
-    options = demo_options() | {"state_noise_std": args.noise} | overrides(args.set)
+    options = overrides(args.set, demo_options() | {"state_noise_std": args.noise})
     with tempfile.TemporaryDirectory() as tmp:
         root = demo_dataset(args.robot, Path(tmp), retarget_params(args))
         rows = {"xekbc_ibc": [], "regressor": []}

@@ -28,9 +28,9 @@ def _histogram_log_density(samples: torch.Tensor) -> torch.Tensor:
 @settings(max_examples=12, deadline=None)
 @given(
     kind=st.sampled_from(["local", "batch", "model"]),
-    fraction=st.floats(0.2, 1.0),
-    std=st.floats(0.15, 0.3),
-    centre=st.floats(-0.3, 0.3),
+    fraction=st.floats(0.2, 1.0, allow_subnormal=False),
+    std=st.floats(0.15, 0.3, allow_subnormal=False),
+    centre=st.floats(-0.3, 0.3, allow_subnormal=False),
     seed=st.integers(0, 2**16),
 )
 def test_a_proposals_log_density_matches_its_samples(

@@ -1,8 +1,9 @@
 """The energy-based model core shared by the IBC policy and the human embodiment model (§3.4.1).
 
 An energy E(s, a) (the paper's MLP, or a quadratic well around an MLP of the state), trained with
-InfoNCE against counter-examples (eqs. 25-28), and the two derivative-free minimisers of E over a:
-the paper's iterative importance sampling (Algorithm 2) and IBC's softmax-resampling optimiser.
+InfoNCE against counter-examples (eqs. 25-28) drawn by proposals that state their own log-density,
+and the two derivative-free minimisers of E over a: the paper's iterative importance sampling
+(Algorithm 2) and IBC's softmax-resampling optimiser.
 """
 
 from lerobot_xekbc.ebm.energy import EnergyMLP, QuadraticEnergy
@@ -15,9 +16,18 @@ from lerobot_xekbc.ebm.loss import (
     proposal_log_density,
     uniform_counter_examples,
 )
+from lerobot_xekbc.ebm.proposals import (
+    AroundCentresProposal,
+    AroundSourcesProposal,
+    Proposal,
+    UniformProposal,
+)
 
 __all__ = [
+    "AroundCentresProposal",
+    "AroundSourcesProposal",
     "EnergyMLP",
+    "Proposal",
     "QuadraticEnergy",
     "SamplerConfig",
     "batch_counter_examples",
@@ -27,5 +37,6 @@ __all__ = [
     "info_nce_loss",
     "proposal_log_density",
     "softmax_resampling",
+    "UniformProposal",
     "uniform_counter_examples",
 ]

@@ -13,6 +13,8 @@ from torch import Tensor, nn
 
 from lerobot_xekbc.policy.configuration_xekbc_ibc import XekbcIBCConfig
 from lerobot_xekbc.policy.modeling_xekbc_ibc import XekbcIBCPolicy
+from lerobot_xekbc.policy.normalisation import JointStepNormaliser, StatisticsError
+from lerobot_xekbc.policy.processor_steps import JointNormalizerStep
 from lerobot_xekbc.policy.processor_xekbc_ibc import make_xekbc_ibc_pre_post_processors
 
 
@@ -45,6 +47,14 @@ class PolicyWithProcessors:
             preprocessor_overrides={"device_processor": {"device": device}},
         )
         return cls(policy, pre, post)
+
+    @property
+    def normaliser(self) -> JointStepNormaliser:
+        """The joint normaliser of the pre-processor (its statistics)."""
+        step = next((s for s in self.pre.steps if isinstance(s, JointNormalizerStep)), None)
+        if step is None or step.statistics is None:
+            raise StatisticsError("the pre-processor has no xekbc_ibc joint normaliser with statistics")
+        return JointStepNormaliser(step.statistics)
 
     @property
     def config(self) -> XekbcIBCConfig:
