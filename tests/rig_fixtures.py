@@ -192,12 +192,12 @@ class Scene:
     offsets: tuple[int, ...]
 
 
-def scene_points(frames: int, hand: bool = False) -> tuple[np.ndarray, np.ndarray | None]:
+def scene_points(frames: int, hand: bool = False, fps: float = 30.0) -> tuple[np.ndarray, np.ndarray | None]:
     """The bundled demo's first 3D keypoints (or a 7-DoF synthetic demo's with the right hand)."""
     if hand:
         from lerobot_xekbc.demonstration.synthetic import synthesize_demo
 
-        seq = synthesize_demo("circle", frames, 30.0, 1.0, 1.70, 0.0, 0, True, 3).sequence
+        seq = synthesize_demo("circle", frames, fps, 1.0, 1.70, 0.0, 0, True, 3).sequence
         return seq.keypoints[:, :, :3].copy(), seq.hand_right[:, :, :3].copy()
     from lerobot_xekbc.resources import bundled_demo
     from lerobot_xekbc.skeleton import load_demo
@@ -213,6 +213,7 @@ def build_scene(
     fisheye: tuple[int, ...] = (),
     seed: int = 0,
     body_map=None,
+    fps: float = 30.0,
 ) -> Scene:
     """Write the demonstrator (and a spectator seen by two cameras) as OpenPose 2D folders.
 
@@ -221,7 +222,7 @@ def build_scene(
     ``body_map`` turns (T, 25, 3) BODY_25 points into another model's order (BODY_25B, COCO).
     """
     rng = np.random.default_rng(seed)
-    truth, hand_truth = scene_points(frames, hand)
+    truth, hand_truth = scene_points(frames, hand, fps)
     target = np.nanmean(truth.reshape(-1, 3), axis=0)
     cams = make_rig(target, cameras, fisheye=fisheye)
     spectator = truth[::-1] + np.array([0.2, 1.7, 0.0])

@@ -61,11 +61,10 @@ class CameraView:
 def _points(value: object, path: Path, where: str) -> np.ndarray | None:
     if value is None or (isinstance(value, list) and not value):
         return None
-    if not isinstance(value, list) or not all(
-        isinstance(v, (int, float)) and not isinstance(v, bool) for v in value
-    ):
+    arr = np.asarray(value) if isinstance(value, list) else None
+    if arr is None or arr.ndim != 1 or arr.dtype.kind not in "iuf":
         raise DemoFormatError(f"{path}: {where} must be a flat list of numbers")
-    arr = np.asarray(value, dtype=np.float64)
+    arr = arr.astype(np.float64)
     if arr.size % 3:
         raise DemoFormatError(f"{path}: {where} has {arr.size} numbers, not a multiple of 3 (x, y, score)")
     arr = arr.reshape(-1, 3)

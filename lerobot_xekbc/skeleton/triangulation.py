@@ -51,17 +51,29 @@ def project(camera: Camera, points: np.ndarray) -> np.ndarray:
 
 def dlt(extrinsics: np.ndarray, uv: np.ndarray, weights: np.ndarray) -> np.ndarray:
     """Weighted DLT: (N, 3) points from (C, 3, 4) projections, (N, C, 2) normalised points and
-    (N, C) weights (0 = view not used). Points with fewer than two weighted views are NaN."""
+    (N, C) weights (0 = view not used). Points with fewer than two weighted views are NaN.
+
+    Each view gives the rows w (x P3 - P1), w (y P3 - P2); the point minimises their squared sum
+    with its homogeneous coordinate fixed to 1 (3x3 normal equations; the points lie near the
+    origin of the solving frame, never at infinity), and falls back to the smallest eigenvector
+    of the 4x4 system where those are singular.
+    """
     p1, p2, p3 = extrinsics[:, 0], extrinsics[:, 1], extrinsics[:, 2]  # (C, 4)
     a1 = uv[..., 0:1] * p3 - p1  # (N, C, 4)
     a2 = uv[..., 1:2] * p3 - p2
-    w2 = (weights**2)[..., None, None]
-    m = (w2 * (a1[..., :, None] * a1[..., None, :] + a2[..., :, None] * a2[..., None, :])).sum(axis=1)
-    _, vecs = np.linalg.eigh(m)
-    v = vecs[..., :, 0]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        x = v[:, :3] / v[:, 3:4]
-    x[(weights > 0).sum(axis=1) < 2] = np.nan
+    w2 = (weights**2)[..., None]
+    m = np.einsum("nci,ncj->nij", w2 * a1, a1) + np.einsum("nci,ncj->nij", w2 * a2, a2)
+    few = (weights > 0).sum(axis=1) < 2
+    lhs = m[:, :3, :3].copy()
+    lhs[few] = np.eye(3)
+    try:
+        x = np.linalg.solve(lhs, -m[:, :3, 3:4])[..., 0]
+    except np.linalg.LinAlgError:
+        _, vecs = np.linalg.eigh(m)
+        v = vecs[..., :, 0]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            x = v[:, :3] / v[:, 3:4]
+    x[few] = np.nan
     return x
 
 
