@@ -74,13 +74,16 @@ def project(cam: RigCamera, points: np.ndarray) -> np.ndarray:
 def detections(
     cam: RigCamera, points: np.ndarray, rng: np.random.Generator, noise_px: float = 1.0, drop: float = 0.03
 ) -> np.ndarray:
-    """(T, K, 3) 2D keypoints (x, y, confidence) of (T, K, 3) world points (NaN: not detected)."""
+    """(T, K, 3) 2D keypoints (x, y, confidence) of (T, K, 3) world points (NaN: not detected).
+
+    Points outside the image and a fraction ``drop`` at random are undetected: 0, 0, 0."""
     t, k = points.shape[:2]
     flat = points.reshape(-1, 3)
     ok = np.isfinite(flat).all(axis=1)
     uv = np.zeros((len(flat), 2))
     uv[ok] = project(cam, flat[ok]) + rng.normal(0, noise_px, (int(ok.sum()), 2))
-    conf = np.where(ok, rng.uniform(0.55, 0.95, len(flat)), 0.0)
+    inside = ok & (uv >= 0).all(axis=1) & (uv[:, 0] < SIZE[0]) & (uv[:, 1] < SIZE[1])
+    conf = np.where(inside, rng.uniform(0.55, 0.95, len(flat)), 0.0)  # nothing detected outside the image
     conf[rng.random(len(flat)) < drop] = 0.0
     out = np.concatenate([uv, conf[:, None]], axis=1).reshape(t, k, 3)
     out[out[..., 2] == 0] = 0.0
