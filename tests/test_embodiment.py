@@ -26,6 +26,7 @@ from lerobot_xekbc.embodiment import (
     state_action,
     train_embodiment_model,
 )
+from lerobot_xekbc.embodiment.calibration import HUMAN_LIKE_PERCENTILE, HumanCalibration, HumanSplit
 from lerobot_xekbc.embodiment.model import ablate
 from lerobot_xekbc.errors import XekbcError
 from lerobot_xekbc.kinematics import RobotCard, load_card
@@ -47,7 +48,8 @@ def human(demo):  # noqa: ANN001, ANN201
 
 @pytest.fixture(scope="module")
 def trained(human):  # noqa: ANN001, ANN201
-    return train_embodiment_model([human], SMALL, progress=False)
+    """The small model trained, as the gap trains it, on the demo's frames outside the held-out blocks."""
+    return train_embodiment_model(HumanSplit().parts(human)[0], SMALL, progress=False)
 
 
 def _mean(model: EmbodimentModel, motion) -> float:  # noqa: ANN001
@@ -203,10 +205,12 @@ def test_xekbc_gap_writes_report_figures_recording_and_reloads_its_model(tmp_pat
     ):
         assert (out / f"{name}.png").stat().st_size > 10_000
     frames = entity_frames(out / "embodiment_gap.rrd")
-    assert (
-        len(frames["/plots/energy/full/mh5/imk"]) == 58
-        and len(frames["/plots/energy/no_ee_pose/human/human"]) == 58
-    )
+    assert len(frames["/plots/energy/full/mh5/imk"]) == 58
+    # the human is scored on its held-out frames only (the model never trained on them)
+    held_out = np.flatnonzero(HumanSplit().scored(60, 30.0))
+    assert list(frames["/plots/energy/no_ee_pose/human/human"]) == held_out.tolist()
+    human_entry = report["embodiments"]["human"]["human"]["full"]
+    assert 0 <= human_entry["human_percentile"] <= 100 and "human percentile" in run.stdout
     assert any(e.startswith("/world/robots/nao/arm") for e in frames)
     assert any(e.startswith("/world/robots/panda/arm") for e in frames)
     energies = column_values(out / "embodiment_gap.rrd", "/plots/energy/full/mh5/imk", "Scalars:scalars")
@@ -296,3 +300,46 @@ def test_frames_that_do_not_move_are_reported_and_left_out_of_the_means(trained,
     frozen_all = float(np.nanmean(evaluation.select("human", "frozen")[0].energy["full"]))
     assert abs(kept - clean) < 0.05 * abs(clean) + 0.05  # the frozen frames no longer move the mean
     assert abs(frozen_all - clean) > abs(kept - clean)
+
+
+def test_the_held_out_blocks_never_reach_training() -> None:
+    split = HumanSplit(block_seconds=1.0, every=5)
+    held = split.held_out(300, 30.0)
+    assert held.sum() == 60 and held[120:150].all() and held[270:].all() and not held[:120].any()
+    scored = split.scored(300, 30.0)
+    assert scored[121:149].all() and not scored[120] and not scored[149] and not (scored & ~held).any()
+    assert split.held_out(60, 30.0).tolist() == [False] * 30 + [True] * 30  # short: the last block
+
+
+def test_the_calibrated_score_tells_held_out_human_motion_from_shuffled_or_mismatched(trained, human) -> None:  # noqa: ANN001
+    """Held-out human frames score as human-like; the same frames shuffled in time, or with the
+    pose of another moment paired with the joint angles, do not."""
+    model, _ = trained
+    split = HumanSplit()
+    _, held_out = split.parts(human)
+    training = split.parts(human)[0]
+    # calibrate on half of the held-out blocks, score the other half
+    calibration = HumanCalibration.from_energies(
+        np.concatenate([motion_energy(model, m) for m in held_out[::2]])
+    )
+    unseen = held_out[1::2]
+    assert unseen, "the demo has at least two held-out blocks"
+    genuine = np.concatenate([motion_energy(model, m) for m in unseen])
+    assert calibration.percentile(genuine) <= HUMAN_LIKE_PERCENTILE
+    rng = np.random.default_rng(0)
+    block = training[0]
+    order = rng.permutation(block.num_frames)
+    shuffled = replace(
+        block, Q=block.Q[order], positions=block.positions[order], rotations=block.rotations[order]
+    )
+    assert not calibration.human_like(motion_energy(model, shuffled))
+    shift = block.num_frames // 2
+    mismatched = replace(
+        block,
+        positions=np.roll(block.positions, shift, axis=0),
+        rotations=np.roll(block.rotations, shift, axis=0),
+    )
+    assert not calibration.human_like(motion_energy(model, mismatched))
+    assert calibration.percentile(motion_energy(model, block)) < calibration.percentile(
+        motion_energy(model, mismatched)
+    )

@@ -20,6 +20,7 @@ _BOUNDS = {
     "num_negatives": AT_LEAST_1,
     "local_negative_fraction": FRACTION,
     "local_negative_std": AT_LEAST_0,
+    "swapped_pose_fraction": FRACTION,
     "energy_regularisation": AT_LEAST_0,
     "bound_margin": AT_LEAST_0,
     "min_step_bound": AT_LEAST_0,
@@ -42,6 +43,7 @@ class EmbodimentConfig:
     group_negatives: bool = True
     local_negative_fraction: float = 0.5
     local_negative_std: float = 0.05
+    swapped_pose_fraction: float = 0.25
     energy_regularisation: float = 1e-4
     bound_margin: float = 0.1
     min_step_bound: float = 3.0

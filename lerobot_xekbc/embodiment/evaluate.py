@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from lerobot_xekbc.embodiment.calibration import HumanCalibration
 from lerobot_xekbc.embodiment.config import ABLATIONS
 from lerobot_xekbc.embodiment.features import EmbodimentMotion, robot_features, state_action
 from lerobot_xekbc.embodiment.model import EmbodimentModel
@@ -88,18 +89,38 @@ class GapEvaluation:
     """Every trace of one evaluation, and what follows from them."""
 
     traces: list[EnergyTrace] = field(default_factory=list)
+    calibration: HumanCalibration | None = None  # set once the held-out human frames are scored
+
+    def calibrate(self) -> HumanCalibration:
+        """The human-likeness scale from the human's scored (held-out) frames."""
+        self.calibration = HumanCalibration.from_energies(self.pooled(HUMAN, HUMAN))
+        return self.calibration
+
+    def human_percentile(self, embodiment: str, method: str, ablation: str = "full") -> float:
+        """Median percentile rank of the motion's frames among the held-out human frames (see
+        :mod:`lerobot_xekbc.embodiment.calibration`); NaN before :meth:`calibrate`."""
+        if self.calibration is None:
+            return float("nan")
+        if ablation != "full":
+            human = HumanCalibration.from_energies(self.pooled(HUMAN, HUMAN, ablation))
+            return human.percentile(self.pooled(embodiment, method, ablation))
+        return self.calibration.percentile(self.pooled(embodiment, method, ablation))
 
     def add(
-        self, model: EmbodimentModel, motion: EmbodimentMotion, embodiment: str, method: str, demo: str
+        self,
+        model: EmbodimentModel,
+        motion: EmbodimentMotion,
+        embodiment: str,
+        method: str,
+        demo: str,
+        scored: np.ndarray | None = None,
     ) -> EnergyTrace:
-        trace = EnergyTrace(
-            embodiment,
-            method,
-            demo,
-            motion.fps,
-            {a: motion_energy(model, motion, a) for a in ABLATIONS},
-            still_frames(motion),
-        )
+        """Score ``motion``; with ``scored`` (T,) only those frames keep an energy (the others are
+        NaN: the human's frames the model trained on)."""
+        energy = {a: motion_energy(model, motion, a) for a in ABLATIONS}
+        if scored is not None:
+            energy = {a: np.where(scored, e, np.nan) for a, e in energy.items()}
+        trace = EnergyTrace(embodiment, method, demo, motion.fps, energy, still_frames(motion))
         self.traces.append(trace)
         return trace
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from lerobot_xekbc.embodiment.calibration import HUMAN_LIKE_PERCENTILE
 from lerobot_xekbc.embodiment.config import ABLATIONS
 from lerobot_xekbc.embodiment.evaluate import HUMAN, GapEvaluation
 
@@ -31,6 +32,7 @@ def report_dict(evaluation: GapEvaluation, model_info: dict) -> dict:
                     **_stats(pooled),
                     "gap_to_human": float(pooled.mean() - evaluation.human_mean(ablation)),
                     "still_frames": evaluation.still_count(embodiment, method),
+                    "human_percentile": evaluation.human_percentile(embodiment, method, ablation),
                     "per_frame": {
                         t.demo: {
                             "first_frame": 1,
@@ -53,6 +55,7 @@ def report_dict(evaluation: GapEvaluation, model_info: dict) -> dict:
         "model": model_info,
         "demos": list(dict.fromkeys(t.demo for t in evaluation.traces)),
         "human_energy_mean": evaluation.human_mean(),
+        "human_like_percentile": HUMAN_LIKE_PERCENTILE,
         "embodiments": embodiments,
         "selection": {r: {"method": m, "energy_mean": evaluation.mean(r, m)} for r, m in selection.items()},
         "ranking": {"selected": evaluation.ranking(), **method_rankings},
@@ -63,11 +66,11 @@ def report_markdown(evaluation: GapEvaluation) -> str:
     """Mean energy per embodiment and method, full model and ablations, gap to the human."""
     selection = evaluation.selection()
     header = (
-        "| embodiment | method | energy | gap to human | "
+        "| embodiment | method | energy | gap to human | human percentile | "
         + " | ".join(a.replace("_", " ") for a in ABLATIONS[1:])
         + " | selected |"
     )
-    lines = [header, "|" + "---|" * (5 + len(ABLATIONS) - 1)]
+    lines = [header, "|" + "---|" * (6 + len(ABLATIONS) - 1)]
     human = evaluation.human_mean()
     for embodiment in evaluation.embodiments:
         for method in evaluation.methods(embodiment):
@@ -75,10 +78,18 @@ def report_markdown(evaluation: GapEvaluation) -> str:
             ablations = " | ".join(f"{evaluation.mean(embodiment, method, a):.2f}" for a in ABLATIONS[1:])
             chosen = "yes" if selection.get(embodiment) == method else ""
             label = "demonstrator" if embodiment == HUMAN else method
+            percentile = evaluation.human_percentile(embodiment, method)
+            like = "human-like" if percentile <= HUMAN_LIKE_PERCENTILE else "not"
             lines.append(
-                f"| {embodiment} | {label} | {full:.2f} | {full - human:+.2f} | {ablations} | {chosen} |"
+                f"| {embodiment} | {label} | {full:.2f} | {full - human:+.2f} | {percentile:.0f} ({like}) | "
+                f"{ablations} | {chosen} |"
             )
     lines.append("")
+    lines.append(
+        "Human percentile: the median rank of a motion's frame energies among the held-out human frames "
+        f"(about 50 for human motion; human-like up to {HUMAN_LIKE_PERCENTILE:g}). The human row is "
+        "scored on held-out frames only."
+    )
     still = {
         f"{e} {m}": evaluation.still_count(e, m)
         for e in evaluation.embodiments

@@ -11,6 +11,7 @@ import numpy as np
 
 from lerobot_xekbc.datasets import STATE, DatasetError, read_frames, read_info
 from lerobot_xekbc.demonstration import Demonstration
+from lerobot_xekbc.embodiment.calibration import HumanSplit
 from lerobot_xekbc.embodiment.config import ABLATIONS, EmbodimentConfig
 from lerobot_xekbc.embodiment.evaluate import HUMAN, GapEvaluation
 from lerobot_xekbc.embodiment.features import human_features, robot_features
@@ -65,10 +66,12 @@ def run_gap(
     record: bool = True,
     progress: bool = True,
     cards: dict[str, RobotCard] | None = None,
+    split: HumanSplit = HumanSplit(),
 ) -> GapRun:
     """Phases c-d on ``demos`` (each with its retargeting ``results``, keyed by demo path) and any
     LeRobotDatasets given; ``model`` skips training; ``cards`` (by robot name) for cards that are
-    not bundled."""
+    not bundled. The model trains on the demonstrator's frames outside ``split``'s held-out blocks;
+    the human is scored, and every motion calibrated, on those held-out frames only."""
     cards = dict(cards or {})
     out.mkdir(parents=True, exist_ok=True)
     humans = [
@@ -78,13 +81,15 @@ def run_gap(
         for d in demos
     ]
     if model is None:
-        model, log = train_embodiment_model(humans, config, progress=progress)
+        training = [part for human in humans for part in split.parts(human)[0]]
+        model, log = train_embodiment_model(training, config, progress=progress)
         info = {
             "trained_on": [d.path for d in demos],
             "samples": log.samples,
             "seconds": log.seconds,
             "info_nce_first": log.losses[0],
             "info_nce_last": log.losses[-1],
+            "held_out": asdict(split),
             "config": asdict(config),
         }
     else:
@@ -93,7 +98,7 @@ def run_gap(
     max_units = model.config.max_units
     evaluation = GapEvaluation()
     for demo, human in zip(demos, humans, strict=True):
-        evaluation.add(model, human, HUMAN, HUMAN, demo.path)
+        evaluation.add(model, human, HUMAN, HUMAN, demo.path, split.scored(human.num_frames, human.fps))
         for result in results.get(demo.path, []):
             card = cards.get(result.robot) or load_card(result.robot)
             for method in METHODS:
@@ -106,6 +111,7 @@ def run_gap(
             evaluation.add(
                 model, robot_features(card, q, max_units, fps), card.name, f"dataset:{Path(root).name}", name
             )
+    evaluation.calibrate()
     report = report_dict(evaluation, info | {"path": str(model_path)})
     files = [
         write_text(out / "report.json", json.dumps(report, indent=1)),

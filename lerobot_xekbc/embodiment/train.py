@@ -61,6 +61,12 @@ def counter_examples(
         noise[:, 0::2, pose:] = 0.0
         noise[:, 1::2, :pose] = 0.0
         mixed[:, :local] = positives.unsqueeze(1) + noise
+    swapped = int(round(config.swapped_pose_fraction * config.num_negatives))
+    if swapped and batch > 1:
+        # The pose of another moment with this moment's joint angles: the pose must follow the angles.
+        others = torch.randint(0, batch, (batch, swapped), generator=generator)
+        mixed[:, -swapped:] = positives.unsqueeze(1)
+        mixed[:, -swapped:, :pose] = positives[others, :pose]
     return mixed
 
 
