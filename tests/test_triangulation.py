@@ -277,3 +277,79 @@ def test_exact_projections_are_triangulated_exactly(points, distortion: float, c
     assert result.used.all()
     np.testing.assert_allclose(result.points, world, atol=1e-4)
     assert np.nanmax(result.error_px) < 0.05
+
+
+def test_the_person_rules_and_a_given_track(scene) -> None:
+    sc, calibration = scene
+    base = TriangulationOptions(offsets=sc.offsets)
+    by_centre = triangulate_views(
+        sc.folders, calibration, TriangulationOptions(offsets=sc.offsets, person="centre")
+    )
+    assert "nearest the rig centre" in by_centre.report["person"]["why"]
+    assert np.nanmedian(_errors(by_centre.sequence.keypoints, sc.truth)) < MEDIAN_ERROR_M
+    tracks = triangulate_views(sc.folders, calibration, base).report["person"]
+    assert tracks["possible_switches"] == []
+    spectator = next(t["id"] for t in tracks["tracks"] if t["id"] != tracks["chosen"])
+    given = triangulate_views(
+        sc.folders, calibration, TriangulationOptions(offsets=sc.offsets, person=str(spectator))
+    )
+    assert given.report["person"]["chosen"] == spectator and "(given)" in given.report["person"]["why"]
+    spectator_truth = sc.truth[::-1] + np.array([0.2, 1.7, 0.0])
+    # seen by two cameras only: about 1.5 times the four-camera error
+    assert np.nanmedian(_errors(given.sequence.keypoints, spectator_truth)) < 2 * MEDIAN_ERROR_M
+    with pytest.raises(
+        DemoFormatError, match=r"person '7': no such tracked person; the tracks are 0 \(48 frames"
+    ):
+        triangulate_views(sc.folders, calibration, TriangulationOptions(offsets=sc.offsets, person="7"))
+
+
+@pytest.mark.parametrize(
+    ("content", "pattern"),
+    [
+        ("{", r"cam01_000000000003_keypoints\.json: not a readable OpenPose JSON file"),
+        ('{"version": 1.3}', r"field 'people' \(a list\) is missing"),
+        (
+            '{"people": [{"pose_keypoints_2d": "12"}]}',
+            r"people\[0\]\.pose_keypoints_2d must be a flat list of numbers",
+        ),
+        ('{"people": [{"pose_keypoints_2d": [1, 2, 3, 4]}]}', r"has 4 numbers, not a multiple of 3"),
+        ('{"people": [{"pose_keypoints_2d": [1, 2, 3]}]}', r"has 1 keypoints; supported are 25"),
+        (
+            '{"people": [{"pose_keypoints_2d": [' + "1, 2, 0.5, " * 17 + "1, 2, 0.5]}]}",
+            r"changes between files",
+        ),
+        ('{"people": [{"pose_keypoints_2d": [1, 2, -1' + ", 0" * 72 + "]}]}", r"keypoint 0 .*negative score"),
+    ],
+)
+def test_malformed_camera_files_are_refused_naming_the_file(
+    scene, tmp_path: Path, content: str, pattern: str
+) -> None:
+    sc, calibration = scene
+    cams = [tmp_path / "cam01", tmp_path / "cam02"]
+    for src, dst in zip(sc.folders[:2], cams, strict=True):
+        dst.mkdir()
+        for f in sorted(src.iterdir())[:6]:
+            (dst / f.name).write_bytes(f.read_bytes())
+    (cams[0] / "cam01_000000000003_keypoints.json").write_text(content)
+    with pytest.raises(DemoFormatError, match=pattern) as info:
+        triangulate_views(cams, calibration)
+    assert "\n" not in str(info.value)
+
+
+def test_file_names_without_a_frame_number_or_twice_the_same_are_refused(scene, tmp_path: Path) -> None:
+    sc, calibration = scene
+    cams = [tmp_path / "a" / "cam01", tmp_path / "a" / "cam02"]
+    for src, dst in zip(sc.folders[:2], cams, strict=True):
+        dst.mkdir(parents=True)
+        for f in sorted(src.iterdir())[:4]:
+            (dst / f.name).write_bytes(f.read_bytes())
+    first = sorted(cams[1].iterdir())[0]
+    (cams[1] / "cam02_take_000000000000_keypoints.json").write_bytes(first.read_bytes())
+    with pytest.raises(
+        DemoFormatError, match=r"cam02_000000000000_keypoints\.json and .* carry the same frame number 0"
+    ):
+        triangulate_views(cams, calibration)
+    (cams[1] / "cam02_take_000000000000_keypoints.json").unlink()
+    (cams[1] / "last_keypoints.json").write_bytes(first.read_bytes())
+    with pytest.raises(DemoFormatError, match=r"last_keypoints\.json: the file name carries no frame number"):
+        triangulate_views(cams, calibration)

@@ -58,9 +58,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     )
     parser.add_argument(
         "--person",
-        choices=["most-views", "centre"],
         default="most-views",
-        help="demonstrator: the person with the most camera detections, or the one nearest the rig centre",
+        help="demonstrator: most-views (the person with the most camera detections, default), centre (the one "
+        "nearest the rig centre) or a track id from an earlier report",
     )
     parser.add_argument("--model", default="auto", help="keypoint model: auto, BODY_25, BODY_25B, COCO")
     parser.add_argument("--up", default="auto", help="up axis of the calibration's world: auto, z, -y, ...")

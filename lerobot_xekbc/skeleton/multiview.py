@@ -75,8 +75,10 @@ class TriangulationOptions:
                 raise DemoFormatError(f"{name} must be a positive number, got {value!r}")
         if not (0 <= self.min_confidence <= 1):
             raise DemoFormatError(f"min_confidence must be within 0..1, got {self.min_confidence!r}")
-        if self.person not in PERSON_RULES:
-            raise DemoFormatError(f"person must be one of {', '.join(PERSON_RULES)}, got {self.person!r}")
+        if self.person not in PERSON_RULES and not str(self.person).isdigit():
+            raise DemoFormatError(
+                f"person must be one of {', '.join(PERSON_RULES)} or a track id from the report, got {self.person!r}"
+            )
         if self.model != "auto" and self.model not in OPENPOSE_MODELS:
             raise DemoFormatError(
                 f"model must be 'auto' or one of {', '.join(OPENPOSE_MODELS)}, got {self.model!r}"
@@ -248,6 +250,18 @@ def _choose(tracks: list[_Track], centre: np.ndarray, rule: str) -> tuple[_Track
     def distance(tr: _Track) -> float:
         return float(np.median(np.linalg.norm(np.array(tr.centres) - centre, axis=1)))
 
+    if rule not in PERSON_RULES:
+        match = [tr for tr in tracks if str(tr.ident) == str(rule)]
+        if not match:
+            listed = ", ".join(
+                f"{tr.ident} ({len(tr.frames)} frames, {tr.views} detections)" for tr in tracks
+            )
+            raise DemoFormatError(f"person {rule!r}: no such tracked person; the tracks are {listed}")
+        best = match[0]
+        return (
+            best,
+            f"track {best.ident} (given), {best.views} camera detections over {len(best.frames)} frames",
+        )
     if rule == "most-views":
         best = max(tracks, key=lambda tr: (tr.views, -distance(tr)))
         why = f"the person with the most camera detections ({best.views} over {len(best.frames)} frames)"
@@ -257,6 +271,20 @@ def _choose(tracks: list[_Track], centre: np.ndarray, rule: str) -> tuple[_Track
         best = min(candidates, key=distance)
         why = f"the person nearest the rig centre (median {distance(best):.2f} m) among those present at least half as long as the longest"
     return best, why
+
+
+def _close_frames(
+    chosen: _Track, frames: np.ndarray, centres: np.ndarray, gate: float, count: int
+) -> np.ndarray:
+    """(T,) True where another person's centre is within ``gate`` of the demonstrator's: the frames
+    where the two could have been swapped."""
+    close = np.zeros(count, dtype=bool)
+    mine = dict(zip(chosen.frames, chosen.groups, strict=True))
+    for i, (t, centre) in enumerate(zip(frames, centres, strict=True)):
+        g = mine.get(int(t))
+        if g is not None and g != i and np.linalg.norm(centre - centres[g]) <= gate:
+            close[t] = True
+    return close
 
 
 def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
@@ -364,6 +392,7 @@ def triangulate_views(
         raise DemoFormatError(f"{', '.join(map(str, folders))}: no person could be triangulated in any frame")
     rig_centre = rig.centre()
     chosen, why = _choose(tracks, rig_centre, options.person)
+    close = _close_frames(chosen, group_frames, centres, options.track_gate_m, synced.num_frames)
     t_total, c = synced.num_frames, len(cameras)
     raw = np.full((t_total, k, 4), np.nan)
     raw[..., 3] = 0.0
@@ -405,6 +434,13 @@ def triangulate_views(
         notes.append(
             f"demonstrator not seen by two consistent views in {int(lost.sum())} frames (first {lost_runs[0][0]}..{lost_runs[0][1]}); missing there"
         )
+    if close.any():
+        a, b = _runs(close)[0]
+        notes.append(
+            f"another person came within {options.track_gate_m:g} m of the demonstrator in {int(close.sum())} frames "
+            f"(first {synced.first_frame + a}..{synced.first_frame + b}); check who was followed there "
+            "(possible_switches in the report)"
+        )
     notes.append(f"fps {options.fps:g} from the fps option (OpenPose files carry no frame rate)")
     sequence = build_sequence(
         kp,
@@ -442,6 +478,7 @@ def triangulate_views(
         options,
         sequence,
         model,
+        close,
     )
     return MultiviewCapture(
         sequence, tuple(cameras), synced.first_frame, error, used, view_error, dropped, report
@@ -465,6 +502,7 @@ def _report(
     options: TriangulationOptions,
     sequence: Body25Sequence,
     model: str,
+    close: np.ndarray,
 ) -> dict[str, Any]:
     """The JSON-ready report: sync, people, views and errors per keypoint and per camera."""
     names = list(model_keypoint_names(model))
@@ -515,6 +553,7 @@ def _report(
             "frames_present": len(chosen.frames),
             "camera_detections": chosen.views,
             "rig_centre_m": [round(float(v), 4) for v in rig_centre],
+            "possible_switches": [[first + a, first + b] for a, b in _runs(close)],
             "tracks": [
                 {
                     "id": tr.ident,
