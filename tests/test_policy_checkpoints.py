@@ -129,6 +129,11 @@ def test_a_saved_checkpoint_reloads_its_statistics_and_actions_with_lerobot(meta
     from lerobot.configs.policies import PreTrainedConfig
     from lerobot.policies.factory import get_policy_class, make_pre_post_processors
 
+    from lerobot_xekbc.policy.processor_steps import (
+        JointLimitsStep,
+        JointNormalizerStep,
+        JointUnnormalizerStep,
+    )
     from lerobot_xekbc.policy.with_processors import PolicyWithProcessors
 
     torch.manual_seed(0)
@@ -140,9 +145,9 @@ def test_a_saved_checkpoint_reloads_its_statistics_and_actions_with_lerobot(meta
     loaded = get_policy_class(config.type).from_pretrained(path, config=config)
     pre, post = make_pre_post_processors(loaded.config, pretrained_path=path)
     reloaded = PolicyWithProcessors(loaded, pre, post)
-    for step in ("xekbc_joint_normalizer", "xekbc_joint_unnormalizer", "xekbc_joint_limits"):
-        ours = next(s for s in policy.pre.steps + policy.post.steps if s._registry_name == step)
-        theirs = next(s for s in pre.steps + post.steps if s._registry_name == step)
+    for step in (JointNormalizerStep, JointUnnormalizerStep, JointLimitsStep):
+        ours = next(s for s in policy.pre.steps + policy.post.steps if isinstance(s, step))
+        theirs = next(s for s in pre.steps + post.steps if isinstance(s, step))
         for name, tensor in ours.statistics.state_dict().items():
             assert torch.equal(tensor, theirs.statistics.state_dict()[name]), (step, name)
     assert torch.isfinite(theirs.statistics.joint_upper).all()  # meta/xekbc.json's limits came along
