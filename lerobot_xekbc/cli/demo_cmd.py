@@ -171,10 +171,10 @@ def results_table(results: list, gap, sim: dict) -> str:  # noqa: ANN001
     ranking = evaluation.ranking("imk")
     human = evaluation.human_mean()
     lines = [
-        "| robot | shape error IK / JAM / IMK (similarity-invariant) | IMK peak speed / limit | gap IMK (energy - human) | gap rank (paper) | selected | "
+        "| robot | shape error IK / JAM / IMK (similarity-invariant) | IMK peak speed / limit | gap IMK (energy - human) | IMK human percentile | gap rank (paper) | selected | "
         "rollout follows (aligned distance / path size) | rollout EE RMSE (mm) | rollout path distance (mm) | rollout shape error | "
         "rollout joint RMSE (rad) | completed | rollout energy - human |",
-        "|---|---|---:|---:|---|---|---|---:|---:|---:|---:|---|---:|",
+        "|---|---|---:|---:|---:|---|---|---|---:|---:|---:|---:|---|---:|",
     ]
     for result in results:
         robot, m = result.robot, result.metrics()
@@ -185,6 +185,7 @@ def results_table(results: list, gap, sim: dict) -> str:  # noqa: ANN001
             shapes,
             f"{m['imk'].get('peak_speed_over_limit', float('nan')):.2f}",
             f"{evaluation.mean(robot, 'imk') - human:+.2f}",
+            f"{evaluation.human_percentile(robot, 'imk'):.0f}",
             f"{ranking.index(robot) + 1} ({paper})",
             evaluation.selection()[robot].upper(),
         ]
