@@ -171,6 +171,7 @@ def _groups_of_frame(t: int, costs: dict, limit: float, detections: list[list[in
     edges.sort()
     group_of: dict[tuple[int, int], int] = {}
     groups: dict[int, dict[int, int]] = {}
+    new_ids = itertools.count()
 
     def cost_of(c1: int, p1: int, c2: int, p2: int) -> float:
         return float(costs[(c1, c2)][t, p1, p2] if c1 < c2 else costs[(c2, c1)][t, p2, p1])
@@ -188,7 +189,7 @@ def _groups_of_frame(t: int, costs: dict, limit: float, detections: list[list[in
         ):
             continue
         merged = {**members_a, **members_b}
-        gid = ga if ga is not None else gb if gb is not None else len(groups) + len(group_of) + 1000
+        gid = ga if ga is not None else gb if gb is not None else next(new_ids)
         for old in (ga, gb):
             if old is not None and old != gid:
                 del groups[old]
@@ -214,9 +215,12 @@ def _track(
     tracks: list[_Track] = []
     active: list[_Track] = []
     max_lost = options.max_lost_s * fps
-    order = np.argsort(frames, kind="stable")
-    for t in np.unique(frames):
-        idx = [i for i in order if frames[i] == t and np.isfinite(centres[i]).all()]
+    by_frame: dict[int, list[int]] = {}
+    for i, t in enumerate(frames.tolist()):
+        if np.isfinite(centres[i]).all():
+            by_frame.setdefault(t, []).append(i)
+    for t in sorted(by_frame):
+        idx = by_frame[t]
         active = [tr for tr in active if t - tr.frames[-1] <= max_lost]
         pairs = []
         for tr in active:
