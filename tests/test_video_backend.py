@@ -5,6 +5,9 @@ from __future__ import annotations
 
 import importlib
 import logging
+import os
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -66,7 +69,7 @@ def test_building_and_loading_our_dataset_probes_no_decoder(
 
 
 def test_a_dataset_with_video_keeps_lerobots_choice_and_its_warning(
-    tmp_path: Path, nao_dataset: Path, caplog: pytest.LogCaptureFixture, capfd: pytest.CaptureFixture
+    tmp_path: Path, nao_dataset: Path
 ) -> None:
     camera = {"dtype": "video", "shape": (8, 8, 3), "names": ["height", "width", "channels"]}
     meta = LeRobotDatasetMetadata.create(
@@ -77,16 +80,20 @@ def test_a_dataset_with_video_keeps_lerobots_choice_and_its_warning(
         use_videos=True,
     )
     assert meta.video_keys == ["observation.images.cam"]
-    backend = video_backend(meta.features)
-    assert backend is None
-    caplog.set_level(logging.WARNING)
-    capfd.readouterr()
-    LeRobotDataset("local/xekbc_nao", root=nao_dataset, video_backend=backend)
-    messages = _decoder_messages(caplog, capfd.readouterr().err)
+    assert video_backend(meta.features) is None
+    # LeRobot warns about its decoder once per process: load in a fresh one, with LeRobot's choice
+    load = (
+        "from lerobot.datasets.lerobot_dataset import LeRobotDataset; "
+        f"LeRobotDataset('local/xekbc_nao', root={str(nao_dataset)!r}, video_backend=None)"
+    )
+    run = subprocess.run(
+        [sys.executable, "-c", load], capture_output=True, text=True, env=os.environ | {"HF_HUB_OFFLINE": "1"}
+    )
+    assert run.returncode == 0, run.stderr[-2000:]
     if _torchcodec_loads():
-        assert messages == []
+        assert "torchcodec" not in run.stderr
     else:  # the decoder LeRobot would use for video cannot load here: its warning still says so
-        assert any("'torchcodec' is installed but cannot be loaded" in m for m in messages)
+        assert "'torchcodec' is installed but cannot be loaded" in run.stderr
 
 
 def test_a_broken_dataset_still_fails_loudly(nao_dataset: Path, tmp_path: Path) -> None:
