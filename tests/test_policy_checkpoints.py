@@ -140,6 +140,7 @@ def test_a_saved_checkpoint_reloads_its_statistics_and_actions_with_lerobot(meta
     policy = PolicyWithProcessors.for_dataset(_config(meta, "quadratic_model"), meta)
     policy.eval()
     policy.save_pretrained(tmp_path / "ckpt")
+    assert "pip install lerobot_policy_xekbc" in (tmp_path / "ckpt" / "README.md").read_text()
     path = str(tmp_path / "ckpt")
     config = PreTrainedConfig.from_pretrained(path)
     loaded = get_policy_class(config.type).from_pretrained(path, config=config)

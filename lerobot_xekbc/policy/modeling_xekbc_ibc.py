@@ -19,6 +19,7 @@ from torch import Tensor
 from lerobot_xekbc.ebm import EnergyMLP, QuadraticEnergy, SamplerConfig, info_nce_loss
 from lerobot_xekbc.ebm.denormals import flush_denormals
 from lerobot_xekbc.errors import XekbcError
+from lerobot_xekbc.outputs import write_text
 from lerobot_xekbc.policy.action_search import energy_minimum, search
 from lerobot_xekbc.policy.configuration_xekbc_ibc import XekbcIBCConfig
 from lerobot_xekbc.policy.model_card import model_card
@@ -169,6 +170,12 @@ class XekbcIBCPolicy(PreTrainedPolicy):
                 f"with `python -m lerobot_xekbc.policy.migration {folder} NEW_FOLDER`"
             )
         return super()._load_as_safetensor(model, model_file, map_location, strict)
+
+    def _save_pretrained(self, save_directory: Path, state_dict: dict[str, Tensor] | None = None) -> None:
+        """LeRobot's files, and the policy's model card as ``README.md`` (what ``push_to_hub`` uploads)."""
+        super()._save_pretrained(save_directory, state_dict=state_dict)
+        card = model_card(self.config, None, self.config.license, self.config.tags)
+        write_text(Path(save_directory) / "README.md", str(card))
 
     def generate_model_card(self, dataset_repo_id: str, model_type: str, license: str | None, tags, **kwargs):  # noqa: ANN001, ANN003, ANN201, A002
         """The policy's own Hub card: how to install the plugin and what the policy expects."""
