@@ -353,3 +353,42 @@ def test_file_names_without_a_frame_number_or_twice_the_same_are_refused(scene, 
     (cams[1] / "last_keypoints.json").write_bytes(first.read_bytes())
     with pytest.raises(DemoFormatError, match=r"last_keypoints\.json: the file name carries no frame number"):
         triangulate_views(cams, calibration)
+
+
+def test_demo_info_on_the_camera_folders_agrees_with_demo_info_on_the_output(
+    scene, tmp_path: Path, capsys
+) -> None:
+    sc, calibration = scene
+    offsets = ",".join(map(str, sc.offsets))
+    folders = [str(f) for f in sc.folders]
+    out = tmp_path / "out"
+    assert (
+        main(
+            [
+                "triangulate",
+                *folders,
+                "--calibration",
+                str(calibration),
+                "--out",
+                str(out),
+                "--offsets",
+                offsets,
+            ]
+        )
+        == 0
+    )
+    capsys.readouterr()
+    assert main(["demo-info", str(out), "--json"]) == 0
+    from_output = json.loads(capsys.readouterr().out)
+    assert (
+        main(["demo-info", *folders, "--calibration", str(calibration), "--offsets", offsets, "--json"]) == 0
+    )
+    direct = json.loads(capsys.readouterr().out)
+    for key in ("frames", "fps", "missing_keypoints", "upper_arm_m", "forearm_m", "scale_constant_m"):
+        assert direct[key] == pytest.approx(from_output[key], abs=1e-5), key
+    np.testing.assert_allclose(direct["elbow_flexion_deg"], from_output["elbow_flexion_deg"], atol=1e-3)
+    for name, span in direct["joint_range_deg"].items():
+        np.testing.assert_allclose(span, from_output["joint_range_deg"][name], atol=1e-3)
+    assert direct["format"] == "openpose_multiview" and from_output["format"] == "openpose"
+    assert main(["demo-info", *folders[:2]]) == 2
+    assert "2 paths given; demo-info reads one demonstration" in capsys.readouterr().err

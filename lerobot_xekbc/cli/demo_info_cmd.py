@@ -7,6 +7,8 @@ import json
 from pathlib import Path
 
 from lerobot_xekbc.cli.demo_options import add_demo_arguments, demo_options
+from lerobot_xekbc.cli.triangulate_cmd import add_calibration_argument, camera_folders_demonstration
+from lerobot_xekbc.errors import XekbcError
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
@@ -16,19 +18,33 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         description="Read a demonstration (OpenPose 3D folder, TRC, BVH, Azure Kinect JSON), fit the human arm "
         "and print what was found.",
     )
-    parser.add_argument("path", type=Path, help="demonstration file or OpenPose folder")
+    parser.add_argument(
+        "path",
+        type=Path,
+        nargs="+",
+        help="demonstration file or OpenPose folder; with --calibration, the OpenPose 2D folders of the cameras",
+    )
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.add_argument(
         "--rrd", type=Path, help="write a Rerun recording of the skeleton and arm angles here"
     )
     add_demo_arguments(parser)
+    add_calibration_argument(parser)
     parser.set_defaults(run=run)
 
 
 def run(args: argparse.Namespace) -> int:
     from lerobot_xekbc.demonstration import load_demonstration, summarize
 
-    demo = load_demonstration(args.path, demo_options(args))
+    if args.calibration is not None:
+        demo = camera_folders_demonstration(args.path, args)
+    elif len(args.path) > 1:
+        raise XekbcError(
+            f"{len(args.path)} paths given; demo-info reads one demonstration, or the OpenPose 2D folders of "
+            "several cameras with --calibration FILE"
+        )
+    else:
+        demo = load_demonstration(args.path[0], demo_options(args))
     summary = summarize(demo)
     if args.rrd:
         from lerobot_xekbc.demonstration.recording import record_demonstration

@@ -151,3 +151,36 @@ def format_report(report: dict, out: Path) -> str:
         )
     lines += [f"  note: {note}" for note in report["notes"]]
     return "\n".join(lines)
+
+
+def add_calibration_argument(parser: argparse.ArgumentParser) -> None:
+    """``--calibration``: the positional paths are OpenPose 2D camera folders of one capture."""
+    parser.add_argument(
+        "--calibration",
+        type=Path,
+        help="camera calibration (as for xekbc triangulate): the paths are OpenPose 2D folders of two or more "
+        "cameras of one capture, triangulated with the default options first",
+    )
+    parser.add_argument(
+        "--offsets", help="with --calibration: comma-separated frame offsets, one per camera folder"
+    )
+
+
+def camera_folders_demonstration(paths: list[Path], args: argparse.Namespace):  # noqa: ANN201
+    """The demonstration of camera folders triangulated with ``args.calibration`` and prepared with
+    the command's demonstration options (``--fps``, ``--model``, ``--person`` when it names a rule)."""
+    from lerobot_xekbc.cli.demo_options import demo_options
+    from lerobot_xekbc.demonstration import prepare
+    from lerobot_xekbc.skeleton.multiview import PERSON_RULES, TriangulationOptions, triangulate_views
+
+    options = demo_options(args)
+    person = getattr(args, "person", None)
+    model = getattr(args, "model", None)
+    triangulation = TriangulationOptions(
+        fps=getattr(args, "fps", None) or 30.0,
+        person=person if person in PERSON_RULES or (person or "").isdigit() else "most-views",
+        model=model.upper().replace("-", "_") if model and model.lower() != "auto" else "auto",
+        offsets=_offsets(getattr(args, "offsets", None), len(paths)),
+    )
+    capture = triangulate_views(paths, args.calibration, triangulation)
+    return prepare(capture.sequence, options, " + ".join(str(p) for p in paths))
