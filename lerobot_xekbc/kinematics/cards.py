@@ -2,7 +2,8 @@
 
 Cards live in ``configs/robots/<name>.toml``. A card's ``urdf`` is resolved against the bundled
 ``robots/`` folder first, then against the card's own folder, so users can keep cards beside their
-own robot descriptions. Every key is checked against :data:`CARD_SCHEMA` (type, range, unknown
+own robot descriptions; ``example-robot-data:<path>`` names a file of the installed
+example-robot-data package (``example-robot-data:robots/so_arm_description/urdf/so101.urdf``). Every key is checked against :data:`CARD_SCHEMA` (type, range, unknown
 keys) when the card is read; the keys and what they refuse are listed in docs/errors.md.
 """
 
@@ -23,8 +24,9 @@ from lerobot_xekbc.errors import JointMatrixError, RobotModelError
 from lerobot_xekbc.kinematics.derive import derive_joint_matrix, explicit_joint_matrix
 from lerobot_xekbc.kinematics.human_arm import HumanArmSpec, human_arm_model
 from lerobot_xekbc.kinematics.joint_matrix import JointMatrix
+from lerobot_xekbc.kinematics.lerobot_spec import LeRobotSpec, read_lerobot_table
 from lerobot_xekbc.kinematics.robot_model import RobotModel
-from lerobot_xekbc.resources import robot_cards_dir, robots_dir
+from lerobot_xekbc.resources import example_robot_data_dir, robot_cards_dir, robots_dir
 from lerobot_xekbc.validation import (
     POSITIVE,
     Bound,
@@ -35,6 +37,7 @@ from lerobot_xekbc.validation import (
 )
 
 HUMAN_CARD_ALIASES = {"human": "human_5dof"}
+EXAMPLE_ROBOT_DATA = "example-robot-data:"  # a card's urdf inside the installed example-robot-data
 # Card names become file and folder names (<name>.npz, dataset ids): no separators, no leading dot.
 _PLAIN_NAME = re.compile(r"[A-Za-z0-9_-][A-Za-z0-9_.-]*")
 MAX_NAME_LENGTH = 100
@@ -69,6 +72,7 @@ class RobotCard:
     forward: tuple[float, float, float] | None = None
     floor: float | None = None  # height (m) of the floor or table plane in the base frame; None: none
     acceleration_limits: tuple[tuple[str, float], ...] | None = None  # (joint, rad/s^2): URDFs state none
+    lerobot: LeRobotSpec | None = None  # how LeRobot names and scales the robot; None: URDF names, rad
     card_path: Path | None = None
     human_spec: HumanArmSpec | None = field(default=None, compare=False)
 
@@ -91,8 +95,15 @@ class RobotCard:
 
     def checked(self) -> RobotCard:
         """This card after building its chain, home pose and joint matrix, so that their errors show now."""
-        _ = self.home_q, self.K, self.acceleration_limit
+        _ = self.home_q, self.K, self.acceleration_limit, self.lerobot_order
         return self
+
+    @property
+    def lerobot_order(self) -> list[int] | None:
+        """Chain index of each LeRobot arm motor's joint (None for a card without ``[lerobot]``)."""
+        if self.lerobot is None:
+            return None
+        return self.lerobot.chain_order(self.model.joint_names, self.where)
 
     @cached_property
     def model(self) -> RobotModel:
@@ -274,6 +285,7 @@ CARD_SCHEMA: dict[str, tuple[Callable[[object, str], object], bool]] = {
     "floor": (_height, False),
     "acceleration_limits": (_joint_rates, False),
     "human_arm": (_human_arm, False),
+    "lerobot": (read_lerobot_table, False),
 }
 
 
@@ -297,6 +309,16 @@ def _read_toml(path: Path) -> dict:
 
 
 def _resolve_urdf(text: str, card_path: Path) -> Path:
+    if text.startswith(EXAMPLE_ROBOT_DATA):
+        inside = text[len(EXAMPLE_ROBOT_DATA) :]
+        try:
+            share = example_robot_data_dir().parent
+        except FileNotFoundError as err:
+            raise RobotModelError(f"{card_path}: 'urdf' {text}: {err}") from None
+        path = share / inside
+        if Path(inside).is_absolute() or ".." in Path(inside).parts or not path.is_file():
+            raise RobotModelError(f"{card_path}: 'urdf' {text}: no such file in {share}")
+        return path
     urdf = Path(text)
     if not urdf.is_absolute():
         for folder in (robots_dir(), card_path.parent):
@@ -341,6 +363,7 @@ def read_card(path: str | Path) -> RobotCard:
         forward=values.get("forward"),
         floor=values.get("floor"),
         acceleration_limits=values.get("acceleration_limits"),
+        lerobot=values.get("lerobot"),
         card_path=path,
         human_spec=spec,
     )

@@ -8,7 +8,7 @@ share a name, as in full-body NAO descriptions).
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Collection, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -32,8 +32,10 @@ MIN_CHAIN_LENGTH = 1e-6
 JOINT_FRAME_SUFFIX = " (joint)"
 
 
-def full_pinocchio_model(description: UrdfDescription) -> pin.Model:
-    """Pinocchio model of the whole file, joint frames renamed where a link has the same name."""
+def full_pinocchio_model(description: UrdfDescription, keep: Collection[str] = ()) -> pin.Model:
+    """Pinocchio model of the whole file, joint frames renamed where a link has the same name, and
+    so are such joints themselves unless in ``keep`` (a locked joint becomes a fixed frame of its
+    name when the model is reduced, which would then match the link too)."""
     model = pin.buildModelFromXML(pinocchio_ready_xml(description))
     names = [frame.name for frame in model.frames]
     links = {frame.name for frame in model.frames if frame.type == pin.FrameType.BODY}
@@ -44,6 +46,10 @@ def full_pinocchio_model(description: UrdfDescription) -> pin.Model:
                 renamed += "'"
             names.append(renamed)
             frame.name = renamed
+    for joint_id in range(1, model.njoints):
+        name = model.names[joint_id]
+        if name in links and name not in keep:
+            model.names[joint_id] = name + JOINT_FRAME_SUFFIX
     return model
 
 
@@ -93,13 +99,13 @@ class RobotModel:
         self.urdf_axes = np.array([joint.axis for joint in moving])
         self.visuals = tuple(link_visuals(description))
 
-        full = full_pinocchio_model(description)
+        full = full_pinocchio_model(description, keep=self.joint_names)
         unknown = set(locked_positions or {}) - {j.name for j in description.joints}
         if unknown:
             raise RobotModelError(f"{description.source}: locked joints {sorted(unknown)} do not exist")
         q_ref = pin.neutral(full)
         for joint_id in range(1, full.njoints):
-            joint_name = full.names[joint_id]
+            joint_name = full.names[joint_id].removesuffix(JOINT_FRAME_SUFFIX)
             if locked_positions and joint_name in locked_positions and full.joints[joint_id].nq == 1:
                 q_ref[full.joints[joint_id].idx_q] = locked_positions[joint_name]
         to_lock = [jid for jid in range(1, full.njoints) if full.names[jid] not in self.joint_names]
