@@ -83,9 +83,12 @@ def test_the_formats_give_the_same_triangulation(rig_files) -> None:
     assert any("up axis detected as -y" in n for n in results["openpose"].sequence.source.notes)
 
 
-def test_xml_read_in_the_wrong_units_is_not_a_human(rig_files) -> None:
+def test_xml_read_in_the_wrong_units_is_refused_saying_which_fit(rig_files) -> None:
     scene, root = rig_files
-    with pytest.raises(XekbcError, match="in the right units|not human"):
+    with pytest.raises(
+        XekbcError,
+        match=r"people measure 1\.\d+e\+03 m across .* in m .*in mm they would .*--calibration-units mm",
+    ):
         triangulate_views(
             scene.folders,
             root / "openpose",

@@ -69,6 +69,7 @@ class Rig:
     cameras: tuple[Camera, ...]
     source: str
     notes: tuple[str, ...] = field(default=())
+    units: str = "m"  # the unit the file's translations were read in (they are stored in metres)
 
     @property
     def names(self) -> list[str]:
@@ -181,14 +182,14 @@ def _scale(units: str | None, default: str, source: str) -> tuple[float, str]:
     return UNIT_SCALES[key], key
 
 
-def _rig(cameras: list[Camera], source: str, notes: list[str]) -> Rig:
+def _rig(cameras: list[Camera], source: str, notes: list[str], units: str) -> Rig:
     if not cameras:
         raise CalibrationError(f"{source}: no cameras found")
     names = [c.name for c in cameras]
     dupes = sorted({n for n in names if names.count(n) > 1})
     if dupes:
         raise CalibrationError(f"{source}: camera name(s) {', '.join(dupes)} appear more than once")
-    return Rig(tuple(cameras), source, tuple(notes))
+    return Rig(tuple(cameras), source, tuple(notes), units)
 
 
 # --- readers -----------------------------------------------------------------------------------
@@ -244,7 +245,7 @@ def read_openpose_calibration(path: str | Path, *, units: str | None = None) -> 
         f"OpenPose XML calibration, {len(cameras)} cameras ({', '.join(c.name for c in cameras)}); "
         f"translations in {unit} ({how}); world frame = the first camera's"
     ]
-    return _rig(cameras, str(path), notes)
+    return _rig(cameras, str(path), notes, unit)
 
 
 def read_toml_calibration(path: str | Path, *, units: str | None = None) -> Rig:
@@ -284,7 +285,7 @@ def read_toml_calibration(path: str | Path, *, units: str | None = None) -> Rig:
         f"TOML calibration, {len(cameras)} cameras ({', '.join(c.name for c in cameras)}); "
         f"world-to-camera Rodrigues rotations, translations in {unit}"
     ]
-    return _rig(cameras, str(path), notes)
+    return _rig(cameras, str(path), notes, unit)
 
 
 def read_json_calibration(path: str | Path, *, units: str | None = None) -> Rig:
@@ -343,7 +344,7 @@ def read_json_calibration(path: str | Path, *, units: str | None = None) -> Rig:
         f"JSON calibration, {len(cameras)} cameras ({', '.join(c.name for c in cameras)}); {convention} "
         f"extrinsics, translations in {unit} ({how})"
     ]
-    return _rig(cameras, str(path), notes)
+    return _rig(cameras, str(path), notes, unit)
 
 
 def read_calibration(path: str | Path, *, units: str | None = None) -> Rig:

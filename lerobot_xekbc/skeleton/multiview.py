@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 
 from lerobot_xekbc.errors import DemoFormatError
-from lerobot_xekbc.skeleton.body25 import NUM_HAND_KEYPOINTS, Body25Sequence, build_sequence
+from lerobot_xekbc.skeleton.body25 import NUM_HAND_KEYPOINTS, UNIT_SCALES, Body25Sequence, build_sequence
 from lerobot_xekbc.skeleton.calibration import (
     Camera,
     Rig,
@@ -325,6 +325,35 @@ def _solve_groups(
     )
 
 
+PERSON_SIZE_M = (0.3, 4.0)
+"""Accepted median extent (bounding-box diagonal, m) of the triangulated people: a body is 0.5-2 m."""
+
+
+def _check_scale(points: np.ndarray, rig: Rig, source: str) -> None:
+    """Refuse people whose size shows the calibration's translations in another unit (the tracking
+    gates and the skeleton checks are in metres)."""
+    with np.errstate(all="ignore"):
+        extent = np.linalg.norm(np.nanmax(points, axis=1) - np.nanmin(points, axis=1), axis=1)
+    extent = extent[np.isfinite(extent) & (extent > 0)]
+    if not len(extent):
+        return
+    size = float(np.median(extent))
+    low, high = PERSON_SIZE_M
+    if low <= size <= high:
+        return
+    current = UNIT_SCALES[rig.units]
+    fits = [u for u, scale in UNIT_SCALES.items() if u != rig.units and low <= size * scale / current <= high]
+    hint = (
+        f"; in {fits[0]} they would measure {size * UNIT_SCALES[fits[0]] / current:.2f} m: pass --calibration-units {fits[0]}"
+        if fits
+        else ""
+    )
+    raise DemoFormatError(
+        f"{source}: the triangulated people measure {size:.3g} m across (median bounding-box diagonal; a body is "
+        f"0.5-2 m) with the calibration's translations in {rig.units} ({rig.source}){hint}"
+    )
+
+
 def _stats(values: np.ndarray) -> dict[str, float | None]:
     values = values[np.isfinite(values)]
     if not len(values):
@@ -390,6 +419,7 @@ def triangulate_views(
     pts = solved.points.reshape(len(members), k, 3)
     with np.errstate(all="ignore"):
         centres = np.nanmean(pts, axis=1)
+    _check_scale(pts, rig, ", ".join(map(str, folders)))
     views_per_group = np.array([len(m) for m in members])
     tracks = _track(group_frames, centres, views_per_group, options.fps, options)
     if not tracks:
