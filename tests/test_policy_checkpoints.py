@@ -128,12 +128,9 @@ def test_training_the_recorded_recipe_again_gives_the_same_policy(recipe: str, m
 def test_a_saved_checkpoint_reloads_its_statistics_and_actions_with_lerobot(meta, tmp_path: Path) -> None:  # noqa: ANN001
     from lerobot.configs.policies import PreTrainedConfig
     from lerobot.policies.factory import get_policy_class, make_pre_post_processors
+    from lerobot.processor import RelativeActionsProcessorStep
 
-    from lerobot_xekbc.policy.processor_steps import (
-        JointLimitsStep,
-        JointNormalizerStep,
-        JointUnnormalizerStep,
-    )
+    from lerobot_xekbc.policy.processor_steps import JointNormalizerStep, JointTargetStep
     from lerobot_xekbc.policy.with_processors import PolicyWithProcessors
 
     torch.manual_seed(0)
@@ -146,12 +143,16 @@ def test_a_saved_checkpoint_reloads_its_statistics_and_actions_with_lerobot(meta
     loaded = get_policy_class(config.type).from_pretrained(path, config=config)
     pre, post = make_pre_post_processors(loaded.config, pretrained_path=path)
     reloaded = PolicyWithProcessors(loaded, pre, post)
-    for step in (JointNormalizerStep, JointUnnormalizerStep, JointLimitsStep):
+    for step in (JointNormalizerStep, JointTargetStep):
         ours = next(s for s in policy.pre.steps + policy.post.steps if isinstance(s, step))
         theirs = next(s for s in pre.steps + post.steps if isinstance(s, step))
         for name, tensor in ours.statistics.state_dict().items():
             assert torch.equal(tensor, theirs.statistics.state_dict()[name]), (step, name)
     assert torch.isfinite(theirs.statistics.joint_upper).all()  # meta/xekbc.json's limits came along
+    # LeRobot rewired the target step to the reloaded pre-processor's state cache, which stays disabled
+    # (lerobot-rollout's synchronous engine refuses enabled relative-action steps).
+    cache = next(s for s in pre.steps if isinstance(s, RelativeActionsProcessorStep))
+    assert theirs.relative_step is cache and not cache.enabled
     for a, b in zip(_actions(policy), _actions(reloaded), strict=True):
         assert torch.equal(a, b)
 

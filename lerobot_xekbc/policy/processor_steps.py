@@ -1,5 +1,5 @@
 """The processor steps of ``xekbc_ibc``: the observation window, the training state noise, the joint
-normaliser and its inverse, and the joint-limit clip. Registered with LeRobot, so checkpoints' processor
+normaliser, and the absolute joint target clipped to the joint limits. Registered with LeRobot, so checkpoints' processor
 files name them and ``make_pre_post_processors(pretrained_path=...)`` rebuilds them with their statistics.
 """
 
@@ -11,7 +11,7 @@ from typing import Any
 import torch
 from lerobot.configs import PipelineFeatureType, PolicyFeature
 from lerobot.lerobot_types import EnvTransition, TransitionKey
-from lerobot.processor import ProcessorStep, ProcessorStepRegistry
+from lerobot.processor import AbsoluteActionsProcessorStep, ProcessorStep, ProcessorStepRegistry
 from lerobot.utils.constants import OBS_STATE
 from torch import Tensor
 
@@ -114,8 +114,8 @@ class _StatisticsStep(ProcessorStep):
 @ProcessorStepRegistry.register("xekbc_joint_normalizer")
 @dataclass
 class JointNormalizerStep(_StatisticsStep):
-    """q_t to [-1, 1], q_t - q_(t-1) by the velocity scale, the joint step (the action, made relative
-    to q_t before this step) to [-1, 1]; adds the normalised mean step for the policy's search."""
+    """q_t to [-1, 1], q_t - q_(t-1) by the velocity scale, the action to the joint step
+    a_t = action - q_t in [-1, 1]; adds the normalised mean step for the policy's search."""
 
     def __call__(self, transition: EnvTransition) -> EnvTransition:
         observation = _observation(transition)
@@ -131,40 +131,42 @@ class JointNormalizerStep(_StatisticsStep):
         result = {**transition, TransitionKey.OBSERVATION: observation}
         action = transition.get(TransitionKey.ACTION)
         if action is not None:
-            result[TransitionKey.ACTION] = normaliser.step(action)
+            result[TransitionKey.ACTION] = normaliser.step(action - q)
         complementary = dict(transition.get(TransitionKey.COMPLEMENTARY_DATA) or {})
         complementary[MEAN_STEP] = normaliser.mean_step()
         result[TransitionKey.COMPLEMENTARY_DATA] = complementary
         return result
 
 
-@ProcessorStepRegistry.register("xekbc_joint_unnormalizer")
+@ProcessorStepRegistry.register("xekbc_joint_target")
 @dataclass
-class JointUnnormalizerStep(_StatisticsStep):
-    """The policy's normalised joint step back to radians (made absolute by the next step)."""
+class JointTargetStep(_StatisticsStep, AbsoluteActionsProcessorStep):
+    """The policy's normalised joint step to the absolute target q_t + a_t (rad), clipped to the robot's
+    joint limits when the dataset stated them and ``clip_to_joint_limits`` is set.
+
+    q_t is the state LeRobot's ``RelativeActionsProcessorStep`` of the pre-processor cached on this
+    tick (``relative_step``, which LeRobot reconnects when it loads the processors). That step stays
+    disabled (the normaliser makes the step relative), so LeRobot's rollout, which refuses enabled
+    relative steps because it re-anchors cached chunks, runs this one-action-per-tick policy.
+    """
+
+    clip_to_joint_limits: bool = True
 
     def __call__(self, transition: EnvTransition) -> EnvTransition:
         action = transition.get(TransitionKey.ACTION)
         if action is None:
             return transition
-        return {**transition, TransitionKey.ACTION: self.normaliser(action).unstep(action)}
-
-
-@ProcessorStepRegistry.register("xekbc_joint_limits")
-@dataclass
-class JointLimitsStep(_StatisticsStep):
-    """Absolute joint targets clipped to the robot's joint limits (when the dataset stated them)."""
-
-    enabled: bool = True
-
-    def __call__(self, transition: EnvTransition) -> EnvTransition:
-        action = transition.get(TransitionKey.ACTION)
-        if action is None or not self.enabled:
-            return transition
+        q = self.relative_step.get_cached_state() if self.relative_step is not None else None
+        if q is None:
+            raise StatisticsError(
+                "xekbc_joint_target: no state cached by the pre-processor; run it on the observation first"
+            )
         normaliser = self.normaliser(action)
-        if not normaliser.statistics.knows_joint_limits:
-            return transition
-        return {**transition, TransitionKey.ACTION: normaliser.clip(action)}
+        q = q.to(device=action.device, dtype=action.dtype)
+        target = normaliser.unstep(action) + (q.unsqueeze(-2) if action.ndim == 3 else q)
+        if self.clip_to_joint_limits and normaliser.statistics.knows_joint_limits:
+            target = normaliser.clip(target)
+        return {**transition, TransitionKey.ACTION: target}
 
     def get_config(self) -> dict[str, Any]:
-        return {"enabled": self.enabled}
+        return {"clip_to_joint_limits": self.clip_to_joint_limits}

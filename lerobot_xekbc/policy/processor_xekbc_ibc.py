@@ -1,9 +1,10 @@
 """Pre/post-processors of ``xekbc_ibc``: where its normalisation lives.
 
 Pre-processor: rename, batch, device, the two-frame window split, the training state noise, LeRobot's
-relative-action step (action -= q_t), LeRobot's normaliser (identity: kept so that ``lerobot-train``'s
-overrides find it), and our joint normaliser. Post-processor: LeRobot's unnormaliser (identity), our
-joint unnormaliser, LeRobot's absolute-action step (+ q_t), the joint-limit clip, and back to the CPU.
+relative-action step (disabled: it caches q_t for the post-processor), LeRobot's normaliser
+(identity: kept so that ``lerobot-train``'s overrides find it), and our joint normaliser (q_t, the
+velocity, and the step a_t = action - q_t). Post-processor: LeRobot's unnormaliser (identity), our
+joint target (q_t + a_t, clipped to the joint limits), and back to the CPU.
 
 LeRobot's normaliser scales each dataset feature by that feature's statistics; the policy's inputs
 are the step a_t = action - q_t and the velocity q_t - q_(t-1), which are not dataset features, with
@@ -16,20 +17,14 @@ from __future__ import annotations
 from typing import Any
 
 import torch
-from lerobot.processor import (
-    AbsoluteActionsProcessorStep,
-    PolicyAction,
-    PolicyProcessorPipeline,
-    RelativeActionsProcessorStep,
-)
+from lerobot.processor import PolicyAction, PolicyProcessorPipeline, RelativeActionsProcessorStep
 from lerobot.processor.factory import make_default_policy_processor_steps, make_policy_processor_pipelines
 
 from lerobot_xekbc.policy.configuration_xekbc_ibc import XekbcIBCConfig
 from lerobot_xekbc.policy.normalisation import JointStepStatistics, dataset_info, fit_statistics
 from lerobot_xekbc.policy.processor_steps import (
-    JointLimitsStep,
     JointNormalizerStep,
-    JointUnnormalizerStep,
+    JointTargetStep,
     ObservationWindowStep,
     StateNoiseStep,
 )
@@ -63,7 +58,7 @@ def make_xekbc_ibc_pre_post_processors(
         meta = dataset_meta if dataset_meta is not None else getattr(config, "_runtime_dataset_meta", None)
         statistics = statistics_for(config, dataset_stats, meta)
     defaults = make_default_policy_processor_steps(config, None)
-    relative = RelativeActionsProcessorStep(enabled=True)
+    state_cache = RelativeActionsProcessorStep(enabled=False)
     return make_policy_processor_pipelines(
         input_steps=[
             defaults.rename_observations,
@@ -71,15 +66,17 @@ def make_xekbc_ibc_pre_post_processors(
             defaults.to_device,
             ObservationWindowStep(),
             StateNoiseStep(std=config.state_noise_std),
-            relative,
+            state_cache,
             defaults.normalize,
             JointNormalizerStep(statistics=statistics),
         ],
         output_steps=[
             defaults.unnormalize,
-            JointUnnormalizerStep(statistics=statistics),
-            AbsoluteActionsProcessorStep(enabled=True, relative_step=relative),
-            JointLimitsStep(statistics=statistics, enabled=config.clip_to_joint_limits),
+            JointTargetStep(
+                statistics=statistics,
+                relative_step=state_cache,
+                clip_to_joint_limits=config.clip_to_joint_limits,
+            ),
             defaults.to_cpu,
         ],
     )
