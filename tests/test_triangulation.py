@@ -392,3 +392,43 @@ def test_demo_info_on_the_camera_folders_agrees_with_demo_info_on_the_output(
     assert direct["format"] == "openpose_multiview" and from_output["format"] == "openpose"
     assert main(["demo-info", *folders[:2]]) == 2
     assert "2 paths given; demo-info reads one demonstration" in capsys.readouterr().err
+
+
+_JSON_VALUES = st.recursive(
+    st.none()
+    | st.booleans()
+    | st.integers(-(2**70), 2**70)
+    | st.floats(allow_nan=False)
+    | st.text(max_size=4),
+    lambda inner: st.lists(inner, max_size=4) | st.dictionaries(st.text(max_size=4), inner, max_size=3),
+    max_leaves=8,
+)
+
+
+@settings(max_examples=60, deadline=None)
+@given(data=st.data())
+def test_mutated_camera_files_are_read_or_refused_in_one_line(scene, tmp_path_factory, data) -> None:
+    """A valid camera file with one JSON node replaced is read, or refused with a DemoFormatError."""
+    from lerobot_xekbc.skeleton.openpose2d import read_camera_folder
+
+    sc, _ = scene
+    doc = json.loads(sorted(sc.folders[0].iterdir())[1].read_text())
+    person = data.draw(st.integers(0, len(doc["people"]) - 1))
+    field = data.draw(st.sampled_from(["pose_keypoints_2d", "hand_right_keypoints_2d", "person_id", None]))
+    value = data.draw(_JSON_VALUES)
+    if field is None:
+        doc["people"][person] = value
+    elif field == "pose_keypoints_2d" and data.draw(st.booleans()):
+        points = doc["people"][person][field]
+        points[data.draw(st.integers(0, len(points) - 1))] = value
+    else:
+        doc["people"][person][field] = value
+    folder = tmp_path_factory.mktemp("fuzz") / "cam01"
+    folder.mkdir()
+    (folder / "cam01_000000000000_keypoints.json").write_text(json.dumps(doc))
+    try:
+        view = read_camera_folder(folder)
+    except DemoFormatError as err:
+        assert "\n" not in str(err) and str(folder) in str(err)
+    else:
+        assert np.isfinite(view.body).all() and (view.body[..., 2] >= 0).all()

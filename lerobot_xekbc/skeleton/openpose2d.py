@@ -61,7 +61,10 @@ class CameraView:
 def _points(value: object, path: Path, where: str) -> np.ndarray | None:
     if value is None or (isinstance(value, list) and not value):
         return None
-    arr = np.asarray(value) if isinstance(value, list) else None
+    try:
+        arr = np.asarray(value) if isinstance(value, list) else None
+    except (ValueError, TypeError, OverflowError):  # nested lists of unequal lengths
+        arr = None
     if arr is None or arr.ndim != 1 or arr.dtype.kind not in "iuf":
         raise DemoFormatError(f"{path}: {where} must be a flat list of numbers")
     arr = arr.astype(np.float64)
