@@ -203,3 +203,38 @@ def test_rodrigues_and_matrix_rotations_read_alike(tmp_path_factory, rvec, t) ->
     expected = cv2.projectPoints(point[None], np.array(rvec), np.array(t), np.array(k), a.dist)[0].ravel()
     np.testing.assert_allclose(project(b, point[None])[0], expected, atol=1e-6)
     assert isinstance(a, Camera)
+
+
+_JSON_VALUES = st.recursive(
+    st.none() | st.booleans() | st.integers(-(2**70), 2**70) | st.floats() | st.text(max_size=4),
+    lambda inner: st.lists(inner, max_size=4) | st.dictionaries(st.text(max_size=4), inner, max_size=3),
+    max_leaves=10,
+)
+
+
+@settings(max_examples=80, deadline=None)
+@given(data=st.data())
+def test_mutated_calibrations_are_read_or_refused_in_one_line(rig_files, tmp_path_factory, data) -> None:
+    """A valid JSON or TOML calibration with one field replaced is read into finite cameras with
+    rotations, or refused with a XekbcError naming the file."""
+    _, root = rig_files
+    doc = json.loads((root / "rig.json").read_text())
+    cam = data.draw(st.integers(0, len(doc["cameras"]) - 1))
+    field = data.draw(
+        st.sampled_from(["K", "dist", "R", "t", "size", "fisheye", "name", "units", "convention"])
+    )
+    value = data.draw(_JSON_VALUES)
+    if field in ("units", "convention"):
+        doc[field] = value
+    else:
+        doc["cameras"][cam][field] = value
+    path = tmp_path_factory.mktemp("fuzz") / "rig.json"
+    path.write_text(json.dumps(doc))
+    try:
+        rig = read_calibration(path)
+    except XekbcError as err:
+        assert "\n" not in str(err) and str(path) in str(err)
+    else:
+        for c in rig.cameras:
+            assert np.isfinite(c.K).all() and np.isfinite(c.t).all()
+            np.testing.assert_allclose(c.R @ c.R.T, np.eye(3), atol=1e-9)

@@ -155,7 +155,12 @@ def _camera(
             f"{source}: {where} intrinsics must be [[fx, s, cx], [0, fy, cy], [0, 0, 1]] with fx, fy > 0, got "
             f"{np.round(k, 3).tolist()}"
         )
-    d = np.asarray([] if dist is None else dist, dtype=np.float64).ravel()
+    try:
+        d = np.asarray([] if dist is None else dist, dtype=np.float64).ravel()
+    except (TypeError, ValueError, OverflowError):
+        raise CalibrationError(
+            f"{source}: {where} distortion must be a list of numbers, got {dist!r:.80}"
+        ) from None
     allowed = (4,) if fisheye else _DISTORTION_COUNTS
     if d.size not in allowed or not np.isfinite(d).all():
         raise CalibrationError(
@@ -174,7 +179,10 @@ def _camera(
 
 
 def _scale(units: str | None, default: str, source: str) -> tuple[float, str]:
-    key = normalise_units(units or default)
+    try:
+        key = normalise_units(units or default)
+    except DemoFormatError as err:
+        raise CalibrationError(f"{source}: {err}") from None
     if key == "auto":
         key = default
     if key not in UNIT_SCALES:
@@ -322,6 +330,8 @@ def read_json_calibration(path: str | Path, *, units: str | None = None) -> Rig:
         missing = [f for f in ("K", "R", "t") if f not in cam]
         if missing:
             raise CalibrationError(f"{where}: lacks field(s) {', '.join(missing)}")
+        if not isinstance(cam.get("fisheye", False), bool):
+            raise CalibrationError(f"{where}: fisheye must be true or false, got {cam['fisheye']!r}")
         camera = _camera(
             str(name),
             cam["K"],
@@ -331,7 +341,7 @@ def read_json_calibration(path: str | Path, *, units: str | None = None) -> Rig:
             scale,
             where,
             cam.get("size"),
-            bool(cam.get("fisheye", False)),
+            cam.get("fisheye", False),
         )
         if convention == "camera_to_world":
             rot = camera.R.T
