@@ -133,22 +133,30 @@ def _write_dataset(
 
     robot = card.name
     first = outputs[0].results[robot][0]
-    features = dataset_features(first, card.K, options.environment_state)
+    features = dataset_features(first, card.K, options.environment_state, card.lerobot)
     fps = int(round(outputs[0].fps))
     dataset = LeRobotDataset.create(
         repo_id,
         fps,
         features,
         root=root,
-        robot_type=card.name,
+        robot_type=card.name if card.lerobot is None else card.lerobot.robot_name,
         use_videos=False,
         video_backend=video_backend(features),
     )
     frames = 0
     try:
         for output in outputs:
-            for result in output.results[robot]:
-                columns = episode_columns(result, card.K, options.motion, options.environment_state)
+            for segment, result in enumerate(output.results[robot]):
+                columns = episode_columns(
+                    result,
+                    card.K,
+                    options.motion,
+                    options.environment_state,
+                    card.lerobot,
+                    card.lerobot_order,
+                    output.opening(segment),
+                )
                 for t in range(len(columns["action"])):
                     dataset.add_frame(
                         {key: value[t] for key, value in columns.items()} | {"task": options.task}
@@ -169,6 +177,7 @@ def _write_dataset(
             "tip_link": card.tip_link,
             "source": card.source,
         },
+        "lerobot": None if card.lerobot is None else card.lerobot.to_dict(),
         "joint_names": list(first.joint_names),
         "joint_limits": {
             "lower": first.lower.tolist(),

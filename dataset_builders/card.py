@@ -19,9 +19,7 @@ def dataset_description(meta: dict, frames: int, fps: int) -> str:
 by imitation kinematics ({PAPER}), written with `lerobot_xekbc` {meta["lerobot_xekbc_version"]}.
 
 - {len(meta["episodes"])} demonstration(s) ({demos}), {frames} frames at {fps} fps; task: "{meta["task"]}".
-- `observation.state` is the joint position q_t and `action` the next joint position q_(t+1), in radians,
-  joints named as in the robot's URDF ({robot["urdf"]}, chain `{robot["base_link"]}` -> `{robot["tip_link"]}`),
-  from the **{meta["motion"].upper()}** reconstruction.
+{_state_text(meta)}
 - Columns starting with `xekbc.` are not policy inputs: the joint target from the human angles
   (`q_target`, zero where the robot has no counterpart), the three reconstructions (`q_ik`, `q_jam`,
   `q_imk`) and their end-effector poses (`x_*`: position in metres in the robot base frame, quaternion
@@ -36,6 +34,33 @@ by imitation kinematics ({PAPER}), written with `lerobot_xekbc` {meta["lerobot_x
 Provenance (source files, reader notes, retargeting parameters, per-episode metrics) is in
 `meta/xekbc.json`.
 """
+
+
+def _state_text(meta: dict) -> str:
+    """What ``observation.state`` and ``action`` hold: URDF joints in radians, or LeRobot's motors."""
+    robot, lerobot = meta["robot"], meta.get("lerobot")
+    chain = f"{robot['urdf']}, chain `{robot['base_link']}` -> `{robot['tip_link']}`"
+    if not lerobot:
+        return f"""- `observation.state` is the joint position q_t and `action` the next joint position q_(t+1), in radians,
+  joints named as in the robot's URDF ({chain}),
+  from the **{meta["motion"].upper()}** reconstruction."""
+    hands = {e.get("hand", "none") for e in meta["episodes"]}
+    gripper = ""
+    if lerobot["gripper"]:
+        source = (
+            "from the demonstrator's thumb-index aperture"
+            if hands != {"none"}
+            else f"held at {lerobot['gripper_rest']:g} (the capture has no hand keypoints)"
+        )
+        gripper = (
+            f" `{lerobot['gripper']}.pos` is the gripper on {lerobot['gripper_closed']:g} (closed) .. "
+            f"{lerobot['gripper_open']:g} (open), {source}."
+        )
+    return f"""- Robot: LeRobot's `{lerobot["robot_type"]}` (`robot_type` `{lerobot["robot_name"]}`), right arm.
+  `observation.state` is the motor position at t and `action` at t+1, named `<motor>.pos` in LeRobot's
+  order, arm motors in **{lerobot["units"]}** (from each motor's calibrated zero), from the
+  **{meta["motion"].upper()}** reconstruction of the URDF chain ({chain}).{gripper}
+  The same motion in radians, URDF joint names, is in `xekbc.q_{meta["motion"]}`."""
 
 
 def write_card(root: Path, description: str) -> Path:

@@ -13,6 +13,7 @@ import numpy as np
 from lerobot_xekbc.demonstration import Demonstration, DemonstrationOptions, prepare
 from lerobot_xekbc.errors import DemoFormatError
 from lerobot_xekbc.kinematics.cards import load_card
+from lerobot_xekbc.kinematics.hand_aperture import gripper_opening
 from lerobot_xekbc.retarget.result import RetargetResult
 from lerobot_xekbc.retarget.retarget import RetargetParams, retarget
 from lerobot_xekbc.skeleton import load_demo
@@ -42,6 +43,12 @@ class EpisodeOutput:
     results: dict[str, list] = field(default_factory=dict)  # robot -> [RetargetResult per segment]
     provenance: dict = field(default_factory=dict)
     segment_frames: list[tuple[int, int]] = field(default_factory=list)
+    # per segment: the demonstrator's hand opening (0 closed .. 1 open) per frame, None without hand keypoints
+    openings: list[np.ndarray | None] = field(default_factory=list)
+
+    def opening(self, segment: int) -> np.ndarray | None:
+        """The hand opening of one segment (None without hand keypoints)."""
+        return self.openings[segment] if segment < len(self.openings) else None
 
 
 def convert(job: EpisodeJob) -> EpisodeOutput:
@@ -71,11 +78,23 @@ def convert(job: EpisodeJob) -> EpisodeOutput:
                     f"{job.demo}: segment {start_s:g}-{stop_s:g} s has fewer than 3 frames of {frames}"
                 )
             spans.append((start, stop))
-    out = EpisodeOutput(demo=job.demo, fps=raw.fps, segment_frames=spans, provenance=provenance(demo, spans))
+    out = EpisodeOutput(
+        demo=job.demo,
+        fps=raw.fps,
+        segment_frames=spans,
+        provenance=provenance(demo, spans),
+        openings=_openings(demo, spans),
+    )
     for robot in job.robots:  # card names or .toml paths; results are keyed by card name
         card = load_card(robot)
         out.results[card.name] = [retarget(_sliced(demo.motion, a, b), card, job.params) for a, b in spans]
     return out
+
+
+def _openings(demo: Demonstration, spans: list[tuple[int, int]]) -> list[np.ndarray | None]:
+    """The hand opening of each span (a gripper's source), None for a capture without hand keypoints."""
+    opening = gripper_opening(demo.sequence)
+    return [None if opening is None else opening[a:b] for a, b in spans]
 
 
 def provenance(demo: Demonstration, spans: list[tuple[int, int]]) -> dict:
@@ -90,6 +109,9 @@ def provenance(demo: Demonstration, spans: list[tuple[int, int]]) -> dict:
         },
         "fit_notes": list(demo.motion.notes),
         "segments_frames": [list(s) for s in spans],
+        "hand": "right-hand keypoints (thumb-index aperture)"
+        if gripper_opening(demo.sequence) is not None
+        else "none",
     }
 
 
@@ -97,7 +119,12 @@ def from_results(demo: Demonstration, results: dict[str, RetargetResult]) -> Epi
     """An episode output from retargeting already done on the whole demo (one episode per robot)."""
     spans = [(0, demo.motion.num_frames)]
     return EpisodeOutput(
-        demo.path, demo.motion.fps, {r: [res] for r, res in results.items()}, provenance(demo, spans), spans
+        demo.path,
+        demo.motion.fps,
+        {r: [res] for r, res in results.items()},
+        provenance(demo, spans),
+        spans,
+        _openings(demo, spans),
     )
 
 

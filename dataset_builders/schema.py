@@ -1,7 +1,10 @@
 """The dataset schema: LeRobot's state and action, plus the retargeting columns under ``xekbc.``.
 
 ``observation.state`` = q_t and ``action`` = q_{t+1} (absolute joint positions, URDF joint names),
-so LeRobot's own policies train on the same data. Everything else the paper uses per frame sits
+so LeRobot's own policies train on the same data. For a card with a ``[lerobot]`` table they are
+the robot's own ``<motor>.pos`` values in LeRobot's motor order and units (the gripper's from the
+demonstrator's hand), so that LeRobot's robot class replays them; the radian values stay in
+``xekbc.q_*``. Everything else the paper uses per frame sits
 in columns whose names start with ``xekbc.``: LeRobot feeds only ``observation.*`` and ``action*``
 keys to policies.
 """
@@ -13,6 +16,8 @@ import pinocchio as pin
 
 from lerobot_xekbc.datasets import ACTION, ENVIRONMENT_STATE, EXTRA_PREFIX, STATE
 from lerobot_xekbc.kinematics.joint_matrix import AXIS_NAMES, JointMatrix
+from lerobot_xekbc.kinematics.lerobot_spec import LeRobotSpec
+from lerobot_xekbc.kinematics.lerobot_units import lerobot_values
 from lerobot_xekbc.retarget.result import RetargetResult
 
 POSE_NAMES = ["x", "y", "z", "qx", "qy", "qz", "qw"]
@@ -23,19 +28,25 @@ def _vector(names: list[str]) -> dict:
 
 
 def dataset_features(
-    result: RetargetResult, matrix: JointMatrix, environment_state: bool = False
+    result: RetargetResult,
+    matrix: JointMatrix,
+    environment_state: bool = False,
+    lerobot: LeRobotSpec | None = None,
 ) -> dict[str, dict]:
     """LeRobot feature specifications for one robot's dataset.
 
     ``environment_state`` also stores q_t as ``observation.environment_state``: LeRobot's ACT and
     Diffusion policies refuse inputs without an image or an environment state, and for an arm
-    moving alone in free space its joint state is the whole state of the scene.
+    moving alone in free space its joint state is the whole state of the scene. With ``lerobot``
+    the state and action are named ``<motor>.pos`` in LeRobot's order, and the hand's opening
+    (0 closed .. 1 open, the gripper's source) is kept as ``xekbc.gripper_opening``.
     """
     joints = list(result.joint_names)
     jam_names = [f"unit{u + 1}_{axis}" for u in range(matrix.units) for axis in AXIS_NAMES]
-    features = {STATE: _vector(joints), ACTION: _vector(joints)}
+    robot_names = joints if lerobot is None else lerobot.feature_names
+    features = {STATE: _vector(robot_names), ACTION: _vector(robot_names)}
     if environment_state:
-        features[ENVIRONMENT_STATE] = _vector(joints)
+        features[ENVIRONMENT_STATE] = _vector(robot_names)
     for name in ("q_target", "q_ik", "q_jam", "q_imk"):
         features[EXTRA_PREFIX + name] = _vector(joints)
     for name in ("x_target", "x_ik", "x_jam", "x_imk"):
@@ -43,6 +54,8 @@ def dataset_features(
     features[EXTRA_PREFIX + "jam_matrix"] = _vector(jam_names)
     features[EXTRA_PREFIX + "human_q"] = _vector(list(result.human_joint_names))
     features[EXTRA_PREFIX + "human_ee"] = _vector(["x", "y", "z"])
+    if lerobot is not None and lerobot.gripper is not None:
+        features[EXTRA_PREFIX + "gripper_opening"] = _vector(["opening"])
     return features
 
 
@@ -51,14 +64,39 @@ def _poses(positions: np.ndarray, rotations: np.ndarray) -> np.ndarray:
     return np.concatenate((positions, quaternions), axis=1)
 
 
+def frame_opening(opening: np.ndarray | None, frames: int) -> np.ndarray | None:
+    """The hand's opening on the episode's ``frames`` (linearly resampled when a retimed episode
+    has more frames than the capture); None without hand keypoints."""
+    if opening is None or len(opening) == frames:
+        return opening
+    source = np.linspace(0.0, 1.0, len(opening))
+    return np.interp(np.linspace(0.0, 1.0, frames), source, opening)
+
+
 def episode_columns(
-    result: RetargetResult, matrix: JointMatrix, motion: str, environment_state: bool = False
+    result: RetargetResult,
+    matrix: JointMatrix,
+    motion: str,
+    environment_state: bool = False,
+    lerobot: LeRobotSpec | None = None,
+    order: list[int] | None = None,
+    opening: np.ndarray | None = None,
 ) -> dict[str, np.ndarray]:
-    """Per-frame arrays of one episode (T - 1 frames: each frame's action is the next q)."""
+    """Per-frame arrays of one episode (T - 1 frames: each frame's action is the next q).
+
+    With ``lerobot`` (and ``order``, the chain index of each arm motor's joint) the state and
+    action are LeRobot motor values, the gripper's from ``opening`` (per frame, 0..1) or the
+    card's resting value when it is None."""
     q = result.method(motion).q
+    robot_q = q
+    if lerobot is not None:
+        if order is None:
+            raise ValueError("episode_columns: a [lerobot] table needs the chain order of its motors")
+        opening = frame_opening(opening, len(q))
+        robot_q = lerobot_values(q, lerobot, order, result.lower, result.upper, opening)
     columns = {
-        STATE: q[:-1],
-        ACTION: q[1:],
+        STATE: robot_q[:-1],
+        ACTION: robot_q[1:],
         EXTRA_PREFIX + "q_target": result.q_target[:-1],
         EXTRA_PREFIX + "q_ik": result.ik.q[:-1],
         EXTRA_PREFIX + "q_jam": result.jam.q[:-1],
@@ -72,5 +110,11 @@ def episode_columns(
         rec = result.method(name)
         columns[EXTRA_PREFIX + f"x_{name}"] = _poses(rec.positions, rec.rotations)[:-1]
     if environment_state:
-        columns[ENVIRONMENT_STATE] = q[:-1]
+        columns[ENVIRONMENT_STATE] = robot_q[:-1]
+    if lerobot is not None and lerobot.gripper is not None:
+        rest = (lerobot.gripper_rest - lerobot.gripper_closed) / (
+            lerobot.gripper_open - lerobot.gripper_closed
+        )
+        held = np.full(len(q), rest) if opening is None else opening
+        columns[EXTRA_PREFIX + "gripper_opening"] = held[:-1, None]
     return {key: np.ascontiguousarray(value, dtype=np.float32) for key, value in columns.items()}
