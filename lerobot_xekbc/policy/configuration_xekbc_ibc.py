@@ -47,8 +47,8 @@ class XekbcIBCConfig(PreTrainedConfig):
             ``batch`` or ``model``; see ``lerobot_xekbc.policy.counter_examples``), each with its own
             ``fraction`` and ``std``, and corrected by its own log-density where it applies.
         state_noise_std: Standard deviation (rad) of the noise the pre-processor adds to q_t and
-            q_(t-1) of training samples, the target staying the demonstrated q_(t+1); the state and
-            step ranges widen by three of it. 0 turns it off.
+            q_(t-1) of training samples, the target staying the demonstrated q_(t+1); the step range
+            widens by three of it each side. 0 turns it off.
         inference: ``"importance_sampling"`` (the paper's Algorithm 2) or ``"softmax_resampling"``
             (IBC's derivative-free optimiser) to minimise E(s, .) at inference.
         inference_samples: Candidates per round of the inference search (N_sample).

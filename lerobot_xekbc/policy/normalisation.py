@@ -2,7 +2,7 @@
 
 The policy's state is s_t = (q_t, q_t - q_(t-1)) and its action the joint step a_t = q_(t+1) - q_t:
 q maps to [-1, 1] over its range, the velocity by its largest magnitude, the step to [-1, 1] over
-its range plus ``bound_margin`` each side. The ranges widen by three standard deviations of the
+its range plus ``bound_margin`` each side. The step range widens by three standard deviations of the
 training state noise to hold the steps back from perturbed states. The result is clipped to the
 robot's joint limits when the dataset states them.
 
@@ -78,7 +78,7 @@ class JointStepNormaliser:
         self.statistics = statistics
 
     def position(self, q: Tensor) -> Tensor:
-        """q in [-1, 1] over the (widened) state range."""
+        """q in [-1, 1] over the state range and its margin."""
         s = self.statistics
         return 2 * (q - s.state_low) / (s.state_high - s.state_low) - 1
 
