@@ -432,3 +432,25 @@ def test_mutated_camera_files_are_read_or_refused_in_one_line(scene, tmp_path_fa
         assert "\n" not in str(err) and str(folder) in str(err)
     else:
         assert np.isfinite(view.body).all() and (view.body[..., 2] >= 0).all()
+
+
+def test_frames_before_and_after_the_demonstrator_are_left_out(tmp_path: Path) -> None:
+    from rig_fixtures import detections
+
+    truth = load_demo(Path(__file__).resolve().parents[1] / "lerobot_xekbc/skeleton/demos/circle").keypoints[
+        :30, :, :3
+    ]
+    cams = make_rig(np.nanmean(truth.reshape(-1, 3), axis=0), 3)
+    rng = np.random.default_rng(2)
+    for cam in cams:
+        body = detections(cam, truth, rng, drop=0.0)
+        write_camera_folder(
+            tmp_path / cam.name, [[{"body": body[t]}] if 5 <= t < 27 else [] for t in range(30)]
+        )
+    write_toml(tmp_path / "calibration.toml", cams)
+    cap = triangulate_views([tmp_path / c.name for c in cams], tmp_path / "calibration.toml")
+    assert cap.sequence.num_frames == 22 and cap.first_frame == 5
+    assert cap.report["first_frame"] == 5
+    assert cap.report["frames_dropped"]["trimmed_before_first_and_after_last_seen"] == [5, 3]
+    assert cap.report["frames_dropped"]["demonstrator_lost"] == []
+    assert np.nanmedian(_errors(cap.sequence.keypoints, truth[5:27])) < MEDIAN_ERROR_M

@@ -456,12 +456,22 @@ def triangulate_views(
         notes.append(
             f"right hand triangulated where two views saw it: {int((hand_raw[..., 3] > 0).sum())} hand keypoints"
         )
+    # the capture starts and ends where the demonstrator is first and last seen
+    start, stop = int(frames.min()), int(frames.max()) + 1
+    trimmed = (start, t_total - stop)
+    raw, error, used, view_error, dropped = (a[start:stop] for a in (raw, error, used, view_error, dropped))
+    hand_raw = None if hand_raw is None else hand_raw[start:stop]
+    if any(trimmed):
+        notes.append(
+            f"{trimmed[0]} frames before the demonstrator is first seen and {trimmed[1]} after the last left out; "
+            f"output frame 0 is frame {synced.first_frame + start}"
+        )
     source = ", ".join(map(str, folders))
     kp, model, model_notes = to_body25(raw, options.model, source)
     notes += model_notes
-    lost = np.ones(t_total, dtype=bool)
-    lost[frames] = False
-    lost_runs = [(synced.first_frame + a, synced.first_frame + b) for a, b in _runs(lost)]
+    lost = np.ones(stop - start, dtype=bool)
+    lost[frames - start] = False
+    lost_runs = [(synced.first_frame + start + a, synced.first_frame + start + b) for a, b in _runs(lost)]
     few_cameras = synced.present().sum(axis=0) < options.min_views
     notes.append(f"demonstrator: {why}; {len(tracks)} people tracked in all")
     if lost.any():
@@ -513,9 +523,10 @@ def triangulate_views(
         sequence,
         model,
         close,
+        trimmed,
     )
     return MultiviewCapture(
-        sequence, tuple(cameras), synced.first_frame, error, used, view_error, dropped, report
+        sequence, tuple(cameras), synced.first_frame + start, error, used, view_error, dropped, report
     )
 
 
@@ -537,6 +548,7 @@ def _report(
     sequence: Body25Sequence,
     model: str,
     close: np.ndarray,
+    trimmed: tuple[int, int],
 ) -> dict[str, Any]:
     """The JSON-ready report: sync, people, views and errors per keypoint and per camera."""
     names = list(model_keypoint_names(model))
@@ -564,7 +576,7 @@ def _report(
     first = synced.first_frame
     return {
         "frames": int(error.shape[0]),
-        "first_frame": first,
+        "first_frame": first + trimmed[0],
         "fps": options.fps,
         "options": {
             "min_views": options.min_views,
@@ -579,6 +591,7 @@ def _report(
             "fewer_than_min_views_cameras": [[first + a, first + b] for a, b in _runs(few_cameras)],
             "demonstrator_lost": [list(r) for r in lost_runs],
             "count": int(sum(b - a + 1 for a, b in lost_runs)),
+            "trimmed_before_first_and_after_last_seen": list(trimmed),
         },
         "person": {
             "rule": options.person,
