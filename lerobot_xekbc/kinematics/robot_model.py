@@ -8,7 +8,7 @@ share a name, as in full-body NAO descriptions).
 
 from __future__ import annotations
 
-from collections.abc import Collection, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -32,10 +32,10 @@ MIN_CHAIN_LENGTH = 1e-6
 JOINT_FRAME_SUFFIX = " (joint)"
 
 
-def full_pinocchio_model(description: UrdfDescription, keep: Collection[str] = ()) -> pin.Model:
+def full_pinocchio_model(description: UrdfDescription) -> pin.Model:
     """Pinocchio model of the whole file, joint frames renamed where a link has the same name, and
-    so are such joints themselves unless in ``keep`` (a locked joint becomes a fixed frame of its
-    name when the model is reduced, which would then match the link too)."""
+    so is a joint named like its own parent link (SO-100's 'gripper'): locked out of a chain, it
+    becomes a fixed frame of its name, which the reduced model's lookup of that link would also match."""
     model = pin.buildModelFromXML(pinocchio_ready_xml(description))
     names = [frame.name for frame in model.frames]
     links = {frame.name for frame in model.frames if frame.type == pin.FrameType.BODY}
@@ -46,10 +46,10 @@ def full_pinocchio_model(description: UrdfDescription, keep: Collection[str] = (
                 renamed += "'"
             names.append(renamed)
             frame.name = renamed
+    named_like_parent = {joint.name for joint in description.joints if joint.name == joint.parent}
     for joint_id in range(1, model.njoints):
-        name = model.names[joint_id]
-        if name in links and name not in keep:
-            model.names[joint_id] = name + JOINT_FRAME_SUFFIX
+        if model.names[joint_id] in named_like_parent:
+            model.names[joint_id] += JOINT_FRAME_SUFFIX
     return model
 
 
@@ -99,7 +99,7 @@ class RobotModel:
         self.urdf_axes = np.array([joint.axis for joint in moving])
         self.visuals = tuple(link_visuals(description))
 
-        full = full_pinocchio_model(description, keep=self.joint_names)
+        full = full_pinocchio_model(description)
         unknown = set(locked_positions or {}) - {j.name for j in description.joints}
         if unknown:
             raise RobotModelError(f"{description.source}: locked joints {sorted(unknown)} do not exist")
