@@ -454,3 +454,16 @@ def test_frames_before_and_after_the_demonstrator_are_left_out(tmp_path: Path) -
     assert cap.report["frames_dropped"]["trimmed_before_first_and_after_last_seen"] == [5, 3]
     assert cap.report["frames_dropped"]["demonstrator_lost"] == []
     assert np.nanmedian(_errors(cap.sequence.keypoints, truth[5:27])) < MEDIAN_ERROR_M
+
+
+def test_retarget_reads_the_camera_folders_directly(scene, tmp_path: Path, capsys) -> None:
+    sc, calibration = scene
+    offsets = ",".join(map(str, sc.offsets))
+    out = tmp_path / "retarget"
+    args = [*map(str, sc.folders), "--calibration", str(calibration), "--offsets", offsets]
+    assert main(["retarget", *args, "--robot", "nao", "--out", str(out), "--no-rrd"]) == 0
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert "nao" in json.dumps(metrics)
+    capsys.readouterr()
+    assert main(["retarget", *map(str, sc.folders[:2]), "--robot", "nao", "--out", str(tmp_path / "r2")]) == 2
+    assert "2 paths given; retarget reads one demonstration" in capsys.readouterr().err

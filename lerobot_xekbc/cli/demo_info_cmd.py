@@ -6,9 +6,8 @@ import argparse
 import json
 from pathlib import Path
 
-from lerobot_xekbc.cli.demo_options import add_demo_arguments, demo_options
-from lerobot_xekbc.cli.triangulate_cmd import add_calibration_argument, camera_folders_demonstration
-from lerobot_xekbc.errors import XekbcError
+from lerobot_xekbc.cli.demo_options import add_demo_arguments
+from lerobot_xekbc.cli.triangulate_cmd import add_calibration_argument, demonstration_from_args
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
@@ -34,17 +33,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from lerobot_xekbc.demonstration import load_demonstration, summarize
+    from lerobot_xekbc.demonstration import summarize
 
-    if args.calibration is not None:
-        demo = camera_folders_demonstration(args.path, args)
-    elif len(args.path) > 1:
-        raise XekbcError(
-            f"{len(args.path)} paths given; demo-info reads one demonstration, or the OpenPose 2D folders of "
-            "several cameras with --calibration FILE"
-        )
-    else:
-        demo = load_demonstration(args.path[0], demo_options(args))
+    demo = demonstration_from_args(args.path, args, "demo-info")
     summary = summarize(demo)
     if args.rrd:
         from lerobot_xekbc.demonstration.recording import record_demonstration

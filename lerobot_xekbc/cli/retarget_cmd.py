@@ -6,7 +6,8 @@ import argparse
 import dataclasses
 from pathlib import Path
 
-from lerobot_xekbc.cli.demo_options import add_demo_arguments, demo_options
+from lerobot_xekbc.cli.demo_options import add_demo_arguments
+from lerobot_xekbc.cli.triangulate_cmd import add_calibration_argument, demonstration_from_args
 from lerobot_xekbc.errors import ParameterError
 
 
@@ -18,7 +19,12 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         "kinematics for each robot; write <robot>.npz, metrics.json, ee_trajectories.png, joint_angles.png "
         "and retargeting.rrd into --out.",
     )
-    parser.add_argument("path", type=Path, help="demonstration file or OpenPose folder")
+    parser.add_argument(
+        "path",
+        type=Path,
+        nargs="+",
+        help="demonstration file or OpenPose folder; with --calibration, the OpenPose 2D folders of the cameras",
+    )
     parser.add_argument(
         "--robot",
         action="append",
@@ -36,6 +42,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     )
     parser.add_argument("--no-rrd", action="store_true", help="skip the Rerun recording")
     add_demo_arguments(parser)
+    add_calibration_argument(parser)
     parser.set_defaults(run=run)
 
 
@@ -143,7 +150,6 @@ def imk_params(pairs: list[str], kind: type | None = None):  # noqa: ANN201
 
 
 def run(args: argparse.Namespace) -> int:
-    from lerobot_xekbc.demonstration import load_demonstration
     from lerobot_xekbc.kinematics import load_card
     from lerobot_xekbc.outputs import output_folder
     from lerobot_xekbc.retarget.run import metrics_table, retarget_all
@@ -152,7 +158,7 @@ def run(args: argparse.Namespace) -> int:
     params = retarget_params(args)
     for robot in args.robots:
         load_card(robot)  # unknown robots fail before any work
-    demo = load_demonstration(args.path, demo_options(args))
+    demo = demonstration_from_args(args.path, args, "retarget")
     run_ = retarget_all(demo, args.robots, args.out, params, record=not args.no_rrd)
     print(metrics_table(run_.results))
     print(

@@ -184,3 +184,19 @@ def camera_folders_demonstration(paths: list[Path], args: argparse.Namespace):  
     )
     capture = triangulate_views(paths, args.calibration, triangulation)
     return prepare(capture.sequence, options, " + ".join(str(p) for p in paths))
+
+
+def demonstration_from_args(paths: list[Path], args: argparse.Namespace, command: str):  # noqa: ANN201
+    """The one demonstration a command reads: a file or folder, or with ``--calibration`` the
+    OpenPose 2D folders of the cameras (triangulated first)."""
+    from lerobot_xekbc.cli.demo_options import demo_options
+    from lerobot_xekbc.demonstration import load_demonstration
+
+    if getattr(args, "calibration", None) is not None:
+        return camera_folders_demonstration(paths, args)
+    if len(paths) > 1:
+        raise XekbcError(
+            f"{len(paths)} paths given; {command} reads one demonstration, or the OpenPose 2D folders of "
+            "several cameras with --calibration FILE"
+        )
+    return load_demonstration(paths[0], demo_options(args))
