@@ -467,3 +467,41 @@ def test_retarget_reads_the_camera_folders_directly(scene, tmp_path: Path, capsy
     capsys.readouterr()
     assert main(["retarget", *map(str, sc.folders[:2]), "--robot", "nao", "--out", str(tmp_path / "r2")]) == 2
     assert "2 paths given; retarget reads one demonstration" in capsys.readouterr().err
+
+
+def test_the_recording_holds_cameras_detections_skeleton_and_errors(scene, tmp_path: Path, capsys) -> None:
+    from rrd_tools import column_values, entity_frames
+
+    sc, calibration = scene
+    out, rrd = tmp_path / "out", tmp_path / "capture.rrd"
+    offsets = ",".join(map(str, sc.offsets))
+    args = ["triangulate", *map(str, sc.folders), "--calibration", str(calibration), "--out", str(out)]
+    assert main([*args, "--offsets", offsets, "--rrd", str(rrd)]) == 0
+    assert f"recording: {rrd}" in capsys.readouterr().out
+    frames = entity_frames(rrd)
+    t = sc.truth.shape[0]
+    for c, cam in enumerate(sc.cams):
+        entity = f"/world/cameras/{cam.name}"
+        assert entity in frames and f"{entity}/image" in frames  # pose and pinhole (static)
+        assert len(frames[f"{entity}/image/detections"]) == t
+        errors = frames[
+            f"/plots/reprojection_error/{cam.name}"
+        ]  # frames where the camera saw the demonstrator
+        expected = [f for f in range(t) if not (c == MISSED_CAMERA and f in MISSED_FRAMES)]
+        np.testing.assert_array_equal(errors, expected)
+        np.testing.assert_allclose(
+            np.array(column_values(rrd, f"{entity}/image", "image_from_camera")[0]).reshape(3, 3).T,
+            cam.K,
+            rtol=1e-6,
+        )
+        centre = np.array(column_values(rrd, entity, "translation")[0]).ravel()
+        np.testing.assert_allclose(centre, -cam.R.T @ cam.t, atol=1e-5)  # the world is Z-up already
+    assert len(frames["/world/human/skeleton/keypoints"]) == t
+    first = np.array(column_values(rrd, "/world/cameras/cam01/image/detections", "positions")[0])
+    pixels = json.loads(sorted(sc.folders[0].iterdir())[0].read_text())["people"]
+    truth_2d = [np.array(p["pose_keypoints_2d"]).reshape(-1, 3) for p in pixels]
+    demonstrator = min(truth_2d, key=lambda b: np.abs(b[b[:, 2] > 0, :2][:3] - first[:3]).sum())
+    np.testing.assert_allclose(first, demonstrator[demonstrator[:, 2] > 0, :2], atol=1e-3)
+    main([*args, "--offsets", offsets, "--rrd", str(out / "inside.rrd")])
+    assert (out / "inside.rrd").exists() and (out / "triangulation_report.json").exists()
+    capsys.readouterr()

@@ -68,6 +68,12 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         "--offsets",
         help="comma-separated frame offsets, one per CAMDIR (common frame = file number + offset), e.g. 0,-3",
     )
+    parser.add_argument(
+        "--rrd",
+        type=Path,
+        help="also write a Rerun recording: the cameras at their poses, the 2D detections in their image planes, "
+        "the skeleton in 3D and the reprojection errors",
+    )
     parser.set_defaults(run=run)
 
 
@@ -95,7 +101,7 @@ def _check_out(out: Path) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from lerobot_xekbc.outputs import atomic_output
+    from lerobot_xekbc.outputs import OutputSet
     from lerobot_xekbc.skeleton import write_openpose_folder
     from lerobot_xekbc.skeleton.multiview import SINGLE_VIEW_MESSAGE, TriangulationOptions, triangulate_views
 
@@ -121,10 +127,20 @@ def run(args: argparse.Namespace) -> int:
     )
     capture = triangulate_views(args.camdirs, args.calibration, options)
     report = capture.report
-    with atomic_output(args.out) as tmp:
+    with OutputSet() as outputs:  # the folder and the recording are moved in together, or neither
+        tmp = outputs.stage(args.out)
         write_openpose_folder(capture.sequence, tmp, prefix=PREFIX, units="mm", up="z")
         (tmp / REPORT_NAME).write_text(json.dumps(report, indent=1) + "\n", encoding="utf-8")
+        if args.rrd:
+            from lerobot_xekbc.demonstration.capture_recording import record_capture
+
+            out, rrd = args.out.resolve(), args.rrd.resolve()
+            target = tmp / rrd.relative_to(out) if rrd.is_relative_to(out) else outputs.stage(args.rrd)
+            target.parent.mkdir(parents=True, exist_ok=True)
+            record_capture(capture, target)
     print(format_report(report, args.out))
+    if args.rrd:
+        print(f"  recording: {args.rrd}  (open with: rerun {args.rrd})")
     return 0
 
 

@@ -29,7 +29,14 @@ from typing import Any
 import numpy as np
 
 from lerobot_xekbc.errors import DemoFormatError
-from lerobot_xekbc.skeleton.body25 import NUM_HAND_KEYPOINTS, UNIT_SCALES, Body25Sequence, build_sequence
+from lerobot_xekbc.skeleton.body25 import (
+    NUM_HAND_KEYPOINTS,
+    UNIT_SCALES,
+    Body25Sequence,
+    build_sequence,
+    detect_up_axis,
+    up_rotation,
+)
 from lerobot_xekbc.skeleton.calibration import (
     Camera,
     Rig,
@@ -96,6 +103,12 @@ class MultiviewCapture:
     used: np.ndarray  # (T, K, C) views used
     view_error_px: np.ndarray  # (T, K, C)
     dropped: np.ndarray  # (T, K, C) views rejected as outliers
+    pixels: (
+        np.ndarray
+    )  # (T, C, K, 3) the demonstrator's 2D keypoints (x, y px, score) as each camera saw them
+    world_from_calibration: (
+        np.ndarray
+    )  # 3x3 rotation from the calibration's world to the sequence's Z-up world
     report: dict[str, Any] = field(default_factory=dict)
 
 
@@ -444,6 +457,14 @@ def triangulate_views(
     used[frames] = solved.used[gi].reshape(len(frames), k, c)
     view_error[frames] = solved.view_error_px[gi].reshape(len(frames), k, c)
     dropped[frames] = solved.dropped[gi].reshape(len(frames), k, c)
+    pixels = np.zeros((t_total, c, k, 3))
+    for cam in range(c):
+        file_of = np.full(t_total, -1)
+        file_of[synced.slots[cam]] = np.arange(len(synced.slots[cam]))
+        for t, g in zip(frames, groups, strict=True):
+            person = members[g].get(cam)
+            if person is not None and file_of[t] >= 0:
+                pixels[t, cam] = views[cam].body[file_of[t], person]
     hand_raw = None
     if any(v.hand is not None for v in views):
         huv, hconf = _normalised(cameras, synced, hand=True)
@@ -459,7 +480,9 @@ def triangulate_views(
     # the capture starts and ends where the demonstrator is first and last seen
     start, stop = int(frames.min()), int(frames.max()) + 1
     trimmed = (start, t_total - stop)
-    raw, error, used, view_error, dropped = (a[start:stop] for a in (raw, error, used, view_error, dropped))
+    raw, error, used, view_error, dropped, pixels = (
+        a[start:stop] for a in (raw, error, used, view_error, dropped, pixels)
+    )
     hand_raw = None if hand_raw is None else hand_raw[start:stop]
     if any(trimmed):
         notes.append(
@@ -474,6 +497,10 @@ def triangulate_views(
     lost_runs = [(synced.first_frame + start + a, synced.first_frame + start + b) for a, b in _runs(lost)]
     few_cameras = synced.present().sum(axis=0) < options.min_views
     notes.append(f"demonstrator: {why}; {len(tracks)} people tracked in all")
+    up = options.up
+    if up == "auto":
+        up, up_note = detect_up_axis(kp, source)
+        notes.append(up_note)
     if lost.any():
         notes.append(
             f"demonstrator not seen by two consistent views in {int(lost.sum())} frames (first {lost_runs[0][0]}..{lost_runs[0][1]}); missing there"
@@ -490,7 +517,7 @@ def triangulate_views(
         kp,
         fps=options.fps,
         units="m",
-        up=options.up,
+        up=up,
         fmt="openpose_multiview",
         files=[str(f) for f in folders] + [rig.source],
         options={
@@ -526,7 +553,16 @@ def triangulate_views(
         trimmed,
     )
     return MultiviewCapture(
-        sequence, tuple(cameras), synced.first_frame + start, error, used, view_error, dropped, report
+        sequence,
+        tuple(cameras),
+        synced.first_frame + start,
+        error,
+        used,
+        view_error,
+        dropped,
+        pixels,
+        up_rotation(up),
+        report,
     )
 
 
