@@ -225,3 +225,15 @@ def test_the_model_card_says_how_to_install_the_plugin_and_what_the_policy_expec
     assert "`observation.state` | (3,) | joint positions, rad (shoulder, elbow, wrist)" in text
     assert "Energy: `quadratic`" in text and "counter-examples: `model`" in text
     assert card.data.library_name == "lerobot" and "lerobot_policy_xekbc" in card.data.tags
+
+
+def test_the_simulator_names_the_conversion_for_an_older_checkpoint(tmp_path: Path) -> None:
+    from lerobot_xekbc.errors import XekbcError
+    from lerobot_xekbc.policy.migration import main
+    from lerobot_xekbc.sim.checkpoint import read_checkpoint
+
+    old = FIXTURES / "mlp_model"
+    with pytest.raises(XekbcError, match=r"older format .*python -m lerobot_xekbc.policy.migration"):
+        read_checkpoint(old)
+    assert main([str(old), str(tmp_path / "new")]) == 0
+    assert read_checkpoint(tmp_path / "new").policy_type == "xekbc_ibc"

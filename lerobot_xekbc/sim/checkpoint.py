@@ -8,6 +8,7 @@ from pathlib import Path
 
 from lerobot_xekbc.datasets import ENVIRONMENT_STATE, STATE, is_dataset, read_info
 from lerobot_xekbc.errors import XekbcError
+from lerobot_xekbc.policy.migration import PAIRS
 
 WEIGHTS_FILE = "model.safetensors"
 
@@ -100,6 +101,12 @@ def read_checkpoint(path: str | Path) -> CheckpointInfo:
     ):
         path = path / "pretrained_model"
     config = _read_json(path / "config.json", "policy config")
+    old_fields = sorted(k for pair in PAIRS.values() for k in pair if k in config)
+    if config.get("type") == "xekbc_ibc" and old_fields:
+        raise XekbcError(
+            f"{path}: an xekbc_ibc checkpoint of the older format (fields {', '.join(old_fields)}); "
+            f"convert it with: python -m lerobot_xekbc.policy.migration {path} NEW_FOLDER"
+        )
     check_weights(path)
     inputs = config.get("input_features") or {}
     state = inputs.get(STATE, {}).get("shape")

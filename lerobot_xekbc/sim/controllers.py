@@ -78,7 +78,8 @@ class PolicyController:
 
 class InProcessController:
     """A policy object trained in this process whose ``select_action`` takes the raw joint state
-    (``xekbc_ibc`` normalises with its own statistics): for benchmarks that skip the checkpoint."""
+    (``xekbc_ibc`` wrapped with its processors in ``PolicyWithProcessors``): for benchmarks that
+    skip the checkpoint."""
 
     def __init__(self, policy, name: str = "in-process policy") -> None:  # noqa: ANN001
         import torch
