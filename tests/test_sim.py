@@ -286,15 +286,15 @@ def test_a_robot_card_given_by_path_goes_through_datasets_and_the_simulator(tmp_
     from lerobot_xekbc.resources import example_robot_data_dir
     from lerobot_xekbc.sim.evaluate import SimEvalOptions, sim_eval
 
-    card = tmp_path / "panda.toml"
+    card = tmp_path / "lab_panda.toml"  # a name no bundled card has
     urdf = example_robot_data_dir() / "panda_description" / "urdf" / "panda.urdf"
     card.write_text(
-        f'name = "panda"\nurdf = "{urdf}"\nbase_link = "panda_link0"\ntip_link = "panda_hand_tcp"\n'
+        f'name = "lab_panda"\nurdf = "{urdf}"\nbase_link = "panda_link0"\ntip_link = "panda_hand_tcp"\n'
         "home = [0.0, -0.5, 0.0, -2.0, 0.0, 1.6, 0.8]\n"
     )
     options = BuildOptions(progress=False, segments=((0.0, 2.0),))
-    root = build_datasets([bundled_demo()], [str(card)], tmp_path / "data", options).datasets["panda"]
-    assert json.loads((root / "meta" / "xekbc.json").read_text())["robot"]["name"] == "panda"
+    root = build_datasets([bundled_demo()], [str(card)], tmp_path / "data", options).datasets["lab_panda"]
+    assert json.loads((root / "meta" / "xekbc.json").read_text())["robot"]["name"] == "lab_panda"
     quiet = SimEvalOptions(record=False, snapshots=False, progress=False)
     with pytest.raises(Exception, match="not a bundled robot card; pass --robot"):
         sim_eval(None, root, tmp_path / "refused", quiet)
@@ -305,7 +305,7 @@ def test_a_robot_card_given_by_path_goes_through_datasets_and_the_simulator(tmp_
         SimEvalOptions(robot=str(card), record=False, snapshots=False, progress=False),
     )
     m = report.metrics
-    assert m["robot"] == "panda" and m["steps"] == 59 and report.rollout.q.shape == (60, 7)
+    assert m["robot"] == "lab_panda" and m["steps"] == 59 and report.rollout.q.shape == (60, 7)
     assert np.isfinite([m["ee_rmse_m"], m["joint_rmse"], m["reference_peak_joint_speed_ratio"]]).all()
 
 
