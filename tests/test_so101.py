@@ -232,9 +232,10 @@ def test_gripper_opening_is_the_thumb_index_aperture() -> None:
 # ----------------------------------------------------------------------------- the dataset on the robot
 @pytest.fixture(scope="module")
 def so101_dataset(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, np.ndarray]:
-    """``xekbc build-dataset DEMO --robot so101`` on a 2-second demo whose hand opens and closes."""
+    """``xekbc build-dataset DEMO --robot so101`` on a 2-second demo (15 fps) whose hand opens and
+    closes; the collision checks on the SO-101's STL meshes take most of its time."""
     folder = tmp_path_factory.mktemp("so101")
-    sequence, expected = opening_hand(60, 30.0)
+    sequence, expected = opening_hand(30, 15.0)
     write_openpose_folder(sequence, folder / "demo")
     command = [sys.executable, "-m", "lerobot_xekbc.cli.main", "build-dataset", str(folder / "demo")]
     command += ["--robot", "so101", "--out", str(folder / "out"), "--smooth", "0"]
@@ -275,11 +276,13 @@ def test_lerobots_send_action_writes_the_retargeted_angles(so101_dataset, tmp_pa
     first = dict(zip(names, dataset[0]["observation.state"].numpy().tolist(), strict=True))
     ids = {robot.bus.motors[name.removesuffix(".pos")].id: value for name, value in first.items()}
     port.present.update(robot.bus._unnormalize(ids))  # the arm starts where the episode starts
-    sent = []
-    for index in range(dataset.num_frames):
-        frame = dataset[index]
-        action = {name: float(v) for name, v in zip(names, frame["action"].numpy(), strict=True)}
-        sent.append(robot.send_action(action))
+    from lerobot.processor import make_default_robot_action_processor
+
+    process = make_default_robot_action_processor()
+    for index in range(dataset.num_frames):  # lerobot-replay's loop, as its replay() runs it
+        action_array = dataset[index]["action"]
+        action = {name: action_array[i] for i, name in enumerate(names)}
+        robot.send_action(process((action, robot.get_observation())))
     assert len(port.goals) == dataset.num_frames
     q_next = np.array([dataset[i]["xekbc.q_imk"].numpy() for i in range(1, dataset.num_frames)])
     arm = ["shoulder_pan", "shoulder_lift", "elbow_flex", "wrist_flex", "wrist_roll"]
