@@ -62,6 +62,18 @@ class ClearanceReport:
         return float(min(self.self_distance.min(initial=np.inf), self.floor_distance.min(initial=np.inf)))
 
 
+def convex_hulls(geometry: pin.GeometryModel) -> None:
+    """Replace every mesh by its convex hull, in place. Distances between triangle meshes of
+    thousands of faces (the SO-101's STL files) cost half a second per configuration; between
+    their hulls, microseconds. A hull contains its mesh, so it never misses a contact the mesh has
+    (it may report one where a concave part of the mesh would pass)."""
+    for obj in geometry.geometryObjects:
+        mesh = obj.geometry
+        if isinstance(mesh, coal.BVHModelBase):
+            mesh.buildConvexHull(True, "Qt")
+            obj.geometry = mesh.convex
+
+
 class CollisionModel:
     """The chain's collision objects and the pairs that must stay apart."""
 
@@ -97,6 +109,7 @@ class CollisionModel:
             offset = float(normal @ (base.translation + base.rotation @ np.array([0.0, 0.0, floor])))
             plane = pin.GeometryObject(FLOOR_NAME, 0, 0, pin.SE3.Identity(), coal.Halfspace(normal, offset))
             self.floor_id = geometry.addGeometryObject(plane)
+        convex_hulls(geometry)
         self.geometry = geometry
         self.parents = np.array([obj.parentJoint for obj in geometry.geometryObjects])
         reference = np.zeros(robot.dof) if reference_q is None else np.asarray(reference_q, float)
