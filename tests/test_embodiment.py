@@ -189,8 +189,13 @@ def test_xekbc_gap_writes_report_figures_recording_and_reloads_its_model(tmp_pat
     assert set(report["embodiments"]["nao"]) == {"ik", "jam", "imk"}
     entry = report["embodiments"]["mh5"]["imk"]
     assert set(entry) == {"full", "no_joint_angles", "no_ee_pose", "no_joint_velocities"}
-    per_frame = next(iter(entry["full"]["per_frame"].values()))["energy"]
-    assert len(per_frame) == 58 and entry["full"]["mean"] == pytest.approx(np.mean(per_frame))
+    demo_frames = next(iter(entry["full"]["per_frame"].values()))
+    per_frame = demo_frames["energy"]  # frames 1 .. 58
+    # means count the held-out frames only: the model trained on the human frames the others copy
+    held_out = np.flatnonzero(HumanSplit().scored(60, 30.0))
+    assert demo_frames["counted"] == held_out.tolist()
+    assert len(per_frame) == 58
+    assert entry["full"]["mean"] == pytest.approx(np.mean(np.asarray(per_frame)[held_out - 1]))
     assert entry["full"]["gap_to_human"] == pytest.approx(entry["full"]["mean"] - report["human_energy_mean"])
     for robot, chosen in report["selection"].items():
         means = {m: report["embodiments"][robot][m]["full"]["mean"] for m in ("ik", "jam", "imk")}
@@ -206,9 +211,7 @@ def test_xekbc_gap_writes_report_figures_recording_and_reloads_its_model(tmp_pat
         assert (out / f"{name}.png").stat().st_size > 10_000
     frames = entity_frames(out / "embodiment_gap.rrd")
     assert len(frames["/plots/energy/full/mh5/imk"]) == 58
-    # the human is scored on its held-out frames only (the model never trained on them)
-    held_out = np.flatnonzero(HumanSplit().scored(60, 30.0))
-    assert list(frames["/plots/energy/no_ee_pose/human/human"]) == held_out.tolist()
+    assert len(frames["/plots/energy/no_ee_pose/human/human"]) == 58
     human_entry = report["embodiments"]["human"]["human"]["full"]
     assert 0 <= human_entry["human_percentile"] <= 100 and "human percentile" in run.stdout
     assert any(e.startswith("/world/robots/nao/arm") for e in frames)

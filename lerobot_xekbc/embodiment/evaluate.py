@@ -69,12 +69,20 @@ class EnergyTrace:
     fps: float
     energy: dict[str, np.ndarray]  # ablation -> (T,)
     still: np.ndarray | None = None  # (T,) frames that do not move (see still_frames)
+    counted: np.ndarray | None = None  # (T,) frames means may use (None: all); the held-out ones
+
+    def kept(self, ablation: str = "full") -> np.ndarray:
+        """(T,) the frames that count: finite, moving, and among ``counted``."""
+        keep = np.isfinite(self.energy[ablation])
+        if self.still is not None:
+            keep &= ~self.still
+        if self.counted is not None:
+            keep &= self.counted
+        return keep
 
     def scored(self, ablation: str = "full") -> np.ndarray:
-        """Energies of the frames that count: finite, and moving."""
-        energy = self.energy[ablation]
-        keep = np.isfinite(energy) if self.still is None else np.isfinite(energy) & ~self.still
-        return energy[keep]
+        """Energies of the frames that count."""
+        return self.energy[ablation][self.kept(ablation)]
 
     def mean(self, ablation: str = "full") -> float:
         return float(self.scored(ablation).mean())
@@ -115,12 +123,11 @@ class GapEvaluation:
         demo: str,
         scored: np.ndarray | None = None,
     ) -> EnergyTrace:
-        """Score ``motion``; with ``scored`` (T,) only those frames keep an energy (the others are
-        NaN: the human's frames the model trained on)."""
+        """Score every frame of ``motion``; with ``scored`` (T,) only those frames count in means
+        and percentiles (the held-out frames: the model trained on the others, or on the human
+        frames a reconstruction was made from)."""
         energy = {a: motion_energy(model, motion, a) for a in ABLATIONS}
-        if scored is not None:
-            energy = {a: np.where(scored, e, np.nan) for a, e in energy.items()}
-        trace = EnergyTrace(embodiment, method, demo, motion.fps, energy, still_frames(motion))
+        trace = EnergyTrace(embodiment, method, demo, motion.fps, energy, still_frames(motion), scored)
         self.traces.append(trace)
         return trace
 

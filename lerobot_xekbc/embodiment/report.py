@@ -39,6 +39,7 @@ def report_dict(evaluation: GapEvaluation, model_info: dict) -> dict:
                             "fps": t.fps,
                             "energy": [float(v) for v in t.energy[ablation][1:-1]],
                             "still": [int(i) for i in np.flatnonzero(t.still)] if t.still is not None else [],
+                            "counted": [int(i) for i in np.flatnonzero(t.kept(ablation))],
                         }
                         for t in evaluation.select(embodiment, method)
                     },
@@ -87,8 +88,8 @@ def report_markdown(evaluation: GapEvaluation) -> str:
     lines.append("")
     lines.append(
         "Human percentile: the median rank of a motion's frame energies among the held-out human frames "
-        f"(about 50 for human motion; human-like up to {HUMAN_LIKE_PERCENTILE:g}). The human row is "
-        "scored on held-out frames only."
+        f"(about 50 for human motion; human-like up to {HUMAN_LIKE_PERCENTILE:g}). Means and "
+        "percentiles use the held-out frames only, for the human and every reconstruction of them."
     )
     still = {
         f"{e} {m}": evaluation.still_count(e, m)

@@ -71,7 +71,8 @@ def run_gap(
     """Phases c-d on ``demos`` (each with its retargeting ``results``, keyed by demo path) and any
     LeRobotDatasets given; ``model`` skips training; ``cards`` (by robot name) for cards that are
     not bundled. The model trains on the demonstrator's frames outside ``split``'s held-out blocks;
-    the human is scored, and every motion calibrated, on those held-out frames only."""
+    means and percentiles of the human and of every reconstruction of it use the held-out frames
+    only (the curves show every frame)."""
     cards = dict(cards or {})
     out.mkdir(parents=True, exist_ok=True)
     humans = [
@@ -98,12 +99,14 @@ def run_gap(
     max_units = model.config.max_units
     evaluation = GapEvaluation()
     for demo, human in zip(demos, humans, strict=True):
-        evaluation.add(model, human, HUMAN, HUMAN, demo.path, split.scored(human.num_frames, human.fps))
+        held_out = split.scored(human.num_frames, human.fps)
+        evaluation.add(model, human, HUMAN, HUMAN, demo.path, held_out)
         for result in results.get(demo.path, []):
             card = cards.get(result.robot) or load_card(result.robot)
             for method in METHODS:
                 motion = robot_features(card, result.method(method).q, max_units, result.fps)
-                evaluation.add(model, motion, result.robot, method, demo.path)
+                counted = held_out if motion.num_frames == len(held_out) else None  # retimed: all
+                evaluation.add(model, motion, result.robot, method, demo.path, counted)
     for root in datasets:
         robot, fps, episodes = dataset_trajectories(Path(root))
         card = cards.get(robot) or load_card(robot)
