@@ -205,7 +205,7 @@ def _write_dataset(
         },
     }
     (root / PROVENANCE_FILE).write_text(json.dumps(meta, indent=2))
-    write_card(root, dataset_description(meta, frames, fps))
+    write_card(root, dataset_description(meta, frames, fps), robot)
     return frames
 
 

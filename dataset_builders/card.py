@@ -5,6 +5,18 @@ from __future__ import annotations
 from pathlib import Path
 
 PAPER = "X-EKBC: Cross-Embodiment Kinematic Behavioral Cloning, Machines 2025"
+TAGS = ["lerobot_xekbc", "x-ekbc", "retargeting", "imitation-kinematics"]
+
+
+def front_matter(robot: str) -> str:
+    """The YAML header the Hub reads to list the folder as a LeRobot robotics dataset (the tags and
+    data files LeRobot's own cards declare), so a dataset uploaded by any means is found as one."""
+    tags = "\n".join(f"- {tag}" for tag in ["LeRobot", *TAGS, robot])
+    return (
+        "---\nlicense: apache-2.0\ntask_categories:\n- robotics\n"
+        f"tags:\n{tags}\n"
+        "configs:\n- config_name: default\n  data_files: data/*/*.parquet\n---\n\n"
+    )
 
 
 def dataset_description(meta: dict, frames: int, fps: int) -> str:
@@ -63,8 +75,8 @@ def _state_text(meta: dict) -> str:
   The same motion in radians, URDF joint names, is in `xekbc.q_{meta["motion"]}`."""
 
 
-def write_card(root: Path, description: str) -> Path:
-    """Write ``README.md`` at the dataset root."""
+def write_card(root: Path, description: str, robot: str) -> Path:
+    """Write ``README.md`` at the dataset root: the Hub's front matter, then the description."""
     path = root / "README.md"
-    path.write_text(f"# {root.name}\n\n{description}")
+    path.write_text(f"{front_matter(robot)}# {root.name}\n\n{description}")
     return path

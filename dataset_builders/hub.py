@@ -4,10 +4,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from dataset_builders.card import PAPER
+from dataset_builders.card import PAPER, TAGS
 from lerobot_xekbc.datasets import open_dataset, read_info
-
-TAGS = ["lerobot_xekbc", "x-ekbc", "retargeting", "imitation-kinematics"]
 
 
 def push_dataset(root: Path, repo_id: str, private: bool = False, description: str | None = None) -> None:
