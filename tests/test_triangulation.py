@@ -505,3 +505,14 @@ def test_the_recording_holds_cameras_detections_skeleton_and_errors(scene, tmp_p
     main([*args, "--offsets", offsets, "--rrd", str(out / "inside.rrd")])
     assert (out / "inside.rrd").exists() and (out / "triangulation_report.json").exists()
     capsys.readouterr()
+
+
+def test_gap_reads_the_camera_folders_directly(scene, tmp_path: Path) -> None:
+    sc, calibration = scene
+    offsets = ",".join(map(str, sc.offsets))
+    out = tmp_path / "gap"
+    args = [*map(str, sc.folders), "--calibration", str(calibration), "--offsets", offsets]
+    small = ["--epochs", "2", "--hidden-dim", "16", "--layers", "1", "--no-rrd"]
+    assert main(["gap", *args, "--robot", "nao", "--out", str(out), *small]) == 0
+    report = json.loads((out / "report.json").read_text())
+    assert set(report["embodiments"]) == {"human", "nao"} and len(report["demos"]) == 1

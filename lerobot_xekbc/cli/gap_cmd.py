@@ -7,6 +7,7 @@ from pathlib import Path
 
 from lerobot_xekbc.cli.demo_options import add_demo_arguments, demo_options
 from lerobot_xekbc.cli.retarget_cmd import add_imk_arguments, retarget_params
+from lerobot_xekbc.cli.triangulate_cmd import add_calibration_argument, camera_folders_demonstration
 from lerobot_xekbc.errors import ParameterError, XekbcError
 
 
@@ -22,7 +23,12 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         "report.json, energy_*.png, embodiment_gap.rrd and the model into --out.",
     )
     parser.add_argument(
-        "paths", type=Path, nargs="+", metavar="PATH", help="demonstration files or OpenPose folders"
+        "paths",
+        type=Path,
+        nargs="+",
+        metavar="PATH",
+        help="demonstration files or OpenPose folders; with --calibration, the OpenPose 2D folders of the "
+        "cameras of one capture",
     )
     parser.add_argument(
         "--robot",
@@ -69,6 +75,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--no-rrd", action="store_true", help="skip the Rerun recording")
     add_demo_arguments(parser)
     add_imk_arguments(parser)  # retarget as the datasets were built, so the IMK rows score those motions
+    add_calibration_argument(parser)
     parser.set_defaults(run=run)
 
 
@@ -117,7 +124,10 @@ def run(args: argparse.Namespace) -> int:
             model = EmbodimentModel.from_pretrained(str(args.embodiment_model))
         except Exception as error:  # noqa: BLE001
             raise XekbcError(f"{args.embodiment_model}: cannot load an embodiment model ({error})") from None
-    demos = [load_demonstration(path, demo_options(args)) for path in args.paths]
+    if args.calibration is not None:
+        demos = [camera_folders_demonstration(args.paths, args)]
+    else:
+        demos = [load_demonstration(path, demo_options(args)) for path in args.paths]
     params = retarget_params(args)
     results = {demo.path: [retarget(demo, card, params) for card in cards.values()] for demo in demos}
     gap = run_gap(demos, results, args.out, config, model, args.dataset, record=not args.no_rrd, cards=cards)
