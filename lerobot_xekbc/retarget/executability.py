@@ -49,32 +49,10 @@ def infeasibilities(result: RetargetResult, method: str) -> list[Infeasibility]:
         )
     if result.velocity_limit is not None and len(q) > 1:
         ratio = speed_ratios(q, result.velocity_limit, result.fps)
-        fast = ratio > 1.0 + SPEED_TOLERANCE
-        if fast.any():
-            t, j = np.argwhere(fast)[0]
-            out.append(
-                Infeasibility(
-                    "speed limit",
-                    int(t) + 1,
-                    int(fast.any(axis=1).sum()),
-                    f"{names[j]} at {ratio[t, j]:.2f}x its limit of {result.velocity_limit[j]:g} rad/s "
-                    f"(peak {ratio.max():.2f}x)",
-                )
-            )
+        out += _over_limit("speed limit", ratio, names, result.velocity_limit, "rad/s")
     if result.acceleration_limit is not None and len(q) > 2:
         ratio = acceleration_ratios(q, result.acceleration_limit, result.fps)
-        hard = ratio > 1.0 + SPEED_TOLERANCE
-        if hard.any():
-            t, j = np.argwhere(hard)[0]
-            out.append(
-                Infeasibility(
-                    "acceleration limit",
-                    int(t) + 1,
-                    int(hard.any(axis=1).sum()),
-                    f"{names[j]} at {ratio[t, j]:.2f}x its limit of {result.acceleration_limit[j]:g} rad/s^2 "
-                    f"(peak {ratio.max():.2f}x)",
-                )
-            )
+        out += _over_limit("acceleration limit", ratio, names, result.acceleration_limit, "rad/s^2")
     for check, distances in (("self-collision", rec.self_distance), ("floor", rec.floor_distance)):
         if distances is None:
             continue
@@ -87,3 +65,16 @@ def infeasibilities(result: RetargetResult, method: str) -> list[Infeasibility]:
                 )
             )
     return out
+
+
+def _over_limit(
+    check: str, ratio: np.ndarray, names: tuple[str, ...], limit: np.ndarray, unit: str
+) -> list[Infeasibility]:
+    """The rate check failed where ``ratio`` (rate over limit, one row per frame from frame 1) exceeds
+    1, at its first frame and joint; empty where it holds."""
+    over = ratio > 1.0 + SPEED_TOLERANCE
+    if not over.any():
+        return []
+    t, j = np.argwhere(over)[0]
+    detail = f"{names[j]} at {ratio[t, j]:.2f}x its limit of {limit[j]:g} {unit} (peak {ratio.max():.2f}x)"
+    return [Infeasibility(check, int(t) + 1, int(over.any(axis=1).sum()), detail)]

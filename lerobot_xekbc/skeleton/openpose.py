@@ -163,22 +163,25 @@ def _labels(count: int, model: str) -> list[str]:
     return [str(k) for k in range(count)]
 
 
-def _read_frame_file(path: Path, model: str) -> list[_Person]:
+def read_people(path: Path) -> list[dict]:
+    """The ``people`` objects of one OpenPose keypoints JSON file (2D or 3D), checked to be a list of
+    JSON objects; a file that is unreadable or not such a document is refused naming it."""
     try:
         doc = json.loads(path.read_text(encoding="utf-8"))
-    except (
-        OSError,
-        ValueError,
-        RecursionError,
-    ) as exc:  # ValueError: bad UTF-8, bad JSON, 4300+ digit integers
+    except (OSError, ValueError, RecursionError) as exc:  # ValueError: bad UTF-8, bad JSON, 4300+ digits
         raise DemoFormatError(f"{path}: not a readable OpenPose JSON file ({exc})") from None
     people = doc.get("people") if isinstance(doc, dict) else None
     if not isinstance(people, list):
         raise DemoFormatError(f"{path}: field 'people' (a list) is missing; not an OpenPose keypoints file")
-    out = []
     for i, person in enumerate(people):
         if not isinstance(person, dict):
             raise DemoFormatError(f"{path}: people[{i}] is not a JSON object")
+    return people
+
+
+def _read_frame_file(path: Path, model: str) -> list[_Person]:
+    out = []
+    for i, person in enumerate(read_people(path)):
         pose = _keypoint_array(person.get("pose_keypoints_3d"), path, f"people[{i}].pose_keypoints_3d")
         pose_2d = _keypoint_array(
             person.get("pose_keypoints_2d"), path, f"people[{i}].pose_keypoints_2d", per_point=3

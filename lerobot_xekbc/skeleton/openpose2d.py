@@ -8,7 +8,6 @@ common clock (common frame = file number + offset).
 
 from __future__ import annotations
 
-import json
 import re
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -18,6 +17,7 @@ import numpy as np
 
 from lerobot_xekbc.errors import DemoFormatError
 from lerobot_xekbc.skeleton.body25 import NUM_HAND_KEYPOINTS
+from lerobot_xekbc.skeleton.openpose import read_people
 
 _OPENPOSE_NUMBER = re.compile(r"_(\d{12})_keypoints$")
 _LAST_NUMBER = re.compile(r"(\d+)(?!.*\d)")
@@ -82,17 +82,8 @@ def _points(value: object, path: Path, where: str) -> np.ndarray | None:
 
 
 def _read_file(path: Path) -> list[tuple[np.ndarray, np.ndarray | None]]:
-    try:
-        doc = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, ValueError, RecursionError) as exc:
-        raise DemoFormatError(f"{path}: not a readable OpenPose JSON file ({exc})") from None
-    people = doc.get("people") if isinstance(doc, dict) else None
-    if not isinstance(people, list):
-        raise DemoFormatError(f"{path}: field 'people' (a list) is missing; not an OpenPose keypoints file")
     out = []
-    for i, person in enumerate(people):
-        if not isinstance(person, dict):
-            raise DemoFormatError(f"{path}: people[{i}] is not a JSON object")
+    for i, person in enumerate(read_people(path)):
         body = _points(person.get("pose_keypoints_2d"), path, f"people[{i}].pose_keypoints_2d")
         if body is None:
             if person.get("pose_keypoints_3d"):

@@ -18,7 +18,7 @@ from collections.abc import Mapping
 import numpy as np
 
 from lerobot_xekbc.errors import DemoFormatError
-from lerobot_xekbc.skeleton.body25 import UNIT_SCALES, Keypoint
+from lerobot_xekbc.skeleton.body25 import BODY25_NAMES, UNIT_SCALES, Keypoint
 
 SEGMENTS: Mapping[str, tuple[str, str]] = {
     "right upper arm": ("RShoulder", "RElbow"),
@@ -213,28 +213,7 @@ def shape_faults(keypoints: np.ndarray) -> list[str]:
     the knees farther from the shoulders than the hips. Missing keypoints skip their checks.
     """
     kp = np.asarray(keypoints, dtype=np.float64)
-    p = {
-        name: _points(kp, name)
-        for name in (
-            "Nose",
-            "Neck",
-            "RShoulder",
-            "RElbow",
-            "RWrist",
-            "LShoulder",
-            "LElbow",
-            "LWrist",
-            "MidHip",
-            "RHip",
-            "RKnee",
-            "RAnkle",
-            "LHip",
-            "LKnee",
-            "LAnkle",
-            "REye",
-            "LEye",
-        )
-    }
+    p = {name: _points(kp, name) for name in BODY25_NAMES[: Keypoint.LEye + 1]}  # the head and body
     faults = []
     with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
 
