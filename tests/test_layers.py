@@ -12,7 +12,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 ROOT = Path(__file__).resolve().parents[1]
-PACKAGES = ("lerobot_xekbc", "dataset_builders", "lerobot_policy_xekbc")
+PACKAGES = ("lerobot_xekbc", "dataset_builders", "lerobot_policy_xekbc", "lerobot_robot_xekbc")
 
 # Bottom first. A unit is a package or module; the units of one layer are peers and do not import
 # each other. The root package ``lerobot_xekbc`` stands for its own ``__init__`` only.
@@ -32,7 +32,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("lerobot_xekbc.ebm", "lerobot_xekbc.datasets"),
     ("dataset_builders", "lerobot_xekbc.embodiment", "lerobot_xekbc.policy"),
     ("lerobot_xekbc.sim",),
-    ("lerobot_xekbc.envs",),
+    ("lerobot_xekbc.envs", "lerobot_robot_xekbc"),
     ("lerobot_xekbc.cli", "lerobot_policy_xekbc"),
 )
 LAYER_OF = {unit: rank for rank, units in enumerate(LAYERS) for unit in units}
