@@ -516,3 +516,63 @@ def test_gap_reads_the_camera_folders_directly(scene, tmp_path: Path) -> None:
     assert main(["gap", *args, "--robot", "nao", "--out", str(out), *small]) == 0
     report = json.loads((out / "report.json").read_text())
     assert set(report["embodiments"]) == {"human", "nao"} and len(report["demos"]) == 1
+
+
+def test_the_largest_rule_takes_the_demonstrator_over_a_smaller_farther_spectator(tmp_path: Path) -> None:
+    """A child-sized spectator behind the demonstrator is seen by every camera in every frame, the
+    demonstrator by two of the four in a third of the frames: most-views follows the spectator,
+    largest the demonstrator, who looks larger to every camera."""
+    from rig_fixtures import detections, scene_points
+
+    truth, _ = scene_points(30)
+    centre = np.nanmean(truth.reshape(-1, 3), axis=0)
+    cams = make_rig(centre, 4)
+    spectator = (truth[::-1] - centre) * 0.6 + centre + np.array([-1.6, 0.9, -0.3])  # smaller, farther
+    rng = np.random.default_rng(4)
+    for c, cam in enumerate(cams):
+        body, other = detections(cam, truth, rng), detections(cam, spectator, rng)
+        people = []
+        for t in range(30):
+            here = [{"body": other[t]}]
+            if not (c < 2 and t % 3 == 0):
+                here.insert(t % 2, {"body": body[t]})
+            people.append(here)
+        write_camera_folder(tmp_path / cam.name, people)
+    write_toml(tmp_path / "calibration.toml", cams)
+    folders = [tmp_path / c.name for c in cams]
+    by_views = triangulate_views(folders, tmp_path / "calibration.toml")
+    assert np.nanmedian(_errors(by_views.sequence.keypoints, spectator)) < 2 * MEDIAN_ERROR_M
+    largest = triangulate_views(
+        folders, tmp_path / "calibration.toml", TriangulationOptions(person="largest")
+    )
+    person = largest.report["person"]
+    assert person["why"].startswith("the person who looks largest to the cameras")
+    assert np.nanmedian(_errors(largest.sequence.keypoints, truth)) < MEDIAN_ERROR_M
+    chosen = next(t for t in person["tracks"] if t["id"] == person["chosen"])
+    other = next(t for t in person["tracks"] if t["id"] != person["chosen"])
+    assert chosen["median_apparent_size"] > 1.5 * other["median_apparent_size"]
+    assert chosen["median_extent_m"] > other["median_extent_m"]  # smaller in 3D as well
+    assert chosen["camera_detections"] < other["camera_detections"]  # which most-views goes by
+
+
+def test_build_dataset_reads_the_camera_folders_directly(scene, tmp_path: Path, capsys) -> None:
+    from lerobot_xekbc.datasets import read_frames, read_info
+    from lerobot_xekbc.demonstration import DemonstrationOptions, prepare
+    from lerobot_xekbc.retarget import retarget
+
+    sc, calibration = scene
+    offsets = ",".join(map(str, sc.offsets))
+    out = tmp_path / "datasets"
+    args = [*map(str, sc.folders), "--calibration", str(calibration), "--offsets", offsets]
+    assert main(["build-dataset", *args, "--robot", "nao", "--out", str(out)]) == 0
+    assert "nao: local/xekbc_nao" in capsys.readouterr().out
+    capture = triangulate_views(sc.folders, calibration, TriangulationOptions(offsets=sc.offsets))
+    demo = prepare(capture.sequence, DemonstrationOptions(), "rig")
+    frames = read_frames(read_info(out / "local" / "xekbc_nao"), ["observation.state", "action"])
+    q = retarget(demo, "nao").imk.q  # as retarget and gap read the same folders
+    np.testing.assert_allclose(frames["observation.state"], q[:-1], atol=1e-6)
+    np.testing.assert_allclose(frames["action"], q[1:], atol=1e-6)
+    provenance = json.loads((out / "local" / "xekbc_nao" / "meta" / "xekbc.json").read_text())
+    assert provenance["episodes"][0]["source"]["format"] == "openpose_multiview"
+    assert main(["build-dataset", *args, "--robot", "nao", "--out", str(out), "--segment", "0:1"]) == 2
+    assert "--segment is not taken with --calibration; triangulate first" in capsys.readouterr().err

@@ -6,8 +6,9 @@ import argparse
 import math
 from pathlib import Path
 
-from lerobot_xekbc.cli.demo_options import add_demo_arguments, demo_options
+from lerobot_xekbc.cli.demo_options import add_demo_arguments, demo_options, resolve_hub_paths
 from lerobot_xekbc.cli.retarget_cmd import add_imk_arguments
+from lerobot_xekbc.cli.triangulate_cmd import add_calibration_argument, camera_folders_demonstration
 from lerobot_xekbc.errors import XekbcError
 from lerobot_xekbc.validation import AT_LEAST_1, check_option
 
@@ -31,7 +32,12 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         "write one LeRobotDataset per robot under --out/<repo id>, ready for lerobot-train, "
         "lerobot-dataset-viz and the Hub.",
     )
-    parser.add_argument("paths", nargs="+", help="demonstration files, folders or globs")
+    parser.add_argument(
+        "paths",
+        nargs="+",
+        help="demonstration files, folders, globs or hub:USER/NAME; with --calibration, the OpenPose 2D folders "
+        "of the cameras of one capture",
+    )
     parser.add_argument(
         "--robot",
         action="append",
@@ -82,6 +88,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         "by default they are refused",
     )
     add_demo_arguments(parser)
+    add_calibration_argument(parser)
     parser.set_defaults(run=run)
 
 
@@ -111,7 +118,11 @@ def run(args: argparse.Namespace) -> int:
         demo_options=demo_options(args),
         params=retarget_params(args),
     )
-    report = build_datasets(args.paths, args.robots, args.out, options)
+    paths = resolve_hub_paths(args.paths, args)
+    if args.calibration is not None:
+        report = _build_from_cameras([Path(p) for p in paths], args, options)
+    else:
+        report = build_datasets(paths, args.robots, args.out, options)
     for demo, reason in report.skipped.items():
         print(f"skipped {demo}: {reason}")
     for robot, root in report.datasets.items():
@@ -125,3 +136,23 @@ def run(args: argparse.Namespace) -> int:
             push_dataset(root, report.repo_ids[robot], private=args.private)
             print(f"pushed {report.repo_ids[robot]}")
     return 0
+
+
+def _build_from_cameras(folders: list[Path], args: argparse.Namespace, options):  # noqa: ANN001, ANN202
+    """The datasets of one capture's camera folders: triangulated and prepared as retarget, demo-info
+    and gap read them, retargeted to each robot, one episode per robot."""
+    from dataset_builders.build import write_datasets
+    from dataset_builders.episodes import from_results
+    from lerobot_xekbc.kinematics import load_card
+    from lerobot_xekbc.retarget.retarget import retarget
+
+    for option, given in (("--segment", args.segment), ("--target-fps", args.target_fps)):
+        if given:
+            raise XekbcError(
+                f"{option} is not taken with --calibration; triangulate first (xekbc triangulate CAMDIR ... "
+                f"--calibration FILE --out DIR) and build the datasets from DIR with {option}"
+            )
+    cards = [load_card(robot) for robot in args.robots]  # unknown robots fail before any work
+    demo = camera_folders_demonstration(folders, args)
+    episode = from_results(demo, {card.name: retarget(demo, card, options.params) for card in cards})
+    return write_datasets([episode], cards, args.out, options)

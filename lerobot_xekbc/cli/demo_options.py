@@ -3,8 +3,11 @@
 from __future__ import annotations
 
 import argparse
+from collections.abc import Sequence
+from pathlib import Path
 
 from lerobot_xekbc.demonstration import DEFAULT_MAX_GAP_FRAMES, DEFAULT_SMOOTHING_HZ, DemonstrationOptions
+from lerobot_xekbc.errors import XekbcError
 from lerobot_xekbc.validation import AT_LEAST_0, POSITIVE, check_option
 
 
@@ -21,7 +24,10 @@ def add_demo_arguments(parser: argparse.ArgumentParser) -> None:
     )
     group.add_argument("--units", help="coordinate units: auto, m, cm, mm (or inch for BVH)")
     group.add_argument("--up", help="up axis of the file: auto, x, y, z, -y, ...")
-    group.add_argument("--person", help="OpenPose: 'largest' or a person_id")
+    group.add_argument(
+        "--person",
+        help="OpenPose 3D: 'largest' or a person_id; camera folders: most-views, largest, centre or a track id",
+    )
     group.add_argument("--model", help="OpenPose keypoint model: auto, BODY_25, BODY_25B, COCO")
     group.add_argument(
         "--max-gap",
@@ -66,3 +72,51 @@ def demo_options(args: argparse.Namespace) -> DemonstrationOptions:
         smoothing_hz=args.smooth or None,
         dof=args.dof,
     )
+
+
+def resolve_hub_paths(
+    paths: Sequence[str | Path], args: argparse.Namespace, cameras_only: bool = False
+) -> list[str | Path]:
+    """``paths`` with each ``hub:USER/NAME[@REVISION]`` fetched from the Hub (into its cache).
+
+    A shared 3D capture becomes its file or folder, read with the options it was published with
+    (``--fps``, ``--units``, ``--up``, ``--model``) where the command line gives none; shared camera
+    folders become the folders, with ``--calibration``, ``--offsets`` and ``--fps`` from the share
+    unless given, and must be the command's only path (``cameras_only``: a shared capture is refused)."""
+    from lerobot_xekbc.demonstration.hub import READER_DEFAULTS, fetch_demonstration, is_hub_reference
+
+    if not any(is_hub_reference(p) for p in paths):
+        return list(paths)
+    resolved: list[str | Path] = []
+    for path in paths:
+        if not is_hub_reference(path):
+            resolved.append(path)
+            continue
+        shared = fetch_demonstration(str(path))
+        if cameras_only and shared.kind != "cameras":
+            raise XekbcError(
+                f"{path}: a shared 3D capture ({shared.manifest.get('format')}), not camera folders; read it "
+                "directly (xekbc demo-info, retarget, build-dataset, gap)"
+            )
+        if shared.kind == "cameras":
+            if len(paths) > 1:
+                raise XekbcError(
+                    f"{path}: holds the camera folders of one capture; give it as the only demonstration"
+                )
+            if getattr(args, "calibration", None) is None:
+                args.calibration = shared.calibration
+            if getattr(args, "offsets", None) is None and shared.offsets:
+                args.offsets = ",".join(map(str, shared.offsets))
+        for key, value in shared.reader_options.items():
+            if getattr(args, key, None) is not None or value is None:
+                continue
+            if len(paths) > 1:  # the options apply to every path: the readers' defaults are left unset
+                if value in (READER_DEFAULTS.get(key), "auto"):
+                    continue
+                raise XekbcError(
+                    f"{path}: published with --{key} {value}; with several demonstrations give --{key} "
+                    "(it applies to each)"
+                )
+            setattr(args, key, value)
+        resolved.extend(shared.paths)
+    return resolved

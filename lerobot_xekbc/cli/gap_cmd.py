@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from lerobot_xekbc.cli.demo_options import add_demo_arguments, demo_options
+from lerobot_xekbc.cli.demo_options import add_demo_arguments, demo_options, resolve_hub_paths
 from lerobot_xekbc.cli.retarget_cmd import add_imk_arguments, retarget_params
 from lerobot_xekbc.cli.triangulate_cmd import add_calibration_argument, camera_folders_demonstration
 from lerobot_xekbc.errors import ParameterError, XekbcError
@@ -124,6 +124,7 @@ def run(args: argparse.Namespace) -> int:
             model = EmbodimentModel.from_pretrained(str(args.embodiment_model))
         except Exception as error:  # noqa: BLE001
             raise XekbcError(f"{args.embodiment_model}: cannot load an embodiment model ({error})") from None
+    args.paths = resolve_hub_paths(args.paths, args)
     if args.calibration is not None:
         demos = [camera_folders_demonstration(args.paths, args)]
     else:

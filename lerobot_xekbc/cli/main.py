@@ -16,6 +16,7 @@ from lerobot_xekbc.cli import (
     gap_cmd,
     joint_matrix_cmd,
     make_demo_cmd,
+    push_demo_cmd,
     retarget_cmd,
     robots_cmd,
     sim_eval_cmd,
@@ -33,6 +34,7 @@ COMMANDS = (
     retarget_cmd,
     build_dataset_cmd,
     gap_cmd,
+    push_demo_cmd,
     sim_eval_cmd,
 )
 

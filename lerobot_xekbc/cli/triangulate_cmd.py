@@ -22,13 +22,17 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         f"dropping outlier views; write an OpenPose 3D folder (every command reads it) with {REPORT_NAME}.",
     )
     parser.add_argument(
-        "camdirs", nargs="+", type=Path, metavar="CAMDIR", help="one OpenPose 2D folder per camera"
+        "camdirs",
+        nargs="+",
+        type=Path,
+        metavar="CAMDIR",
+        help="one OpenPose 2D folder per camera, or hub:USER/NAME (camera folders shared with push-demo)",
     )
     parser.add_argument(
         "--calibration",
         type=Path,
-        required=True,
-        help="Pose2Sim/anipose .toml, a .json of K, dist, R, t, or OpenPose's camera .xml files (a folder)",
+        help="Pose2Sim/anipose .toml, a .json of K, dist, R, t, or OpenPose's camera .xml files (a folder); "
+        "required unless the cameras come from the Hub with theirs",
     )
     parser.add_argument(
         "--out", type=Path, required=True, help="output folder (replaced if it is an earlier output)"
@@ -37,7 +41,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         "--calibration-units",
         help="units of the calibration's translations (default: mm for OpenPose XML, m for TOML, JSON's 'units')",
     )
-    parser.add_argument("--fps", type=float, default=30.0, help="frame rate of the cameras (default 30)")
+    parser.add_argument(
+        "--fps", type=float, help="frame rate of the cameras (default: a shared capture's, else 30)"
+    )
     parser.add_argument("--min-views", type=int, default=2, help="views a keypoint needs (default 2)")
     parser.add_argument(
         "--confidence", type=float, default=0.1, help="least OpenPose score a 2D keypoint needs (default 0.1)"
@@ -59,8 +65,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument(
         "--person",
         default="most-views",
-        help="demonstrator: most-views (the person with the most camera detections, default), centre (the one "
-        "nearest the rig centre) or a track id from an earlier report",
+        help="demonstrator: most-views (the person with the most camera detections, default), largest (the one "
+        "who looks largest to the cameras), centre (the one nearest the rig centre) or a track id from an earlier "
+        "report",
     )
     parser.add_argument("--model", default="auto", help="keypoint model: auto, BODY_25, BODY_25B, COCO")
     parser.add_argument("--up", default="auto", help="up axis of the calibration's world: auto, z, -y, ...")
@@ -101,10 +108,16 @@ def _check_out(out: Path) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from lerobot_xekbc.cli.demo_options import resolve_hub_paths
     from lerobot_xekbc.outputs import OutputSet
     from lerobot_xekbc.skeleton import write_openpose_folder
     from lerobot_xekbc.skeleton.multiview import SINGLE_VIEW_MESSAGE, TriangulationOptions, triangulate_views
 
+    args.camdirs = resolve_hub_paths(args.camdirs, args, cameras_only=True)
+    if args.calibration is None:
+        raise XekbcError(
+            "--calibration FILE is required: the cameras' calibration (or cameras shared on the Hub)"
+        )
     check_option("--fps", args.fps, POSITIVE)
     check_option("--min-views", args.min_views, Bound(minimum=2), integer=True)
     check_option("--confidence", args.confidence, Bound(minimum=0, maximum=1))
@@ -120,7 +133,7 @@ def run(args: argparse.Namespace) -> int:
         association_px=args.association,
         person=args.person,
         model=args.model.upper().replace("-", "_") if args.model.lower() != "auto" else "auto",
-        fps=args.fps,
+        fps=30.0 if args.fps is None else args.fps,
         up=args.up,
         offsets=_offsets(args.offsets, len(args.camdirs)),
         calibration_units=args.calibration_units,
@@ -205,9 +218,10 @@ def camera_folders_demonstration(paths: list[Path], args: argparse.Namespace):  
 def demonstration_from_args(paths: list[Path], args: argparse.Namespace, command: str):  # noqa: ANN201
     """The one demonstration a command reads: a file or folder, or with ``--calibration`` the
     OpenPose 2D folders of the cameras (triangulated first)."""
-    from lerobot_xekbc.cli.demo_options import demo_options
+    from lerobot_xekbc.cli.demo_options import demo_options, resolve_hub_paths
     from lerobot_xekbc.demonstration import load_demonstration
 
+    paths = resolve_hub_paths(paths, args)
     if getattr(args, "calibration", None) is not None:
         return camera_folders_demonstration(paths, args)
     if len(paths) > 1:

@@ -13,9 +13,13 @@ its triangulated keypoints.
 Tracking: each frame's people are linked to the tracks of earlier frames, nearest first, when the
 centre moved at most ``track_gate_m`` plus ``max_speed_m_s`` times the time since the track was last
 seen; a track unseen for ``max_lost_s`` ends. The demonstrator (``person``): ``most-views``, the
-track with the most camera detections over the capture (ties: nearest the rig centre), or
-``centre``, among the tracks present at least half as long as the longest, the one whose median
-distance to the rig centre (the point nearest every camera's optical axis) is smallest.
+track with the most camera detections over the capture (ties: nearest the rig centre); or, among
+the tracks present at least half as long as the longest, ``largest``, the one who looks largest to
+the cameras (the median over its frames of its apparent size: the diagonal of its keypoints'
+bounding box in undistorted image coordinates, in focal lengths, averaged over the views that see
+it; the 3D size over the distance, so a smaller or farther person looks smaller), or ``centre``, the
+one whose median distance to the rig centre (the point nearest every camera's optical axis) is
+smallest.
 """
 
 from __future__ import annotations
@@ -49,7 +53,7 @@ from lerobot_xekbc.skeleton.openpose import OPENPOSE_MODELS, model_keypoint_name
 from lerobot_xekbc.skeleton.openpose2d import SyncedViews, read_camera_folder, synchronise
 from lerobot_xekbc.skeleton.triangulation import Triangulated, triangulate, undistort
 
-PERSON_RULES = ("most-views", "centre")
+PERSON_RULES = ("most-views", "largest", "centre")
 
 
 @dataclass(frozen=True)
@@ -263,7 +267,46 @@ def _track(
     return tracks
 
 
-def _choose(tracks: list[_Track], centre: np.ndarray, rule: str) -> tuple[_Track, str]:
+def _apparent_sizes(
+    uv: np.ndarray, seen: np.ndarray, group_frames: np.ndarray, members: list[dict[int, int]]
+) -> np.ndarray:
+    """(G,) per group the mean over its views of the diagonal of its seen keypoints' bounding box in
+    undistorted image coordinates (focal lengths): the person's size over their distance (NaN: no
+    view with two keypoints)."""
+    rows = [
+        (g, cam, int(t), person)
+        for g, (t, group) in enumerate(zip(group_frames, members, strict=True))
+        for cam, person in group.items()
+    ]
+    g_idx, cams, frames, people = (np.array(column) for column in zip(*rows, strict=True))
+    pts, ok = uv[cams, frames, people], seen[cams, frames, people]  # (M, K, 2), (M, K)
+    low = np.where(ok[..., None], pts, np.inf).min(axis=1)
+    high = np.where(ok[..., None], pts, -np.inf).max(axis=1)
+    enough = ok.sum(axis=1) >= 2
+    diagonal = np.linalg.norm(np.where(enough[:, None], high - low, 0.0), axis=1)
+    total = np.bincount(g_idx, weights=np.where(enough, diagonal, 0.0), minlength=len(members))
+    views = np.bincount(g_idx, weights=enough.astype(float), minlength=len(members))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(views > 0, total / views, np.nan)
+
+
+def _extents(points: np.ndarray) -> np.ndarray:
+    """(G,) the 3D bounding-box diagonal (m) of each group's triangulated keypoints (NaN: fewer than two)."""
+    ok = np.isfinite(points).all(axis=-1)
+    low = np.where(ok[..., None], points, np.inf).min(axis=1)
+    high = np.where(ok[..., None], points, -np.inf).max(axis=1)
+    enough = ok.sum(axis=1) >= 2
+    return np.where(enough, np.linalg.norm(np.where(enough[:, None], high - low, 0.0), axis=1), np.nan)
+
+
+def _track_median(values: np.ndarray, tr: _Track) -> float:
+    """The median of a per-group value over a track's groups (NaN when it has none)."""
+    picked = values[np.asarray(tr.groups)]
+    picked = picked[np.isfinite(picked)]
+    return float(np.median(picked)) if len(picked) else float("nan")
+
+
+def _choose(tracks: list[_Track], centre: np.ndarray, rule: str, sizes: np.ndarray) -> tuple[_Track, str]:
     def distance(tr: _Track) -> float:
         return float(np.median(np.linalg.norm(np.array(tr.centres) - centre, axis=1)))
 
@@ -282,11 +325,26 @@ def _choose(tracks: list[_Track], centre: np.ndarray, rule: str) -> tuple[_Track
     if rule == "most-views":
         best = max(tracks, key=lambda tr: (tr.views, -distance(tr)))
         why = f"the person with the most camera detections ({best.views} over {len(best.frames)} frames)"
+        return best, why
+    longest = max(len(tr.frames) for tr in tracks)
+    candidates = [tr for tr in tracks if len(tr.frames) >= longest / 2]
+    among = "among those present at least half as long as the longest"
+    if rule == "largest":
+
+        def size(tr: _Track) -> float:
+            value = _track_median(sizes, tr)
+            return value if np.isfinite(value) else -np.inf
+
+        best = max(candidates, key=lambda tr: (size(tr), -distance(tr)))
+        others = [size(tr) for tr in candidates if tr is not best]
+        than = f", {size(best) / max(others):.2f} times the next" if others and max(others) > 0 else ""
+        why = (
+            f"the person who looks largest to the cameras (median apparent size {size(best):.3f} focal "
+            f"lengths{than}) {among}"
+        )
     else:
-        longest = max(len(tr.frames) for tr in tracks)
-        candidates = [tr for tr in tracks if len(tr.frames) >= longest / 2]
         best = min(candidates, key=distance)
-        why = f"the person nearest the rig centre (median {distance(best):.2f} m) among those present at least half as long as the longest"
+        why = f"the person nearest the rig centre (median {distance(best):.2f} m) {among}"
     return best, why
 
 
@@ -438,7 +496,8 @@ def triangulate_views(
     if not tracks:
         raise DemoFormatError(f"{', '.join(map(str, folders))}: no person could be triangulated in any frame")
     rig_centre = rig.centre()
-    chosen, why = _choose(tracks, rig_centre, options.person)
+    sizes = _apparent_sizes(uv, seen, group_frames, members)
+    chosen, why = _choose(tracks, rig_centre, options.person, sizes)
     close = _close_frames(chosen, group_frames, centres, options.track_gate_m, synced.num_frames)
     t_total, c = synced.num_frames, len(cameras)
     raw = np.full((t_total, k, 4), np.nan)
@@ -551,6 +610,8 @@ def triangulate_views(
         model,
         close,
         trimmed,
+        sizes,
+        _extents(pts),
     )
     return MultiviewCapture(
         sequence,
@@ -585,6 +646,8 @@ def _report(
     model: str,
     close: np.ndarray,
     trimmed: tuple[int, int],
+    sizes: np.ndarray,
+    extents: np.ndarray,
 ) -> dict[str, Any]:
     """The JSON-ready report: sync, people, views and errors per keypoint and per camera."""
     names = list(model_keypoint_names(model))
@@ -646,6 +709,8 @@ def _report(
                     "median_distance_to_rig_centre_m": round(
                         float(np.median(np.linalg.norm(np.array(tr.centres) - rig_centre, axis=1))), 3
                     ),
+                    "median_apparent_size": _rounded(_track_median(sizes, tr), 4),
+                    "median_extent_m": _rounded(_track_median(extents, tr), 3),
                 }
                 for tr in tracks
             ],
@@ -662,6 +727,11 @@ def _report(
         },
         "notes": list(sequence.source.notes),
     }
+
+
+def _rounded(value: float, digits: int) -> float | None:
+    """``value`` rounded for JSON (None for NaN)."""
+    return round(value, digits) if np.isfinite(value) else None
 
 
 def describe_rig_cameras(cameras: Sequence[Camera]) -> list[dict[str, Any]]:
