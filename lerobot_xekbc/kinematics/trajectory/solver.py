@@ -5,8 +5,9 @@ target of the joint matrix on the corresponding joints (eq. 22, zero-masked join
 velocity and acceleration (one motion, not T separate answers), stiff penalties at the position and
 speed limits and at the collision margins, and a prior on the placement of the target path (a
 uniform scale about its centre and a rigid offset, free so that a path the robot cannot draw where
-the scaling put it is drawn where it can). Levenberg-Marquardt on the block-banded normal
-equations; a last projection makes the limits exact.
+the scaling put it is drawn where it can, and smaller where it cannot keep its shape at full
+size). Levenberg-Marquardt on the block-banded normal equations; a last projection makes the
+limits exact.
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ import numpy as np
 import pinocchio as pin
 from threadpoolctl import threadpool_limits
 
+from lerobot_xekbc.errors import ParameterError
 from lerobot_xekbc.kinematics.collision import CollisionModel
 from lerobot_xekbc.kinematics.pose_weights import rotation_weights
 from lerobot_xekbc.kinematics.robot_model import RobotModel
@@ -45,7 +47,9 @@ class TrajectoryIMKParams:
     Pose: position per metre and orientation per radian, only ``roll_weight`` of the rotation
     about the tool axis kept, as in Algorithm 1. ``joint_weight`` (per rad^2) is the paper's
     trade-off between the pose and joint targets. Velocity and acceleration weights are per
-    (rad/s)^2 and (rad/s^2)^2. ``free_placement`` lets the solve scale and move the target path."""
+    (rad/s)^2 and (rad/s^2)^2. ``free_placement`` lets the solve scale and move the target path;
+    ``shrink_scales`` are the sizes tried for a moved path drawn past ``shape_tolerance``, and
+    ``min_placement_scale`` the smallest size the path is ever drawn at."""
 
     position_weight: float = 1.0
     orientation_weight: float = 0.05
@@ -60,13 +64,15 @@ class TrajectoryIMKParams:
     limit_margin: float = 1e-3
     velocity_fraction: float = 0.97
     free_placement: bool = True
+    shrink_scales: tuple[float, ...] = (0.7, 0.5, 0.35)
+    min_placement_scale: float = 0.3
     offset_weight: float = 1.0
     scale_weight: float = 1.0
     reach_ratio: float = 0.85
     reach_tolerance: float = 0.01
     unreached_fraction: float = 0.02
     floor_clearance: float = 0.02
-    max_iterations: int = 80
+    max_iterations: int = 200
     collision_margin: float = 0.01
     collision_weight: float = 1e5
     collision_rounds: int = 4
@@ -83,8 +89,17 @@ class TrajectoryIMKParams:
             "reach_ratio": UNIT_INTERVAL,
             "shape_tolerance": POSITIVE,
             "position_weight": POSITIVE,
+            "min_placement_scale": UNIT_INTERVAL,
         }
         check_fields(self, bounds)
+        for value in self.shrink_scales:
+            if isinstance(value, bool) or not isinstance(value, int | float) or not 0.0 < value < 1.0:
+                raise ParameterError(
+                    f"TrajectoryIMKParams.shrink_scales = {self.shrink_scales!r}: every size must lie "
+                    "strictly between 0 and 1",
+                    "shrink_scales",
+                    "a size outside (0, 1)",
+                )
 
 
 UNIT_INTERVAL = Bound(above=0, maximum=1)
@@ -104,6 +119,9 @@ class TrajectorySolution:
     seconds: float
     collision_frames: int = 0  # frames that needed the collision terms (closer than the margin)
     joint_weight: float = 0.0  # the joint weight the trade-off settled on
+    shape_error: float = 0.0  # similarity-invariant shape error of the drawn path to the target path
+    touching_frames: int = 0  # frames in contact with the floor or the robot itself after the solve
+    sizes_tried: tuple[float, ...] = (1.0,)  # the sizes of the target path solved, the chosen one first
 
 
 def project_into_limits(
@@ -194,6 +212,18 @@ def tracking_start(
     return out
 
 
+def choose_size(candidates: list[TrajectorySolution], tolerance: float) -> TrajectorySolution:
+    """The first (largest) candidate drawn out of contact within ``tolerance`` of the target's shape;
+    else the candidate out of contact with the best shape; else the one touching on fewest frames."""
+    free = [c for c in candidates if c.touching_frames == 0]
+    within = [c for c in free if c.shape_error <= tolerance]
+    if within:
+        return within[0]
+    if free:
+        return min(free, key=lambda c: c.shape_error)
+    return min(candidates, key=lambda c: (c.touching_frames, c.shape_error))
+
+
 class TrajectoryIMK:
     """Solves one robot's episode; targets are given in the chain's base frame. With a
     :class:`CollisionModel`, frames that come closer than the margin to the floor or to the robot
@@ -230,9 +260,10 @@ class TrajectoryIMK:
         rest: np.ndarray,
         dt: float,
         reference_offset: np.ndarray | None = None,
+        params: TrajectoryIMKParams | None = None,
     ) -> list:
-        """The objective's terms for world-frame targets."""
-        p = self.params
+        """The objective's terms for world-frame targets (with ``params``, or the solver's own)."""
+        p = self.params if params is None else params
         mask = np.asarray(mask, bool)
         terms: list = [
             PoseCost(
@@ -280,8 +311,53 @@ class TrajectoryIMK:
     def _solve(
         self, target_positions, target_rotations, q_target, mask, fps, rest, shoulder, reach, floor, q_init
     ) -> TrajectorySolution:  # noqa: ANN001
+        """The solve at the size the scaling gave the path; where the path had to be moved and the
+        drawing misses its shape, the same solve on the path shrunk to each of ``shrink_scales`` (its
+        position weight raised by 1/size^2, so that the balance with the joint target does not
+        change with the size): the largest size drawn executably within ``shape_tolerance``, else
+        the executable drawing of the best shape."""
         start = time.perf_counter()
         p = self.params
+        args = (target_rotations, q_target, mask, fps, rest, shoulder, reach, floor, q_init)
+        first, moved = self._solve_placed(p, np.asarray(target_positions, float), 1.0, *args)
+        if not moved or first.shape_error <= p.shape_tolerance or not p.shrink_scales:
+            return dataclasses.replace(first, seconds=time.perf_counter() - start)
+        positions = np.asarray(target_positions, float)
+        centre = positions.mean(axis=0)
+        candidates = [first]
+        for size in sorted(p.shrink_scales, reverse=True):
+            weighted = dataclasses.replace(p, position_weight=p.position_weight / size**2)
+            solution, _ = self._solve_placed(weighted, centre + size * (positions - centre), size, *args)
+            candidates.append(solution)
+            if solution.touching_frames == 0 and solution.shape_error <= p.shape_tolerance:
+                break
+        chosen = choose_size(candidates, p.shape_tolerance)
+        tried = (chosen.sizes_tried[0],) + tuple(c.sizes_tried[0] for c in candidates if c is not chosen)
+        return dataclasses.replace(
+            chosen,
+            iterations=sum(c.iterations for c in candidates),
+            seconds=time.perf_counter() - start,
+            sizes_tried=tried,
+        )
+
+    def _solve_placed(
+        self,
+        p: TrajectoryIMKParams,
+        target_positions: np.ndarray,
+        size: float,
+        target_rotations,  # noqa: ANN001
+        q_target,  # noqa: ANN001
+        mask,  # noqa: ANN001
+        fps,  # noqa: ANN001
+        rest,  # noqa: ANN001
+        shoulder,  # noqa: ANN001
+        reach,  # noqa: ANN001
+        floor,  # noqa: ANN001
+        q_init,  # noqa: ANN001
+    ) -> tuple[TrajectorySolution, bool]:
+        """One solve of the episode with the path at ``size`` (already applied to the targets), and
+        whether the reach rule had to move it."""
+        moved = False
         mask = np.asarray(mask, bool)
         R, t = self.base.rotation, self.base.translation
         positions = np.asarray(target_positions, float) @ R.T + t
@@ -289,7 +365,7 @@ class TrajectoryIMK:
         dt = 1.0 / float(fps)
         offset = np.zeros(3)
         terms = self.costs(
-            positions, rotations, np.asarray(q_target, float), mask, np.asarray(rest, float), dt, offset
+            positions, rotations, np.asarray(q_target, float), mask, np.asarray(rest, float), dt, offset, p
         )
         max_step = self.robot.velocity_limit * dt
         if q_init is None:
@@ -313,6 +389,7 @@ class TrajectoryIMK:
                 )
                 if missed.mean() > p.unreached_fraction or below:
                     # The path leaves the arm's reach (or enters the floor) where the scaling put it: move it.
+                    moved = True
                     offset = R @ reachable_offset(
                         np.asarray(target_positions, float),
                         np.asarray(shoulder, float),
@@ -329,6 +406,7 @@ class TrajectoryIMK:
                         np.asarray(rest, float),
                         dt,
                         offset,
+                        p,
                     )
                     placed = dataclasses.replace(terms[0], positions=positions + offset)
                     q_init = tracking_start(
@@ -342,7 +420,14 @@ class TrajectoryIMK:
                     )
         q = np.clip(np.asarray(q_init, float), self.lower, self.upper)
         state = TrajectoryState.at(
-            self.kinematics, q, Placement(positions.mean(axis=0), offset=offset, free=p.free_placement)
+            self.kinematics,
+            q,
+            Placement(
+                positions.mean(axis=0),
+                offset=offset,
+                free=p.free_placement,
+                min_scale=p.min_placement_scale / size,
+            ),
         )
         feasible = max_step if p.feasible_iterates else None
         state, cost, iterations, converged = self._minimise(terms, state, feasible)
@@ -386,18 +471,27 @@ class TrajectoryIMK:
             state, cost, more, converged = self._minimise(terms, state, feasible)
             iterations += more
             final = project_into_limits(state.q, self.lower, self.upper, max_step)
-        return TrajectorySolution(
+        touching = (
+            0
+            if self.collision is None or not self.collision.num_pairs
+            else sum(self.collision.near(q, 0.0) for q in final)
+        )
+        solution = TrajectorySolution(
             q=final,
-            scale=float(state.placement.scale),
+            scale=size * float(state.placement.scale),
             offset=R.T @ state.placement.offset,
             iterations=iterations,
             converged=converged,
             cost=cost,
             projection=float(np.abs(final - state.q).max()),
-            seconds=time.perf_counter() - start,
+            seconds=0.0,
             collision_frames=int(guarded.sum()),
             joint_weight=joint_weight,
+            shape_error=similarity_shape_error(self.kinematics.evaluate(final)[0], positions),
+            touching_frames=int(touching),
+            sizes_tried=(size,),
         )
+        return solution, moved
 
     def _minimise(
         self, terms: list, state: TrajectoryState, max_step: np.ndarray | None = None

@@ -13,12 +13,14 @@ from scipy.spatial.transform import Rotation
 class Placement:
     """x' = c + s (x - c) + o: a uniform scale about the path's centre c and a rigid offset o.
 
-    ``free`` says whether (s, o) are unknowns of the solve (4 of them) or held at (1, 0)."""
+    ``free`` says whether (s, o) are unknowns of the solve (4 of them) or held at (1, 0); a free
+    scale never falls below ``min_scale`` (a path shrunk to a point has no shape to keep)."""
 
     centre: np.ndarray  # (3,)
     scale: float = 1.0
     offset: np.ndarray = field(default_factory=lambda: np.zeros(3))
     free: bool = True
+    min_scale: float = 0.0
 
     @property
     def size(self) -> int:
@@ -37,7 +39,8 @@ class Placement:
     def stepped(self, step: np.ndarray) -> Placement:
         if not self.free:
             return self
-        return Placement(self.centre, self.scale + float(step[0]), self.offset + step[1:], True)
+        scale = max(self.scale + float(step[0]), self.min_scale)
+        return Placement(self.centre, scale, self.offset + step[1:], True, self.min_scale)
 
 
 class ChainKinematics:
