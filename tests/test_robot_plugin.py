@@ -24,7 +24,6 @@ from lerobot_xekbc.errors import ParameterError
 from lerobot_xekbc.skeleton.openpose import write_openpose_folder
 
 LEROBOT_BIN = Path(sys.executable).parent
-PLUGIN = "--robot.discover_packages_path=lerobot_robot_xekbc"
 ARM = ["shoulder_pan.pos", "shoulder_lift.pos", "elbow_flex.pos", "wrist_flex.pos", "wrist_roll.pos"]
 NAMES = [*ARM, "gripper.pos"]
 
@@ -90,7 +89,6 @@ def test_lerobot_replay_drives_the_simulated_arm_through_the_episode(
     _run(
         [
             str(LEROBOT_BIN / "lerobot-replay"),
-            PLUGIN,
             "--robot.type=xekbc_sim",
             "--robot.card=so101",
             f"--robot.log_path={log}",
@@ -150,7 +148,6 @@ def test_a_trained_policy_runs_on_the_simulated_arm_and_is_recorded(
     _run(
         [
             str(LEROBOT_BIN / "lerobot-rollout"),
-            PLUGIN,
             "--robot.type=xekbc_sim",
             "--robot.card=so101",
             f"--robot.log_path={log}",
