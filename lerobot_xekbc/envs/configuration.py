@@ -41,7 +41,9 @@ class XekbcPyBulletEnvConfig(EnvConfig):
         episode_length: Control steps per episode; None for the reference episode's length.
         render_width: Width (pixels) of ``render()``'s frames.
         render_height: Height (pixels) of ``render()``'s frames.
-        features: The policy features of the env, derived from the robot's degrees of freedom.
+        features: The policy features of the env: one entry per ``observation.state`` entry of the
+            reference dataset (its units: the chain's joints in rad, or a LeRobot arm's motors with
+            its gripper), or of a dataset built for ``robot`` when no dataset is named yet.
         features_map: Env keys to LeRobot feature names.
     """
 
@@ -68,13 +70,27 @@ class XekbcPyBulletEnvConfig(EnvConfig):
         checkpoint = self._checkpoint()
         if checkpoint is not None and checkpoint.uses_environment_state:
             self.environment_state = True
-        dof = load_card(self.robot).model.dof
+        dof = self._state_size(load_card(self.robot))
         self.features = {
             ACTION: PolicyFeature(type=FeatureType.ACTION, shape=(dof,)),
             "agent_pos": PolicyFeature(type=FeatureType.STATE, shape=(dof,)),
         }
         if self.environment_state:
             self.features["environment_state"] = PolicyFeature(type=FeatureType.ENV, shape=(dof,))
+
+    def _state_size(self, card) -> int:  # noqa: ANN001
+        """Entries of the state and action: the reference dataset's, else a dataset of ``card``'s."""
+        from lerobot_xekbc.datasets import STATE, is_dataset, read_info
+        from lerobot_xekbc.kinematics.lerobot_units import card_units
+
+        if self.dataset_root and is_dataset(self.dataset_root):
+            shape = read_info(self.dataset_root).features.get(STATE, {}).get("shape")
+            if shape:
+                return int(shape[0])
+        checkpoint = self._checkpoint()
+        if checkpoint is not None and checkpoint.units is not None:
+            return checkpoint.units.size
+        return card_units(card).size
 
     def _checkpoint(self):  # noqa: ANN202
         if not self.policy_path:
@@ -133,8 +149,10 @@ class XekbcPyBulletEnvConfig(EnvConfig):
 
         checkpoint = self._checkpoint()
         if checkpoint is not None:
+            from lerobot_xekbc.kinematics.lerobot_units import card_units
+
             card = load_card(self.robot)
-            check_policy_robot(checkpoint, card.name, tuple(card.model.joint_names))
+            check_policy_robot(checkpoint, card.name, tuple(card.model.joint_names), card_units(card).size)
 
     def create_envs(self, n_envs: int, use_async_envs: bool = False):  # noqa: ANN201
         """LeRobot's vector envs, after the robot check."""

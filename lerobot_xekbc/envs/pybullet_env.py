@@ -1,7 +1,10 @@
 """A gymnasium env: one robot in PyBullet tracking an episode of its dataset (observation = joint state).
 
 Observation ``{"agent_pos": q}`` (plus ``"environment_state": q`` when asked), which LeRobot maps to
-``observation.state`` / ``observation.environment_state``; action = the next joint target (rad).
+``observation.state`` / ``observation.environment_state``; action = the next joint target. Both are
+in the dataset's units (rad for URDF angles; an SO-101 dataset's degrees and its gripper, which is
+not simulated and reads back its last command), converted to and from the simulated joints by
+``sim.boundary.UnitsBoundary``; the spaces are the joint limits in those units.
 Reward per step = exp(-e / tolerance), e = end-effector distance (m) to the reference frame; the
 episode is truncated after the reference episode's length and succeeds when e stayed within the
 tolerance on every frame.
@@ -17,6 +20,8 @@ import numpy as np
 
 from lerobot_xekbc.errors import XekbcError
 from lerobot_xekbc.kinematics.cards import load_card
+from lerobot_xekbc.kinematics.lerobot_units import card_units
+from lerobot_xekbc.sim.boundary import UnitsBoundary
 from lerobot_xekbc.sim.metrics import reference_positions
 from lerobot_xekbc.sim.reference import load_reference
 from lerobot_xekbc.sim.simulation import ArmSimulation, SimParams
@@ -67,7 +72,9 @@ class XekbcPyBulletEnv(gym.Env):
         )
         self._camera_target = self.sim.to_world(points).mean(axis=0)
         self._camera_eye = self.sim.camera_eye(self._camera_target, points)
-        low, high = self.card.model.lower.astype(np.float32), self.card.model.upper.astype(np.float32)
+        self.units = self.reference.units if self.reference.units is not None else card_units(self.card)
+        self.boundary = UnitsBoundary(self.units)
+        low, high = (bound.astype(np.float32) for bound in self.units.limits())
         box = gym.spaces.Box(low=low, high=high, dtype=np.float32)
         spaces = {"agent_pos": box}
         if self.environment_state:
@@ -79,9 +86,10 @@ class XekbcPyBulletEnv(gym.Env):
         self._step = 0
         self._max_error = 0.0
         self._q = self.reference.states[0]
+        self.boundary.reset(self.reference.observed_states[0])
 
     def _observation(self) -> dict[str, np.ndarray]:
-        q = self._q.astype(np.float32)
+        q = self.boundary.observe(self._q).astype(np.float32)
         out = {"agent_pos": q}
         if self.environment_state:
             out["environment_state"] = q.copy()
@@ -96,14 +104,15 @@ class XekbcPyBulletEnv(gym.Env):
         super().reset(seed=seed)
         if seed is not None:
             self.sim.reseed(seed)
+        self.boundary.reset(self.reference.observed_states[0])
         self._q = self.sim.reset(self.reference.states[0])
         self._step = 0
         self._max_error = self._error()
         return self._observation(), {"ee_error_m": self._max_error, "is_success": False}
 
     def step(self, action: np.ndarray) -> tuple[dict, float, bool, bool, dict]:
-        """Send one joint target for one control period."""
-        self._q = self.sim.step(np.asarray(action, dtype=float).reshape(-1))
+        """Send one target (the dataset's units) for one control period."""
+        self._q = self.sim.step(self.boundary.command(action))
         self._step += 1
         error = self._error()
         self._max_error = max(self._max_error, error)

@@ -26,8 +26,10 @@ class XekbcIBCConfig(PreTrainedConfig):
     trainer's ``--batch_size``).
 
     ``input_features`` must hold ``observation.state`` and ``output_features`` ``action``, both joint
-    positions (rad) of one size. The statistics that normalise them live in the pre/post-processors
-    (``processor_xekbc_ibc``), fitted from the dataset's LeRobot statistics and saved with them.
+    positions of one size in the dataset's units: URDF angles (rad), or LeRobot's motor values for a
+    dataset built for a card with a ``[lerobot]`` table (the SO-101's degrees and 0..100 gripper). The
+    statistics that normalise them live in the pre/post-processors (``processor_xekbc_ibc``), fitted
+    from the dataset's LeRobot statistics and units and saved with them.
 
     Args:
         n_obs_steps: Observation frames per sample; must be 2 (q_(t-1), q_t).
@@ -46,9 +48,11 @@ class XekbcIBCConfig(PreTrainedConfig):
         counter_examples: Which proposal draws the counter-examples (``type``: ``uniform``, ``local``,
             ``batch`` or ``model``; see ``lerobot_xekbc.policy.counter_examples``), each with its own
             ``fraction`` and ``std``, and corrected by its own log-density where it applies.
-        state_noise_std: Standard deviation (rad) of the noise the pre-processor adds to q_t and
-            q_(t-1) of training samples, the target staying the demonstrated q_(t+1); the step range
-            widens by three of it each side. 0 turns it off.
+        state_noise_std: Standard deviation (rad of the chain joints) of the noise the pre-processor
+            adds to q_t and q_(t-1) of training samples, the target staying the demonstrated q_(t+1);
+            the step range widens by three of it each side. Converted into the dataset's units per
+            entry (degrees: x 180/pi; a gripper entry: that share of its closed..open range, 0.01 -> 1
+            of 0..100). 0 turns it off.
         inference: ``"importance_sampling"`` (the paper's Algorithm 2) or ``"softmax_resampling"``
             (IBC's derivative-free optimiser) to minimise E(s, .) at inference.
         inference_samples: Candidates per round of the inference search (N_sample).
@@ -59,7 +63,8 @@ class XekbcIBCConfig(PreTrainedConfig):
         inference_seed: Seed of the search's random numbers, renewed by ``reset()``; None draws from
             torch's global generator.
         clip_to_joint_limits: Whether the post-processor clips targets to the robot's joint limits
-            (when the dataset states them in ``meta/xekbc.json``).
+            (when the dataset states them in ``meta/xekbc.json``), converted into the dataset's units
+            (and a gripper entry to its closed..open range).
         optimizer_lr: Adam's learning rate (the trainer's optimiser preset).
         optimizer_weight_decay: Adam's weight decay.
     """

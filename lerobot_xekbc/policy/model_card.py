@@ -33,8 +33,8 @@ pip install {plugin}
 
 | | feature | shape | units |
 |---|---|---|---|
-| input | `observation.state` | {state_shape} | joint positions, rad{joint_names} |
-| output | `action` | {action_shape} | absolute joint targets q_(t+1), rad |
+| input | `observation.state` | {state_shape} | joint positions, {units}{joint_names} |
+| output | `action` | {action_shape} | absolute joint targets q_(t+1), {units} |
 
 - One frame per call is enough: the policy keeps the previous frame for the velocity, and `reset()`
   forgets it at the start of an episode. A two-frame window (batch, 2, joints) works as well.
@@ -57,7 +57,7 @@ config = PreTrainedConfig.from_pretrained(path)
 policy = get_policy_class(config.type).from_pretrained(path, config=config)
 pre, post = make_pre_post_processors(policy.config, pretrained_path=path)
 policy.reset()
-target = post(policy.select_action(pre({{"observation.state": q}})))  # q: (1, joints) tensor, rad
+target = post(policy.select_action(pre({{"observation.state": q}})))  # q: (1, joints) tensor, {units_short}
 ```
 
 ## Training
@@ -70,6 +70,21 @@ def _names(dataset_meta: Any) -> str:
     if isinstance(names, dict):
         names = next(iter(names.values()), None)
     return f" ({', '.join(str(n) for n in names)})" if names else ""
+
+
+def _units(dataset_meta: Any) -> tuple[str, str]:
+    """How the training data states its joints: (table text, a word), rad unless its units say otherwise."""
+    from lerobot_xekbc.policy.normalisation import dataset_info, units_of
+
+    info = dataset_info(dataset_meta) if dataset_meta is not None else None
+    units = units_of(info) if info is not None else None
+    if units is None or units.radians:
+        return "rad", "rad"
+    gripper = ""
+    if units.gripper_index is not None:
+        low, high = units.gripper_range()
+        gripper = f" (`{units.names[units.gripper_index]}` {low:g}..{high:g})"
+    return f"LeRobot's {units.label}{gripper}", units.label
 
 
 def _training(cfg: Any, dataset_meta: Any) -> str:
@@ -104,7 +119,10 @@ def model_card(
     )
     state = config.input_features.get("observation.state")
     action = config.output_features.get("action")
+    units, units_short = _units(dataset_meta)
     text = TEMPLATE.format(
+        units=units,
+        units_short=units_short,
         card_data=data.to_yaml(),
         title_suffix=f" for {dataset_meta.robot_type}" if getattr(dataset_meta, "robot_type", None) else "",
         dataset_line=f" on [{dataset_repo_id}](https://huggingface.co/datasets/{dataset_repo_id})"

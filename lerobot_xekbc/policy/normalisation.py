@@ -6,6 +6,12 @@ its range plus ``bound_margin`` each side. The step range widens by three standa
 training state noise to hold the steps back from perturbed states. The result is clipped to the
 robot's joint limits when the dataset states them.
 
+Everything here is in the dataset's own units (``lerobot_xekbc.kinematics.lerobot_units.DatasetUnits``,
+read from ``meta/xekbc.json``): radians for a dataset of URDF joint angles, LeRobot's motor values for
+one built for a card with a ``[lerobot]`` table (the SO-101's degrees and its 0..100 gripper). The
+joint limits are converted into those units, and the state noise, stated in rad, is converted per
+entry (``state_noise``).
+
 Sources, in order: the dataset's LeRobot statistics (``stats.json``: ``observation.state``, and, when
 the dataset has them, the features ``xekbc.joint_step`` and ``xekbc.joint_velocity``); otherwise the
 step and velocity ranges of a local dataset's frames, read once through ``lerobot_xekbc.datasets``;
@@ -22,8 +28,9 @@ import numpy as np
 import torch
 from torch import Tensor
 
-from lerobot_xekbc.datasets import ACTION, STATE, DatasetInfo, read_frames, read_provenance
+from lerobot_xekbc.datasets import ACTION, PROVENANCE_FILE, STATE, DatasetInfo, read_frames, read_provenance
 from lerobot_xekbc.errors import XekbcError
+from lerobot_xekbc.kinematics.lerobot_units import DatasetUnits, dataset_units
 
 logger = logging.getLogger(__name__)
 STEP_STATS = "xekbc.joint_step"  # statistics of a_t = action - observation.state, when a dataset has them
@@ -38,7 +45,8 @@ class StatisticsError(XekbcError, ValueError):
 
 @dataclass(frozen=True)
 class JointStepStatistics:
-    """Per-joint float32 tensors (A,): normalisation ranges and the robot's joint limits."""
+    """Per-entry float32 tensors (A,), in the dataset's units: normalisation ranges and the robot's
+    joint limits."""
 
     state_low: Tensor
     state_high: Tensor
@@ -102,7 +110,7 @@ class JointStepNormaliser:
         return 2 * (step - s.step_low) / (s.step_high - s.step_low) - 1
 
     def unstep(self, step_n: Tensor) -> Tensor:
-        """The joint step (rad) of a normalised one."""
+        """The joint step (dataset units) of a normalised one."""
         s = self.statistics
         return s.step_low + (step_n + 1) * (s.step_high - s.step_low) / 2
 
@@ -114,6 +122,21 @@ class JointStepNormaliser:
         """Absolute joint targets clipped to the joint limits."""
         s = self.statistics
         return torch.maximum(torch.minimum(target, s.joint_upper), s.joint_lower)
+
+
+def units_of(info: DatasetInfo) -> DatasetUnits:
+    """The units of a dataset's ``observation.state`` / ``action``, from its ``meta/xekbc.json``
+    (a dataset without one is taken to hold joint angles in rad)."""
+    return dataset_units(info.provenance, info.joint_names, str(info.root / PROVENANCE_FILE))
+
+
+def state_noise(state_noise_std: float, info: DatasetInfo | None, dof: int) -> np.ndarray:
+    """(dof,) the training state noise std in the dataset's units: ``state_noise_std`` (rad) times
+    each entry's units per radian (a gripper entry: that share of its closed..open range)."""
+    units = units_of(info) if info is not None else None
+    if units is None or units.size != dof:
+        return np.full(dof, float(state_noise_std))
+    return float(state_noise_std) * units.per_radian()
 
 
 def _vector(stats: dict[str, Any], key: str, name: str) -> np.ndarray:
@@ -153,12 +176,14 @@ def _step_ranges(
         )
     if _has_local_frames(info):
         return _frame_ranges(info)
-    speed = (info.provenance.get("joint_limits") or {}).get("velocity") if info is not None else None
-    if speed is not None and len(speed) == len(low) and all(v is not None for v in speed):
-        reach = np.asarray(speed, dtype=np.float32) / np.float32(info.fps)
+    estimate = np.float32(ESTIMATED_STEP_SHARE) * (high - low)
+    speed = units_of(info).speed_limits() if info is not None else np.full(len(low), np.nan)
+    if len(speed) == len(low) and np.isfinite(speed).any():
+        known = np.isfinite(speed)
+        reach = np.where(known, speed.astype(np.float32) / np.float32(info.fps), estimate).astype(np.float32)
         logger.warning("xekbc_ibc: no joint-step statistics; step bounds from the joint speed limits")
     else:
-        reach = np.float32(ESTIMATED_STEP_SHARE) * (high - low)
+        reach = estimate
         logger.warning("xekbc_ibc: no joint-step statistics; step bounds estimated from the state range")
     mean = _vector(stats, ACTION, "mean") - _vector(stats, STATE, "mean") if ACTION in stats else 0 * reach
     return -reach, reach, mean.astype(np.float32), reach
@@ -172,7 +197,8 @@ def fit_statistics(
     info: DatasetInfo | None = None,
 ) -> JointStepStatistics:
     """The policy's statistics from LeRobot's dataset statistics (and, through ``info``, the dataset's
-    joint limits, and its frames when the statistics lack the joint steps)."""
+    units and joint limits, and its frames when the statistics lack the joint steps), all in the
+    dataset's units; ``state_noise_std`` is in rad (converted by ``state_noise``)."""
     low, high = _vector(stats, STATE, "min"), _vector(stats, STATE, "max")
     if len(low) != dof:
         raise StatisticsError(f"'{STATE}' statistics have {len(low)} entries, the policy {dof} joints")
@@ -180,15 +206,18 @@ def fit_statistics(
     # Perturbed states and the steps back from them lie up to NOISE_BOUND_SIGMAS x state_noise_std
     # further out; a joint the data never moves still gets that much room (and a velocity scale of
     # one standard deviation), so that the noise does not blow up its normalised value.
-    sigma, margin = state_noise_std, bound_margin
-    reach = NOISE_BOUND_SIGMAS * sigma
-    span = np.maximum(high - low, max(2 * reach, 1e-6))
+    # The per-entry noise is computed in float64 and rounded once, so that a dataset in radians
+    # gets bit for bit the statistics of a scalar noise.
+    sigma64, margin = state_noise(state_noise_std, info, dof), bound_margin
+    sigma = np.maximum(sigma64, 1e-6).astype(np.float32)
+    reach = (NOISE_BOUND_SIGMAS * sigma64).astype(np.float32)
+    span = np.maximum(high - low, np.maximum(2 * (NOISE_BOUND_SIGMAS * sigma64), 1e-6).astype(np.float32))
     step_span = np.maximum(step_high - step_low, 1e-6)
     middle = (high + low) / 2
     lower, upper = np.full(dof, -np.inf), np.full(dof, np.inf)
-    limits = info.joint_limits() if info is not None else None
-    if limits is not None:
-        lower, upper = np.asarray(limits[0]), np.asarray(limits[1])
+    units = units_of(info) if info is not None else None
+    if units is not None and units.size == dof:
+        lower, upper = units.limits()
 
     def tensor(value: np.ndarray) -> Tensor:
         return torch.as_tensor(value, dtype=torch.float32)
@@ -196,7 +225,7 @@ def fit_statistics(
     return JointStepStatistics(
         state_low=tensor(middle - (0.5 + margin) * span),
         state_high=tensor(middle + (0.5 + margin) * span),
-        velocity_scale=tensor(np.maximum(velocity_scale, max(sigma, 1e-6))),
+        velocity_scale=tensor(np.maximum(velocity_scale, sigma)),
         step_low=tensor(step_low - margin * step_span - reach),
         step_high=tensor(step_high + margin * step_span + reach),
         step_mean=tensor(step_mean),

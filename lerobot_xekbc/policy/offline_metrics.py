@@ -18,7 +18,8 @@ from lerobot_xekbc.retarget.metrics import path_rmse
 
 @dataclass(frozen=True)
 class RolloutComparison:
-    """Joint RMSE (rad, over the joints' Euclidean norm) of the rollout and of holding the first pose."""
+    """Joint RMSE (the dataset's units, over the joints' Euclidean norm) of the rollout and of holding
+    the first pose."""
 
     rollout_rmse: float
     hold_rmse: float
@@ -54,10 +55,10 @@ def teacher_forced_error(policy, states: torch.Tensor, actions: torch.Tensor) ->
 @torch.no_grad()
 def correction_gain(policy, states: torch.Tensor, offset: float = 0.03) -> float:  # noqa: ANN001
     """How much of an offset from the demonstration the policy's next step undoes: each demonstrated
-    window (frame t-1, t) is shifted by +-``offset`` rad along the unit vector from the episode's
-    mean state to q_t, and the gain is the difference of the predicted steps' components along it
-    over 2 x offset. 1 undoes the offset in one step (what the state-noise training asks for), 0
-    ignores it."""
+    window (frame t-1, t) is shifted by +-``offset`` (the dataset's units: rad for URDF angles)
+    along the unit vector from the episode's mean state to q_t, and the gain is the difference of
+    the predicted steps' components along it over 2 x offset. 1 undoes the offset in one step (what
+    the state-noise training asks for), 0 ignores it."""
     policy.eval()
     centre = states.mean(dim=0)
     q, q_previous = states[1:], states[:-1]

@@ -52,26 +52,35 @@ class ObservationWindowStep(ProcessorStep):
 @dataclass
 class StateNoiseStep(ProcessorStep):
     """While training (a window with its action), perturbs q_t and q_(t-1) independently by
-    N(0, ``std``²) rad; the action stays the demonstrated q_(t+1), so the policy learns the step back
-    to the demonstration from off-path states and not to trust a velocity that disagrees with them."""
+    N(0, ``std``²) in the dataset's units (one value for every entry, or one per entry: the policy's
+    ``state_noise_std`` in rad converted by ``normalisation.state_noise``); the action stays the
+    demonstrated q_(t+1), so the policy learns the step back to the demonstration from off-path
+    states and not to trust a velocity that disagrees with them."""
 
-    std: float = 0.0
+    std: float | list[float] = 0.0
+
+    def _std(self, like: Tensor) -> Tensor | float:
+        if isinstance(self.std, (list, tuple)):
+            return torch.as_tensor(self.std, dtype=like.dtype, device=like.device)
+        return float(self.std)
 
     def __call__(self, transition: EnvTransition) -> EnvTransition:
         observation = _observation(transition)
+        stds = self.std if isinstance(self.std, (list, tuple)) else [self.std]
         if (
-            self.std <= 0
+            not any(s > 0 for s in stds)
             or transition.get(TransitionKey.ACTION) is None
             or OBS_PREVIOUS_STATE not in observation
         ):
             return transition
         q, q_previous = observation[OBS_STATE], observation[OBS_PREVIOUS_STATE]
-        observation[OBS_STATE] = q + self.std * torch.randn_like(q)
-        observation[OBS_PREVIOUS_STATE] = q_previous + self.std * torch.randn_like(q_previous)
+        std = self._std(q)
+        observation[OBS_STATE] = q + std * torch.randn_like(q)
+        observation[OBS_PREVIOUS_STATE] = q_previous + std * torch.randn_like(q_previous)
         return {**transition, TransitionKey.OBSERVATION: observation}
 
     def get_config(self) -> dict[str, Any]:
-        return {"std": self.std}
+        return {"std": list(self.std) if isinstance(self.std, (list, tuple)) else self.std}
 
     def transform_features(
         self, features: dict[PipelineFeatureType, dict[str, PolicyFeature]]
@@ -141,8 +150,9 @@ class JointNormalizerStep(_StatisticsStep):
 @ProcessorStepRegistry.register("xekbc_joint_target")
 @dataclass
 class JointTargetStep(_StatisticsStep, AbsoluteActionsProcessorStep):
-    """The policy's normalised joint step to the absolute target q_t + a_t (rad), clipped to the robot's
-    joint limits when the dataset stated them and ``clip_to_joint_limits`` is set.
+    """The policy's normalised joint step to the absolute target q_t + a_t, clipped to the robot's
+    joint limits when the dataset stated them and ``clip_to_joint_limits`` is set; both in the
+    dataset's units (an SO-101 dataset's degrees are clipped to the limits in degrees).
 
     q_t is the state LeRobot's ``RelativeActionsProcessorStep`` of the pre-processor cached on this
     tick (``relative_step``, which LeRobot reconnects when it loads the processors). That step stays

@@ -1,5 +1,9 @@
 """Pre/post-processors of ``xekbc_ibc``: where its normalisation lives.
 
+Everything is in the dataset's units (radians, or an SO-101 dataset's degrees and gripper values): the
+statistics, the joint limits and the state noise are converted into them where the processors are
+made (``normalisation``), so no step assumes radians.
+
 Pre-processor: rename, batch, device, the two-frame window split, the training state noise, LeRobot's
 relative-action step (disabled: it caches q_t for the post-processor), LeRobot's normaliser
 (identity: kept so that ``lerobot-train``'s overrides find it), and our joint normaliser (q_t, the
@@ -21,7 +25,13 @@ from lerobot.processor import PolicyAction, PolicyProcessorPipeline, RelativeAct
 from lerobot.processor.factory import make_default_policy_processor_steps, make_policy_processor_pipelines
 
 from lerobot_xekbc.policy.configuration_xekbc_ibc import XekbcIBCConfig
-from lerobot_xekbc.policy.normalisation import JointStepStatistics, dataset_info, fit_statistics
+from lerobot_xekbc.policy.normalisation import (
+    JointStepStatistics,
+    dataset_info,
+    fit_statistics,
+    state_noise,
+    units_of,
+)
 from lerobot_xekbc.policy.processor_steps import (
     JointNormalizerStep,
     JointTargetStep,
@@ -42,6 +52,16 @@ def statistics_for(
     )
 
 
+def noise_std_for(config: XekbcIBCConfig, dataset_meta: Any) -> float | list[float]:
+    """The state noise step's std: ``state_noise_std`` (rad) as it is for a dataset of joint angles,
+    one value per entry in the dataset's units for any other (``normalisation.state_noise``)."""
+    info = dataset_info(dataset_meta)
+    if info is None or units_of(info).radians:
+        return config.state_noise_std
+    dof = config.robot_state_feature.shape[0]
+    return [float(v) for v in state_noise(config.state_noise_std, info, dof)]
+
+
 def make_xekbc_ibc_pre_post_processors(
     config: XekbcIBCConfig,
     dataset_stats: dict[str, dict[str, torch.Tensor]] | None = None,
@@ -54,8 +74,8 @@ def make_xekbc_ibc_pre_post_processors(
     """The processors of a new policy. ``dataset_stats`` are LeRobot's (``stats.json``); the dataset's
     metadata (``dataset_meta``, or the one ``make_policy`` leaves on the config) gives its joint limits
     and, when the statistics lack the joint steps, its frames. ``statistics`` replaces both."""
+    meta = dataset_meta if dataset_meta is not None else getattr(config, "_runtime_dataset_meta", None)
     if statistics is None:
-        meta = dataset_meta if dataset_meta is not None else getattr(config, "_runtime_dataset_meta", None)
         statistics = statistics_for(config, dataset_stats, meta)
     defaults = make_default_policy_processor_steps(config, None)
     state_cache = RelativeActionsProcessorStep(enabled=False)
@@ -65,7 +85,7 @@ def make_xekbc_ibc_pre_post_processors(
             defaults.add_batch_dim,
             defaults.to_device,
             ObservationWindowStep(),
-            StateNoiseStep(std=config.state_noise_std),
+            StateNoiseStep(std=noise_std_for(config, meta)),
             state_cache,
             defaults.normalize,
             JointNormalizerStep(statistics=statistics),

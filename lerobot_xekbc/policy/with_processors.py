@@ -1,6 +1,6 @@
 """An ``xekbc_ibc`` policy together with its pre/post-processors, for code that trains or runs it in
 this process on raw joint positions (tests, benchmarks, in-process rollouts), as ``lerobot-train`` and
-LeRobot's evaluation do: raw batches in, absolute joint targets (rad) out."""
+LeRobot's evaluation do: raw batches in, absolute joint targets out (both in the dataset's units)."""
 
 from __future__ import annotations
 

@@ -8,7 +8,9 @@ from pathlib import Path
 
 from lerobot_xekbc.datasets import ENVIRONMENT_STATE, STATE, is_dataset, read_info
 from lerobot_xekbc.errors import XekbcError
+from lerobot_xekbc.kinematics.lerobot_units import DatasetUnits
 from lerobot_xekbc.policy.migration import PAIRS
+from lerobot_xekbc.policy.normalisation import units_of
 
 WEIGHTS_FILE = "model.safetensors"
 
@@ -23,7 +25,8 @@ class CheckpointError(XekbcError, ValueError):
 
 @dataclass(frozen=True)
 class CheckpointInfo:
-    """A checkpoint folder's policy type, input features and training dataset."""
+    """A checkpoint folder's policy type, input features and training dataset: ``joint_names`` are
+    the chain joints the dataset drives, ``units`` its units (None when the dataset is not found)."""
 
     path: Path
     policy_type: str
@@ -32,6 +35,7 @@ class CheckpointInfo:
     dataset_root: Path | None
     robot: str | None
     joint_names: tuple[str, ...]
+    units: DatasetUnits | None = None
 
     def describe(self) -> str:
         """'robot <name> (joints [...])' as far as the checkpoint tells."""
@@ -117,6 +121,7 @@ def read_checkpoint(path: str | Path) -> CheckpointInfo:
         if dataset.get("root"):
             root = _resolve_root(str(dataset["root"]), path)
     dataset = read_info(root) if root is not None else None
+    units = units_of(dataset) if dataset is not None else None
     return CheckpointInfo(
         path=path,
         policy_type=str(config.get("type", "?")),
@@ -124,17 +129,22 @@ def read_checkpoint(path: str | Path) -> CheckpointInfo:
         uses_environment_state=ENVIRONMENT_STATE in inputs,
         dataset_root=root,
         robot=dataset.robot if dataset is not None else None,
-        joint_names=dataset.joint_names if dataset is not None else (),
+        joint_names=units.joint_names if units is not None else (),
+        units=units,
     )
 
 
-def check_policy_robot(info: CheckpointInfo, robot: str, joint_names: tuple[str, ...]) -> None:
-    """Refuse a checkpoint whose training robot or joints differ from the simulated robot's."""
+def check_policy_robot(
+    info: CheckpointInfo, robot: str, joint_names: tuple[str, ...], state_dim: int | None = None
+) -> None:
+    """Refuse a checkpoint whose training robot or joints differ from the simulated robot's;
+    ``state_dim`` is the robot's state size in its datasets' units (default: one per joint), checked
+    when the checkpoint's dataset is not found."""
     target = f"robot '{robot}' (joints {list(joint_names)})"
     same_joints = (
         tuple(info.joint_names) == tuple(joint_names)
         if info.joint_names
-        else info.state_dim in (None, len(joint_names))
+        else info.state_dim in (None, len(joint_names) if state_dim is None else state_dim)
     )
     same_robot = info.robot is None or info.robot == robot
     if not (same_joints and same_robot):

@@ -1,5 +1,10 @@
 """What drives a simulated rollout: the ``Controller`` protocol and its three kinds (a LeRobot
-checkpoint, a policy object trained in this process, the episode's own actions replayed)."""
+checkpoint, a policy object trained in this process, the episode's own actions replayed).
+
+Controllers speak the dataset's units, as the policies trained on it do: the state they get and the
+target they return are ``observation.state`` / ``action`` values (rad for URDF angles; an SO-101
+dataset's degrees and gripper). The rollout converts to and from the simulated joints
+(``sim.boundary``)."""
 
 from __future__ import annotations
 
@@ -11,12 +16,13 @@ import numpy as np
 
 from lerobot_xekbc.datasets import ENVIRONMENT_STATE, STATE
 from lerobot_xekbc.kinematics.cards import RobotCard
+from lerobot_xekbc.kinematics.lerobot_units import card_units
 from lerobot_xekbc.sim.checkpoint import CheckpointInfo, check_policy_robot, read_checkpoint
 from lerobot_xekbc.sim.reference import Reference
 
 
 class Controller(Protocol):
-    """Maps the step index and the simulated joint state to the next joint target."""
+    """Maps the step index and the simulated state to the next target, both in the dataset's units."""
 
     name: str
 
@@ -27,7 +33,7 @@ class Controller(Protocol):
         """Forget everything from a previous rollout."""
 
     def __call__(self, step: int, q: np.ndarray) -> np.ndarray:
-        """The joint target for control step ``step`` from joint state ``q``."""
+        """The target (``action``) for control step ``step`` from the state ``q`` (``observation.state``)."""
 
 
 class PolicyController:
@@ -59,7 +65,7 @@ class PolicyController:
 
     def check_robot(self, card: RobotCard) -> None:
         """Refuse to drive a robot other than the one the checkpoint was trained for."""
-        check_policy_robot(self.info, card.name, tuple(card.model.joint_names))
+        check_policy_robot(self.info, card.name, tuple(card.model.joint_names), card_units(card).size)
 
     def reset(self) -> None:
         """Clear the policy's observation window and action queue."""
@@ -77,9 +83,9 @@ class PolicyController:
 
 
 class InProcessController:
-    """A policy object trained in this process whose ``select_action`` takes the raw joint state
-    (``xekbc_ibc`` wrapped with its processors in ``PolicyWithProcessors``): for benchmarks that
-    skip the checkpoint."""
+    """A policy object trained in this process whose ``select_action`` takes the raw state in the
+    dataset's units (``xekbc_ibc`` wrapped with its processors in ``PolicyWithProcessors``): for
+    benchmarks that skip the checkpoint."""
 
     def __init__(self, policy, name: str = "in-process policy") -> None:  # noqa: ANN001
         import torch
@@ -107,7 +113,7 @@ class ReplayController:
     name = "replay"
 
     def __init__(self, reference: Reference) -> None:
-        self.actions = reference.actions
+        self.actions = reference.observed_actions
 
     def check_robot(self, card: RobotCard) -> None:
         """Nothing to check: the episode's actions are its own robot's (the caller matches the joints)."""

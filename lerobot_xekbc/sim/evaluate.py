@@ -100,6 +100,7 @@ def sim_eval(
         ref_path = reference_positions(reference, card.model)
         metrics = rollout_metrics(rollout, reference, card.model, options.tolerance_m)
         metrics["dataset"] = str(root)
+        metrics["dataset_units"] = reference.units.label if reference.units is not None else "radians"
         files = [plot_ee_paths(card.name, rollout.positions, ref_path, metrics, out / "ee_trajectory.png")]
         if options.snapshots:
             from lerobot_xekbc.sim.snapshots import render_snapshots
@@ -131,6 +132,8 @@ def sim_eval(
         "positions": rollout.positions,
         "reference_q": reference.q,
         "reference_positions": ref_path,
+        **({"observations": rollout.observations} if rollout.observations is not None else {}),
+        **({"actions": rollout.actions} if rollout.actions is not None else {}),
         **({"energy": energy} if energy is not None else {}),
     }
     files.append(write_with(out / "rollout.npz", lambda tmp: np.savez(tmp, **arrays)))

@@ -1,4 +1,9 @@
-"""Closed-loop rollouts in the simulator: any ``Controller`` driven from an episode's first state."""
+"""Closed-loop rollouts in the simulator: any ``Controller`` driven from an episode's first state.
+
+A controller reads and answers in the dataset's units (``observation.state`` / ``action``: rad for
+URDF angles, an SO-101 dataset's degrees and gripper); ``UnitsBoundary`` converts between them and
+the simulated chain's angles, once per step.
+"""
 
 from __future__ import annotations
 
@@ -6,6 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from lerobot_xekbc.sim.boundary import UnitsBoundary
 from lerobot_xekbc.sim.controllers import Controller
 from lerobot_xekbc.sim.reference import Reference
 from lerobot_xekbc.sim.simulation import ArmSimulation
@@ -15,7 +21,8 @@ PROGRESS_MIN_STEPS = 90
 
 @dataclass(frozen=True)
 class Rollout:
-    """What the simulated robot did: T + 1 joint states (frame 0 = the episode's first) and T targets."""
+    """What the simulated robot did: T + 1 joint states (frame 0 = the episode's first) and T targets
+    (chain angles, rad), and the same as the controller saw and sent them (the dataset's units)."""
 
     q: np.ndarray
     targets: np.ndarray
@@ -23,6 +30,8 @@ class Rollout:
     peak_speed: np.ndarray
     fps: float
     controller: str
+    observations: np.ndarray | None = None  # (T + 1, entries) observation.state in the dataset's units
+    actions: np.ndarray | None = None  # (T, entries) the controller's actions, the dataset's units
 
     @property
     def steps(self) -> int:
@@ -39,9 +48,12 @@ def run_rollout(
     """Start at the episode's first state and send the controller's targets for the episode's length."""
     from tqdm import tqdm
 
+    boundary = UnitsBoundary(reference.units)
+    boundary.reset(reference.observed_states[0])
     q = sim.reset(reference.states[0])
     controller.reset()
     states, targets = [q], []
+    observations, actions = [boundary.observe(q)], []
     steps = range(reference.steps)
     bar = tqdm(
         steps,
@@ -51,10 +63,13 @@ def run_rollout(
         disable=not progress or reference.steps < PROGRESS_MIN_STEPS,
     )
     for step in bar:
-        target = np.asarray(controller(step, q), dtype=float).reshape(-1)
+        action = np.asarray(controller(step, observations[-1]), dtype=float).reshape(-1)
+        actions.append(action)
+        target = boundary.command(action)
         targets.append(sim.model.clip(target))
         q = sim.step(target)
         states.append(q)
+        observations.append(boundary.observe(q))
     states_array = np.array(states)
     positions = np.array([sim.model.fk(s).position for s in states_array])
     return Rollout(
@@ -64,4 +79,6 @@ def run_rollout(
         peak_speed=sim.peak_speed.copy(),
         fps=sim.params.fps,
         controller=controller.name,
+        observations=np.array(observations),
+        actions=np.array(actions),
     )
