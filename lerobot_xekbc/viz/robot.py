@@ -1,8 +1,9 @@
-"""Draw a robot arm in Rerun from its URDF: primitive visuals per link, posed by Pinocchio FK.
+"""Draw a robot arm in Rerun from its URDF: its visuals per link, posed by Pinocchio FK.
 
-Each link is an entity ``<entity>/<link>`` whose transform is logged per frame; its visuals are
-static children, so the scene tree mirrors the robot's links. Mesh visuals are not drawn; a line
-through the joint origins (``<entity>/chain``) shows every arm, whatever its visuals.
+Each link is an entity ``<entity>/<link>`` whose transform is logged per frame; its visuals
+(primitives, and the URDF's own mesh files as ``Asset3D`` where they are on disk) are static
+children, so the scene tree mirrors the robot's links. A line through the joint origins
+(``<entity>/chain``) shows every arm, whatever its visuals.
 """
 
 from __future__ import annotations
@@ -11,6 +12,7 @@ import numpy as np
 import pinocchio as pin
 import rerun as rr
 
+from lerobot_xekbc.kinematics.meshes import resolve_mesh
 from lerobot_xekbc.kinematics.robot_model import RobotModel
 from lerobot_xekbc.viz.palette import ROBOT_BODY_COLOR, ROBOT_CHAIN_COLOR
 
@@ -32,17 +34,29 @@ class RobotDrawing:
         self.links = tuple(model.link_placements(np.zeros(model.dof)))
 
     def log_geometry(self, rec: rr.RecordingStream) -> None:
-        """The primitive visuals of every link, static, in the link frames."""
+        """Every link's visuals, static, in the link frames; a mesh whose file is missing is left
+        out (the joint-origin line still shows the arm)."""
         counts: dict[str, int] = {}
         for visual in self.model.visuals:
-            if visual.link not in self.links or visual.shape == "mesh":
+            if visual.link not in self.links:
+                continue
+            mesh = resolve_mesh(visual.mesh, self.model.source) if visual.shape == "mesh" else None
+            if visual.shape == "mesh" and mesh is None:
                 continue
             index = counts.get(visual.link, 0)
             counts[visual.link] = index + 1
             path = f"{self.entity}/{visual.link}/visual_{index}"
             rotation = pin.rpy.rpyToMatrix(*visual.rpy)
-            rec.log(path, rr.Transform3D(translation=visual.xyz, mat3x3=rotation), static=True)
             color = _rgba(visual.rgba)
+            if mesh is not None:
+                rec.log(
+                    path,
+                    rr.Transform3D(translation=visual.xyz, mat3x3=rotation, scale=visual.size),
+                    static=True,
+                )
+                rec.log(path, rr.Asset3D(path=mesh, albedo_factor=color), static=True)
+                continue
+            rec.log(path, rr.Transform3D(translation=visual.xyz, mat3x3=rotation), static=True)
             if visual.shape == "box":
                 archetype = rr.Boxes3D(half_sizes=[np.array(visual.size) / 2], colors=[color])
             elif visual.shape == "cylinder":
