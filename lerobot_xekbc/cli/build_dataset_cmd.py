@@ -8,6 +8,7 @@ from pathlib import Path
 
 from lerobot_xekbc.cli.demo_options import add_demo_arguments, demo_options, resolve_hub_paths
 from lerobot_xekbc.cli.retarget_cmd import add_imk_arguments
+from lerobot_xekbc.cli.selection_options import add_selection_arguments
 from lerobot_xekbc.cli.triangulate_cmd import add_calibration_argument, camera_folders_demonstration
 from lerobot_xekbc.errors import XekbcError
 from lerobot_xekbc.validation import AT_LEAST_1, check_option
@@ -89,6 +90,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     )
     add_demo_arguments(parser)
     add_calibration_argument(parser)
+    add_selection_arguments(parser)
     parser.set_defaults(run=run)
 
 
@@ -119,7 +121,11 @@ def run(args: argparse.Namespace) -> int:
         params=retarget_params(args),
     )
     paths = resolve_hub_paths(args.paths, args)
-    if args.calibration is not None:
+    if args.select_by_energy:
+        from lerobot_xekbc.cli.selection_options import build_selected
+
+        report = build_selected(paths, args, options)
+    elif args.calibration is not None:
         report = _build_from_cameras([Path(p) for p in paths], args, options)
     else:
         report = build_datasets(paths, args.robots, args.out, options)

@@ -12,6 +12,10 @@ from lerobot_xekbc.outputs import atomic_output, output_folder, safe_child, writ
 PAPER_ROBOTS = ("nao", "amir", "mh5", "lbr")
 # The paper's embodiment network (8 x 256) with a short CPU schedule; `xekbc gap` defaults to 500 epochs.
 DEMO_EMBODIMENT_EPOCHS = 60
+# Seeds of the embodiment model: the first trains for DEMO_EMBODIMENT_EPOCHS, the others for
+# DEMO_EXTRA_SEED_EPOCHS (a shorter schedule keeps the main job under 10 minutes on 2 cores).
+DEMO_EMBODIMENT_SEEDS = 3
+DEMO_EXTRA_SEED_EPOCHS = 30
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
@@ -135,7 +139,14 @@ def gap_stage(demo, results: list, out: Path):  # noqa: ANN001, ANN201
     from lerobot_xekbc.embodiment.config import EmbodimentConfig
     from lerobot_xekbc.embodiment.run import run_gap
 
-    gap = run_gap([demo], {demo.path: results}, out / "gap", EmbodimentConfig(epochs=DEMO_EMBODIMENT_EPOCHS))
+    gap = run_gap(
+        [demo],
+        {demo.path: results},
+        out / "gap",
+        EmbodimentConfig(epochs=DEMO_EMBODIMENT_EPOCHS),
+        seeds_count=DEMO_EMBODIMENT_SEEDS,
+        extra_seed_epochs=DEMO_EXTRA_SEED_EPOCHS,
+    )
     print((out / "gap" / "report.md").read_text().rstrip())
     print(f"figures and recording in {out / 'gap'}/; model in {gap.model_path}")
     return gap
@@ -167,9 +178,10 @@ PAPER_GAP_RANK = {"nao": 1, "amir": 2, "mh5": 3, "lbr": 4}  # Fig. 14: NAO lowes
 
 def results_table(results: list, gap, sim: dict) -> str:  # noqa: ANN001
     """One row per robot: retargeting, embodiment gap and rollout, with the paper's gap rank beside ours."""
-    evaluation = gap.evaluation
-    ranking = evaluation.ranking("imk")
+    evaluation, spread = gap.evaluation, gap.spread
     human = evaluation.human_mean()
+    selection = spread.selection()
+    seeds = f" ({spread.count} seeds)" if spread.count > 1 else ""
     lines = [
         "| robot | shape error IK / JAM / IMK (similarity-invariant) | IMK peak speed / limit | gap IMK (energy - human) | IMK human percentile | gap rank (paper) | selected | "
         "rollout follows (aligned distance / path size) | rollout EE RMSE (mm) | rollout path distance (mm) | rollout shape error | "
@@ -184,10 +196,10 @@ def results_table(results: list, gap, sim: dict) -> str:  # noqa: ANN001
             robot,
             shapes,
             f"{m['imk'].get('peak_speed_over_limit', float('nan')):.2f}",
-            f"{evaluation.mean(robot, 'imk') - human:+.2f}",
-            f"{evaluation.human_percentile(robot, 'imk'):.0f}",
-            f"{ranking.index(robot) + 1} ({paper})",
-            evaluation.selection()[robot].upper(),
+            f"{spread.gap(robot, 'imk').mean:+.2f} ± {spread.gap(robot, 'imk').std:.2f}",
+            f"{spread.percentile(robot, 'imk').text(0)}{seeds}",
+            f"{spread.rank_of(robot, 'imk')} ({paper})",
+            selection[robot].upper(),
         ]
         if robot in sim:
             r = sim[robot]
@@ -203,6 +215,13 @@ def results_table(results: list, gap, sim: dict) -> str:  # noqa: ANN001
         else:
             row += ["-"] * 7
         lines.append("| " + " | ".join(row) + " |")
+    if spread.count > 1:
+        lines.append(
+            f"\nGap and human percentile: mean ± std over {spread.count} embodiment models (seeds "
+            f"{', '.join(str(x) for x in spread.seeds)}; the first {DEMO_EMBODIMENT_EPOCHS} epochs, the others "
+            f"{DEMO_EXTRA_SEED_EPOCHS}); gap rank by the mean gap, '=' a tie within the seed spread; IMK "
+            f"ranking over seeds: {spread.ranking_text('imk')}."
+        )
     return "\n".join(lines) + "\n"
 
 
@@ -221,7 +240,8 @@ def run(args: argparse.Namespace) -> int:
     _stage("Policies: xekbc_ibc trained per robot by lerobot-train (configs/train/xekbc_ibc_demo.json)")
     policies = policies_stage(datasets, out)
     _stage(
-        f"Embodiment gap (paper §4.2): the human embodiment model, {DEMO_EMBODIMENT_EPOCHS} epochs, scores each reconstruction"
+        f"Embodiment gap (paper §4.2): the human embodiment model, {DEMO_EMBODIMENT_EPOCHS} epochs, "
+        f"{DEMO_EMBODIMENT_SEEDS} seeds, scores each reconstruction"
     )
     gap = gap_stage(demo, results, out)
     _stage("Simulation (paper §4.3): each policy in PyBullet from the episode's first frame, closed loop")

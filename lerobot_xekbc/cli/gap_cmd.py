@@ -9,6 +9,7 @@ from lerobot_xekbc.cli.demo_options import add_demo_arguments, demo_options, res
 from lerobot_xekbc.cli.retarget_cmd import add_imk_arguments, retarget_params
 from lerobot_xekbc.cli.triangulate_cmd import add_calibration_argument, camera_folders_demonstration
 from lerobot_xekbc.errors import ParameterError, XekbcError
+from lerobot_xekbc.validation import AT_LEAST_1, check_option
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
@@ -70,6 +71,20 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     )
     parser.add_argument("--seed", type=int, default=default.seed, help=f"(default {default.seed})")
     parser.add_argument(
+        "--seeds",
+        type=int,
+        default=1,
+        metavar="N",
+        help="train N models with seeds SEED, SEED+1, ...; the report adds each score's mean and spread "
+        "(std) over them and the ranking with ties (default 1)",
+    )
+    parser.add_argument(
+        "--extra-seed-epochs",
+        type=int,
+        metavar="N",
+        help="with --seeds: train the models after the first for N epochs (default: --epochs)",
+    )
+    parser.add_argument(
         "--push-to-hub", metavar="REPO_ID", help="also push the embodiment model to this Hub repository"
     )
     parser.add_argument("--no-rrd", action="store_true", help="skip the Rerun recording")
@@ -115,6 +130,10 @@ def run(args: argparse.Namespace) -> int:
     if not args.robots and not args.dataset:
         raise XekbcError("give at least one --robot or --dataset to compare with the demonstrator")
     config = training_config(args)
+    check_option("--seeds", args.seeds, AT_LEAST_1, integer=True)
+    check_option("--extra-seed-epochs", args.extra_seed_epochs, AT_LEAST_1, integer=True)
+    if args.seeds > 1 and args.embodiment_model is not None:
+        raise XekbcError("--seeds trains models; it cannot be combined with --embodiment-model")
     cards = {
         card.name: card for card in (load_card(robot) for robot in args.robots)
     }  # unknown robots fail first
@@ -131,7 +150,18 @@ def run(args: argparse.Namespace) -> int:
         demos = [load_demonstration(path, demo_options(args)) for path in args.paths]
     params = retarget_params(args)
     results = {demo.path: [retarget(demo, card, params) for card in cards.values()] for demo in demos}
-    gap = run_gap(demos, results, args.out, config, model, args.dataset, record=not args.no_rrd, cards=cards)
+    gap = run_gap(
+        demos,
+        results,
+        args.out,
+        config,
+        model,
+        args.dataset,
+        record=not args.no_rrd,
+        cards=cards,
+        seeds_count=args.seeds,
+        extra_seed_epochs=args.extra_seed_epochs,
+    )
     print((args.out / "report.md").read_text())
     print("wrote " + ", ".join(str(f) for f in gap.files) + f", {gap.model_path}")
     if args.push_to_hub:

@@ -7,6 +7,7 @@ import dataclasses
 from pathlib import Path
 
 from lerobot_xekbc.cli.demo_options import add_demo_arguments
+from lerobot_xekbc.cli.selection_options import add_selection_arguments
 from lerobot_xekbc.cli.triangulate_cmd import add_calibration_argument, demonstration_from_args
 from lerobot_xekbc.errors import ParameterError
 
@@ -43,6 +44,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--no-rrd", action="store_true", help="skip the Rerun recording")
     add_demo_arguments(parser)
     add_calibration_argument(parser)
+    add_selection_arguments(parser)
     parser.set_defaults(run=run)
 
 
@@ -165,4 +167,10 @@ def run(args: argparse.Namespace) -> int:
         f"\nwrote {run_.metrics_path}, {', '.join(str(f) for f in run_.figures)}"
         + (f", {run_.recording}" if run_.recording else "")
     )
+    if args.select_by_energy:
+        from lerobot_xekbc.cli.selection_options import select_by_energy
+
+        cards = [load_card(robot) for robot in args.robots]
+        base = {r.robot: [r] for r in run_.results}
+        select_by_energy(args, [demo], cards, params, args.out, base)
     return 0

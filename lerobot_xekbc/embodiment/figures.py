@@ -103,3 +103,81 @@ def plot_candidates(evaluation: GapEvaluation, path: str | Path) -> Path:
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return Path(path)
+
+
+def plot_balance(sweeps: list, path: str | Path) -> Path:
+    """Phase d over the retargeting balance (cf. Figs. 13-14): per robot, the human percentile and
+    the mean energy of the trajectory IMK against its joint weight, IK at the pose-only end, JAM at
+    the joint-angle end, the default IMK and the chosen candidate marked."""
+    fig, axes = plt.subplots(1, len(sweeps), figsize=(4.6 * len(sweeps), 3.9), squeeze=False)
+    for ax, sweep in zip(axes[0], sweeps, strict=True):
+        swept = sweep.swept()
+        weights = np.array([c.joint_weight for c in swept])
+        left, right = weights.min() / 4, weights.max() * 4  # where IK (weight 0) and JAM (weight inf) sit
+        colour = mpl(embodiment_color(sweep.robot))
+        pct = np.array([c.score.percentile for c in swept])
+        ax.errorbar(
+            weights,
+            pct,
+            yerr=[c.score.percentile_std for c in swept],
+            color=colour,
+            marker="o",
+            ms=4,
+            lw=1.4,
+            capsize=2,
+            label="IMK, joint weight w",
+        )
+        energy_ax = ax.twinx()
+        energy_ax.plot(weights, [c.score.energy for c in swept], color=colour, ls=":", lw=1.2)
+        energy_ax.set_ylabel("mean energy (dotted)", fontsize=8)
+        for label, x, marker in (("IK", left, "s"), ("JAM", right, "D")):
+            c = sweep.labelled(label)
+            ax.errorbar(
+                [x],
+                [c.score.percentile],
+                yerr=[c.score.percentile_std],
+                marker=marker,
+                ls="none",
+                color=mpl(method_color(label.lower())),
+                label=label,
+                capsize=2,
+            )
+            energy_ax.plot(
+                [x], [c.score.energy], marker=marker, mfc="none", color=mpl(method_color(label.lower()))
+            )
+        default = sweep.labelled("IMK")
+        ax.plot(
+            [default.joint_weight],
+            [default.score.percentile],
+            marker="*",
+            ms=12,
+            ls="none",
+            color=mpl(method_color("imk")),
+            label="IMK (default)",
+        )
+        choice = sweep.choice
+        x = {"IK": left, "JAM": right}.get(choice.label, choice.joint_weight)
+        ax.plot(
+            [x],
+            [choice.score.percentile],
+            marker="o",
+            ms=14,
+            mfc="none",
+            mec="black",
+            mew=2,
+            ls="none",
+            label=f"chosen: {choice.label}",
+        )
+        ax.set_xscale("log")
+        ax.set_xlim(left / 2, right * 2)
+        ax.set_ylim(-2, 102)
+        ax.axhline(90.0, color="grey", ls="--", lw=0.8)
+        ax.set(xlabel="joint weight (log; IK left, JAM right)", title=sweep.robot)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7, loc="best")
+    axes[0][0].set_ylabel("human percentile (human-like <= 90)")
+    fig.suptitle("Phase d over the balance: most human-like candidate per robot")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return Path(path)

@@ -4,7 +4,7 @@
 from __future__ import annotations
 
 import json
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -18,6 +18,7 @@ from lerobot_xekbc.embodiment.features import human_features, robot_features
 from lerobot_xekbc.embodiment.figures import FIGURE_FILES, plot_candidates, plot_energy
 from lerobot_xekbc.embodiment.model import EmbodimentModel
 from lerobot_xekbc.embodiment.report import report_dict, report_markdown
+from lerobot_xekbc.embodiment.seeds import SeedSpread
 from lerobot_xekbc.embodiment.train import train_embodiment_model
 from lerobot_xekbc.kinematics.cards import RobotCard, load_card
 from lerobot_xekbc.outputs import atomic_output, write_text, write_with
@@ -35,6 +36,7 @@ class GapRun:
     model: EmbodimentModel
     model_path: Path
     files: list[Path]
+    spread: SeedSpread | None = None  # every seed's evaluation (the first is ``evaluation``)
 
 
 def save_model(model: EmbodimentModel, path: Path, info: dict) -> Path:
@@ -67,12 +69,16 @@ def run_gap(
     progress: bool = True,
     cards: dict[str, RobotCard] | None = None,
     split: HumanSplit = HumanSplit(),
+    seeds_count: int = 1,
+    extra_seed_epochs: int | None = None,
 ) -> GapRun:
     """Phases c-d on ``demos`` (each with its retargeting ``results``, keyed by demo path) and any
     LeRobotDatasets given; ``model`` skips training; ``cards`` (by robot name) for cards that are
     not bundled. The model trains on the demonstrator's frames outside ``split``'s held-out blocks;
     means and percentiles of the human and of every reconstruction of it use the held-out frames
-    only (the curves show every frame)."""
+    only (the curves show every frame). With ``seeds_count`` > 1 (and a model to train), as many
+    models are trained with seeds ``config.seed``, ``config.seed + 1``, ... (the extra ones for
+    ``extra_seed_epochs`` if given) and the report adds their spread and the ranking with ties."""
     cards = dict(cards or {})
     out.mkdir(parents=True, exist_ok=True)
     humans = [
@@ -95,30 +101,26 @@ def run_gap(
         }
     else:
         info = {"loaded": True, "config": asdict(model.config)}
+    evaluation = evaluate_motions(model, demos, humans, results, datasets, cards, split)
+    evaluations, seeds = [evaluation], [model.config.seed]
+    if "loaded" not in info and seeds_count > 1:
+        extra = replace(config, epochs=extra_seed_epochs or config.epochs)
+        for k in range(1, seeds_count):
+            seeded = replace(extra, seed=config.seed + k)
+            other, _ = train_embodiment_model(training, seeded, progress=progress)
+            evaluations.append(evaluate_motions(other, demos, humans, results, datasets, cards, split))
+            seeds.append(seeded.seed)
+        info["ensemble"] = {"seeds": seeds, "extra_seed_epochs": extra.epochs}
+    spread = SeedSpread(tuple(seeds), tuple(evaluations))
     model_path = save_model(model, out / MODEL_DIR, info)
-    max_units = model.config.max_units
-    evaluation = GapEvaluation()
-    for demo, human in zip(demos, humans, strict=True):
-        held_out = split.scored(human.num_frames, human.fps)
-        evaluation.add(model, human, HUMAN, HUMAN, demo.path, held_out)
-        for result in results.get(demo.path, []):
-            card = cards.get(result.robot) or load_card(result.robot)
-            for method in METHODS:
-                motion = robot_features(card, result.method(method).q, max_units, result.fps)
-                counted = held_out if motion.num_frames == len(held_out) else None  # retimed: all
-                evaluation.add(model, motion, result.robot, method, demo.path, counted)
-    for root in datasets:
-        robot, fps, episodes = dataset_trajectories(Path(root))
-        card = cards.get(robot) or load_card(robot)
-        for name, q in episodes:
-            evaluation.add(
-                model, robot_features(card, q, max_units, fps), card.name, f"dataset:{Path(root).name}", name
-            )
-    evaluation.calibrate()
     report = report_dict(evaluation, info | {"path": str(model_path)})
+    markdown = report_markdown(evaluation)
+    if spread.count > 1:
+        report["seeds"] = spread.to_dict()
+        markdown += "\n" + spread.markdown()
     files = [
         write_text(out / "report.json", json.dumps(report, indent=1)),
-        write_text(out / "report.md", report_markdown(evaluation)),
+        write_text(out / "report.md", markdown),
     ]
     method = "imk" if all("imk" in evaluation.methods(r) for r in evaluation.robots()) else None
     if method:
@@ -139,4 +141,37 @@ def run_gap(
                 lambda tmp: record_gap(demos[0], results.get(demos[0].path, []), evaluation, tmp, cards),
             )
         )
-    return GapRun(evaluation, report, model, model_path, files)
+    return GapRun(evaluation, report, model, model_path, files, spread)
+
+
+def evaluate_motions(
+    model: EmbodimentModel,
+    demos: list[Demonstration],
+    humans: list,
+    results: dict[str, list[RetargetResult]],
+    datasets: list[Path],
+    cards: dict[str, RobotCard],
+    split: HumanSplit,
+) -> GapEvaluation:
+    """Score the human and every reconstruction (and dataset episode) with one model, calibrated on
+    the held-out human frames."""
+    max_units = model.config.max_units
+    evaluation = GapEvaluation()
+    for demo, human in zip(demos, humans, strict=True):
+        held_out = split.scored(human.num_frames, human.fps)
+        evaluation.add(model, human, HUMAN, HUMAN, demo.path, held_out)
+        for result in results.get(demo.path, []):
+            card = cards.get(result.robot) or load_card(result.robot)
+            for method in METHODS:
+                motion = robot_features(card, result.method(method).q, max_units, result.fps)
+                counted = held_out if motion.num_frames == len(held_out) else None  # retimed: all
+                evaluation.add(model, motion, result.robot, method, demo.path, counted)
+    for root in datasets:
+        robot, fps, episodes = dataset_trajectories(Path(root))
+        card = cards.get(robot) or load_card(robot)
+        for name, q in episodes:
+            evaluation.add(
+                model, robot_features(card, q, max_units, fps), card.name, f"dataset:{Path(root).name}", name
+            )
+    evaluation.calibrate()
+    return evaluation
