@@ -106,16 +106,21 @@ def test_ik_alone_would_put_the_floor_mounted_arms_into_the_floor(results) -> No
         assert any(problem.check == "floor" for problem in infeasibilities(results[robot], "ik"))
 
 
+def ik_leaves_the_path_unreached(result) -> bool:  # noqa: ANN001
+    """IK more than 1 cm from the target on at least 10 % of the frames."""
+    return bool(np.mean(result.ik_error > 0.01) >= 0.10)
+
+
 def test_imk_draws_the_path_ik_leaves_unreached_better_than_ik(results) -> None:  # noqa: ANN001
     """The paper's Fig. 12 claim on a capture: where IK misses the path by more than 1 cm on at least
     10 % of frames (the floor-mounted arms), IMK's similarity-invariant shape error is below IK's,
     by drawing the path smaller where the arm can draw it (the size is reported)."""
-    for robot in ("amir", "mh5", "lbr"):
-        result = results[robot]
-        assert np.mean(result.ik_error > 0.01) >= 0.10, robot
-        metrics = result.metrics()
-        assert metrics["imk"]["similarity_shape_error"] < metrics["ik"]["similarity_shape_error"], robot
-        assert 0.3 - 1e-9 <= metrics["imk"]["placement_scale"] <= 1.5, robot
+    assert all(ik_leaves_the_path_unreached(results[robot]) for robot in ("amir", "mh5", "lbr"))
+    for robot in ROBOTS:
+        metrics = results[robot].metrics()
+        if ik_leaves_the_path_unreached(results[robot]):
+            assert metrics["imk"]["similarity_shape_error"] < metrics["ik"]["similarity_shape_error"], robot
+            assert 0.3 - 1e-9 <= metrics["imk"]["placement_scale"] <= 1.5, robot
 
 
 def add_spectator(folder) -> None:  # noqa: ANN001
@@ -178,6 +183,5 @@ def test_captures_of_the_other_formats_retarget_executably(tmp_path, form: str) 
         assert infeasibilities(result, "imk") == [], (form, robot)
         assert metrics["unconverged_frames"] == 0
         assert metrics["self_collision_frames"] == 0 and metrics["floor_frames"] == 0
-        if form == "azure_kinect" and robot != "nao":
-            # IK misses the path on every frame of the floor-mounted arms; IMK keeps more of its shape
+        if ik_leaves_the_path_unreached(result):  # IMK keeps more of the shape IK cannot reach
             assert metrics["similarity_shape_error"] < result.metrics()["ik"]["similarity_shape_error"], robot

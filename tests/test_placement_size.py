@@ -7,7 +7,7 @@ import pytest
 
 from lerobot_xekbc.errors import ParameterError
 from lerobot_xekbc.kinematics.trajectory import TrajectoryIMKParams
-from lerobot_xekbc.kinematics.trajectory.solver import TrajectorySolution, choose_size
+from lerobot_xekbc.kinematics.trajectory.solver import TrajectorySolution, choose_size, comfortable_shift
 from lerobot_xekbc.kinematics.trajectory.state import Placement
 
 
@@ -61,3 +61,12 @@ def test_a_free_scale_never_shrinks_the_path_below_its_floor() -> None:
 def test_sizes_outside_the_unit_interval_are_refused(sizes: tuple) -> None:
     with pytest.raises(ParameterError, match="shrink_scales"):
         TrajectoryIMKParams(shrink_scales=sizes)
+
+
+def test_a_shrunk_path_is_centred_in_front_of_the_shoulder_toward_where_it_lay() -> None:
+    shoulder, reach = np.array([0.0, 0.0, 0.5]), 1.0
+    centre = np.array([0.1, 0.1, -0.2])  # low, beside the base column
+    placed = centre + comfortable_shift(centre, shoulder, reach, 0.6)
+    np.testing.assert_allclose(placed, [0.6 / np.sqrt(2), 0.6 / np.sqrt(2), 0.5])
+    above = np.array([0.0, 0.0, 0.1])  # right below the shoulder: straight ahead
+    np.testing.assert_allclose(above + comfortable_shift(above, shoulder, reach, 0.6), [0.6, 0.0, 0.5])

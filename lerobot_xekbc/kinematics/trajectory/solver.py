@@ -48,8 +48,9 @@ class TrajectoryIMKParams:
     about the tool axis kept, as in Algorithm 1. ``joint_weight`` (per rad^2) is the paper's
     trade-off between the pose and joint targets. Velocity and acceleration weights are per
     (rad/s)^2 and (rad/s^2)^2. ``free_placement`` lets the solve scale and move the target path;
-    ``shrink_scales`` are the sizes tried for a moved path drawn past ``shape_tolerance``, and
-    ``min_placement_scale`` the smallest size the path is ever drawn at."""
+    ``shrink_scales`` are the sizes tried for a moved path drawn past ``shape_tolerance``, each
+    centred ``shrunk_centre_reach`` of the reach out from the shoulder, and ``min_placement_scale``
+    the smallest size the path is ever drawn at."""
 
     position_weight: float = 1.0
     orientation_weight: float = 0.05
@@ -65,6 +66,7 @@ class TrajectoryIMKParams:
     velocity_fraction: float = 0.97
     free_placement: bool = True
     shrink_scales: tuple[float, ...] = (0.7, 0.5, 0.35)
+    shrunk_centre_reach: float = 0.6
     min_placement_scale: float = 0.3
     offset_weight: float = 1.0
     scale_weight: float = 1.0
@@ -90,6 +92,7 @@ class TrajectoryIMKParams:
             "shape_tolerance": POSITIVE,
             "position_weight": POSITIVE,
             "min_placement_scale": UNIT_INTERVAL,
+            "shrunk_centre_reach": UNIT_INTERVAL,
         }
         check_fields(self, bounds)
         for value in self.shrink_scales:
@@ -212,6 +215,17 @@ def tracking_start(
     return out
 
 
+def comfortable_shift(centre: np.ndarray, shoulder: np.ndarray, reach: float, fraction: float) -> np.ndarray:
+    """The shift (base frame) that centres a shrunk path ``fraction`` of the reach out from the
+    shoulder at its height, horizontally toward where the path lay (ahead, +x, if right above it):
+    out in front of the arm rather than around its own base column, where a small path folds it."""
+    away = np.asarray(centre, float) - shoulder
+    away[2] = 0.0
+    length = float(np.linalg.norm(away))
+    direction = away / length if length > 1e-6 else np.array([1.0, 0.0, 0.0])
+    return shoulder + fraction * reach * direction - centre
+
+
 def choose_size(candidates: list[TrajectorySolution], tolerance: float) -> TrajectorySolution:
     """The first (largest) candidate drawn out of contact within ``tolerance`` of the target's shape;
     else the candidate out of contact with the best shape; else the one touching on fewest frames."""
@@ -312,10 +326,9 @@ class TrajectoryIMK:
         self, target_positions, target_rotations, q_target, mask, fps, rest, shoulder, reach, floor, q_init
     ) -> TrajectorySolution:  # noqa: ANN001
         """The solve at the size the scaling gave the path; where the path had to be moved and the
-        drawing misses its shape, the same solve on the path shrunk to each of ``shrink_scales`` (its
-        position weight raised by 1/size^2, so that the balance with the joint target does not
-        change with the size): the largest size drawn executably within ``shape_tolerance``, else
-        the executable drawing of the best shape."""
+        drawing misses its shape, the same solve on the path shrunk to each of ``shrink_scales`` and
+        centred out in front of the shoulder (its position weight raised by 1/size^2, so that the
+        balance with the joint target does not change with the size); :func:`choose_size` picks."""
         start = time.perf_counter()
         p = self.params
         args = (target_rotations, q_target, mask, fps, rest, shoulder, reach, floor, q_init)
@@ -325,9 +338,15 @@ class TrajectoryIMK:
         positions = np.asarray(target_positions, float)
         centre = positions.mean(axis=0)
         candidates = [first]
+        shift = np.zeros(3)
+        if shoulder is not None and reach is not None:
+            shift = comfortable_shift(centre, np.asarray(shoulder, float), reach, p.shrunk_centre_reach)
         for size in sorted(p.shrink_scales, reverse=True):
             weighted = dataclasses.replace(p, position_weight=p.position_weight / size**2)
-            solution, _ = self._solve_placed(weighted, centre + size * (positions - centre), size, *args)
+            solution, _ = self._solve_placed(
+                weighted, centre + shift + size * (positions - centre), size, *args
+            )
+            solution = dataclasses.replace(solution, offset=solution.offset + shift)
             candidates.append(solution)
             if solution.touching_frames == 0 and solution.shape_error <= p.shape_tolerance:
                 break
