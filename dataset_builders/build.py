@@ -5,32 +5,47 @@ are converted first (in parallel processes when asked); then every robot's datas
 hidden staging folder beside its destination, and only when all are complete are they moved into place
 (``lerobot_xekbc.outputs``). An error or an interruption leaves no dataset behind, and an existing
 dataset is kept unless ``force``, in which case it is replaced only by a complete new one.
+
+With ``bimanual`` both of the demonstrator's arms are retargeted and each robot gets one dataset for
+a pair of its arms, named as LeRobot's bimanual robots name theirs (``left_<motor>.pos``, then
+``right_<motor>.pos``; ``left_<joint>`` / ``right_<joint>`` for a card without ``[lerobot]``), its
+repo id's ``{robot}`` being ``bi_<card name>``.
 """
 
 from __future__ import annotations
 
 import json
+from collections.abc import Iterable, Iterator
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
+import numpy as np
+
 from dataset_builders.card import dataset_description, write_card
 from dataset_builders.episodes import EpisodeJob, EpisodeOutput, convert
 from dataset_builders.inputs import expand_inputs
-from dataset_builders.schema import dataset_features, episode_columns
+from dataset_builders.schema import bimanual_columns, bimanual_features, dataset_features, episode_columns
 from lerobot_xekbc import __version__
 from lerobot_xekbc.datasets import PROVENANCE_FILE
 from lerobot_xekbc.demonstration import DemonstrationOptions
 from lerobot_xekbc.errors import XekbcError
 from lerobot_xekbc.kinematics.cards import RobotCard, load_card
+from lerobot_xekbc.kinematics.lerobot_spec import BIMANUAL_ARMS, BIMANUAL_PREFIX
 from lerobot_xekbc.outputs import OutputSet, clean_stale, first_collision, repo_id_parts, safe_child
 from lerobot_xekbc.retarget.executability import infeasibilities
-from lerobot_xekbc.retarget.result import METHODS
+from lerobot_xekbc.retarget.result import METHODS, RetargetResult
 from lerobot_xekbc.retarget.retarget import RetargetParams
 from lerobot_xekbc.video_backend import video_backend
 
 DEFAULT_REPO_ID = "local/xekbc_{robot}"
 DEFAULT_TASK = "imitate the demonstrated right-arm motion"
+# The task of every frame when none is given, by the demonstrator's arm ("both": a pair of arms).
+ARM_TASKS = {
+    "right": DEFAULT_TASK,
+    "left": "imitate the demonstrated left-arm motion",
+    "both": "imitate the demonstrated two-arm motion",
+}
 
 
 class DatasetExistsError(XekbcError, FileExistsError):
@@ -54,6 +69,21 @@ class BuildOptions:
     progress: bool = True
     demo_options: DemonstrationOptions = field(default_factory=DemonstrationOptions)
     params: RetargetParams = field(default_factory=RetargetParams)
+    bimanual: bool = False  # both arms, one dataset per robot for a pair of its arms
+
+    @property
+    def arm(self) -> str:
+        """The demonstrator's arm the datasets are of: ``right``, ``left`` or ``both``."""
+        return "both" if self.bimanual else self.demo_options.arm
+
+    @property
+    def task_text(self) -> str:
+        """The task of every frame: ``task``, or when it is the default, the default for the arm."""
+        return ARM_TASKS[self.arm] if self.task == DEFAULT_TASK else self.task
+
+    def dataset_name(self, card_name: str) -> str:
+        """The name of a card's dataset (``{robot}`` of the repo id): ``bi_<card>`` for a pair of arms."""
+        return f"{BIMANUAL_PREFIX}{card_name}" if self.bimanual else card_name
 
 
 @dataclass
@@ -129,26 +159,14 @@ def _write_dataset(
     card: RobotCard, repo_id: str, outputs: list[EpisodeOutput], root: Path, options: BuildOptions
 ) -> int:
     """Write one robot's dataset into ``root`` (which must not exist); returns its frame count."""
-    from lerobot.datasets.lerobot_dataset import LeRobotDataset
-
     robot = card.name
     first = outputs[0].results[robot][0]
     features = dataset_features(first, card.K, options.environment_state, card.lerobot)
-    fps = int(round(outputs[0].fps))
-    dataset = LeRobotDataset.create(
-        repo_id,
-        fps,
-        features,
-        root=root,
-        robot_type=card.name if card.lerobot is None else card.lerobot.robot_name,
-        use_videos=False,
-        video_backend=video_backend(features),
-    )
-    frames = 0
-    try:
+
+    def episodes() -> Iterator[dict[str, np.ndarray]]:
         for output in outputs:
             for segment, result in enumerate(output.results[robot]):
-                columns = episode_columns(
+                yield episode_columns(
                     result,
                     card.K,
                     options.motion,
@@ -157,17 +175,112 @@ def _write_dataset(
                     card.lerobot_order,
                     output.opening(segment),
                 )
-                for t in range(len(columns["action"])):
-                    dataset.add_frame(
-                        {key: value[t] for key, value in columns.items()} | {"task": options.task}
-                    )
-                dataset.save_episode()
-                frames += len(columns["action"])
+
+    robot_type = card.name if card.lerobot is None else card.lerobot.robot_name
+    fps = int(round(outputs[0].fps))
+    frames = _write_frames(repo_id, fps, features, root, robot_type, episodes(), options)
+    meta = _provenance(card, first, outputs, options)
+    meta["executability"]["episodes"] = executability(outputs, robot, options.motion)
+    (root / PROVENANCE_FILE).write_text(json.dumps(meta, indent=2))
+    write_card(root, dataset_description(meta, frames, fps), robot)
+    return frames
+
+
+def _write_bimanual_dataset(
+    card: RobotCard, repo_id: str, outputs: list[EpisodeOutput], root: Path, options: BuildOptions
+) -> int:
+    """Write the dataset of a pair of ``card``'s arms into ``root``; returns its frame count."""
+    robot = card.name
+    firsts = {arm: outputs[0].arms[arm].results[robot][0] for arm in BIMANUAL_ARMS}
+    features = bimanual_features(firsts, card.K, options.environment_state, card.lerobot)
+
+    def episodes() -> Iterator[dict[str, np.ndarray]]:
+        for output in outputs:
+            for segment in range(len(output.segment_frames)):
+                yield bimanual_columns(
+                    {
+                        arm: episode_columns(
+                            output.arms[arm].results[robot][segment],
+                            card.K,
+                            options.motion,
+                            options.environment_state,
+                            card.lerobot,
+                            card.lerobot_order,
+                            output.arms[arm].opening(segment),
+                        )
+                        for arm in BIMANUAL_ARMS
+                    }
+                )
+
+    name = options.dataset_name(robot)
+    robot_type = name if card.lerobot is None else card.lerobot.bimanual_robot_name
+    fps = int(round(outputs[0].fps))
+    frames = _write_frames(repo_id, fps, features, root, robot_type, episodes(), options)
+    meta = _provenance(card, firsts[BIMANUAL_ARMS[0]], outputs, options)
+    meta["bimanual"] = {
+        "arms": list(BIMANUAL_ARMS),
+        "robot_type": robot_type,
+        "names": features["observation.state"]["names"],
+        "scale": {arm: firsts[arm].scale for arm in BIMANUAL_ARMS},
+        "note": "each arm is the robot card's arm; the left is driven by the demonstrator's left arm "
+        "mirrored into a right arm, in the card's own joint angles",
+    }
+    meta["metrics"] = [
+        {arm: {m: r.metrics()[m] for m in METHODS} for arm, r in zip(BIMANUAL_ARMS, results, strict=True)}
+        for o in outputs
+        for results in zip(*(o.arms[arm].results[robot] for arm in BIMANUAL_ARMS), strict=True)
+    ]
+    meta["executability"]["episodes"] = {
+        arm: executability([o.arms[arm] for o in outputs], robot, options.motion) for arm in BIMANUAL_ARMS
+    }
+    (root / PROVENANCE_FILE).write_text(json.dumps(meta, indent=2))
+    write_card(root, dataset_description(meta, frames, fps), name)
+    return frames
+
+
+def _write_frames(
+    repo_id: str,
+    fps: int,
+    features: dict,
+    root: Path,
+    robot_type: str,
+    episodes: Iterable[dict[str, np.ndarray]],
+    options: BuildOptions,
+) -> int:
+    """Create the LeRobotDataset in ``root`` and add every episode's columns; returns the frames."""
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    dataset = LeRobotDataset.create(
+        repo_id,
+        fps,
+        features,
+        root=root,
+        robot_type=robot_type,
+        use_videos=False,
+        video_backend=video_backend(features),
+    )
+    frames = 0
+    try:
+        for columns in episodes:
+            for t in range(len(columns["action"])):
+                dataset.add_frame(
+                    {key: value[t] for key, value in columns.items()} | {"task": options.task_text}
+                )
+            dataset.save_episode()
+            frames += len(columns["action"])
     finally:
         # Close LeRobot's writers now: left to garbage collection, they would write metadata into
         # the staging folder after it has been removed.
         dataset.finalize()
-    meta = {
+    return frames
+
+
+def _provenance(
+    card: RobotCard, first: RetargetResult, outputs: list[EpisodeOutput], options: BuildOptions
+) -> dict:
+    """``meta/xekbc.json`` of a dataset: the robot, its chain, the retargeting and every episode."""
+    robot = card.name
+    return {
         "lerobot_xekbc_version": __version__,
         "robot": {
             "name": card.name,
@@ -189,24 +302,21 @@ def _write_dataset(
         "zero_mask": first.mask.tolist(),
         "scale": first.scale,
         "motion": options.motion,
-        "task": options.task,
+        "task": options.task_text,
         "retargeting_params": options.params.to_dict(),
-        "demonstration_options": asdict(options.demo_options),
+        "demonstration_options": asdict(options.demo_options) | {"arm": options.arm},
         "episodes": [o.provenance for o in outputs],
         "metrics": [
             {method: result.metrics()[method] for method in METHODS}
             for o in outputs
-            for result in o.results[robot]
+            for result in o.results.get(robot, [])
         ],
         "executability": {
             "motion": options.motion,
             "allowed_infeasible": options.allow_infeasible,
-            "episodes": executability(outputs, robot, options.motion),
+            "episodes": [],
         },
     }
-    (root / PROVENANCE_FILE).write_text(json.dumps(meta, indent=2))
-    write_card(root, dataset_description(meta, frames, fps), robot)
-    return frames
 
 
 def _card_names(cards: list[tuple[str, str]]) -> dict[str, str]:
@@ -226,14 +336,21 @@ def build_datasets(
     """Convert every demo in ``inputs`` for every robot into ``out/<repo_id>``."""
     if options.motion not in METHODS:
         raise XekbcError(f"motion must be one of {', '.join(METHODS)}, not '{options.motion}'")
+    _check_bimanual(options)
     specs = _card_names(
         [(str(robot), load_card(robot).name) for robot in robots]
     )  # bad robots fail before any work
-    _check_destinations(list(specs), out, options)
+    _check_destinations([options.dataset_name(name) for name in specs], out, options)
     demos = expand_inputs(inputs)
     jobs = [
         EpisodeJob(
-            str(d), tuple(specs.values()), options.fps, options.segments, options.demo_options, options.params
+            str(d),
+            tuple(specs.values()),
+            options.fps,
+            options.segments,
+            options.demo_options,
+            options.params,
+            options.bimanual,
         )
         for d in demos
     ]
@@ -245,6 +362,15 @@ def build_datasets(
     report = write_datasets(outputs, list(specs.values()), out, options)
     report.skipped = skipped
     return report
+
+
+def _check_bimanual(options: BuildOptions) -> None:
+    """A pair of arms shares its frames: retiming, which slows each arm by its own factor, is refused."""
+    if options.bimanual and options.params.retime:
+        raise XekbcError(
+            "--retime with both arms: each arm would be slowed by its own factor and the two would no "
+            "longer share their frames; retime one arm at a time (--arm left, --arm right)"
+        )
 
 
 def _destinations(
@@ -287,15 +413,23 @@ def check_executable(outputs: list[EpisodeOutput], robots: list[str], options: B
     for robot in robots:
         episode = 0
         for output in outputs:
-            for (start, _), result in zip(output.segment_frames, output.results[robot], strict=True):
-                problems = infeasibilities(result, options.motion)
-                if problems:
-                    raise XekbcError(
-                        f"{output.demo}: episode {episode} (from frame {start}), robot '{robot}', motion '{options.motion}': "
-                        f"{problems[0]}{f' (and {len(problems) - 1} more checks)' if len(problems) > 1 else ''}; "
-                        "the robot cannot execute it (pass --allow-infeasible to write it anyway)"
-                    )
-                episode += 1
+            for arm, arm_output in output.by_arm().items():
+                where = (
+                    f"robot '{robot}'"
+                    if arm == "right" and not output.arms
+                    else f"robot '{robot}' ({arm} arm)"
+                )
+                spans = zip(arm_output.segment_frames, arm_output.results[robot], strict=True)
+                for segment, ((start, _), result) in enumerate(spans):
+                    problems = infeasibilities(result, options.motion)
+                    if problems:
+                        raise XekbcError(
+                            f"{output.demo}: episode {episode + segment} (from frame {start}), "
+                            f"{where}, motion '{options.motion}': "
+                            f"{problems[0]}{f' (and {len(problems) - 1} more checks)' if len(problems) > 1 else ''}; "
+                            "the robot cannot execute it (pass --allow-infeasible to write it anyway)"
+                        )
+            episode += len(output.segment_frames)
 
 
 def write_datasets(
@@ -314,13 +448,20 @@ def write_datasets(
         ]
     )
     cards = dict(zip(names, loaded, strict=True))
-    _check_destinations(list(cards), out, options)
-    repo_ids, destinations = _destinations(list(cards), out, options)
+    _check_bimanual(options)
+    paired = [o.demo for o in outputs if bool(o.arms) != options.bimanual]
+    if paired:
+        kind = "one arm" if options.bimanual else "a pair of arms"
+        raise XekbcError(f"{paired[0]}: converted for {kind}; convert it with the same bimanual option")
+    datasets = {options.dataset_name(name): card for name, card in cards.items()}
+    _check_destinations(list(datasets), out, options)
+    repo_ids, destinations = _destinations(list(datasets), out, options)
     check_executable(outputs, list(cards), options)
     report = BuildReport(repo_ids=repo_ids, episodes=sum(len(o.segment_frames) for o in outputs))
+    writer = _write_bimanual_dataset if options.bimanual else _write_dataset
     with OutputSet() as staged:
-        for name, card in cards.items():
-            report.frames[name] = _write_dataset(
+        for name, card in datasets.items():
+            report.frames[name] = writer(
                 card, repo_ids[name], outputs, staged.stage(destinations[name]), options
             )
         staged.commit()

@@ -21,13 +21,12 @@ def front_matter(robot: str) -> str:
 
 def dataset_description(meta: dict, frames: int, fps: int) -> str:
     """Markdown describing the dataset, from its ``meta/xekbc.json`` content."""
-    robot = meta["robot"]
     demos = ", ".join(Path(e["demo"]).name for e in meta["episodes"])
     pairs = "\n".join(
         f"| `{joint}` | {source or 'none (free in imitation kinematics)'} |"
         for joint, source in meta["correspondence"]
     )
-    return f"""Right-arm motion of a human demonstrator retargeted to **{robot["title"] or robot["name"]}**
+    return f"""{_motion_text(meta)} of a human demonstrator retargeted to **{_robot_text(meta)}**
 by imitation kinematics ({PAPER}), written with `lerobot_xekbc` {meta["lerobot_xekbc_version"]}.
 
 - {len(meta["episodes"])} demonstration(s) ({demos}), {frames} frames at {fps} fps; task: "{meta["task"]}".
@@ -48,10 +47,32 @@ Provenance (source files, reader notes, retargeting parameters, per-episode metr
 """
 
 
+def _arm(meta: dict) -> str:
+    return meta.get("demonstration_options", {}).get("arm", "right")
+
+
+def _motion_text(meta: dict) -> str:
+    """The demonstrator's arm the data is of: right, left (fitted on the mirrored body) or both."""
+    arm = _arm(meta)
+    if arm == "both":
+        return "Two-arm motion (left and right, the left fitted as the right arm of the mirrored body)"
+    if arm == "left":
+        return "Left-arm motion (fitted as the right arm of the body mirrored across its sagittal plane)"
+    return "Right-arm motion"
+
+
+def _robot_text(meta: dict) -> str:
+    robot = meta["robot"]
+    name = robot["title"] or robot["name"]
+    return f"{name}, two of them (left and right)" if _arm(meta) == "both" else name
+
+
 def _state_text(meta: dict) -> str:
     """What ``observation.state`` and ``action`` hold: URDF joints in radians, or LeRobot's motors."""
     robot, lerobot = meta["robot"], meta.get("lerobot")
     chain = f"{robot['urdf']}, chain `{robot['base_link']}` -> `{robot['tip_link']}`"
+    if _arm(meta) == "both":
+        return _pair_text(meta, chain)
     if not lerobot:
         return f"""- `observation.state` is the joint position q_t and `action` the next joint position q_(t+1), in radians,
   joints named as in the robot's URDF ({chain}),
@@ -68,11 +89,41 @@ def _state_text(meta: dict) -> str:
             f" `{lerobot['gripper']}.pos` is the gripper on {lerobot['gripper_closed']:g} (closed) .. "
             f"{lerobot['gripper_open']:g} (open), {source}."
         )
-    return f"""- Robot: LeRobot's `{lerobot["robot_type"]}` (`robot_type` `{lerobot["robot_name"]}`), right arm.
+    return f"""- Robot: LeRobot's `{lerobot["robot_type"]}` (`robot_type` `{lerobot["robot_name"]}`), {_arm(meta)} arm.
   `observation.state` is the motor position at t and `action` at t+1, named `<motor>.pos` in LeRobot's
   order, arm motors in **{lerobot["units"]}** (from each motor's calibrated zero), from the
   **{meta["motion"].upper()}** reconstruction of the URDF chain ({chain}).{gripper}
   The same motion in radians, URDF joint names, is in `xekbc.q_{meta["motion"]}`."""
+
+
+def _pair_text(meta: dict, chain: str) -> str:
+    """What ``observation.state`` and ``action`` hold for a pair of arms."""
+    lerobot, pair = meta.get("lerobot"), meta["bimanual"]
+    motion = meta["motion"]
+    names = f"`{pair['names'][0]}` .. `{pair['names'][-1]}`"
+    if lerobot:
+        units = f"each arm's motors as LeRobot's `{lerobot['robot_type']}` names them, arm motors in **{lerobot['units']}**"
+    else:
+        units = "each arm's joints named as in the robot's URDF, in radians"
+    gripper = ""
+    if lerobot and lerobot["gripper"]:
+        hands = {arm: {e["arms"][arm].get("hand", "none") for e in meta["episodes"]} for arm in pair["arms"]}
+        sources = ", ".join(
+            f"`{arm}_{lerobot['gripper']}.pos` "
+            + (
+                "from that hand's thumb-index aperture"
+                if hand != {"none"}
+                else f"held at {lerobot['gripper_rest']:g}"
+            )
+            for arm, hand in hands.items()
+        )
+        gripper = f"\n  Grippers on {lerobot['gripper_closed']:g} (closed) .. {lerobot['gripper_open']:g} (open): {sources}."
+    return f"""- Robot: a pair of the card's arms (`robot_type` `{pair["robot_type"]}`), left then right.
+  `observation.state` is the position at t and `action` at t+1 of every left-arm entry, then every
+  right-arm one, each prefixed with its arm ({names}), {units}, from the **{motion.upper()}**
+  reconstruction of the URDF chain ({chain}). The left arm is the card's arm driven by the
+  demonstrator's left arm mirrored into a right arm. Each arm's radians and retargeting columns are
+  under `xekbc.left_*` and `xekbc.right_*` (`xekbc.left_q_{motion}`, ...).{gripper}"""
 
 
 def write_card(root: Path, description: str, robot: str) -> Path:

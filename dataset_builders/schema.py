@@ -118,3 +118,51 @@ def episode_columns(
         held = np.full(len(q), rest) if opening is None else opening
         columns[EXTRA_PREFIX + "gripper_opening"] = held[:-1, None]
     return {key: np.ascontiguousarray(value, dtype=np.float32) for key, value in columns.items()}
+
+
+# --------------------------------------------------------------------------- a pair of arms
+def _arm_key(arm: str, key: str) -> str:
+    """An arm's column of a pair: ``xekbc.<arm>_<name>``."""
+    return f"{EXTRA_PREFIX}{arm}_{key.removeprefix(EXTRA_PREFIX)}"
+
+
+_ROBOT_KEYS = (STATE, ACTION, ENVIRONMENT_STATE)
+
+
+def bimanual_features(
+    results: dict[str, RetargetResult],
+    matrix: JointMatrix,
+    environment_state: bool = False,
+    lerobot: LeRobotSpec | None = None,
+) -> dict[str, dict]:
+    """The features of a pair of arms' dataset (``results`` per arm, left first): the state and
+    action of every arm one after the other, each name ``<arm>_<name>`` as LeRobot's bimanual
+    robots name theirs, and each arm's ``xekbc.`` columns as ``xekbc.<arm>_<column>``."""
+    per_arm = {arm: dataset_features(r, matrix, environment_state, lerobot) for arm, r in results.items()}
+    features: dict[str, dict] = {}
+    for key in _ROBOT_KEYS:
+        if key in next(iter(per_arm.values())):
+            features[key] = _vector([f"{arm}_{n}" for arm, f in per_arm.items() for n in f[key]["names"]])
+    for arm, arm_features in per_arm.items():
+        for key, spec in arm_features.items():
+            if key not in _ROBOT_KEYS:
+                features[_arm_key(arm, key)] = spec
+    return features
+
+
+def bimanual_columns(columns: dict[str, dict[str, np.ndarray]]) -> dict[str, np.ndarray]:
+    """One episode of a pair of arms from each arm's :func:`episode_columns` (left first): the
+    robot columns side by side, the ``xekbc.`` columns under each arm's name."""
+    lengths = {arm: len(c[ACTION]) for arm, c in columns.items()}
+    if len(set(lengths.values())) != 1:
+        raise ValueError(f"the arms' episodes differ in length: {lengths}")
+    out: dict[str, np.ndarray] = {}
+    first = next(iter(columns.values()))
+    for key in _ROBOT_KEYS:
+        if key in first:
+            out[key] = np.ascontiguousarray(np.concatenate([c[key] for c in columns.values()], axis=1))
+    for arm, arm_columns in columns.items():
+        for key, value in arm_columns.items():
+            if key not in _ROBOT_KEYS:
+                out[_arm_key(arm, key)] = value
+    return out

@@ -6,7 +6,13 @@ import argparse
 import math
 from pathlib import Path
 
-from lerobot_xekbc.cli.demo_options import add_demo_arguments, demo_options, resolve_hub_paths
+from lerobot_xekbc.cli.demo_options import (
+    add_arm_argument,
+    add_demo_arguments,
+    check_arm_options,
+    demo_options,
+    resolve_hub_paths,
+)
 from lerobot_xekbc.cli.retarget_cmd import add_imk_arguments
 from lerobot_xekbc.cli.selection_options import add_selection_arguments
 from lerobot_xekbc.cli.triangulate_cmd import add_calibration_argument, camera_folders_demonstration
@@ -53,8 +59,11 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     )
     parser.add_argument("--target-fps", type=int, help="resample the demos to this frame rate")
     parser.add_argument(
-        "--task", default="imitate the demonstrated right-arm motion", help="task string of every frame"
+        "--task",
+        help="task string of every frame (default: 'imitate the demonstrated right-arm motion', or the "
+        "left-arm or two-arm motion with --arm)",
     )
+    add_arm_argument(parser)
     parser.add_argument(
         "--motion",
         choices=["imk", "ik", "jam"],
@@ -95,12 +104,13 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from dataset_builders.build import BuildOptions, build_datasets
+    from dataset_builders.build import DEFAULT_TASK, BuildOptions, build_datasets
     from lerobot_xekbc.cli.retarget_cmd import retarget_params
     from lerobot_xekbc.outputs import output_folder
 
     check_option("--target-fps", args.target_fps, AT_LEAST_1, integer=True)
     check_option("--num-workers", args.num_workers, AT_LEAST_1, integer=True)
+    check_arm_options(args)
     output_folder(args.out)
     if args.push_to_hub and args.repo_id.startswith("local/"):
         raise XekbcError(
@@ -109,7 +119,8 @@ def run(args: argparse.Namespace) -> int:
     options = BuildOptions(
         repo_id=args.repo_id,
         fps=args.target_fps,
-        task=args.task,
+        task=args.task or DEFAULT_TASK,
+        bimanual=args.arm == "both",
         motion=args.motion,
         segments=tuple(args.segment),
         environment_state=args.environment_state,
@@ -148,7 +159,9 @@ def _build_from_cameras(folders: list[Path], args: argparse.Namespace, options):
     """The datasets of one capture's camera folders: triangulated and prepared as retarget, demo-info
     and gap read them, retargeted to each robot, one episode per robot."""
     from dataset_builders.build import write_datasets
-    from dataset_builders.episodes import from_results
+    from dataset_builders.episodes import from_results, pair_from_results
+    from lerobot_xekbc.cli.demo_options import arms_of
+    from lerobot_xekbc.demonstration import arm_demonstrations
     from lerobot_xekbc.kinematics import load_card
     from lerobot_xekbc.retarget.retarget import retarget
 
@@ -159,6 +172,13 @@ def _build_from_cameras(folders: list[Path], args: argparse.Namespace, options):
                 f"--calibration FILE --out DIR) and build the datasets from DIR with {option}"
             )
     cards = [load_card(robot) for robot in args.robots]  # unknown robots fail before any work
-    demo = camera_folders_demonstration(folders, args)
-    episode = from_results(demo, {card.name: retarget(demo, card, options.params) for card in cards})
+    demos = arm_demonstrations(camera_folders_demonstration(folders, args), arms_of(args))
+    results = {
+        arm: {card.name: retarget(d, card, options.params) for card in cards} for arm, d in demos.items()
+    }
+    if options.bimanual:
+        episode = pair_from_results(demos, results)
+    else:
+        (arm,) = demos
+        episode = from_results(demos[arm], results[arm])
     return write_datasets([episode], cards, args.out, options)

@@ -51,6 +51,34 @@ def add_demo_arguments(parser: argparse.ArgumentParser) -> None:
     )
 
 
+ARM_CHOICES = ("right", "left", "both")
+
+
+def add_arm_argument(parser: argparse.ArgumentParser) -> None:
+    """``--arm right|left|both``: which of the demonstrator's arms a command retargets."""
+    parser.add_argument(
+        "--arm",
+        choices=ARM_CHOICES,
+        default="right",
+        help="the demonstrator's arm: right (default), left (fitted as the right arm of the body mirrored "
+        "across its sagittal plane, driving the same robot arm) or both",
+    )
+
+
+def check_arm_options(args: argparse.Namespace) -> None:
+    """Refuse options that take one arm together with ``--arm both``."""
+    if getattr(args, "arm", "right") == "both" and getattr(args, "select_by_energy", False):
+        raise XekbcError(
+            "--select-by-energy scores one arm's motions; select for each arm (--arm left, --arm right)"
+        )
+
+
+def arms_of(args: argparse.Namespace) -> tuple[str, ...]:
+    """The arms ``--arm`` names, in LeRobot's bimanual order (left, right) for ``both``."""
+    arm = getattr(args, "arm", "right")
+    return ("left", "right") if arm == "both" else (arm,)
+
+
 def demo_options(args: argparse.Namespace) -> DemonstrationOptions:
     """Options from parsed arguments; only reader options the user gave are passed on.
 
@@ -71,6 +99,7 @@ def demo_options(args: argparse.Namespace) -> DemonstrationOptions:
         max_gap_frames=args.max_gap,
         smoothing_hz=args.smooth or None,
         dof=args.dof,
+        arm=arms_of(args)[-1],
     )
 
 

@@ -15,8 +15,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
         "make-demo",
         help="synthesise a demonstration",
-        description="Write a synthetic right-arm demonstration, made with the human arm model, as an OpenPose "
-        "3D folder or a TRC file. Same arguments, same files.",
+        description="Write a synthetic right-arm demonstration (with --both-arms, both arms, the left one the "
+        "mirror image of the right), made with the human arm model, as an OpenPose 3D folder or a TRC file. "
+        "Same arguments, same files.",
     )
     parser.add_argument("out", type=Path, help="output folder (openpose) or .trc file; must not exist")
     parser.add_argument("--motion", choices=["circle", "line", "figure8"], default="circle")
@@ -29,6 +30,11 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     )
     parser.add_argument("--dropped", type=int, default=4, help="number of short runs of missing keypoints")
     parser.add_argument("--hand", action="store_true", help="7-DoF arm with right-hand keypoints")
+    parser.add_argument(
+        "--both-arms",
+        action="store_true",
+        help="the left arm moves too, the mirror image of the right (a mirrored circle); no left-hand keypoints",
+    )
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--format", choices=["openpose", "trc"], default="openpose")
     parser.add_argument("--decimals", type=int, help="round the written numbers (OpenPose: millimetres)")
@@ -66,6 +72,7 @@ def run(args: argparse.Namespace) -> int:
             args.dropped,
             args.hand,
             args.seed,
+            both_arms=args.both_arms,
         )
     except ValueError as err:
         raise XekbcError(str(err)) from None
@@ -86,5 +93,6 @@ def run(args: argparse.Namespace) -> int:
             "fps": args.fps,
         }
         write_text(args.truth, json.dumps(truth))
-    print(f"wrote {demo.sequence.num_frames} frames of a synthetic {args.motion} to {out}")
+    arms = " (both arms, mirrored)" if args.both_arms else ""
+    print(f"wrote {demo.sequence.num_frames} frames of a synthetic {args.motion}{arms} to {out}")
     return 0

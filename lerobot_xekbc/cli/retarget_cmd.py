@@ -6,7 +6,7 @@ import argparse
 import dataclasses
 from pathlib import Path
 
-from lerobot_xekbc.cli.demo_options import add_demo_arguments
+from lerobot_xekbc.cli.demo_options import add_arm_argument, add_demo_arguments, arms_of, check_arm_options
 from lerobot_xekbc.cli.selection_options import add_selection_arguments
 from lerobot_xekbc.cli.triangulate_cmd import add_calibration_argument, demonstration_from_args
 from lerobot_xekbc.errors import ParameterError
@@ -42,6 +42,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         help="copy human angles without following the joint axes' directions",
     )
     parser.add_argument("--no-rrd", action="store_true", help="skip the Rerun recording")
+    add_arm_argument(parser)
     add_demo_arguments(parser)
     add_calibration_argument(parser)
     add_selection_arguments(parser)
@@ -156,11 +157,24 @@ def run(args: argparse.Namespace) -> int:
     from lerobot_xekbc.outputs import output_folder
     from lerobot_xekbc.retarget.run import metrics_table, retarget_all
 
+    check_arm_options(args)
     output_folder(args.out)
     params = retarget_params(args)
     for robot in args.robots:
         load_card(robot)  # unknown robots fail before any work
     demo = demonstration_from_args(args.path, args, "retarget")
+    if args.arm == "both":
+        from lerobot_xekbc.demonstration import arm_demonstrations
+        from lerobot_xekbc.retarget.run import retarget_arms
+
+        runs = retarget_arms(
+            arm_demonstrations(demo, arms_of(args)), args.robots, args.out, params, record=not args.no_rrd
+        )
+        for arm, arm_run in runs.items():
+            print(f"{arm} arm:\n{metrics_table(arm_run.results)}\n")
+        written = [str(path) for arm_run in runs.values() for path in arm_run.paths]
+        print(f"wrote {', '.join(written)}")
+        return 0
     run_ = retarget_all(demo, args.robots, args.out, params, record=not args.no_rrd)
     print(metrics_table(run_.results))
     print(

@@ -9,8 +9,11 @@ from lerobot_xekbc.demonstration.load import (
     DEFAULT_SMOOTHING_HZ,
     Demonstration,
     DemonstrationOptions,
+    arm_demonstrations,
+    load_arms,
     load_demonstration,
     prepare,
+    prepare_arms,
     summarize,
     world_arm_points,
 )
@@ -20,8 +23,11 @@ __all__ = [
     "DEFAULT_SMOOTHING_HZ",
     "Demonstration",
     "DemonstrationOptions",
+    "arm_demonstrations",
+    "load_arms",
     "load_demonstration",
     "prepare",
+    "prepare_arms",
     "summarize",
     "world_arm_points",
 ]

@@ -4,7 +4,10 @@ The hand path is given in the torso frame; the elbow is placed on its swivel cir
 coordination (elbow low and slightly out, rising as the hand rises), the joint angles of the human
 arm model follow in closed form, and the keypoints come from the model's forward kinematics. The
 truth (joint angles, segment lengths) is returned with the sequence, so readers and the joint-angle
-fit can be checked against it. Pose-estimation jitter and dropped keypoints are optional.
+fit can be checked against it. Pose-estimation jitter and dropped keypoints are optional. With
+``both_arms`` the left arm traces the mirror image of the right arm's path (mirrored across the
+body's sagittal plane, so a circle is drawn the other way round) with the mirrored joint angles:
+the right arm's truth is the left arm's too.
 """
 
 from __future__ import annotations
@@ -24,7 +27,9 @@ PATH_CENTRE = np.array([0.83, -0.04, -0.16])
 PATH_SIZE = 0.22
 
 # Body keypoints in the torso frame (origin right shoulder, x forward, y left, z up), as fractions of
-# body height, for a person standing upright with the left arm hanging.
+# body height, for a person standing upright with the left arm hanging. The body is symmetric about
+# its sagittal plane y = SAGITTAL_Y (times the height), halfway between the shoulders.
+SAGITTAL_Y = 0.106
 _BODY_LAYOUT = {
     "Nose": (0.055, 0.106, 0.135),
     "Neck": (0.0, 0.106, 0.035),
@@ -142,6 +147,11 @@ def _arm_angles(elbow: np.ndarray, wrist: np.ndarray) -> np.ndarray:
     return np.column_stack((np.zeros(len(u)), pitch, yaw, humeral, flexion))
 
 
+def _mirrored(point: np.ndarray, height: float) -> np.ndarray:
+    """A torso-frame point's mirror image across the body's sagittal plane."""
+    return np.array([point[0], 2.0 * SAGITTAL_Y * height - point[1], point[2]])
+
+
 def _world_poses(frames: int, fps: float, rng: np.random.Generator) -> np.ndarray:
     """World-from-torso transforms of a person standing 2 m in front of the origin, swaying slightly."""
     t = np.arange(frames) / fps
@@ -165,12 +175,16 @@ def synthesize_demo(
     dropped: int = 4,
     with_hand: bool = False,
     seed: int = 0,
+    both_arms: bool = False,
 ) -> SyntheticDemo:
     """A deterministic demonstration (same arguments, same result).
 
     ``jitter_m``: standard deviation of the Gaussian pose-estimation noise on every keypoint;
     ``dropped``: number of short runs (1-3 frames) of missing keypoints, some on the right arm.
-    With ``with_hand`` the 7-DoF arm is used and right-hand keypoints are written.
+    With ``with_hand`` the 7-DoF arm is used and right-hand keypoints are written. With
+    ``both_arms`` the left arm moves too, the mirror image of the right (no left-hand keypoints:
+    the capture format's readers carry the right hand only); the random draws are the same, so
+    the right arm's keypoints equal those of the same demo without it.
     """
     if frames < 2:
         raise ValueError("a demonstration needs at least 2 frames")
@@ -200,6 +214,9 @@ def synthesize_demo(
         body[i, Keypoint.RShoulder] = origins[0]
         body[i, Keypoint.RElbow] = origins[3]
         body[i, Keypoint.RWrist] = origins[5]
+        if both_arms:
+            for side, point in (("Shoulder", origins[0]), ("Elbow", origins[3]), ("Wrist", origins[5])):
+                body[i, Keypoint[f"L{side}"]] = _mirrored(point, height)
         tips[i] = origins[-1]
         if hand is not None:
             pose = model.fk(qt)
@@ -240,5 +257,8 @@ def synthesize_demo(
         "with_hand": with_hand,
         "seed": seed,
     }
+    if both_arms:
+        options["both_arms"] = True
+        notes[0] += ", both arms (the left the mirror image of the right)"
     sequence = Body25Sequence(keypoints, fps, hand_kp, Provenance("synthetic", (), options, tuple(notes)))
     return SyntheticDemo(sequence, q, spec, tips, world)

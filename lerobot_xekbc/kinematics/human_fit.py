@@ -17,6 +17,12 @@ along time and shifted by whole turns (and pitch by half turns, with yaw and hum
 following) to lie inside the joint limits where it can; what remains outside is projected into
 them, and projected frames are counted. :func:`unexplained_jumps` flags any frame whose joint step
 is larger than the keypoints' motion explains.
+
+The left arm is fitted as the right arm of the body mirrored across its sagittal plane
+(:func:`mirror_body`): left and right keypoints swap places and every point is reflected through
+the plane halfway between the shoulders, normal to the shoulder line. In the mirrored body's torso
+frame the left arm's keypoints are the real ones relative to the left shoulder with the lateral
+axis reversed, so the right-arm model, its joint matrix and everything after it apply unchanged.
 """
 
 from __future__ import annotations
@@ -35,12 +41,17 @@ from lerobot_xekbc.kinematics.angle_continuity import (
 )
 from lerobot_xekbc.kinematics.human_arm import HUMAN_JOINT_LIMITS, HumanArmSpec, human_arm_model
 from lerobot_xekbc.skeleton.body25 import (
+    BODY25_NAMES,
     Body25Sequence,
     Keypoint,
     hand_index,
+    index,
     points_in_torso_frame,
     torso_frames,
 )
+
+ARMS = ("right", "left")
+"""The demonstrator's arms the fit takes; the left one through the mirrored body."""
 
 HAND_DIRECTION_KEYPOINT = "MiddleMCP"
 # Conditioning bands (sines of the angle to the singular posture): below the first value a frame's
@@ -64,7 +75,8 @@ _CLAMP_TOLERANCE = 1e-9
 
 @dataclass(frozen=True)
 class HumanArmMotion:
-    """The demonstrator's arm over time, in the torso frame (origin at the right shoulder)."""
+    """The demonstrator's arm over time, in the torso frame (origin at the right shoulder; for the
+    left arm, the mirrored body's torso frame, origin at the left shoulder)."""
 
     q: np.ndarray  # (T, dof) joint angles in HumanArmSpec(dof).joint_names order
     spec: HumanArmSpec  # segment lengths: medians over the demo
@@ -81,6 +93,7 @@ class HumanArmMotion:
     held_frames: np.ndarray  # (T,) bool: an angle near its singular posture was blended with its neighbours
     notes: tuple[str, ...] = field(default=())
     hand: np.ndarray | None = None  # (T, 3) hand keypoint (MiddleMCP) in the torso frame, 7-DoF fits
+    arm: str = "right"  # the demonstrator's arm; "left" is the right arm of the mirrored body
 
     @property
     def joint_names(self) -> tuple[str, ...]:
@@ -252,16 +265,86 @@ def _band_note(conditioning: np.ndarray, band: tuple[float, float], what: str, a
     )
 
 
-def fit_human_arm(
-    seq: Body25Sequence, dof: int | None = None, rest_elbow_roll: float = 0.8
-) -> HumanArmMotion:
-    """Joint angles of the demonstrator's right arm in every frame of ``seq``.
+def _side(arm: str) -> str:
+    if arm not in ARMS:
+        raise ValueError(f"arm must be one of {', '.join(ARMS)}, not {arm!r}")
+    return arm[0].upper()
 
-    ``dof``: 5 (body keypoints) or 7 (needs right-hand keypoints); None picks 7 when the sequence
-    carries hand keypoints for every frame, else 5. Frames must have the torso and right-arm
-    keypoints (fill gaps first); a frame without them is an error that names it.
-    ``rest_elbow_roll`` is taken only where no frame determines humeral rotation.
+
+def arm_keypoints(arm: str) -> tuple[str, str, str]:
+    """The BODY25 shoulder, elbow and wrist of one of the demonstrator's arms."""
+    side = _side(arm)
+    return (f"{side}Shoulder", f"{side}Elbow", f"{side}Wrist")
+
+
+def fit_keypoints(arm: str) -> tuple[str, ...]:
+    """The keypoints fitting ``arm`` needs in every frame: the arm's and the torso frame's."""
+    other = "left" if arm == "right" else "right"
+    return (*arm_keypoints(arm), arm_keypoints(other)[0], "Neck", "MidHip")
+
+
+def mirrored_name(name: str) -> str:
+    """The BODY25 name of a keypoint's mirror image: RShoulder <-> LShoulder; midline points stay."""
+    if len(name) > 1 and name[0] in "RL" and name[1].isupper():
+        return ("L" if name[0] == "R" else "R") + name[1:]
+    return name
+
+
+_MIRROR = [index(mirrored_name(name)) for name in BODY25_NAMES]
+
+
+def mirror_body(seq: Body25Sequence) -> Body25Sequence:
+    """The body of ``seq`` mirrored across its sagittal plane in every frame.
+
+    The plane passes halfway between the shoulders, normal to the shoulder line; left and right
+    keypoints swap, so the mirrored body's right arm is the real left arm's mirror image and the
+    shoulders stay where they are. Frames without both shoulders have no plane and become missing.
+    The readers carry no left-hand keypoints, so the mirrored body has no hand.
     """
+    kp = seq.keypoints
+    r_sh, l_sh = kp[:, Keypoint.RShoulder, :3], kp[:, Keypoint.LShoulder, :3]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        normal = (l_sh - r_sh) / np.linalg.norm(l_sh - r_sh, axis=1, keepdims=True)
+        centre = (l_sh + r_sh) / 2.0
+        points = kp[:, :, :3]
+        depth = np.sum((points - centre[:, None]) * normal[:, None], axis=2)
+        reflected = points - 2.0 * depth[..., None] * normal[:, None]
+    mirrored = np.concatenate((reflected[:, _MIRROR], kp[:, _MIRROR, 3:4]), axis=2)
+    missing = ~np.isfinite(mirrored[..., :3]).all(axis=2)
+    mirrored[missing] = [np.nan, np.nan, np.nan, 0.0]
+    note = "left arm: the body mirrored across its sagittal plane (the left arm fitted as a right arm)"
+    return Body25Sequence(mirrored, seq.fps, None, seq.source.with_notes(note))
+
+
+def check_arm_present(seq: Body25Sequence, arm: str, where: str | None = None) -> None:
+    """Refuse a capture in which one of the arm's keypoints is in no frame, naming the arm and file."""
+    absent = [name for name in arm_keypoints(arm) if not (seq.confidence(name) > 0).any()]
+    if absent:
+        other = "left" if arm == "right" else "right"
+        present = all((seq.confidence(name) > 0).any() for name in arm_keypoints(other))
+        hint = f"; the {other} arm is there (--arm {other})" if present else ""
+        raise DemoFormatError(
+            f"{where or _where(seq)}: the {arm} arm is missing from the capture: {', '.join(absent)} "
+            f"in none of its {seq.num_frames} frames{hint}"
+        )
+
+
+def fit_human_arm(
+    seq: Body25Sequence, dof: int | None = None, rest_elbow_roll: float = 0.8, arm: str = "right"
+) -> HumanArmMotion:
+    """Joint angles of one of the demonstrator's arms (the right by default) in every frame of ``seq``.
+
+    ``dof``: 5 (body keypoints) or 7 (needs the arm's hand keypoints); None picks 7 when the
+    sequence carries hand keypoints for every frame, else 5. Frames must have the torso and arm
+    keypoints (fill gaps first); a frame without them is an error that names it.
+    ``rest_elbow_roll`` is taken only where no frame determines humeral rotation. ``arm="left"``
+    fits the right arm of the mirrored body (:func:`mirror_body`); its angles, positions and
+    keypoints are in the mirrored body's torso frame (origin the left shoulder, y toward the right).
+    """
+    _side(arm)
+    if arm == "left":
+        check_arm_present(seq, arm)
+        seq = mirror_body(seq)
     frames = torso_frames(seq)
     body = points_in_torso_frame(frames, seq.keypoints[:, :, :3])
     shoulder, elbow, wrist = body[:, Keypoint.RShoulder], body[:, Keypoint.RElbow], body[:, Keypoint.RWrist]
@@ -273,14 +356,15 @@ def fit_human_arm(
         dof = 7 if hand is not None and np.isfinite(hand).all() else 5
     if dof == 7 and (hand is None or not np.isfinite(hand).all()):
         raise DemoFormatError(
-            f"{_where(seq)}: the 7-DoF arm needs right-hand keypoints ({HAND_DIRECTION_KEYPOINT}) in every frame"
+            f"{_where(seq)}: the 7-DoF arm needs {arm}-hand keypoints ({HAND_DIRECTION_KEYPOINT}) in every frame"
+            + ("; the readers carry right-hand keypoints only" if arm == "left" else "")
         )
     bad = ~(np.isfinite(shoulder).all(1) & np.isfinite(elbow).all(1) & np.isfinite(wrist).all(1))
     if bad.any():
         listed = ", ".join(str(i) for i in np.flatnonzero(bad)[:20])
         raise DemoFormatError(
-            f"{_where(seq)}: frames {listed}{' ...' if bad.sum() > 20 else ''} lack a torso or right-arm keypoint "
-            f"(RShoulder, RElbow, RWrist, LShoulder, Neck, MidHip); fill the gaps first"
+            f"{_where(seq)}: frames {listed}{' ...' if bad.sum() > 20 else ''} lack a torso or {arm}-arm keypoint "
+            f"({', '.join(fit_keypoints(arm))}); fill the gaps first"
         )
     upper = elbow - shoulder
     fore = wrist - elbow
@@ -354,6 +438,7 @@ def fit_human_arm(
         held_frames=held,
         notes=tuple(notes),
         hand=hand_used,
+        arm=arm,
     )
 
 

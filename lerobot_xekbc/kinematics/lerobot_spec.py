@@ -14,6 +14,10 @@ from lerobot_xekbc.errors import RobotModelError
 from lerobot_xekbc.validation import kind_of, number_problem, unknown_key_reason
 
 UNITS = ("degrees", "radians", "range_m100_100")
+# LeRobot's bimanual robots (bi_so_follower, ...): the arms in the order their features list them,
+# each arm's features prefixed with its name and "_", and the robot named "bi_" + the arm's name.
+BIMANUAL_ARMS = ("left", "right")
+BIMANUAL_PREFIX = "bi_"
 # LeRobot's RANGE_0_100 gripper: 0 at the calibrated minimum (closed), 100 at the maximum (open).
 DEFAULT_GRIPPER_CLOSED = 0.0
 DEFAULT_GRIPPER_OPEN = 100.0
@@ -51,6 +55,17 @@ class LeRobotSpec:
     def feature_names(self) -> list[str]:
         """The ``observation.state`` / ``action`` names LeRobot's robot reads: ``<motor>.pos``."""
         return [f"{motor}.pos" for motor in self.motors]
+
+    @property
+    def bimanual_robot_name(self) -> str:
+        """LeRobot's name of a pair of these arms (``bi_so_follower`` for ``so_follower``): LeRobot
+        names each of its bimanual robots ``bi_`` and its arm's name, and registers it as that type."""
+        return f"{BIMANUAL_PREFIX}{self.robot_name}"
+
+    def bimanual_feature_names(self) -> list[str]:
+        """The names LeRobot's bimanual robot reads and writes: every motor of the left arm, then of
+        the right, each ``<arm>_<motor>.pos`` (``left_shoulder_pan.pos``, ..., ``right_gripper.pos``)."""
+        return [f"{arm}_{name}" for arm in BIMANUAL_ARMS for name in self.feature_names]
 
     def chain_order(self, joint_names: tuple[str, ...] | list[str], where: str) -> list[int]:
         """Index into the chain of each arm motor's joint; every chain joint must be driven once."""
