@@ -259,6 +259,20 @@ def test_a_dataset_episode_scores_like_the_motion_it_was_built_from(trained, dem
         dataset_trajectories(tmp_path)
 
 
+def test_an_so101_dataset_is_read_as_its_joint_angles_not_its_degrees(demo, tmp_path: Path) -> None:  # noqa: ANN001
+    """The gap scores a LeRobot-native dataset (degrees, gripper) in the chain's radians."""
+    from dataset_builders import BuildOptions, build_datasets
+    from lerobot_xekbc.embodiment.run import dataset_trajectories
+
+    root = build_datasets([bundled_demo()], ["so101"], tmp_path, BuildOptions(progress=False)).datasets[
+        "so101"
+    ]
+    robot, _, episodes = dataset_trajectories(root)
+    q = episodes[0][1]
+    assert robot == "so101" and q.shape[1] == load_card("so101").model.dof
+    np.testing.assert_allclose(q, retarget(demo, "so101").imk.q[:-1], atol=1e-5)
+
+
 def test_xekbc_gap_retargets_with_the_options_the_datasets_take() -> None:
     """`xekbc gap` takes build-dataset's IMK options, so its IMK rows score the motions a dataset built
     with them holds."""

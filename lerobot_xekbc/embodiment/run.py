@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from lerobot_xekbc.datasets import STATE, DatasetError, read_frames, read_info
+from lerobot_xekbc.datasets.reader import PROVENANCE_FILE
 from lerobot_xekbc.demonstration import Demonstration
 from lerobot_xekbc.embodiment.calibration import HumanSplit
 from lerobot_xekbc.embodiment.config import ABLATIONS, EmbodimentConfig
@@ -21,6 +22,7 @@ from lerobot_xekbc.embodiment.report import report_dict, report_markdown
 from lerobot_xekbc.embodiment.seeds import SeedSpread
 from lerobot_xekbc.embodiment.train import train_embodiment_model
 from lerobot_xekbc.kinematics.cards import RobotCard, load_card
+from lerobot_xekbc.kinematics.lerobot_units import dataset_units
 from lerobot_xekbc.outputs import atomic_output, write_text, write_with
 from lerobot_xekbc.retarget.result import METHODS, RetargetResult
 
@@ -48,13 +50,15 @@ def save_model(model: EmbodimentModel, path: Path, info: dict) -> Path:
 
 
 def dataset_trajectories(root: Path) -> tuple[str, float, list[tuple[str, np.ndarray]]]:
-    """The robot named by a LeRobotDataset, its fps, and each episode's observation.state."""
+    """The robot named by a LeRobotDataset, its fps, and each episode's observation.state as the
+    chain's joint angles (rad): an SO-101 dataset's degrees and gripper converted at the one boundary."""
     info = read_info(root)
     robot = info.robot or info.robot_type
     if not robot:
         raise DatasetError(f"{root}: the dataset names no robot (meta/xekbc.json or its robot_type)")
     frames = read_frames(info, (STATE,))
-    q, index = frames[STATE], frames["episode_index"]
+    units = dataset_units(info.provenance, info.joint_names, str(Path(root) / PROVENANCE_FILE))
+    q, index = units.to_chain(frames[STATE]), frames["episode_index"]
     return robot, info.fps, [(f"{root.name}/episode_{e}", q[index == e]) for e in np.unique(index)]
 
 
