@@ -185,6 +185,8 @@ def test_a_3d_capture_pushed_and_read_back_retargets_alike(tmp_path: Path, fake_
     shared_trc = fetch_demonstration("hub:someone/circle_trc")
     assert shared_trc.paths[0].name == "circle.trc" and shared_trc.reader_options == {}
     _assert_same_retargeting(load_demonstration(trc), load_shared_demonstration("hub:someone/circle_trc"))
+    for url in ("hf://datasets/someone/circle_trc", str(Path("hf://datasets/someone/circle_trc"))):
+        assert fetch_demonstration(url).paths == shared_trc.paths  # the Hub's URL form names it too
     # pushed again, the repo holds the new version only
     push_demonstration([folder], "someone/circle_trc", fps=60)
     assert not [f for f in fake_hub.files("someone/circle_trc") if f.endswith(".trc")]

@@ -46,6 +46,8 @@ from lerobot_xekbc.skeleton.multiview import TriangulationOptions, triangulate_v
 from lerobot_xekbc.skeleton.openpose2d import keypoint_files_2d
 
 HUB_PREFIX = "hub:"
+# The Hub's own URL form for a dataset repo; a path type on a command line folds its '//' to '/'.
+HF_DATASET_PREFIXES = ("hf://datasets/", "hf:/datasets/")
 MANIFEST_NAME = "xekbc_demo.json"
 MANIFEST_VERSION = 1
 TAGS = ("lerobot_xekbc", "x-ekbc", "human-demonstration", "body25")
@@ -105,14 +107,20 @@ class PushedDemonstration:
     manifest: dict[str, Any]
 
 
+def _prefix(text: object) -> str:
+    return next((p for p in (HUB_PREFIX, *HF_DATASET_PREFIXES) if str(text).startswith(p)), "")
+
+
 def is_hub_reference(text: object) -> bool:
-    """True for ``hub:USER/NAME[@REVISION]`` (a demonstration on the Hub, not a local path)."""
-    return str(text).startswith(HUB_PREFIX)
+    """True for ``hub:USER/NAME[@REVISION]`` or ``hf://datasets/USER/NAME[@REVISION]`` (a
+    demonstration on the Hub, not a local path)."""
+    return bool(_prefix(text))
 
 
 def parse_reference(text: str) -> tuple[str, str | None]:
-    """``(repo_id, revision)`` of ``hub:USER/NAME[@REVISION]``; a repo id not 'owner/name' is refused."""
-    body = str(text)[len(HUB_PREFIX) :] if is_hub_reference(text) else str(text)
+    """``(repo_id, revision)`` of ``hub:USER/NAME[@REVISION]`` (or its ``hf://datasets/`` form); a
+    repo id not 'owner/name' is refused."""
+    body = str(text)[len(_prefix(text)) :]
     repo_id, sep, revision = body.partition("@")
     if sep and not revision:
         raise HubDemoError(f"{text}: empty revision after '@'; write hub:USER/NAME or hub:USER/NAME@REVISION")
