@@ -70,6 +70,7 @@ class BuildOptions:
     demo_options: DemonstrationOptions = field(default_factory=DemonstrationOptions)
     params: RetargetParams = field(default_factory=RetargetParams)
     bimanual: bool = False  # both arms, one dataset per robot for a pair of its arms
+    merge: bool = False  # one cross-embodiment dataset of every robot (dataset_builders.merged)
 
     @property
     def arm(self) -> str:
@@ -340,7 +341,13 @@ def build_datasets(
     specs = _card_names(
         [(str(robot), load_card(robot).name) for robot in robots]
     )  # bad robots fail before any work
-    _check_destinations([options.dataset_name(name) for name in specs], out, options)
+    if options.merge:
+        from dataset_builders.merged import check_merge, merged_name
+
+        check_merge(list(specs), options)
+        _check_destinations([merged_name(list(specs))], out, options)
+    else:
+        _check_destinations([options.dataset_name(name) for name in specs], out, options)
     demos = expand_inputs(inputs)
     jobs = [
         EpisodeJob(
@@ -359,7 +366,12 @@ def build_datasets(
         raise XekbcError(
             f"no demonstration could be converted: {'; '.join(f'{d}: {r}' for d, r in skipped.items())}"
         )
-    report = write_datasets(outputs, list(specs.values()), out, options)
+    if options.merge:
+        from dataset_builders.merged import write_merged_dataset
+
+        report = write_merged_dataset(outputs, list(specs.values()), out, options)
+    else:
+        report = write_datasets(outputs, list(specs.values()), out, options)
     report.skipped = skipped
     return report
 

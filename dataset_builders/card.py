@@ -8,10 +8,10 @@ PAPER = "X-EKBC: Cross-Embodiment Kinematic Behavioral Cloning, Machines 2025"
 TAGS = ["lerobot_xekbc", "x-ekbc", "retargeting", "imitation-kinematics"]
 
 
-def front_matter(robot: str) -> str:
+def front_matter(robot: str, tags: list[str] | None = None) -> str:
     """The YAML header the Hub reads to list the folder as a LeRobot robotics dataset (the tags and
     data files LeRobot's own cards declare), so a dataset uploaded by any means is found as one."""
-    tags = "\n".join(f"- {tag}" for tag in ["LeRobot", *TAGS, robot])
+    tags = "\n".join(f"- {tag}" for tag in ["LeRobot", *TAGS, robot, *(tags or [])])
     return (
         "---\nlicense: apache-2.0\ntask_categories:\n- robotics\n"
         f"tags:\n{tags}\n"
@@ -126,8 +126,38 @@ def _pair_text(meta: dict, chain: str) -> str:
   under `xekbc.left_*` and `xekbc.right_*` (`xekbc.left_q_{motion}`, ...).{gripper}"""
 
 
-def write_card(root: Path, description: str, robot: str) -> Path:
+def merged_description(meta: dict, frames: int, fps: int) -> str:
+    """Markdown describing a cross-embodiment dataset (several robots in one shared joint layout)."""
+    merged = meta["cross_embodiment"]
+    demos = ", ".join(Path(e["demo"]).name for e in meta["episodes"])
+    rows = "\n".join(
+        f"| {r['index']} | `{name}` | {r['robot']['title'] or name} | {len(r['joint_names'])} | "
+        f"{', '.join(f'`{j}`' for j in r['joint_names'])} | {r['indices']} | {len(r['episodes'])} |"
+        for name, r in merged["robots"].items()
+    )
+    size = len(merged["names"])
+    return f"""A **cross-embodiment dataset**: right-arm motion of a human demonstrator retargeted by imitation
+kinematics ({PAPER}) to {len(merged["robots"])} robots ({", ".join(merged["robots"])}), every robot's
+episodes in one LeRobotDataset, written with `lerobot_xekbc` {meta["lerobot_xekbc_version"]}.
+
+- {len(meta["episodes"])} demonstration(s) ({demos}) per robot, {frames} frames at {fps} fps; task: "{meta["task"]}".
+- `observation.state` (q_t) and `action` (q_(t+1)) have {size} entries for every robot: the joint angle
+  matrix Q(q) (units x roll, pitch, yaw) of the robot's joint matrix, aligned with virtual units to the
+  {merged["units"]} units of `{merged["reference_robot"]}`, in radians, from the **{meta["motion"].upper()}**
+  reconstruction. A robot's joints are the entries `indices` below (in its chain order); its other entries are 0.
+- `observation.embodiment` is the robot of the frame: a one-hot robot id, then its aligned joint matrix and
+  its lower and upper joint limits per entry; `xekbc.robot_id` is the id.
+- `stats.json` pools the robots; each robot's own statistics, joint names, slots, mask, card and metrics
+  are in `meta/xekbc.json` (`cross_embodiment.robots`).
+
+| id | robot | card | joints | names | indices | episodes |
+|---|---|---|---|---|---|---|
+{rows}
+"""
+
+
+def write_card(root: Path, description: str, robot: str, tags: list[str] | None = None) -> Path:
     """Write ``README.md`` at the dataset root: the Hub's front matter, then the description."""
     path = root / "README.md"
-    path.write_text(f"{front_matter(robot)}# {root.name}\n\n{description}")
+    path.write_text(f"{front_matter(robot, tags)}# {root.name}\n\n{description}")
     return path

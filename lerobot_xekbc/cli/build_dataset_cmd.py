@@ -83,6 +83,12 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         action="store_true",
         help="also store q_t as observation.environment_state (for LeRobot's ACT and Diffusion)",
     )
+    parser.add_argument(
+        "--merge",
+        action="store_true",
+        help="write one cross-embodiment dataset of every --robot (their joints in the shared joint-matrix "
+        "layout, an observation.embodiment feature, per-robot names and statistics in meta/xekbc.json)",
+    )
     parser.add_argument("--num-workers", type=int, default=1, help="processes converting demos in parallel")
     parser.add_argument("--force", action="store_true", help="replace existing datasets")
     parser.add_argument("--skip-bad", action="store_true", help="report demos that fail and convert the rest")
@@ -121,6 +127,7 @@ def run(args: argparse.Namespace) -> int:
         fps=args.target_fps,
         task=args.task or DEFAULT_TASK,
         bimanual=args.arm == "both",
+        merge=args.merge,
         motion=args.motion,
         segments=tuple(args.segment),
         environment_state=args.environment_state,
@@ -131,6 +138,8 @@ def run(args: argparse.Namespace) -> int:
         demo_options=demo_options(args),
         params=retarget_params(args),
     )
+    if args.merge and args.select_by_energy:
+        raise XekbcError("--merge with --select-by-energy: build the merged dataset with one --motion")
     paths = resolve_hub_paths(args.paths, args)
     if args.select_by_energy:
         from lerobot_xekbc.cli.selection_options import build_selected
@@ -181,4 +190,8 @@ def _build_from_cameras(folders: list[Path], args: argparse.Namespace, options):
     else:
         (arm,) = demos
         episode = from_results(demos[arm], results[arm])
+    if options.merge:
+        from dataset_builders.merged import write_merged_dataset
+
+        return write_merged_dataset([episode], cards, args.out, options)
     return write_datasets([episode], cards, args.out, options)

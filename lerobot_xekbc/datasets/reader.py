@@ -23,6 +23,8 @@ ACTION = "action"
 ENVIRONMENT_STATE = "observation.environment_state"
 EXTRA_PREFIX = "xekbc."
 X_IMK = EXTRA_PREFIX + "x_imk"
+EMBODIMENT = "observation.embodiment"  # a merged dataset's body of each frame (one-hot id, K, limits)
+ROBOT_ID = EXTRA_PREFIX + "robot_id"  # a merged dataset's robot index of each frame
 PROVENANCE_FILE = "meta/xekbc.json"
 _INFO_FILE = "meta/info.json"
 _ORDER = ("episode_index", "frame_index")
@@ -93,6 +95,11 @@ class DatasetInfo:
             [-np.inf if v is None else float(v) for v in lower],
             [np.inf if v is None else float(v) for v in upper],
         )
+
+    @property
+    def cross_embodiment(self) -> dict:
+        """The merged dataset's layout and robots (``cross_embodiment`` of meta/xekbc.json), else {}."""
+        return dict(self.provenance.get("cross_embodiment") or {})
 
     def require(self, *keys: str) -> None:
         """Refuse a dataset without every feature in ``keys``, naming the first missing one."""
@@ -175,3 +182,68 @@ def read_frames(
     order = keep[np.lexsort((index["frame_index"][keep], index["episode_index"][keep]))]
     frames = {name: np.stack(columns[name])[order].reshape(len(order), -1) for name in keys}
     return frames | {name: index[name][order] for name in _ORDER}
+
+
+# --------------------------------------------------------------------------- several robots
+@dataclass(frozen=True)
+class MergedRobot:
+    """One robot of a cross-embodiment dataset: its joints' entries of the shared vector."""
+
+    name: str
+    index: int  # its id (``xekbc.robot_id``, the one-hot position in ``observation.embodiment``)
+    joint_names: tuple[str, ...]
+    indices: tuple[int, ...]  # per joint, in chain order, its entry of observation.state / action
+    mask: np.ndarray  # (size,) True where the robot has a joint
+    episodes: tuple[int, ...]
+    stats: dict  # its own state / action statistics (mean, std, min, max, ...), in its joints
+    card: dict  # the robot card: name, title, URDF, chain links, source, and its [lerobot] table
+    joint_limits: dict
+
+    def joints(self, shared: np.ndarray) -> np.ndarray:
+        """The robot's own joint angles (..., dof) from shared vectors (..., size)."""
+        return np.asarray(shared)[..., list(self.indices)]
+
+
+def merged_robots(info: DatasetInfo) -> dict[str, MergedRobot]:
+    """Each robot of a cross-embodiment dataset (``xekbc build-dataset --merge``), by card name;
+    a dataset of one robot is refused naming its ``meta/xekbc.json``."""
+    merged = info.cross_embodiment
+    where = info.root / PROVENANCE_FILE
+    if not merged:
+        raise DatasetError(f"{where}: not a cross-embodiment dataset (no 'cross_embodiment' entry)")
+    size = int(info.features.get(STATE, {}).get("shape", (0,))[0])
+    robots = {}
+    for name, entry in (merged.get("robots") or {}).items():
+        try:
+            robot = MergedRobot(
+                name=str(name),
+                index=int(entry["index"]),
+                joint_names=tuple(str(j) for j in entry["joint_names"]),
+                indices=tuple(int(i) for i in entry["indices"]),
+                mask=np.asarray(entry["mask"], dtype=bool),
+                episodes=tuple(int(e) for e in entry["episodes"]),
+                stats=dict(entry.get("stats") or {}),
+                card=dict(entry.get("robot") or {}) | {"lerobot": entry.get("lerobot")},
+                joint_limits=dict(entry.get("joint_limits") or {}),
+            )
+        except (KeyError, TypeError, ValueError) as err:
+            raise DatasetError(f"{where}: robot '{name}' of cross_embodiment is incomplete ({err})") from None
+        if len(robot.indices) != len(robot.joint_names) or any(not 0 <= i < size for i in robot.indices):
+            raise DatasetError(
+                f"{where}: robot '{name}': {len(robot.indices)} indices for {len(robot.joint_names)} joints "
+                f"do not fit the {size} observation.state entries"
+            )
+        robots[robot.name] = robot
+    return robots
+
+
+def refuse_cross_embodiment(info: DatasetInfo, who: str) -> None:
+    """Refuse, in one line naming the dataset, a cross-embodiment dataset to ``who``, which drives one chain."""
+    merged = info.cross_embodiment
+    if merged:
+        names = ", ".join(merged.get("robots") or {})
+        raise DatasetError(
+            f"{info.root}: a cross-embodiment dataset ({names}); {who} trains on one robot's joints and "
+            "limits, cross-embodiment training is not supported yet: build one robot's dataset "
+            "(xekbc build-dataset without --merge)"
+        )
