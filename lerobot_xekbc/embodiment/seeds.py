@@ -202,5 +202,6 @@ class SeedSpread:
                 f"{a} < {b} in {self.order_holds(a, b, method)}/{self.count}"
                 for a, b in zip(groups, groups[1:], strict=False)
             )
-            lines.append(f"Ranking over seeds, {method.upper()}: {self.ranking_text(method)} ({holds} seeds)")
+            counted = f" ({holds} seeds)" if holds else ""
+            lines.append(f"Ranking over seeds, {method.upper()}: {self.ranking_text(method)}{counted}")
         return "\n".join(lines) + "\n"
