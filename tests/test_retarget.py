@@ -292,3 +292,14 @@ def test_trajectory_imk_motion_is_executable(demo_results, robot: str) -> None: 
     assert m["self_collision_frames"] == 0 and m.get("floor_frames", 0) == 0
     # No per-frame jump: no joint moves more than its speed limit allows in one frame.
     assert m["largest_step_rad"] <= float(result.velocity_limit.max()) / result.fps + 1e-9
+
+
+@pytest.mark.parametrize("count", [1, 3])
+def test_the_figures_take_any_number_of_robots(demo_results, tmp_path: Path, count: int) -> None:  # noqa: ANN001
+    """An odd number of robots leaves grid cells empty (the main job retargets five)."""
+    from lerobot_xekbc.retarget.figures import plot_joint_angles, plot_trajectories
+
+    results = list(demo_results.values())[:count]
+    for plot in (plot_trajectories, plot_joint_angles):
+        path = plot(results, tmp_path / f"{plot.__name__}_{count}.png")
+        assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

@@ -75,7 +75,7 @@ def plot_joint_angles(results: list[RetargetResult], path: str | Path) -> Path:
     """Each robot's q_IMK (solid) with the human angle it corresponds to (dashed), in degrees."""
     rows, cols = _grid(len(results))
     fig, axes = plt.subplots(rows, cols, figsize=(7 * cols, 3.6 * rows), squeeze=False)
-    for ax, result in zip(axes.ravel(), results, strict=True):
+    for ax, result in zip(axes.ravel()[: len(results)], results, strict=True):
         t = np.arange(result.num_frames) / result.fps
         for j, (name, source) in enumerate(result.correspondence):
             line = ax.plot(t, np.degrees(result.imk.q[:, j]), lw=1.6, label=f"{name}")[0]
