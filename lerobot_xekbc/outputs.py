@@ -17,6 +17,7 @@ import os
 import re
 import secrets
 import shutil
+import tempfile
 import warnings
 from collections.abc import Callable, Iterable, Iterator
 from contextlib import contextmanager
@@ -375,3 +376,11 @@ def write_with(path: str | Path, writer: Callable[[Path], object]) -> Path:
     with atomic_output(path) as tmp:
         writer(tmp)
     return Path(path)
+
+
+@contextmanager
+def scratch_folder(prefix: str) -> Iterator[Path]:
+    """A private folder for files that are only staged on their way elsewhere (an upload), removed
+    afterwards whatever happens; never a place a result is written to."""
+    with tempfile.TemporaryDirectory(prefix=prefix) as folder:
+        yield Path(folder)

@@ -10,6 +10,8 @@ from lerobot_xekbc.errors import XekbcError
 from lerobot_xekbc.outputs import atomic_output, output_folder, safe_child, write_text, write_with
 
 PAPER_ROBOTS = ("nao", "amir", "mh5", "lbr")
+# The paper's four robots and the arm most LeRobot users own (LeRobot-native dataset: degrees, gripper).
+DEMO_ROBOTS = (*PAPER_ROBOTS, "so101")
 # The paper's embodiment network (8 x 256) with a short CPU schedule; `xekbc gap` defaults to 500 epochs.
 DEMO_EMBODIMENT_EPOCHS = 60
 # Seeds of the embodiment model: the first trains for DEMO_EMBODIMENT_EPOCHS, the others for
@@ -23,7 +25,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         "demo",
         help="run the whole pipeline on the bundled demo",
         description="Run every stage on the bundled circle-drawing demo for the paper's four robots and "
-        "write the results under --out.",
+        "the SO-101, and write the results under --out.",
     )
     parser.add_argument(
         "--out", type=Path, default=Path("outputs/demo"), help="output folder (default: outputs/demo)"
@@ -33,7 +35,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         action="append",
         dest="robots",
         metavar="NAME",
-        help=f"robot card (repeatable; default: {', '.join(PAPER_ROBOTS)})",
+        help=f"robot card (repeatable; default: {', '.join(DEMO_ROBOTS)})",
     )
     parser.set_defaults(run=run)
 
@@ -228,7 +230,7 @@ def results_table(results: list, gap, sim: dict) -> str:  # noqa: ANN001
 def run(args: argparse.Namespace) -> int:
     out: Path = output_folder(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    robots = args.robots or list(PAPER_ROBOTS)
+    robots = args.robots or list(DEMO_ROBOTS)
     _stage("Joint matrices (paper §3.3.2, eq. 33) against the human arm K = [[1,2,3],[1,0,2]]")
     joint_matrix_stage(robots, out)
     _stage("Demonstration (paper §3.2): the bundled circle drawing, human arm fitted")

@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import json
 import shutil
-import tempfile
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -38,7 +37,7 @@ from huggingface_hub.errors import (
 from lerobot_xekbc import __version__
 from lerobot_xekbc.demonstration.load import Demonstration, DemonstrationOptions, load_demonstration, prepare
 from lerobot_xekbc.errors import DemoFormatError
-from lerobot_xekbc.outputs import OutputPathError, plain_name, repo_id_parts, safe_child
+from lerobot_xekbc.outputs import OutputPathError, plain_name, repo_id_parts, safe_child, scratch_folder
 from lerobot_xekbc.skeleton import load_demo
 from lerobot_xekbc.skeleton.calibration import read_calibration
 from lerobot_xekbc.skeleton.io import detect_format
@@ -384,8 +383,8 @@ def push_demonstration(
     dataset repo ``repo_id`` (created if new). A repo that holds other files than an earlier
     shared demonstration is refused unless ``force``; the upload replaces the repo's files."""
     repo_id_parts(repo_id, "--repo-id")
-    with tempfile.TemporaryDirectory(prefix="xekbc-push-") as tmp:
-        folder = Path(tmp) / "repo"
+    with scratch_folder("xekbc-push-") as tmp:
+        folder = tmp / "repo"
         folder.mkdir()
         manifest = stage_demonstration(
             paths,
