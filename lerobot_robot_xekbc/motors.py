@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from lerobot_xekbc.kinematics.cards import RobotCard
-from lerobot_xekbc.kinematics.lerobot_units import arm_from_lerobot, arm_to_lerobot, gripper_value
+from lerobot_xekbc.kinematics.lerobot_units import card_units, gripper_value
 
 
 @dataclass(frozen=True)
@@ -54,7 +54,8 @@ class MotorMap:
             self.arm_names = [f"{m}.pos" for m in self.spec.arm_motors]
             self.gripper_name = None if self.spec.gripper is None else f"{self.spec.gripper}.pos"
             self.order = card.lerobot_order or []
-        self.units = "radians" if self.spec is None else self.spec.units
+        self.conversion = card_units(card)  # the one conversion its datasets use
+        self.units = self.conversion.label
 
     @property
     def gripper_joint(self) -> str | None:
@@ -79,16 +80,10 @@ class MotorMap:
 
     def arm_values(self, q: np.ndarray) -> np.ndarray:
         """Arm motor values (LeRobot units, ``arm_names`` order) of chain angles ``q`` (rad)."""
-        q = np.asarray(q, float).reshape(1, -1)
-        if self.spec is None:
-            return q[0].copy()
-        model = self.card.model
-        return arm_to_lerobot(q, self.spec, self.order, model.lower, model.upper)[0]
+        return self.conversion.from_chain(np.asarray(q, float))[self.conversion.arm_columns]
 
     def chain_angles(self, arm: np.ndarray) -> np.ndarray:
         """Chain angles (rad) of arm motor values (``arm_names`` order)."""
-        arm = np.asarray(arm, float).reshape(1, -1)
-        if self.spec is None:
-            return arm[0].copy()
-        model = self.card.model
-        return arm_from_lerobot(arm, self.spec, self.order, model.lower, model.upper)[0]
+        values = np.zeros(self.conversion.size)
+        values[self.conversion.arm_columns] = np.asarray(arm, float)
+        return self.conversion.to_chain(values)

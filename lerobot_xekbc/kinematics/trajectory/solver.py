@@ -123,7 +123,7 @@ class TrajectorySolution:
     collision_frames: int = 0  # frames that needed the collision terms (closer than the margin)
     joint_weight: float = 0.0  # the joint weight the trade-off settled on
     shape_error: float = 0.0  # similarity-invariant shape error of the drawn path to the target path
-    touching_frames: int = 0  # frames in contact with the floor or the robot itself after the solve
+    touching_frames: int | None = None  # frames in contact (floor, itself); counted when sizes are compared
     sizes_tried: tuple[float, ...] = (1.0,)  # the sizes of the target path solved, the chosen one first
 
 
@@ -337,7 +337,7 @@ class TrajectoryIMK:
             return dataclasses.replace(first, seconds=time.perf_counter() - start)
         positions = np.asarray(target_positions, float)
         centre = positions.mean(axis=0)
-        candidates = [first]
+        candidates = [self._with_contacts(first)]
         shift = np.zeros(3)
         if shoulder is not None and reach is not None:
             shift = comfortable_shift(centre, np.asarray(shoulder, float), reach, p.shrunk_centre_reach)
@@ -346,7 +346,7 @@ class TrajectoryIMK:
             solution, _ = self._solve_placed(
                 weighted, centre + shift + size * (positions - centre), size, *args
             )
-            solution = dataclasses.replace(solution, offset=solution.offset + shift)
+            solution = self._with_contacts(dataclasses.replace(solution, offset=solution.offset + shift))
             candidates.append(solution)
             if solution.touching_frames == 0 and solution.shape_error <= p.shape_tolerance:
                 break
@@ -358,6 +358,12 @@ class TrajectoryIMK:
             seconds=time.perf_counter() - start,
             sizes_tried=tried,
         )
+
+    def _with_contacts(self, solution: TrajectorySolution) -> TrajectorySolution:
+        """The solution with its frames in contact counted (only sizes being compared need them)."""
+        checked = self.collision is not None and self.collision.num_pairs
+        touching = sum(self.collision.near(q, 0.0) for q in solution.q) if checked else 0
+        return dataclasses.replace(solution, touching_frames=int(touching))
 
     def _solve_placed(
         self,
@@ -490,11 +496,6 @@ class TrajectoryIMK:
             state, cost, more, converged = self._minimise(terms, state, feasible)
             iterations += more
             final = project_into_limits(state.q, self.lower, self.upper, max_step)
-        touching = (
-            0
-            if self.collision is None or not self.collision.num_pairs
-            else sum(self.collision.near(q, 0.0) for q in final)
-        )
         solution = TrajectorySolution(
             q=final,
             scale=size * float(state.placement.scale),
@@ -507,7 +508,6 @@ class TrajectoryIMK:
             collision_frames=int(guarded.sum()),
             joint_weight=joint_weight,
             shape_error=similarity_shape_error(self.kinematics.evaluate(final)[0], positions),
-            touching_frames=int(touching),
             sizes_tried=(size,),
         )
         return solution, moved
