@@ -41,6 +41,7 @@ from lerobot_xekbc.datasets.reader import (
     EMBODIMENT,
     ENVIRONMENT_STATE,
     EXTRA_PREFIX,
+    PREVIOUS_STATE,
     PROVENANCE_FILE,
     ROBOT_ID,
     STATE,
@@ -151,7 +152,11 @@ def _features(layout: MergedLayout, first: dict[str, np.ndarray], options: Build
     def vector(names: list[str]) -> dict:
         return {"dtype": "float32", "shape": (len(names),), "names": list(names)}
 
-    features = {STATE: vector(layout.names), ACTION: vector(layout.names)}
+    features = {
+        STATE: vector(layout.names),
+        ACTION: vector(layout.names),
+        PREVIOUS_STATE: vector(layout.names),
+    }
     if options.environment_state:
         features[ENVIRONMENT_STATE] = vector(layout.names)
     features[EMBODIMENT] = vector(layout.embodiment_names)
@@ -179,7 +184,7 @@ def _shared(
 ) -> dict[str, np.ndarray]:
     """One episode in the shared layout, with the robot's embodiment and id in every frame."""
     frames = len(own[ACTION])
-    layout_keys = [STATE, ACTION, *(EXTRA_PREFIX + n for n in _LAYOUT_EXTRAS)]
+    layout_keys = [STATE, ACTION, PREVIOUS_STATE, *(EXTRA_PREFIX + n for n in _LAYOUT_EXTRAS)]
     if options.environment_state:
         layout_keys.append(ENVIRONMENT_STATE)
     columns = {key: slots.scatter(own[key]) for key in layout_keys}

@@ -1,7 +1,8 @@
 """The dataset schema: LeRobot's state and action, plus the retargeting columns under ``xekbc.``.
 
 ``observation.state`` = q_t and ``action`` = q_{t+1} (absolute joint positions, URDF joint names),
-so LeRobot's own policies train on the same data. For a card with a ``[lerobot]`` table they are
+so LeRobot's own policies train on the same data; ``observation.xekbc_previous_state`` = q_(t-1)
+(the first frame's q_0) gives xekbc_ibc its velocity without LeRobot's slower two-frame window. For a card with a ``[lerobot]`` table they are
 the robot's own ``<motor>.pos`` values in LeRobot's motor order and units (the gripper's from the
 demonstrator's hand), so that LeRobot's robot class replays them; the radian values stay in
 ``xekbc.q_*``. Everything else the paper uses per frame sits
@@ -14,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from lerobot_xekbc.datasets import ACTION, ENVIRONMENT_STATE, EXTRA_PREFIX, STATE
+from lerobot_xekbc.datasets import ACTION, ENVIRONMENT_STATE, EXTRA_PREFIX, PREVIOUS_STATE, STATE
 from lerobot_xekbc.kinematics.joint_matrix import AXIS_NAMES, JointMatrix
 from lerobot_xekbc.kinematics.lerobot_spec import LeRobotSpec
 from lerobot_xekbc.kinematics.lerobot_units import lerobot_values
@@ -44,7 +45,11 @@ def dataset_features(
     joints = list(result.joint_names)
     jam_names = [f"unit{u + 1}_{axis}" for u in range(matrix.units) for axis in AXIS_NAMES]
     robot_names = joints if lerobot is None else lerobot.feature_names
-    features = {STATE: _vector(robot_names), ACTION: _vector(robot_names)}
+    features = {
+        STATE: _vector(robot_names),
+        ACTION: _vector(robot_names),
+        PREVIOUS_STATE: _vector(robot_names),
+    }
     if environment_state:
         features[ENVIRONMENT_STATE] = _vector(robot_names)
     for name in ("q_target", "q_ik", "q_jam", "q_imk"):
@@ -97,6 +102,7 @@ def episode_columns(
     columns = {
         STATE: robot_q[:-1],
         ACTION: robot_q[1:],
+        PREVIOUS_STATE: np.concatenate((robot_q[:1], robot_q[:-2])),
         EXTRA_PREFIX + "q_target": result.q_target[:-1],
         EXTRA_PREFIX + "q_ik": result.ik.q[:-1],
         EXTRA_PREFIX + "q_jam": result.jam.q[:-1],
@@ -126,7 +132,7 @@ def _arm_key(arm: str, key: str) -> str:
     return f"{EXTRA_PREFIX}{arm}_{key.removeprefix(EXTRA_PREFIX)}"
 
 
-_ROBOT_KEYS = (STATE, ACTION, ENVIRONMENT_STATE)
+_ROBOT_KEYS = (STATE, ACTION, PREVIOUS_STATE, ENVIRONMENT_STATE)
 
 
 def bimanual_features(

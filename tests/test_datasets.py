@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import torch
 from rrd_tools import entity_frames
 
 from dataset_builders import BuildOptions, build_datasets
@@ -79,13 +80,35 @@ def test_the_four_paper_datasets_reload_offline_and_equal_the_retargeting(paper_
         assert robot in card and "observation.state" in card
 
 
-def test_only_state_and_action_reach_policies(paper_datasets) -> None:  # noqa: ANN001
+def test_only_state_previous_state_and_action_reach_policies(paper_datasets) -> None:  # noqa: ANN001
     from lerobot.datasets.lerobot_dataset import LeRobotDatasetMetadata
     from lerobot.utils.feature_utils import dataset_to_policy_features
 
     root, report = paper_datasets
     meta = LeRobotDatasetMetadata(report.repo_ids["lbr"], root=root / report.repo_ids["lbr"])
-    assert set(dataset_to_policy_features(meta.features)) == {"observation.state", "action"}
+    assert set(dataset_to_policy_features(meta.features)) == {
+        "observation.state",
+        "observation.xekbc_previous_state",
+        "action",
+    }
+
+
+def test_previous_state_column_equals_lerobots_two_frame_window(paper_datasets) -> None:  # noqa: ANN001
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    root, report = paper_datasets
+    repo_id = report.repo_ids["amir"]
+    single = LeRobotDataset(repo_id, root=root / repo_id)
+    window = LeRobotDataset(
+        repo_id, root=root / repo_id, delta_timestamps={"observation.state": [-1 / single.fps, 0]}
+    )
+    starts = 0
+    for i in range(len(single)):
+        frame, pair = single[i], window[i]["observation.state"]
+        assert torch.equal(frame["observation.xekbc_previous_state"], pair[0]), i
+        assert torch.equal(frame["observation.state"], pair[1]), i
+        starts += int(torch.equal(pair[0], pair[1]) and frame["frame_index"] == 0)
+    assert starts == single.num_episodes  # an episode's first frame is its own previous state
 
 
 def test_lerobot_dataset_viz_writes_a_recording(paper_datasets, tmp_path: Path) -> None:  # noqa: ANN001

@@ -125,6 +125,60 @@ print(json.dumps({{"type": cfg.type, "actions": actions, "lower": meta["joint_li
     )  # bounds learned from the data travelled in the checkpoint's processor files
 
 
+def _train(dataset: Path, out: Path, *options: str) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [
+            str(LEROBOT_BIN / "lerobot-train"),
+            "--policy.type=xekbc_ibc",
+            f"--dataset.repo_id=local/{dataset.name}",
+            f"--dataset.root={dataset}",
+            "--steps=4",
+            "--log_freq=1",
+            "--batch_size=32",
+            "--policy.hidden_dim=32",
+            "--policy.num_layers=2",
+            "--policy.push_to_hub=false",
+            "--policy.device=cpu",
+            "--num_workers=0",
+            f"--output_dir={out}",
+            *options,
+        ],
+        capture_output=True,
+        text=True,
+        env=ENV,
+        cwd=out.parent,
+    )
+
+
+def test_previous_state_column_and_lerobots_window_train_the_same(nao_dataset: Path, tmp_path: Path) -> None:
+    runs = {
+        source: _train(nao_dataset, tmp_path / source, f"--policy.previous_state={source}")
+        for source in ("column", "window")
+    }
+    losses = {}
+    for source, run in runs.items():
+        assert run.returncode == 0, run.stderr[-3000:]
+        losses[source] = [
+            line.split("info_nce:")[1].split()[0]
+            for line in (run.stdout + run.stderr).splitlines()
+            if "info_nce:" in line
+        ]
+    assert (
+        len(losses["column"]) == 4 and losses["column"] == losses["window"]
+    )  # the same samples, step for step
+
+
+def test_a_dataset_without_the_previous_state_column_is_refused_by_name(tmp_path: Path) -> None:
+    toy = _toy_dataset(tmp_path / "toy")
+    refused = _train(toy, tmp_path / "column")
+    assert refused.returncode != 0
+    assert (
+        "observation.xekbc_previous_state" in refused.stderr
+        and "--policy.previous_state=window" in refused.stderr
+    )
+    assert _train(toy, tmp_path / "window", "--policy.previous_state=window").returncode == 0
+
+
 def test_every_training_config_parses_with_lerobot(tmp_path: Path, nao_dataset: Path) -> None:
     configs = sorted((configs_dir() / "train").glob("xekbc_ibc_*.json"))
     assert {p.stem for p in configs} == {

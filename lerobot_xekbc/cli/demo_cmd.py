@@ -4,6 +4,9 @@ from __future__ import annotations
 
 import argparse
 import json
+import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 from lerobot_xekbc.errors import XekbcError
@@ -40,8 +43,13 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser.set_defaults(run=run)
 
 
-def _stage(title: str) -> None:
-    print(f"\n== {title}")
+@contextmanager
+def _stage(title: str) -> Iterator[None]:
+    """Print a stage's heading, and how long it took when it ends."""
+    print(f"\n== {title}", flush=True)
+    start = time.perf_counter()
+    yield
+    print(f"-- {time.perf_counter() - start:.0f} s", flush=True)
 
 
 def joint_matrix_stage(robots: list[str], out: Path) -> dict:
@@ -228,29 +236,34 @@ def results_table(results: list, gap, sim: dict) -> str:  # noqa: ANN001
 
 
 def run(args: argparse.Namespace) -> int:
+    start = time.perf_counter()
     out: Path = output_folder(args.out)
     out.mkdir(parents=True, exist_ok=True)
     robots = args.robots or list(DEMO_ROBOTS)
-    _stage("Joint matrices (paper §3.3.2, eq. 33) against the human arm K = [[1,2,3],[1,0,2]]")
-    joint_matrix_stage(robots, out)
-    _stage("Demonstration (paper §3.2): the bundled circle drawing, human arm fitted")
-    demo = demonstration_stage(out)
-    _stage("Imitation kinematics (paper §3.3.3, Algorithm 1): IK, JAM and IMK per robot")
-    results = retargeting_stage(demo, robots, out)
-    _stage("Datasets: one LeRobotDataset (v3.0) per robot, observation.state = q_IMK(t), action = q_IMK(t+1)")
-    datasets = datasets_stage(demo, results, out)
-    _stage("Policies: xekbc_ibc trained per robot by lerobot-train (configs/train/xekbc_ibc_demo.json)")
-    policies = policies_stage(datasets, out)
-    _stage(
+    with _stage("Joint matrices (paper §3.3.2, eq. 33) against the human arm K = [[1,2,3],[1,0,2]]"):
+        joint_matrix_stage(robots, out)
+    with _stage("Demonstration (paper §3.2): the bundled circle drawing, human arm fitted"):
+        demo = demonstration_stage(out)
+    with _stage("Imitation kinematics (paper §3.3.3, Algorithm 1): IK, JAM and IMK per robot"):
+        results = retargeting_stage(demo, robots, out)
+    with _stage(
+        "Datasets: one LeRobotDataset (v3.0) per robot, observation.state = q_IMK(t), action = q_IMK(t+1)"
+    ):
+        datasets = datasets_stage(demo, results, out)
+    with _stage("Policies: xekbc_ibc trained per robot by lerobot-train (configs/train/xekbc_ibc_demo.json)"):
+        policies = policies_stage(datasets, out)
+    with _stage(
         f"Embodiment gap (paper §4.2): the human embodiment model, {DEMO_EMBODIMENT_EPOCHS} epochs, "
         f"{DEMO_EMBODIMENT_SEEDS} seeds, scores each reconstruction"
-    )
-    gap = gap_stage(demo, results, out)
-    _stage("Simulation (paper §4.3): each policy in PyBullet from the episode's first frame, closed loop")
-    sim = simulation_stage(policies, datasets, gap, out)
-    _stage("Results (robots ordered as the paper; gap rank 1 = smallest embodiment gap)")
-    table = results_table(results, gap, sim)
-    write_text(out / "results.md", table)
-    print(table)
-    print(f"\nresults in {out}/")
+    ):
+        gap = gap_stage(demo, results, out)
+    with _stage(
+        "Simulation (paper §4.3): each policy in PyBullet from the episode's first frame, closed loop"
+    ):
+        sim = simulation_stage(policies, datasets, gap, out)
+    with _stage("Results (robots ordered as the paper; gap rank 1 = smallest embodiment gap)"):
+        table = results_table(results, gap, sim)
+        write_text(out / "results.md", table)
+        print(table)
+    print(f"\nresults in {out}/ ({(time.perf_counter() - start) / 60:.1f} min)")
     return 0

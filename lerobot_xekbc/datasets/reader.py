@@ -21,6 +21,9 @@ from lerobot_xekbc.video_backend import video_backend
 STATE = "observation.state"
 ACTION = "action"
 ENVIRONMENT_STATE = "observation.environment_state"
+# q_(t-1) beside q_t: the previous frame's state (the first frame's own), read by xekbc_ibc's
+# pre-processor so that training needs no two-frame delta_timestamps window.
+PREVIOUS_STATE = "observation.xekbc_previous_state"
 EXTRA_PREFIX = "xekbc."
 X_IMK = EXTRA_PREFIX + "x_imk"
 EMBODIMENT = "observation.embodiment"  # a merged dataset's body of each frame (one-hot id, K, limits)

@@ -11,6 +11,7 @@ from lerobot.utils.constants import ACTION, OBS_STATE
 from lerobot_xekbc.policy.counter_examples import CounterExampleConfig, UniformCounterExamples
 
 INFERENCE_METHODS = ("importance_sampling", "softmax_resampling")
+PREVIOUS_STATE_SOURCES = ("column", "window")
 ENERGY_FORMS = ("mlp", "quadratic")
 
 
@@ -19,7 +20,7 @@ ENERGY_FORMS = ("mlp", "quadratic")
 class XekbcIBCConfig(PreTrainedConfig):
     """Configuration of implicit behavioral cloning of joint motion (paper §3.4.2, eq. 31).
 
-    State s_t = (q_t, q_t - q_(t-1)) from a two-frame observation window, action the joint step
+    State s_t = (q_t, q_t - q_(t-1)), action the joint step
     a_t = q_(t+1) - q_t (the dataset's ``action`` is the absolute q_(t+1)); an energy E(s, a) is
     trained with InfoNCE against counter-examples and minimised over a at every control step.
     Paper values are the defaults: lr 1e-3, 128 negatives, sigma 0.3, k 0.4 (batch 256 is the
@@ -33,6 +34,11 @@ class XekbcIBCConfig(PreTrainedConfig):
 
     Args:
         n_obs_steps: Observation frames per sample; must be 2 (q_(t-1), q_t).
+        previous_state: Where a training sample's q_(t-1) comes from: ``"column"``, the dataset's
+            ``observation.xekbc_previous_state`` (written by ``xekbc build-dataset``; LeRobot then
+            loads single frames, about 10x faster than a window), or ``"window"``, LeRobot's
+            two-frame ``delta_timestamps`` window of ``observation.state``, for any LeRobot dataset
+            (one recorded on the robot, say). At run time the policy keeps the previous state itself.
         normalization_mapping: LeRobot's per-feature normalisation, IDENTITY for every type: the
             policy's own normaliser steps in the processors do the work.
         energy: ``"mlp"``, the paper's MLP over (s, a) with Leaky ReLU (eq. 32), or ``"quadratic"``,
@@ -70,6 +76,7 @@ class XekbcIBCConfig(PreTrainedConfig):
     """
 
     n_obs_steps: int = 2
+    previous_state: str = "column"
     normalization_mapping: dict[str, NormalizationMode] = field(
         default_factory=lambda: {"STATE": NormalizationMode.IDENTITY, "ACTION": NormalizationMode.IDENTITY}
     )
@@ -103,6 +110,10 @@ class XekbcIBCConfig(PreTrainedConfig):
             raise ValueError(
                 f"xekbc_ibc uses a two-frame observation window (q_t, q_t - q_(t-1)); n_obs_steps={self.n_obs_steps}"
             )
+        if self.previous_state not in PREVIOUS_STATE_SOURCES:
+            raise ValueError(
+                f"previous_state must be one of {PREVIOUS_STATE_SOURCES}, got '{self.previous_state}'"
+            )
         if self.inference not in INFERENCE_METHODS:
             raise ValueError(f"inference must be one of {INFERENCE_METHODS}, got '{self.inference}'")
         if self.energy not in ENERGY_FORMS:
@@ -128,8 +139,8 @@ class XekbcIBCConfig(PreTrainedConfig):
             raise ValueError("state_noise_std and bound_margin must be >= 0")
 
     @property
-    def observation_delta_indices(self) -> list[int]:
-        return [-1, 0]
+    def observation_delta_indices(self) -> list[int] | None:
+        return [-1, 0] if self.previous_state == "window" else None
 
     @property
     def action_delta_indices(self) -> None:

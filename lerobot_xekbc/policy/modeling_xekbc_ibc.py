@@ -23,7 +23,7 @@ from lerobot_xekbc.outputs import write_text
 from lerobot_xekbc.policy.action_search import energy_minimum, search
 from lerobot_xekbc.policy.configuration_xekbc_ibc import XekbcIBCConfig
 from lerobot_xekbc.policy.model_card import model_card
-from lerobot_xekbc.policy.processor_steps import MEAN_STEP, OBS_SCALED_STATE, OBS_VELOCITY
+from lerobot_xekbc.policy.processor_steps import MEAN_STEP, OBS_PREVIOUS_STATE, OBS_SCALED_STATE, OBS_VELOCITY
 
 LEGACY_BUFFERS = ("state_low", "state_high", "velocity_scale", "action_low", "action_high", "action_mean")
 
@@ -89,10 +89,16 @@ class XekbcIBCPolicy(PreTrainedPolicy):
             torch.set_flush_denormal(True)
         mean_step = _require(batch, MEAN_STEP)
         position = _require(batch, OBS_STATE)
-        velocity = batch.get(OBS_VELOCITY)
-        state = torch.cat(
-            (position, velocity if velocity is not None else torch.zeros_like(position)), dim=-1
-        )
+        if OBS_VELOCITY not in batch:
+            raise UnprocessedBatchError(
+                "xekbc_ibc: the training batch has no previous state q_(t-1): the dataset has no "
+                f"'{OBS_PREVIOUS_STATE}' column (datasets written by `xekbc build-dataset` have it); for "
+                "another LeRobot dataset pass --policy.previous_state=window"
+                if self.config.previous_state == "column"
+                else "xekbc_ibc: the training batch has no previous state q_(t-1); with "
+                "--policy.previous_state=window, observation.state must come as a two-frame window"
+            )
+        state = torch.cat((position, batch[OBS_VELOCITY]), dim=-1)
         positive = batch[ACTION]
         if positive.ndim == 3:
             positive = positive[:, 0]

@@ -15,10 +15,11 @@ from lerobot.processor import AbsoluteActionsProcessorStep, ProcessorStep, Proce
 from lerobot.utils.constants import OBS_STATE
 from torch import Tensor
 
+from lerobot_xekbc.datasets import PREVIOUS_STATE
 from lerobot_xekbc.policy.normalisation import JointStepNormaliser, JointStepStatistics, StatisticsError
 
 # Keys the pre-processor hands the policy besides observation.state (the normalised q_t).
-OBS_PREVIOUS_STATE = "observation.xekbc_previous_state"  # q_(t-1), between the window and the normaliser
+OBS_PREVIOUS_STATE = PREVIOUS_STATE  # q_(t-1): the dataset's column, or split off a two-frame window
 OBS_VELOCITY = "observation.xekbc_velocity"  # normalised q_t - q_(t-1), when a window was given
 OBS_SCALED_STATE = "observation.xekbc_scaled_state"  # q_t in velocity units, for the next call's velocity
 MEAN_STEP = "xekbc_mean_step"  # complementary data: the normalised mean demonstrated step (A,)
@@ -32,7 +33,8 @@ def _observation(transition: EnvTransition) -> dict[str, Any]:
 @dataclass
 class ObservationWindowStep(ProcessorStep):
     """Splits a two-frame window (B, 2, A) of ``observation.state`` into q_t (``observation.state``)
-    and q_(t-1); a single frame (B, A) passes unchanged (the policy keeps the previous one)."""
+    and q_(t-1); a single frame (B, A) passes unchanged: with the dataset's q_(t-1) column beside it
+    while training, alone at run time (the policy keeps the previous one)."""
 
     def __call__(self, transition: EnvTransition) -> EnvTransition:
         observation = _observation(transition)

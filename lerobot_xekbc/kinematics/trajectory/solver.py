@@ -131,12 +131,28 @@ def project_into_limits(
     q: np.ndarray, lower: np.ndarray, upper: np.ndarray, max_step: np.ndarray
 ) -> np.ndarray:
     """The nearest-in-time feasible trajectory: each frame clipped into the position limits and
-    within ``max_step`` of the previous (always possible, since the previous frame is inside)."""
+    within ``max_step`` of the previous (always possible, since the previous frame is inside).
+
+    Frames are walked one by one only where a step breaks the limit, from there until a frame
+    passes unchanged; the frames after it are checked at once."""
     out = np.clip(q, lower, upper)
-    for t in range(1, len(out)):
-        out[t] = np.clip(
-            out[t], np.maximum(out[t - 1] - max_step, lower), np.minimum(out[t - 1] + max_step, upper)
-        )
+    t = 1
+    while t < len(out):
+        over = np.flatnonzero((np.abs(np.diff(out[t - 1 :], axis=0)) > max_step).any(axis=1))
+        if len(over) == 0:
+            break
+        t += int(over[0])
+        while t < len(out):
+            previous, current = out[t - 1], out[t]
+            step = np.minimum(
+                np.maximum(current, np.maximum(previous - max_step, lower)),
+                np.minimum(previous + max_step, upper),
+            )
+            unchanged = bool((step == current).all())
+            out[t] = step
+            t += 1
+            if unchanged:
+                break
     return out
 
 
@@ -184,33 +200,46 @@ def tracking_start(
     """A feasible first guess: the per-frame objective (pose, joint target, posture) minimised by
     damped Gauss-Newton steps, many on the first frame, then a few per frame from the previous
     frame's answer, each frame kept inside the limits and within ``max_step`` of the previous."""
-    model, data, tip = kinematics.model, kinematics.data, kinematics.tip
+    model, data, tip, placements = kinematics.model, kinematics.data, kinematics.tip, kinematics.data.oMf
+    jacobian, world, log3, solve = (
+        pin.computeFrameJacobian,
+        pin.LOCAL_WORLD_ALIGNED,
+        pin.log3,
+        np.linalg.solve,
+    )
     frames, dof = joints.q_target.shape
     out = np.empty((frames, dof))
-    regulariser = np.diag(joints.weights + posture.weights)
+    regularisation = joints.weights + posture.weights
+    damped = np.diag(regularisation) + damping * np.eye(dof)
+    goals = joints.weights * joints.q_target + posture.weights * posture.rest
     q = np.clip(np.where(joints.weights > 0, joints.q_target[0], posture.rest), lower, upper)
-    W = np.zeros((6, 6))
-    W[:3, :3] = pose.position_weight * np.eye(3)
-    eye = damping * np.eye(dof)
+    weighted_jacobian, weighted_error = np.empty((6, dof)), np.empty(6)
+    position_weight, tolerance_squared = pose.position_weight, tolerance**2
     for t in range(frames):
-        W[3:, 3:] = pose.rotation_weights[t]
-        goal = joints.weights * joints.q_target[t] + posture.weights * posture.rest
+        rotation_weight, target_position, target_rotation = (
+            pose.rotation_weights[t],
+            pose.positions[t],
+            pose.rotations[t],
+        )
         low, high = (
             (lower, upper)
             if t == 0
             else (np.maximum(out[t - 1] - max_step, lower), np.minimum(out[t - 1] + max_step, upper))
         )
         for _ in range(first_iterations if t == 0 else steps_per_frame):
-            J = pin.computeFrameJacobian(model, data, q, tip, pin.LOCAL_WORLD_ALIGNED)
-            current = data.oMf[tip]
-            error = np.concatenate(
-                (pose.positions[t] - current.translation, pin.log3(pose.rotations[t] @ current.rotation.T))
-            )
-            WJ, We = W @ J, W @ error
-            rhs = WJ.T @ We + goal - regulariser @ q
-            if rhs @ rhs < tolerance**2:
+            J = jacobian(model, data, q, tip, world)
+            current = placements[tip].homogeneous
+            # W = diag(position_weight I, rotation_weight): weighted Jacobian and pose error
+            weighted_jacobian[:3] = position_weight * J[:3]
+            weighted_jacobian[3:] = rotation_weight @ J[3:]
+            weighted_error[:3] = position_weight * (target_position - current[:3, 3])
+            weighted_error[3:] = rotation_weight @ log3(target_rotation @ current[:3, :3].T)
+            rhs = weighted_jacobian.T @ weighted_error + goals[t] - regularisation * q
+            if rhs @ rhs < tolerance_squared:
                 break
-            q = np.clip(q + np.linalg.solve(WJ.T @ WJ + regulariser + eye, rhs), low, high)
+            q = np.minimum(
+                np.maximum(q + solve(weighted_jacobian.T @ weighted_jacobian + damped, rhs), low), high
+            )
         out[t] = q
     return out
 

@@ -53,17 +53,16 @@ class ChainKinematics:
 
     def evaluate(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Positions (T, 3), rotations (T, 3, 3) and Jacobians (T, 6, n) of the tip."""
-        frames, dof = q.shape
-        positions = np.empty((frames, 3))
-        rotations = np.empty((frames, 3, 3))
-        jacobians = np.empty((frames, 6, dof))
-        model, data, tip = self.model, self.data, self.tip
-        for t in range(frames):
-            jacobians[t] = pin.computeFrameJacobian(model, data, q[t], tip, pin.LOCAL_WORLD_ALIGNED)
-            placement = data.oMf[tip]
-            positions[t] = placement.translation
-            rotations[t] = placement.rotation
-        return positions, rotations, jacobians
+        model, data, tip, placements = self.model, self.data, self.tip, self.data.oMf
+        jacobian, world = pin.computeFrameJacobian, pin.LOCAL_WORLD_ALIGNED
+        jacobians, poses = [], []
+        for q_t in q:  # one Pinocchio call and one 4x4 copy per frame: the Python side is the cost
+            jacobians.append(jacobian(model, data, q_t, tip, world))
+            poses.append(placements[tip].homogeneous)
+        if not poses:
+            return np.empty((0, 3)), np.empty((0, 3, 3)), np.empty((0, 6, q.shape[1]))
+        homogeneous = np.array(poses)
+        return homogeneous[:, :3, 3].copy(), homogeneous[:, :3, :3].copy(), np.array(jacobians)
 
 
 @dataclass(frozen=True)
@@ -86,4 +85,28 @@ class TrajectoryState:
 
     def rotation_errors(self, targets: np.ndarray) -> np.ndarray:
         """log(R_target R^T) per frame (T, 3), world axes."""
-        return Rotation.from_matrix(targets @ np.transpose(self.rotations, (0, 2, 1))).as_rotvec()
+        return rotation_log(targets @ np.transpose(self.rotations, (0, 2, 1)))
+
+
+def rotation_log(rotations: np.ndarray) -> np.ndarray:
+    """The rotation vectors (T, 3) of rotation matrices (T, 3, 3): theta / sin(theta) times the axial
+    part of R - R^T over 2, and SciPy's conversion for the few beyond 150 degrees, where that part
+    vanishes and the axis must come from the symmetric part."""
+    r = rotations
+    axial = 0.5 * np.stack(
+        (r[:, 2, 1] - r[:, 1, 2], r[:, 0, 2] - r[:, 2, 0], r[:, 1, 0] - r[:, 0, 1]), axis=1
+    )
+    sine = np.linalg.norm(axial, axis=1)
+    cosine = 0.5 * (np.trace(r, axis1=1, axis2=2) - 1.0)
+    angle = np.arctan2(sine, cosine)
+    factor = np.ones_like(angle)
+    turned = sine > 1e-12
+    factor[turned] = angle[turned] / sine[turned]
+    out = factor[:, None] * axial
+    wide = cosine < _COS_WIDE
+    if wide.any():
+        out[wide] = Rotation.from_matrix(r[wide]).as_rotvec()
+    return out
+
+
+_COS_WIDE = float(np.cos(np.radians(150.0)))
