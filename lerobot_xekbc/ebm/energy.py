@@ -1,8 +1,16 @@
-"""Energies E(s, a) over state-action pairs: the paper's MLP (eq. 32) and a quadratic well around an MLP of the state."""
+"""Energies E(s, a) over state-action pairs: the paper's MLP (eq. 32) and a quadratic well around an MLP of the state.
+
+Both split their work into a part of the state alone (``state_part``, once per state) and a part
+per candidate action (``action_energies``), so that a search over N candidates does the state's
+share once rather than N times; ``forward`` is the two in a row.
+"""
 
 from __future__ import annotations
 
+from itertools import islice
+
 import torch
+import torch.nn.functional as F
 from torch import nn
 
 
@@ -21,8 +29,23 @@ def leaky_relu_mlp(in_dim: int, out_dim: int, hidden_dim: int, layers: int, slop
     return nn.Sequential(*blocks)
 
 
+def _full_precision_linear(layer: nn.Linear, hidden: torch.Tensor) -> torch.Tensor:
+    """``layer(hidden)`` in float32 even under autocast: the energy's last sum, whose rounding in a
+    16-bit type would be of the order of the energy gaps between nearby candidates."""
+    device = hidden.device.type
+    if not torch.is_autocast_enabled(device):
+        return layer(hidden)
+    with torch.autocast(device, enabled=False):
+        return F.linear(hidden.float(), layer.weight, layer.bias)
+
+
 class EnergyMLP(nn.Module):
-    """Scalar energy of state-action pairs; lower means more compatible."""
+    """Scalar energy of state-action pairs; lower means more compatible.
+
+    The first layer W [s; a] + b is evaluated as (W_s s + b) + W_a a: the state's share once per
+    state, broadcast over the candidates, with the parameters (``net.0.weight``, ...) those of the
+    MLP over the concatenation.
+    """
 
     def __init__(
         self, state_dim: int, action_dim: int, hidden_dim: int = 256, layers: int = 4, slope: float = 0.01
@@ -31,11 +54,37 @@ class EnergyMLP(nn.Module):
         self.net = leaky_relu_mlp(state_dim + action_dim, 1, hidden_dim, layers, slope)
         self.state_dim, self.action_dim = state_dim, action_dim
 
+    def state_part(self, state: torch.Tensor) -> torch.Tensor:
+        """W_s s + b (B, H): the first layer's share of the state (B, S)."""
+        first = self.net[0]
+        return F.linear(state, first.weight[:, : self.state_dim], first.bias)
+
+    def action_energies(self, state_part: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
+        """Energies (B, N) of N candidate actions (B, N, A) given ``state_part`` (B, H) of their states."""
+        batch, count = actions.shape[:2]
+        weight = self.net[0].weight[:, self.state_dim :].t()
+        flat = actions.reshape(batch * count, actions.shape[-1])
+        if batch == 1:  # one state: the broadcast add rides in the product
+            hidden = torch.addmm(state_part, flat, weight)
+        else:
+            hidden = torch.mm(flat, weight).view(batch, count, -1).add_(state_part.unsqueeze(1))
+            hidden = hidden.view(batch * count, -1)
+        last = len(self.net) - 1
+        for position, module in enumerate(islice(self.net, 1, None), start=1):
+            if position == last:
+                hidden = _full_precision_linear(module, hidden)
+            elif isinstance(module, nn.LeakyReLU):
+                # In place: no gradient needs the linear layer's output, and autograd can invert a
+                # positive slope from the result.
+                inplace = module.negative_slope > 0 or not torch.is_grad_enabled()
+                hidden = F.leaky_relu(hidden, module.negative_slope, inplace=inplace)
+            else:
+                hidden = module(hidden)
+        return hidden.view(batch, count)
+
     def forward(self, state: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
         """Energies (B, N) of N candidate actions (B, N, A) for each state (B, S)."""
-        batch, count = actions.shape[:2]
-        expanded = state.unsqueeze(1).expand(batch, count, state.shape[-1])
-        return self.net(torch.cat((expanded, actions), dim=-1)).squeeze(-1)
+        return self.action_energies(self.state_part(state), actions)
 
 
 class QuadraticEnergy(nn.Module):
@@ -64,7 +113,15 @@ class QuadraticEnergy(nn.Module):
         """mu(s) (B, A): where E(s, .) is lowest."""
         return self.centre(state)
 
+    def state_part(self, state: torch.Tensor) -> torch.Tensor:
+        """mu(s) (B, A): all the energy needs of the state."""
+        return self.centre(state)
+
+    def action_energies(self, state_part: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
+        """Energies (B, N) of N candidate actions (B, N, A) given mu(s) (B, A) of their states."""
+        offset = actions - state_part.unsqueeze(1)
+        return 0.5 * (self.log_precision.exp() * offset.square()).sum(dim=-1)
+
     def forward(self, state: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
         """Energies (B, N) of N candidate actions (B, N, A) for each state (B, S)."""
-        offset = actions - self.centre(state).unsqueeze(1)
-        return 0.5 * (self.log_precision.exp() * offset.square()).sum(dim=-1)
+        return self.action_energies(self.state_part(state), actions)

@@ -14,6 +14,16 @@ from lerobot_xekbc.ebm.loss import uniform_counter_examples
 SEARCHES = {"importance_sampling": importance_sampling, "softmax_resampling": softmax_resampling}
 # Algorithm 2 as it finds the centre of the model counter-examples of an MLP energy during training.
 MODEL_SEARCH = SamplerConfig(samples=64, iterations=2)
+PRECISIONS = {"float32": None, "bfloat16": torch.bfloat16}
+
+
+def evaluation_precision(dtype: str, device: torch.device) -> torch.autocast:
+    """The context the search evaluates energies in: autocast to ``dtype`` (a key of ``PRECISIONS``)
+    on ``device``'s type, or a disabled autocast for float32."""
+    if dtype not in PRECISIONS:
+        raise ValueError(f"the energy's evaluation dtype must be one of {tuple(PRECISIONS)}, got '{dtype}'")
+    cast = PRECISIONS[dtype]
+    return torch.autocast(device.type, dtype=cast or torch.bfloat16, enabled=cast is not None)
 
 
 def first_population(
@@ -34,11 +44,16 @@ def search(
     mean_step: Tensor,
     sampler: SamplerConfig,
     generator: torch.Generator | None = None,
+    dtype: str = "float32",
 ) -> Tensor:
-    """argmin_a E(state, a) (B, A) by ``method`` (a key of ``SEARCHES``), from ``first_population``."""
+    """argmin_a E(state, a) (B, A) by ``method`` (a key of ``SEARCHES``), from ``first_population``,
+    the energies evaluated in ``dtype`` (``evaluation_precision``)."""
     candidates = first_population(state.shape[0], sampler.samples, mean_step, generator)
     ones = torch.ones_like(mean_step)
-    return SEARCHES[method](energy, state, candidates, -ones, ones, sampler, generator)
+    if dtype == "float32":
+        return SEARCHES[method](energy, state, candidates, -ones, ones, sampler, generator)
+    with evaluation_precision(dtype, state.device):
+        return SEARCHES[method](energy, state, candidates, -ones, ones, sampler, generator)
 
 
 @torch.no_grad()

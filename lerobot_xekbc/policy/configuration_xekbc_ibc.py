@@ -13,6 +13,7 @@ from lerobot_xekbc.policy.counter_examples import CounterExampleConfig, UniformC
 INFERENCE_METHODS = ("importance_sampling", "softmax_resampling")
 PREVIOUS_STATE_SOURCES = ("column", "window")
 ENERGY_FORMS = ("mlp", "quadratic")
+INFERENCE_DTYPES = ("float32", "bfloat16")
 
 
 @PreTrainedConfig.register_subclass("xekbc_ibc")
@@ -68,6 +69,10 @@ class XekbcIBCConfig(PreTrainedConfig):
         softmax_temperature: Temperature of ``softmax_resampling``'s resampling weights.
         inference_seed: Seed of the search's random numbers, renewed by ``reset()``; None draws from
             torch's global generator.
+        inference_dtype: ``"float32"``, or ``"bfloat16"`` to evaluate the search's energies under
+            ``torch.autocast`` in bfloat16 (the candidates, the search and the returned step stay in
+            float32); fast where the hardware has bfloat16 arithmetic (recent GPUs, CPUs with
+            AVX512-BF16 or AMX), emulated and slower on others.
         clip_to_joint_limits: Whether the post-processor clips targets to the robot's joint limits
             (when the dataset states them in ``meta/xekbc.json``), converted into the dataset's units
             (and a gripper entry to its closed..open range).
@@ -99,6 +104,7 @@ class XekbcIBCConfig(PreTrainedConfig):
     sigma_shrink: float = 0.4
     softmax_temperature: float = 1.0
     inference_seed: int | None = None
+    inference_dtype: str = "float32"
     clip_to_joint_limits: bool = True
     # Optimiser.
     optimizer_lr: float = 1e-3
@@ -116,6 +122,10 @@ class XekbcIBCConfig(PreTrainedConfig):
             )
         if self.inference not in INFERENCE_METHODS:
             raise ValueError(f"inference must be one of {INFERENCE_METHODS}, got '{self.inference}'")
+        if self.inference_dtype not in INFERENCE_DTYPES:
+            raise ValueError(
+                f"inference_dtype must be one of {INFERENCE_DTYPES}, got '{self.inference_dtype}'"
+            )
         if self.energy not in ENERGY_FORMS:
             raise ValueError(f"energy must be one of {ENERGY_FORMS}, got '{self.energy}'")
         if isinstance(self.counter_examples, dict):  # as JSON spells it: {"type": ..., options}

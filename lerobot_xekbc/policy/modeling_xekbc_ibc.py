@@ -151,7 +151,15 @@ class XekbcIBCPolicy(PreTrainedPolicy):
             self.reset()
             self._previous_scaled = scaled.clone()
         state = torch.cat((position, velocity), dim=-1)
-        return search(self.config.inference, self.energy, state, mean_step, self._sampler(), self._generator)
+        return search(
+            self.config.inference,
+            self.energy,
+            state,
+            mean_step,
+            self._sampler(),
+            self._generator,
+            self.config.inference_dtype,
+        )
 
     @torch.no_grad()
     def predict_action_chunk(self, batch: dict[str, Tensor], **kwargs) -> Tensor:  # noqa: ANN003

@@ -1,0 +1,212 @@
+"""The energy's fast paths compute what the plain MLP over concat(state, action) computes: the split
+first layer in both searches and in the training loss, checkpoints of the concatenated layout, and
+the bfloat16 evaluation of the search, within its stated tolerance of float32."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+import torch
+from lerobot.configs.types import FeatureType, PolicyFeature
+from lerobot.utils.constants import OBS_STATE
+from safetensors.torch import load_file
+from torch import nn
+
+from lerobot_xekbc.ebm import (
+    EnergyMLP,
+    QuadraticEnergy,
+    SamplerConfig,
+    importance_sampling,
+    info_nce_loss,
+    softmax_resampling,
+    uniform_counter_examples,
+)
+from lerobot_xekbc.policy import XekbcIBCConfig, XekbcIBCPolicy
+from lerobot_xekbc.policy.action_search import search
+from lerobot_xekbc.policy.processor_steps import MEAN_STEP, OBS_SCALED_STATE, OBS_VELOCITY
+
+FIXTURES = Path(__file__).parent / "fixtures" / "xekbc_ibc_v0"
+STATE, ACTION = 10, 5  # the public IBC reference's observation and action sizes
+# bfloat16's stated tolerance, in units of the energy's spread over the box (the mean over states
+# of the standard deviation of E(s, .) over uniform actions): how much higher the float32 energy
+# of the bfloat16 search's pick may be than that of the float32 search's pick, for every state
+# and for the median state; and the median distance between the two picks (the box is [-1, 1]).
+BF16_WORST_GAP, BF16_MEDIAN_GAP, BF16_MEDIAN_DISTANCE = 0.1, 0.01, 0.05
+
+
+class ConcatenatedEnergy(nn.Module):
+    """The MLP over concat(state, action) evaluated as written: the state copied to every candidate."""
+
+    def __init__(self, energy: EnergyMLP) -> None:
+        super().__init__()
+        self.energy = energy
+
+    def forward(self, state: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
+        expanded = state.unsqueeze(1).expand(-1, actions.shape[1], -1)
+        return self.energy.net(torch.cat((expanded, actions), dim=-1)).squeeze(-1)
+
+
+def _inputs(batch: int, count: int, dtype: torch.dtype) -> tuple[torch.Tensor, torch.Tensor]:
+    generator = torch.Generator().manual_seed(batch)
+    state = torch.randn((batch, STATE), generator=generator, dtype=dtype)
+    return state, 2 * torch.rand((batch, count, ACTION), generator=generator, dtype=dtype) - 1
+
+
+@pytest.mark.parametrize("batch", [1, 3])
+def test_the_split_first_layer_gives_the_energies_and_gradients_of_the_concatenated_mlp(batch: int) -> None:
+    torch.manual_seed(0)
+    energy = EnergyMLP(STATE, ACTION).double()
+    state, actions = _inputs(batch, 129, torch.float64)
+    split = energy(state, actions)
+    plain = ConcatenatedEnergy(energy)(state, actions)
+    assert split.shape == (batch, 129)
+    assert torch.allclose(split, plain, rtol=0, atol=1e-12)
+    # The training loss and its gradients (InfoNCE, the first candidate the positive).
+    gradients = []
+    for scores in (split, plain):
+        energy.zero_grad()
+        info_nce_loss(scores[:, 0], scores[:, 1:]).backward()
+        gradients.append([p.grad.clone() for p in energy.parameters()])
+    for ours, theirs in zip(*gradients, strict=True):
+        assert torch.allclose(ours, theirs, rtol=1e-10, atol=1e-12)
+    # float32 agrees with float64 as closely as the concatenated float32 MLP does.
+    single = EnergyMLP(STATE, ACTION)
+    single.load_state_dict({k: v.float() for k, v in energy.state_dict().items()})
+    with torch.no_grad():
+        ours32 = single(state.float(), actions.float()).double()
+        theirs32 = ConcatenatedEnergy(single)(state.float(), actions.float()).double()
+    assert (ours32 - plain).abs().max() <= 4 * (theirs32 - plain).abs().max() + 1e-6
+
+
+@pytest.mark.parametrize("method", [importance_sampling, softmax_resampling])
+@pytest.mark.parametrize("energy_form", ["mlp", "quadratic"])
+def test_both_searches_choose_the_actions_of_the_energy_evaluated_whole(method, energy_form: str) -> None:  # noqa: ANN001
+    """With the state's share computed once per search, the same candidates, energies and picks as
+    calling the energy on (state, candidates) every round, seed for seed."""
+    torch.manual_seed(0)
+    if energy_form == "mlp":
+        energy = EnergyMLP(STATE, ACTION).double()
+        whole = ConcatenatedEnergy(energy)
+    else:
+        energy = QuadraticEnergy(STATE, ACTION, log_precision=0.0).double()
+
+        class Whole(nn.Module):  # no state_part: the search calls forward every round
+            def forward(self, state: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
+                return energy(state, actions)
+
+        whole = Whole()
+    state, candidates = _inputs(4, 256, torch.float64)
+    low, high = -torch.ones(ACTION, dtype=torch.float64), torch.ones(ACTION, dtype=torch.float64)
+    picks = [
+        method(e, state, candidates, low, high, SamplerConfig(), torch.Generator().manual_seed(7))
+        for e in (energy, whole)
+    ]
+    assert picks[0].shape == (4, ACTION)
+    assert torch.equal(picks[0], picks[1])
+    assert picks[0].abs().max() <= 1.0
+    # The caller's candidates are left as they were.
+    assert torch.equal(candidates, _inputs(4, 256, torch.float64)[1])
+
+
+def test_a_checkpoint_of_the_concatenated_layout_loads_unchanged() -> None:
+    """The recorded checkpoints' energy (written before the split) loads strictly, key for key."""
+    stored = load_file(FIXTURES / "mlp_uniform" / "model.safetensors")
+    weights = {k.removeprefix("energy."): v for k, v in stored.items() if k.startswith("energy.")}
+    energy = EnergyMLP(6, 3, hidden_dim=16, layers=2)
+    assert (
+        sorted(energy.state_dict())
+        == sorted(weights)
+        == sorted(["net.0.weight", "net.0.bias", "net.2.weight", "net.2.bias", "net.4.weight", "net.4.bias"])
+    )
+    energy.load_state_dict(weights, strict=True)
+    state, actions = torch.randn(2, 6), torch.rand(2, 9, 3)
+    with torch.no_grad():
+        assert torch.allclose(energy(state, actions), ConcatenatedEnergy(energy)(state, actions), atol=1e-6)
+
+
+@pytest.fixture(scope="module")
+def trained_energy() -> EnergyMLP:
+    """The policy's default MLP (4 x 256) after 80 InfoNCE steps on a = tanh(M s): a landscape with a
+    minimum per state, as bfloat16 has to find it."""
+    torch.manual_seed(0)
+    generator = torch.Generator().manual_seed(0)
+    energy = EnergyMLP(STATE, ACTION)
+    optimiser = torch.optim.Adam(energy.parameters(), lr=1e-3)
+    mixing = 0.3 * torch.randn((STATE, ACTION), generator=generator)
+    low, high = -torch.ones(ACTION), torch.ones(ACTION)
+    for _ in range(80):
+        state = 2 * torch.rand((64, STATE), generator=generator) - 1
+        positive = torch.tanh(state @ mixing).unsqueeze(1)
+        scores = energy(
+            state, torch.cat((positive, uniform_counter_examples(64, 63, low, high, generator)), 1)
+        )
+        loss = info_nce_loss(scores[:, 0], scores[:, 1:])
+        optimiser.zero_grad()
+        loss.backward()
+        optimiser.step()
+    return energy.eval()
+
+
+def _policy(dtype: str, method: str, energy: EnergyMLP) -> XekbcIBCPolicy:
+    """An xekbc_ibc policy over 5 joints whose energy is ``energy``, its search in ``dtype``."""
+    joints = PolicyFeature(type=FeatureType.STATE, shape=(ACTION,))
+    config = XekbcIBCConfig(
+        input_features={OBS_STATE: joints},
+        output_features={"action": PolicyFeature(type=FeatureType.ACTION, shape=(ACTION,))},
+        device="cpu",
+        inference=method,
+        inference_dtype=dtype,
+        inference_seed=3,
+    )
+    policy = XekbcIBCPolicy(config)
+    policy.energy.load_state_dict(energy.state_dict())
+    return policy.eval()
+
+
+@pytest.mark.parametrize("method", ["importance_sampling", "softmax_resampling"])
+def test_bfloat16_selects_actions_within_the_stated_tolerance_of_float32(method: str, trained_energy) -> None:  # noqa: ANN001
+    generator = torch.Generator().manual_seed(5)
+    state = 2 * torch.rand((64, STATE), generator=generator) - 1
+    batch = {
+        OBS_STATE: state[:, :ACTION],
+        OBS_VELOCITY: state[:, ACTION:],
+        OBS_SCALED_STATE: state[:, :ACTION],
+        MEAN_STEP: torch.zeros(ACTION),
+    }
+    picks = {}
+    for dtype in ("float32", "bfloat16"):
+        policy = _policy(dtype, method, trained_energy)
+        policy.reset()
+        picks[dtype] = policy.select_action(dict(batch))
+        assert picks[dtype].dtype == torch.float32 and picks[dtype].shape == (64, ACTION)
+    with torch.no_grad():
+        scores = {k: trained_energy(state, a.unsqueeze(1))[:, 0] for k, a in picks.items()}
+        uniform = uniform_counter_examples(64, 256, -torch.ones(ACTION), torch.ones(ACTION), generator)
+        spread = float(trained_energy(state, uniform).std(dim=1).mean())
+    gap = (scores["bfloat16"] - scores["float32"]) / spread
+    distance = (picks["bfloat16"] - picks["float32"]).abs().amax(dim=1)
+    assert not torch.equal(picks["bfloat16"], picks["float32"])  # bfloat16 did run
+    assert float(gap.max()) <= BF16_WORST_GAP, float(gap.max())
+    assert float(gap.median()) <= BF16_MEDIAN_GAP, float(gap.median())
+    assert float(distance.median()) <= BF16_MEDIAN_DISTANCE, float(distance.median())
+
+
+def test_the_bare_search_names_an_unknown_evaluation_dtype() -> None:
+    energy = EnergyMLP(STATE, ACTION)
+    with pytest.raises(ValueError, match="float16"):
+        search(
+            "importance_sampling",
+            energy,
+            torch.zeros(1, STATE),
+            torch.zeros(ACTION),
+            SamplerConfig(),
+            None,
+            "float16",
+        )
+
+
+def test_the_configuration_refuses_an_unknown_inference_dtype() -> None:
+    joints = PolicyFeature(type=FeatureType.STATE, shape=(ACTION,))
+    with pytest.raises(ValueError, match="inference_dtype"):
+        XekbcIBCConfig(input_features={OBS_STATE: joints}, inference_dtype="float16")
