@@ -31,6 +31,8 @@ by imitation kinematics ({PAPER}), written with `lerobot_xekbc` {meta["lerobot_x
 
 - {len(meta["episodes"])} demonstration(s) ({demos}), {frames} frames at {fps} fps; task: "{meta["task"]}".
 {_state_text(meta)}
+- `observation.xekbc_previous_state` is the state of the frame before (an episode's first frame: its
+  own), which the `xekbc_ibc` policy reads as its velocity input while training; other policies ignore it.
 - Columns starting with `xekbc.` are not policy inputs: the joint target from the human angles
   (`q_target`, zero where the robot has no counterpart), the three reconstructions (`q_ik`, `q_jam`,
   `q_imk`) and their end-effector poses (`x_*`: position in metres in the robot base frame, quaternion

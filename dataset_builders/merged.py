@@ -280,7 +280,8 @@ def _merged_provenance(
             "embodiment_names": layout.embodiment_names,
             "robots": robots,
             "episode_robots": episode_robots,
-            "note": "observation.state, action (and observation.environment_state) are each robot's joint "
+            "note": "observation.state, action, observation.xekbc_previous_state (and observation.environment_state) "
+            "are each robot's joint "
             "angles (rad) in the slots of its joint matrix aligned to the reference robot's units; "
             "state[indices] are the robot's joints in chain order, the other entries 0",
         },

@@ -168,8 +168,25 @@ def test_previous_state_column_and_lerobots_window_train_the_same(nao_dataset: P
     )  # the same samples, step for step
 
 
+def _recorded_dataset(root: Path) -> Path:
+    """Two joints moving smoothly, as a robot records them: observation.state and action only."""
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    vector = {"dtype": "float32", "shape": (2,), "names": ["shoulder", "elbow"]}
+    dataset = LeRobotDataset.create(
+        "local/recorded", 30, {"observation.state": vector, "action": vector}, root=root, use_videos=False
+    )
+    for episode in range(2):
+        q = 0.5 * np.sin(np.linspace(0, 3, 61)[:, None] + [episode, 2 * episode]).astype(np.float32)
+        for t in range(60):
+            dataset.add_frame({"observation.state": q[t], "action": q[t + 1], "task": "reach"})
+        dataset.save_episode()
+    dataset.finalize()
+    return root
+
+
 def test_a_dataset_without_the_previous_state_column_is_refused_by_name(tmp_path: Path) -> None:
-    toy = _toy_dataset(tmp_path / "toy")
+    toy = _recorded_dataset(tmp_path / "recorded")
     refused = _train(toy, tmp_path / "column")
     assert refused.returncode != 0
     assert (
