@@ -149,7 +149,8 @@ def default_mode(args: argparse.Namespace) -> None:
 
 def inference_contenders(samples: int, options: dict) -> dict[str, Callable[[], object]]:
     """At ``samples`` candidates: select_action (through the processors, fp32 and bf16) and the bare
-    search of both methods, and the plain MLP doing the same energy evaluations."""
+    search of both methods, and the plain MLP (the energy's own ``nn.Sequential`` on the concatenated
+    inputs) doing the same energy evaluations, all with one set of weights."""
     contenders: dict[str, Callable[[], object]] = {}
     dof = REFERENCE_DOF
     state = torch.zeros(1, dof)
@@ -167,6 +168,10 @@ def inference_contenders(samples: int, options: dict) -> dict[str, Callable[[], 
                     "inference_dtype": dtype,
                 },
             )
+            if plain is None:  # every column evaluates the same weights, warm in the cache alike
+                plain = policy.policy.energy.net.eval()
+                shared = policy.policy.energy
+            policy.policy.energy = shared
             policy.eval()
             policy.reset()
 
@@ -192,8 +197,6 @@ def inference_contenders(samples: int, options: dict) -> dict[str, Callable[[], 
 
                 contenders[f"bare search, {method}, float32"] = bare
                 rounds = config.inference_iterations + 1
-                if plain is None:
-                    plain = copy.deepcopy(energy.net).eval()
     inputs = torch.rand((1, samples, 3 * dof)) * 2 - 1
 
     @torch.no_grad()

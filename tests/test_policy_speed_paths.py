@@ -58,18 +58,22 @@ def test_the_split_first_layer_gives_the_energies_and_gradients_of_the_concatena
     torch.manual_seed(0)
     energy = EnergyMLP(STATE, ACTION).double()
     state, actions = _inputs(batch, 129, torch.float64)
-    split = energy(state, actions)
+    split = energy.action_energies(energy.state_part(state), actions)
     plain = ConcatenatedEnergy(energy)(state, actions)
     assert split.shape == (batch, 129)
     assert torch.allclose(split, plain, rtol=0, atol=1e-12)
-    # The training loss and its gradients (InfoNCE, the first candidate the positive).
+    with torch.no_grad():  # what the searches call
+        assert torch.allclose(energy(state, actions), plain, rtol=0, atol=1e-12)
+    # The training loss and its gradients (InfoNCE, the first candidate the positive), through the
+    # split, through the training forward and through the concatenated MLP.
     gradients = []
-    for scores in (split, plain):
+    for scores in (split, energy(state, actions), plain):
         energy.zero_grad()
         info_nce_loss(scores[:, 0], scores[:, 1:]).backward()
         gradients.append([p.grad.clone() for p in energy.parameters()])
-    for ours, theirs in zip(*gradients, strict=True):
+    for ours, training, theirs in zip(*gradients, strict=True):
         assert torch.allclose(ours, theirs, rtol=1e-10, atol=1e-12)
+        assert torch.allclose(training, theirs, rtol=1e-10, atol=1e-12)
     # float32 agrees with float64 as closely as the concatenated float32 MLP does.
     single = EnergyMLP(STATE, ACTION)
     single.load_state_dict({k: v.float() for k, v in energy.state_dict().items()})

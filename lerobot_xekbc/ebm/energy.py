@@ -42,9 +42,9 @@ def _full_precision_linear(layer: nn.Linear, hidden: torch.Tensor) -> torch.Tens
 class EnergyMLP(nn.Module):
     """Scalar energy of state-action pairs; lower means more compatible.
 
-    The first layer W [s; a] + b is evaluated as (W_s s + b) + W_a a: the state's share once per
-    state, broadcast over the candidates, with the parameters (``net.0.weight``, ...) those of the
-    MLP over the concatenation.
+    Without gradients (the searches) the first layer W [s; a] + b is evaluated as
+    (W_s s + b) + W_a a: the state's share once per state, broadcast over the candidates. The
+    parameters (``net.0.weight``, ...) are those of the MLP over the concatenation either way.
     """
 
     def __init__(
@@ -69,6 +69,22 @@ class EnergyMLP(nn.Module):
         else:
             hidden = torch.mm(flat, weight).view(batch, count, -1).add_(state_part.unsqueeze(1))
             hidden = hidden.view(batch * count, -1)
+        return self._rest(hidden).view(batch, count)
+
+    def forward(self, state: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
+        """Energies (B, N) of N candidate actions (B, N, A) for each state (B, S).
+
+        With gradients (training) the first layer takes concat(s, a) in one product, which its
+        backward runs faster than the split's broadcast (and rounds as the MLP always has)."""
+        if not torch.is_grad_enabled():
+            return self.action_energies(self.state_part(state), actions)
+        batch, count = actions.shape[:2]
+        expanded = state.unsqueeze(1).expand(batch, count, state.shape[-1])
+        pairs = torch.cat((expanded, actions), dim=-1).view(batch * count, -1)
+        return self._rest(self.net[0](pairs)).view(batch, count)
+
+    def _rest(self, hidden: torch.Tensor) -> torch.Tensor:
+        """The layers after the first on its output (M, H): energies (M, 1)."""
         last = len(self.net) - 1
         for position, module in enumerate(islice(self.net, 1, None), start=1):
             if position == last:
@@ -80,11 +96,7 @@ class EnergyMLP(nn.Module):
                 hidden = F.leaky_relu(hidden, module.negative_slope, inplace=inplace)
             else:
                 hidden = module(hidden)
-        return hidden.view(batch, count)
-
-    def forward(self, state: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
-        """Energies (B, N) of N candidate actions (B, N, A) for each state (B, S)."""
-        return self.action_energies(self.state_part(state), actions)
+        return hidden
 
 
 class QuadraticEnergy(nn.Module):
