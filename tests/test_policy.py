@@ -125,14 +125,15 @@ print(json.dumps({{"type": cfg.type, "actions": actions, "lower": meta["joint_li
     )  # bounds learned from the data travelled in the checkpoint's processor files
 
 
-def _train(dataset: Path, out: Path, *options: str) -> subprocess.CompletedProcess:
+def _train(dataset: Path, out: Path, *options: str, steps: int = 4) -> subprocess.CompletedProcess:
+    """A small xekbc_ibc run of ``lerobot-train`` on ``dataset`` into ``out``, logging every step."""
     return subprocess.run(
         [
             str(LEROBOT_BIN / "lerobot-train"),
             "--policy.type=xekbc_ibc",
             f"--dataset.repo_id=local/{dataset.name}",
             f"--dataset.root={dataset}",
-            "--steps=4",
+            f"--steps={steps}",
             "--log_freq=1",
             "--batch_size=32",
             "--policy.hidden_dim=32",
@@ -449,27 +450,7 @@ def test_push_to_hub_uploads_a_checkpoint_that_loads_back(
     from lerobot.policies.factory import get_policy_class
 
     out = tmp_path / "train"
-    result = subprocess.run(
-        [
-            str(LEROBOT_BIN / "lerobot-train"),
-            "--policy.type=xekbc_ibc",
-            "--dataset.repo_id=local/xekbc_nao",
-            f"--dataset.root={nao_dataset}",
-            "--steps=2",
-            "--save_freq=2",
-            "--batch_size=32",
-            "--policy.hidden_dim=32",
-            "--policy.num_layers=2",
-            "--policy.push_to_hub=false",
-            "--policy.device=cpu",
-            "--num_workers=0",
-            f"--output_dir={out}",
-        ],
-        capture_output=True,
-        text=True,
-        env=ENV,
-        cwd=tmp_path,
-    )
+    result = _train(nao_dataset, out, "--save_freq=2", steps=2)
     assert result.returncode == 0, result.stderr[-3000:]
     checkpoint = out / "checkpoints" / "last" / "pretrained_model"
     hub = tmp_path / "hub"

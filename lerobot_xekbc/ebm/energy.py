@@ -127,7 +127,7 @@ class QuadraticEnergy(nn.Module):
 
     def state_part(self, state: torch.Tensor) -> torch.Tensor:
         """mu(s) (B, A): all the energy needs of the state."""
-        return self.centre(state)
+        return self.minimum(state)
 
     def action_energies(self, state_part: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
         """Energies (B, N) of N candidate actions (B, N, A) given mu(s) (B, A) of their states."""

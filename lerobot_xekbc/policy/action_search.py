@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+from contextlib import AbstractContextManager, nullcontext
 from dataclasses import replace
 
 import torch
@@ -17,13 +18,13 @@ MODEL_SEARCH = SamplerConfig(samples=64, iterations=2)
 PRECISIONS = {"float32": None, "bfloat16": torch.bfloat16}
 
 
-def evaluation_precision(dtype: str, device: torch.device) -> torch.autocast:
+def evaluation_precision(dtype: str, device: torch.device) -> AbstractContextManager:
     """The context the search evaluates energies in: autocast to ``dtype`` (a key of ``PRECISIONS``)
-    on ``device``'s type, or a disabled autocast for float32."""
+    on ``device``'s type, or none for float32 (nothing entered on the control loop's path)."""
     if dtype not in PRECISIONS:
         raise ValueError(f"the energy's evaluation dtype must be one of {tuple(PRECISIONS)}, got '{dtype}'")
     cast = PRECISIONS[dtype]
-    return torch.autocast(device.type, dtype=cast or torch.bfloat16, enabled=cast is not None)
+    return nullcontext() if cast is None else torch.autocast(device.type, dtype=cast)
 
 
 def first_population(
@@ -50,8 +51,6 @@ def search(
     the energies evaluated in ``dtype`` (``evaluation_precision``)."""
     candidates = first_population(state.shape[0], sampler.samples, mean_step, generator)
     ones = torch.ones_like(mean_step)
-    if dtype == "float32":
-        return SEARCHES[method](energy, state, candidates, -ones, ones, sampler, generator)
     with evaluation_precision(dtype, state.device):
         return SEARCHES[method](energy, state, candidates, -ones, ones, sampler, generator)
 

@@ -8,12 +8,13 @@ from lerobot.configs import NormalizationMode, PreTrainedConfig
 from lerobot.optim import AdamConfig
 from lerobot.utils.constants import ACTION, OBS_STATE
 
+from lerobot_xekbc.policy.action_search import PRECISIONS
 from lerobot_xekbc.policy.counter_examples import CounterExampleConfig, UniformCounterExamples
 
 INFERENCE_METHODS = ("importance_sampling", "softmax_resampling")
 PREVIOUS_STATE_SOURCES = ("column", "window")
 ENERGY_FORMS = ("mlp", "quadratic")
-INFERENCE_DTYPES = ("float32", "bfloat16")
+INFERENCE_DTYPES = tuple(PRECISIONS)
 
 
 @PreTrainedConfig.register_subclass("xekbc_ibc")
