@@ -39,8 +39,10 @@ def undistort(camera: Camera, pixels: np.ndarray) -> np.ndarray:
 def project(camera: Camera, points: np.ndarray) -> np.ndarray:
     """Pixel coordinates (N, 2) of world points (N, 3) through ``camera``'s lens model."""
     import cv2
+    from scipy.spatial.transform import Rotation
 
-    rvec = cv2.Rodrigues(camera.R)[0]
+    # SciPy's rotation vector, not cv2.Rodrigues(R): OpenCV reads a rotation under 1e-5 rad as none
+    rvec = Rotation.from_matrix(camera.R).as_rotvec()
     pts = np.ascontiguousarray(points.reshape(-1, 1, 3), dtype=np.float64)
     if camera.fisheye:
         out = cv2.fisheye.projectPoints(pts, rvec, camera.t, camera.K, camera.dist)[0]
