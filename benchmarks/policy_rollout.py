@@ -42,7 +42,7 @@ from lerobot_xekbc.policy.training import dataset_tensors, train_in_process
 from lerobot_xekbc.policy.with_processors import PolicyWithProcessors
 from lerobot_xekbc.resources import bundled_demo, configs_dir
 from lerobot_xekbc.retarget.retarget import RetargetParams
-from lerobot_xekbc.sim.metrics import FOLLOW_FRACTION
+from lerobot_xekbc.sim.metrics import FOLLOW_FRACTION, PACE_FACTOR
 
 GOAL_RATIO = 0.5
 
@@ -84,8 +84,10 @@ class SimulatedFollow(NamedTuple):
     """A closed-loop rollout's end-effector path against the reference's."""
 
     aligned: float  # aligned distance / reference path size
+    pace: float  # time to complete the path / the episode's duration
     radius: float  # RMS distance from the path's centre, over the reference's
     length: float  # path length, over the reference's
+    follows: bool  # sim.metrics.follows: in order, within FOLLOW_FRACTION, at the pace within PACE_FACTOR
 
 
 def simulated_follow(policy, root: Path) -> SimulatedFollow:  # noqa: ANN001
@@ -94,7 +96,7 @@ def simulated_follow(policy, root: Path) -> SimulatedFollow:  # noqa: ANN001
     or step_regression.py's regressor)."""
     from lerobot_xekbc.kinematics.cards import load_card
     from lerobot_xekbc.sim.controllers import InProcessController
-    from lerobot_xekbc.sim.metrics import path_size, reference_positions, rollout_metrics
+    from lerobot_xekbc.sim.metrics import evaluation_steps, path_size, reference_positions, rollout_metrics
     from lerobot_xekbc.sim.reference import load_reference
     from lerobot_xekbc.sim.rollout import run_rollout
     from lerobot_xekbc.sim.simulation import ArmSimulation, SimParams
@@ -104,14 +106,24 @@ def simulated_follow(policy, root: Path) -> SimulatedFollow:  # noqa: ANN001
     with ArmSimulation(
         card, SimParams(fps=reference.fps)
     ) as sim:  # one PyBullet client per seed, closed after
-        rollout = run_rollout(sim, reference, InProcessController(policy), progress=False)
-    aligned = rollout_metrics(rollout, reference, card.model, tolerance=0.03)["aligned_distance_normalised"]
-    path, target = rollout.positions, reference_positions(reference, card.model)
+        controller = InProcessController(policy)
+        rollout = run_rollout(
+            sim, reference, controller, progress=False, steps=evaluation_steps(reference.steps)
+        )
+    metrics = rollout_metrics(rollout, reference, card.model, tolerance=0.03)
+    path = rollout.positions[: metrics["time_to_complete_steps"] + 1]
+    target = reference_positions(reference, card.model)
 
     def length(points: np.ndarray) -> float:
         return float(np.linalg.norm(np.diff(points, axis=0), axis=1).sum())
 
-    return SimulatedFollow(aligned, path_size(path) / path_size(target), length(path) / length(target))
+    return SimulatedFollow(
+        metrics["aligned_distance_normalised"],
+        metrics["pace"],
+        path_size(path) / path_size(target),
+        length(path) / length(target),
+        metrics["follows"],
+    )
 
 
 def demo_dataset(
@@ -218,7 +230,9 @@ def main() -> None:
         print(
             f"{args.robot}, closed loop in PyBullet: aligned distance / path size = "
             + " / ".join(f"{a:.2f}" for a in aligned)
-            + f" (median {np.median(aligned):.2f}; follows at <= {FOLLOW_FRACTION}: {sum(a <= FOLLOW_FRACTION for a in aligned)} of {len(aligned)}); "
+            + f" (median {np.median(aligned):.2f}); pace (time to complete / the episode's) "
+            + " / ".join(f"{f.pace:.2f}" for f in follows)
+            + f"; follows (<= {FOLLOW_FRACTION}, pace within {PACE_FACTOR}x): {sum(f.follows for f in follows)} of {len(follows)}; "
             "RMS radius / reference's "
             + " / ".join(f"{f.radius:.2f}" for f in follows)
             + "; path length / reference's "

@@ -145,6 +145,7 @@ def test_the_simulator_replays_degrees_as_the_radian_twin(datasets) -> None:  # 
     rollout's observations are the dataset's degrees, and the gripper, not simulated, reads back
     its commands."""
     from lerobot_xekbc.sim.evaluate import SimEvalOptions, sim_eval
+    from lerobot_xekbc.sim.metrics import evaluation_steps
 
     quiet = {"record": False, "snapshots": False, "progress": False}
     out = datasets["so101"][0].parent.parent / "sim"
@@ -157,9 +158,10 @@ def test_the_simulator_replays_degrees_as_the_radian_twin(datasets) -> None:  # 
     assert degrees.metrics["ee_rmse_m"] < 0.005
     observed = degrees.rollout.observations
     np.testing.assert_allclose(observed[:, :5], np.degrees(degrees.rollout.q), atol=1e-4)
-    assert np.all(observed[:, 5] == 0.0) and degrees.rollout.actions.shape == (119, 6)
+    steps = evaluation_steps(119)  # the episode's 119 steps and half as many again
+    assert np.all(observed[:, 5] == 0.0) and degrees.rollout.actions.shape == (steps, 6)
     saved = np.load(out / "degrees" / "rollout.npz")
-    assert saved["observations"].shape == (120, 6) and saved["q"].shape == (120, 5)
+    assert saved["observations"].shape == (steps + 1, 6) and saved["q"].shape == (steps + 1, 5)
 
 
 def test_a_policy_trained_on_degrees_rolls_out_as_one_trained_on_radians(

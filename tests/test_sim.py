@@ -5,10 +5,12 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 import pytest
+import torch
 from rrd_tools import column_values, entity_frames
 
 from dataset_builders import BuildOptions, build_datasets
@@ -62,12 +64,16 @@ def nao_checkpoint(nao_dataset: Path, tmp_path_factory) -> Path:  # noqa: ANN001
 
 def test_replaying_the_datasets_actions_tracks_the_reference(nao_dataset: Path, tmp_path: Path) -> None:
     from lerobot_xekbc.sim.evaluate import SimEvalOptions, sim_eval
+    from lerobot_xekbc.sim.metrics import evaluation_steps
 
     report = sim_eval(
         None, nao_dataset, tmp_path, SimEvalOptions(record=False, snapshots=False, progress=False)
     )
     m = report.metrics
-    assert m["steps"] == 119 and report.rollout.q.shape == (120, 5)
+    # The rollout runs half as long again as the episode (the arm then holds its last target).
+    assert m["reference_steps"] == 119 and m["steps"] == evaluation_steps(119) == 180
+    assert report.rollout.q.shape == (181, 5)
+    assert m["follows"] and m["completed"] and 0.95 <= m["pace"] <= 1.0
     # Measured on this demo: joint RMSE 0.0008 rad, EE RMSE 0.2 mm, worst frame 0.7 mm.
     assert m["joint_rmse"] < 0.004
     assert m["ee_rmse_m"] < 0.001 and m["ee_max_error_m"] < 0.003
@@ -163,6 +169,20 @@ def test_a_policy_for_one_robot_is_refused_on_another(nao_checkpoint: Path, tmp_
         check_policy_robot(info, "mh5", load_card("mh5").model.joint_names)
 
 
+def test_one_checkpoint_gives_one_rollout(nao_checkpoint: Path, nao_dataset: Path, tmp_path: Path) -> None:
+    """The energy search samples from torch's generator; the evaluator seeds it for every rollout."""
+    from lerobot_xekbc.sim.evaluate import SimEvalOptions, sim_eval
+
+    quiet = SimEvalOptions(record=False, snapshots=False, progress=False)
+    first = sim_eval(nao_checkpoint, nao_dataset, tmp_path / "first", quiet)
+    torch.rand(1000)  # whatever ran in between
+    again = sim_eval(nao_checkpoint, nao_dataset, tmp_path / "again", quiet)
+    np.testing.assert_array_equal(first.rollout.q, again.rollout.q)
+    assert first.metrics["aligned_distance_m"] == again.metrics["aligned_distance_m"]
+    other = sim_eval(nao_checkpoint, nao_dataset, tmp_path / "other", replace(quiet, seed=1))
+    assert not np.array_equal(first.rollout.targets, other.rollout.targets)  # the seed is what fixes it
+
+
 def test_sim_eval_writes_metrics_figures_snapshots_and_a_recording(
     nao_checkpoint: Path, nao_dataset: Path, tmp_path: Path, capsys
 ) -> None:  # noqa: ANN001
@@ -171,6 +191,7 @@ def test_sim_eval_writes_metrics_figures_snapshots_and_a_recording(
     from lerobot_xekbc.cli.main import main
     from lerobot_xekbc.ebm.denormals import denormals_flushed
     from lerobot_xekbc.embodiment import EmbodimentModel, robot_energy
+    from lerobot_xekbc.sim.metrics import evaluation_steps
 
     torch.manual_seed(0)
     model_dir = tmp_path / "embodiment"
@@ -206,7 +227,7 @@ def test_sim_eval_writes_metrics_figures_snapshots_and_a_recording(
         "aligned_distance_normalised",
     ):
         assert np.isfinite(metrics[key]), key
-    assert metrics["steps"] == 119 and metrics["robot"] == "nao"
+    assert metrics["reference_steps"] == 119 and metrics["robot"] == "nao"
     saved = np.load(out / "rollout.npz")
     expected = robot_energy(
         EmbodimentModel.from_pretrained(str(model_dir)), load_card("nao"), saved["q"], fps=30.0
@@ -218,7 +239,8 @@ def test_sim_eval_writes_metrics_figures_snapshots_and_a_recording(
     frames = {e.lstrip("/"): v for e, v in entity_frames(out / "sim_eval.rrd").items()}
     links = [e for e in frames if e.startswith("world/robot/")]
     assert "world/robot/r_gripper" in links and any("/visual_" in e for e in links)
-    assert len(frames["world/robot/r_gripper"]) == 120 and len(frames["world/robot/chain"]) == 120
+    frames_logged = evaluation_steps(119) + 1  # the rollout runs 1.5x the episode's 119 steps
+    assert len(frames["world/robot/r_gripper"]) == frames_logged == len(frames["world/robot/chain"])
     assert {
         "world/reference_trail",
         "world/rollout_trail",
@@ -229,7 +251,8 @@ def test_sim_eval_writes_metrics_figures_snapshots_and_a_recording(
     assert np.allclose(np.array(trail[0][0]), saved["positions"], atol=1e-5)
     energy = column_values(out / "sim_eval.rrd", "/plots/energy/rollout", "Scalars:scalars")
     finite = np.isfinite(saved["energy"])
-    assert finite.sum() == 118 and np.allclose(np.ravel(energy), saved["energy"][finite], rtol=1e-5)
+    assert finite.sum() == frames_logged - 2
+    assert np.allclose(np.ravel(energy), saved["energy"][finite], rtol=1e-5)
 
 
 def test_sim_eval_refuses_bad_input_in_one_line(tmp_path: Path, capsys) -> None:  # noqa: ANN001
@@ -274,7 +297,9 @@ def test_a_builtin_policy_on_the_joint_state_runs_through_the_same_evaluator(tmp
         checkpoint, root, tmp_path / "eval", SimEvalOptions(record=False, snapshots=False, progress=False)
     )
     m = report.metrics
-    assert m["steps"] == 119 and np.isfinite([m["ee_rmse_m"], m["joint_rmse"], m["shape_error"]]).all()
+    assert (
+        m["reference_steps"] == 119 and np.isfinite([m["ee_rmse_m"], m["joint_rmse"], m["shape_error"]]).all()
+    )
     limits = load_card("nao").model
     assert (report.rollout.targets >= limits.lower - 1e-6).all() and (
         report.rollout.targets <= limits.upper + 1e-6
@@ -305,7 +330,7 @@ def test_a_robot_card_given_by_path_goes_through_datasets_and_the_simulator(tmp_
         SimEvalOptions(robot=str(card), record=False, snapshots=False, progress=False),
     )
     m = report.metrics
-    assert m["robot"] == "lab_panda" and m["steps"] == 59 and report.rollout.q.shape == (60, 7)
+    assert m["robot"] == "lab_panda" and m["reference_steps"] == 59 and report.rollout.q.shape == (91, 7)
     assert np.isfinite([m["ee_rmse_m"], m["joint_rmse"], m["reference_peak_joint_speed_ratio"]]).all()
 
 
@@ -349,3 +374,65 @@ def test_aligned_distance_lets_the_pace_vary_but_not_the_order() -> None:
     )  # a long capture is subsampled, not refused or swapped to disk
     long_distance = aligned_distance(circle(0.8 * long_phase), circle(long_phase))
     assert abs(long_distance - aligned_distance(slower, reference)) < 0.05 * size
+
+
+def test_following_asks_for_the_path_in_order_and_at_the_demonstrations_pace() -> None:
+    from lerobot_xekbc.sim.metrics import PACE_FACTOR, completion, evaluation_steps, follows, path_size
+
+    def circle(turns: float, frames: int) -> np.ndarray:
+        angle = np.linspace(0, 2 * np.pi * turns, frames)
+        return np.stack((0.1 * np.cos(angle), 0.1 * np.sin(angle), np.zeros_like(angle)), axis=1)
+
+    reference = circle(2, 300)  # twice round, 299 steps
+    size, frames = path_size(reference), evaluation_steps(299) + 1
+    for pace in (0.5, 0.8, 1.0, 1.25, 1.6):  # the same circle, completed at pace x the episode's duration
+        turns = 2 * (frames - 1) / (299 * pace)
+        rollout = circle(turns, frames)  # and going on round after completing it
+        done = completion(rollout, reference)
+        measured = done.end_frame / 299
+        assert done.distance_m < 0.05 * size
+        if pace <= PACE_FACTOR:
+            assert abs(measured - pace) < 0.02, (pace, measured)
+        else:  # not completed by the end of the rollout: its last frame, past the factor
+            assert done.end_frame == frames - 1 and measured > PACE_FACTOR
+        assert follows(done.distance_m / size, measured) == (1 / PACE_FACTOR <= pace <= PACE_FACTOR)
+    held = np.concatenate((reference, np.repeat(reference[-1:], frames - 300, axis=0)))
+    assert completion(held, reference).end_frame == 299  # holding still after the end adds nothing
+    still = np.repeat(reference[:1], frames, axis=0)
+    done = completion(still, reference)
+    assert not follows(done.distance_m / size, done.end_frame / 299)
+
+
+def test_the_env_succeeds_when_the_rollout_follows(nao_dataset: Path) -> None:
+    """``xekbc_pybullet``'s success is sim-eval's ``follows``: the episode's own actions (then held)
+    follow; holding the first pose does not, nor does the same path played at twice the duration."""
+    import gymnasium as gym
+
+    from lerobot_xekbc.datasets import read_frames, read_info
+    from lerobot_xekbc.envs import GYM_ID
+    from lerobot_xekbc.envs.configuration import XekbcPyBulletEnvConfig
+    from lerobot_xekbc.sim.metrics import evaluation_steps
+
+    config = XekbcPyBulletEnvConfig(robot="nao", dataset_root=str(nao_dataset))
+    actions = read_frames(read_info(nao_dataset), ("action",), episodes=[0])["action"]
+    slow = np.repeat(actions, 2, axis=0)
+    env = gym.make(GYM_ID, disable_env_checker=True, **config.gym_kwargs).unwrapped
+    try:
+        for name, commands, expected in (
+            ("replay", actions, True),
+            ("hold", actions[:1], False),
+            ("slow", slow, False),
+        ):
+            observation, _ = env.reset(seed=0)
+            first = observation["agent_pos"]
+            steps = 0
+            truncated = False
+            while not truncated:
+                command = commands[min(steps, len(commands) - 1)] if name != "hold" else first
+                _, _, _, truncated, info = env.step(command)
+                steps += 1
+            assert steps == evaluation_steps(len(actions)), name
+            assert info["is_success"] is expected, (name, info)
+        assert info["pace"] > 1.5  # the slow one had not completed by the episode's end
+    finally:
+        env.close()

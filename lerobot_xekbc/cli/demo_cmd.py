@@ -178,6 +178,7 @@ def simulation_stage(policies: dict, datasets: dict, gap, out: Path) -> dict:  #
             f"({m['aligned_distance_normalised']:.2f} of the path size: {'follows' if m['follows'] else 'does not follow'})  "
             f"path distance {1000 * m['path_distance_m']:5.1f} mm  shape error {m['shape_error']:.3f}  joint RMSE "
             f"{m['joint_rmse']:.3f} rad  {'completed in ' + format(m['time_to_complete_s'], '.2f') + ' s' if m['completed'] else 'not completed'}"
+            f" (pace {m['pace']:.2f} of the demonstration's)"
             f"  energy {m['energy_mean']:.2f} (IMK reference {m['reference_energy_mean']:.2f})"
         )
     return metrics
@@ -194,8 +195,8 @@ def results_table(results: list, gap, sim: dict) -> str:  # noqa: ANN001
     seeds = f" ({spread.count} seeds)" if spread.count > 1 else ""
     lines = [
         "| robot | shape error IK / JAM / IMK (similarity-invariant) | IMK peak speed / limit | gap IMK (energy - human) | IMK human percentile | gap rank (paper) | selected | "
-        "rollout follows (aligned distance / path size) | rollout EE RMSE (mm) | rollout path distance (mm) | rollout shape error | "
-        "rollout joint RMSE (rad) | completed | rollout energy - human |",
+        "rollout follows (aligned distance / path size, pace) | rollout EE RMSE (mm) | rollout path distance (mm) | rollout shape error | "
+        "rollout joint RMSE (rad) | completed in | rollout energy - human |",
         "|---|---|---:|---:|---:|---|---|---|---:|---:|---:|---:|---|---:|",
     ]
     for result in results:
@@ -214,7 +215,7 @@ def results_table(results: list, gap, sim: dict) -> str:  # noqa: ANN001
         if robot in sim:
             r = sim[robot]
             row += [
-                f"{'yes' if r['follows'] else 'no'} ({r['aligned_distance_normalised']:.2f})",
+                f"{'yes' if r['follows'] else 'no'} ({r['aligned_distance_normalised']:.2f}, {r['pace']:.2f})",
                 f"{1000 * r['ee_rmse_m']:.1f}",
                 f"{1000 * r['path_distance_m']:.1f}",
                 f"{r['shape_error']:.3f}",

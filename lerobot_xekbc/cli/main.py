@@ -20,6 +20,7 @@ from lerobot_xekbc.cli import (
     retarget_cmd,
     robots_cmd,
     sim_eval_cmd,
+    train_config_cmd,
     triangulate_cmd,
 )
 from lerobot_xekbc.errors import XekbcError
@@ -35,6 +36,7 @@ COMMANDS = (
     build_dataset_cmd,
     gap_cmd,
     push_demo_cmd,
+    train_config_cmd,
     sim_eval_cmd,
 )
 

@@ -1,4 +1,4 @@
-"""``xekbc make-demo``: synthesise a demonstration (circle, line, figure-eight) as capture files."""
+"""``xekbc make-demo``: synthesise a demonstration (circle either way, line, figure-eight) as capture files."""
 
 from __future__ import annotations
 
@@ -20,7 +20,13 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         "Same arguments, same files.",
     )
     parser.add_argument("out", type=Path, help="output folder (openpose) or .trc file; must not exist")
-    parser.add_argument("--motion", choices=["circle", "line", "figure8"], default="circle")
+    parser.add_argument(
+        "--motion",
+        choices=["circle", "circle_cw", "line", "figure8"],
+        default="circle",
+        help="circle: counter-clockwise seen by the demonstrator, from the top; circle_cw: the same circle "
+        "clockwise, from the same point",
+    )
     parser.add_argument("--frames", type=int, default=300)
     parser.add_argument("--fps", type=float, default=30.0)
     parser.add_argument("--laps", type=float, default=2.0, help="repetitions of the motion")

@@ -38,7 +38,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         type=float,
         default=0.03,
         metavar="M",
-        help="end-effector tolerance in metres for success and completion (default 0.03)",
+        help="end-effector tolerance in metres for success, every frame within it of its reference frame (default 0.03)",
     )
     parser.add_argument(
         "--substeps", type=int, default=8, help="physics steps per control period (default 8)"
@@ -79,12 +79,12 @@ def run(args: argparse.Namespace) -> int:
     report = sim_eval(None if args.replay else args.policy, args.dataset, args.out, options)
     m = report.metrics
     print(
-        f"{m['robot']}: {m['steps']} steps, EE RMSE {1000 * m['ee_rmse_m']:.1f} mm "
+        f"{m['robot']}: {m['steps']} steps ({m['reference_steps']} demonstrated), EE RMSE {1000 * m['ee_rmse_m']:.1f} mm "
         f"({m['ee_rmse_normalised']:.2f} of the path size), aligned distance {1000 * m['aligned_distance_m']:.1f} mm "
         f"({m['aligned_distance_normalised']:.2f}: {'follows' if m['follows'] else 'does not follow'} the reference), "
         f"shape error {m['shape_error']:.3f}, "
         f"joint RMSE {m['joint_rmse']:.3f} rad, peak speed {m['peak_joint_speed_ratio']:.2f} of the limit, "
-        f"time to complete {m['time_to_complete_s']:.2f} s"
+        f"time to complete {m['time_to_complete_s']:.2f} s, {m['pace']:.2f} of the demonstration's"
         + ("" if m["completed"] else " (not completed)")
         + (f", energy mean {m['energy_mean']:.3f}" if "energy_mean" in m else "")
     )

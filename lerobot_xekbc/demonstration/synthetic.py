@@ -19,7 +19,7 @@ import numpy as np
 from lerobot_xekbc.kinematics.human_arm import HumanArmSpec, human_arm_model
 from lerobot_xekbc.skeleton.body25 import BODY25_NAMES, HAND_NAMES, Body25Sequence, Keypoint, Provenance
 
-MOTIONS = ("circle", "line", "figure8")
+MOTIONS = ("circle", "circle_cw", "line", "figure8")
 DEFAULT_HEIGHT_M = 1.70
 # Centre and size of every hand path, as fractions of the arm's reach (upper arm + forearm): ahead
 # of the shoulder, a little toward the midline and below shoulder height.
@@ -107,6 +107,8 @@ def hand_path(motion: str, frames: int, laps: float, reach: float) -> np.ndarray
     size = PATH_SIZE * reach
     if motion == "circle":  # counter-clockwise seen by the demonstrator, starting at the top
         offset = np.column_stack((0.05 * np.sin(phase), -np.sin(phase), np.cos(phase)))
+    elif motion == "circle_cw":  # the same circle the other way round, from the same point
+        offset = np.column_stack((0.05 * np.sin(phase), np.sin(phase), np.cos(phase)))
     elif motion == "figure8":
         offset = np.column_stack((0.05 * np.sin(phase), np.sin(phase), 0.6 * np.sin(2 * phase)))
     else:

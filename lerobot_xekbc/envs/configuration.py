@@ -32,13 +32,14 @@ class XekbcPyBulletEnvConfig(EnvConfig):
         episode_index: The episode of the dataset to track.
         substeps: Physics steps per control step.
         position_gain: The PyBullet position controller's gain.
-        success_tolerance_m: An episode succeeds when the end effector stayed within this distance (m)
-            of the reference on every frame.
+        success_tolerance_m: The reward's length scale (m): exp(-e / tolerance) per step. An episode
+            succeeds when the rollout follows the reference (``sim.metrics.follows``).
         environment_state: Also observe the joint state as ``observation.environment_state`` (ACT and
             Diffusion policies); switched on when the checkpoint at ``policy_path`` takes it.
         policy_path: The checkpoint folder to be evaluated (pass the same path as ``--policy.path``):
             its robot is checked against ``robot``, and its training dataset is the default reference.
-        episode_length: Control steps per episode; None for the reference episode's length.
+        episode_length: Control steps per episode; None for ``sim.metrics.evaluation_steps`` of the
+            reference episode's length (half as long again, for the pace check).
         render_width: Width (pixels) of ``render()``'s frames.
         render_height: Height (pixels) of ``render()``'s frames.
         features: The policy features of the env: one entry per ``observation.state`` entry of the

@@ -5,9 +5,13 @@ Observation ``{"agent_pos": q}`` (plus ``"environment_state": q`` when asked), w
 in the dataset's units (rad for URDF angles; an SO-101 dataset's degrees and its gripper, which is
 not simulated and reads back its last command), converted to and from the simulated joints by
 ``sim.boundary.UnitsBoundary``; the spaces are the joint limits in those units.
-Reward per step = exp(-e / tolerance), e = end-effector distance (m) to the reference frame; the
-episode is truncated after the reference episode's length and succeeds when e stayed within the
-tolerance on every frame.
+Reward per step = exp(-e / tolerance), e = end-effector distance (m) to the reference frame (its last
+frame after the episode's end). An episode runs ``sim.metrics.evaluation_steps`` of the reference's
+length (half as long again, so that a slower policy can complete the path) and succeeds when the
+rollout follows the reference as ``xekbc sim-eval`` says it does (``sim.metrics.follows``: the path in
+order within a quarter of its size, completed within 1.5x of the demonstrated duration): LeRobot's
+``pc_success`` is then the share of rollouts that follow, in ``lerobot-eval`` and in ``lerobot-train
+--env.type=xekbc_pybullet --env_eval_freq=N``.
 """
 
 from __future__ import annotations
@@ -22,7 +26,7 @@ from lerobot_xekbc.errors import XekbcError
 from lerobot_xekbc.kinematics.cards import load_card
 from lerobot_xekbc.kinematics.lerobot_units import card_units
 from lerobot_xekbc.sim.boundary import UnitsBoundary
-from lerobot_xekbc.sim.metrics import reference_positions
+from lerobot_xekbc.sim.metrics import completion, evaluation_steps, follows, path_size, reference_positions
 from lerobot_xekbc.sim.reference import load_reference
 from lerobot_xekbc.sim.simulation import ArmSimulation, SimParams
 
@@ -61,12 +65,14 @@ class XekbcPyBulletEnv(gym.Env):
         self.render_size = (int(render_width), int(render_height))
         self.tolerance = float(success_tolerance_m)
         self.environment_state = bool(environment_state)
-        self._max_episode_steps = int(max_episode_steps or self.reference.steps)
+        self._max_episode_steps = int(max_episode_steps or evaluation_steps(self.reference.steps))
         self.sim = ArmSimulation(
             self.card,
             SimParams(fps=self.reference.fps, substeps=substeps, position_gain=position_gain, seed=seed),
         )
         self.ref_path = reference_positions(self.reference, self.card.model)
+        self._path_size = path_size(self.ref_path)
+        self._positions: list[np.ndarray] = []
         points = np.concatenate(
             [self.ref_path] + [self.card.model.joint_origins(q) for q in self.reference.states[::10]]
         )
@@ -96,8 +102,18 @@ class XekbcPyBulletEnv(gym.Env):
         return out
 
     def _error(self) -> float:
+        """The end-effector distance to the reference frame, and the position kept for the alignment."""
         frame = min(self._step, len(self.ref_path) - 1)
-        return float(np.linalg.norm(self.card.model.fk(self._q).position - self.ref_path[frame]))
+        position = self.card.model.fk(self._q).position
+        self._positions.append(position)
+        return float(np.linalg.norm(position - self.ref_path[frame]))
+
+    def _follow(self) -> dict[str, Any]:
+        """The rollout so far against the reference: aligned distance / path size, pace, follows."""
+        done = completion(np.array(self._positions), self.ref_path)
+        aligned = done.distance_m / self._path_size if self._path_size > 0 else 0.0
+        pace = done.end_frame / self.reference.steps if self.reference.steps else 1.0
+        return {"aligned_distance_normalised": aligned, "pace": pace, "follows": follows(aligned, pace)}
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[dict, dict]:
         """Back to the episode's first state (the seed only drives the optional initial-state noise)."""
@@ -107,6 +123,7 @@ class XekbcPyBulletEnv(gym.Env):
         self.boundary.reset(self.reference.observed_states[0])
         self._q = self.sim.reset(self.reference.states[0])
         self._step = 0
+        self._positions = []
         self._max_error = self._error()
         return self._observation(), {"ee_error_m": self._max_error, "is_success": False}
 
@@ -117,9 +134,11 @@ class XekbcPyBulletEnv(gym.Env):
         error = self._error()
         self._max_error = max(self._max_error, error)
         truncated = self._step >= self._max_episode_steps
-        success = bool(truncated and self._max_error <= self.tolerance)
         reward = float(np.exp(-error / self.tolerance))
-        info = {"ee_error_m": error, "max_ee_error_m": self._max_error, "is_success": success}
+        info = {"ee_error_m": error, "max_ee_error_m": self._max_error, "is_success": False}
+        if truncated:
+            follow = self._follow()
+            info |= {"is_success": follow.pop("follows"), **follow}
         return self._observation(), reward, False, truncated, info
 
     def render(self) -> np.ndarray:

@@ -16,6 +16,8 @@ SEARCHES = {"importance_sampling": importance_sampling, "softmax_resampling": so
 # Algorithm 2 as it finds the centre of the model counter-examples of an MLP energy during training.
 MODEL_SEARCH = SamplerConfig(samples=64, iterations=2)
 PRECISIONS = {"float32": None, "bfloat16": torch.bfloat16}
+# How the search's first population is drawn (``first_population``).
+STARTS = ("mean_step", "uniform")
 
 
 def evaluation_precision(dtype: str, device: torch.device) -> AbstractContextManager:
@@ -28,12 +30,20 @@ def evaluation_precision(dtype: str, device: torch.device) -> AbstractContextMan
 
 
 def first_population(
-    batch: int, count: int, mean_step: Tensor, generator: torch.Generator | None = None
+    batch: int,
+    count: int,
+    mean_step: Tensor,
+    generator: torch.Generator | None = None,
+    start: str = "mean_step",
 ) -> Tensor:
-    """The search's starting candidates (batch, count, A): the mean demonstrated step, then uniform ones."""
+    """The search's starting candidates (batch, count, A), uniform in the box; with ``start``
+    ``"mean_step"`` the first of them is the mean demonstrated step."""
+    if start not in STARTS:
+        raise ValueError(f"the search's start must be one of {STARTS}, got '{start}'")
     ones = torch.ones_like(mean_step)
     candidates = uniform_counter_examples(batch, count, -ones, ones, generator)
-    candidates[:, 0] = mean_step
+    if start == "mean_step":
+        candidates[:, 0] = mean_step
     return candidates
 
 
@@ -46,10 +56,11 @@ def search(
     sampler: SamplerConfig,
     generator: torch.Generator | None = None,
     dtype: str = "float32",
+    start: str = "mean_step",
 ) -> Tensor:
-    """argmin_a E(state, a) (B, A) by ``method`` (a key of ``SEARCHES``), from ``first_population``,
-    the energies evaluated in ``dtype`` (``evaluation_precision``)."""
-    candidates = first_population(state.shape[0], sampler.samples, mean_step, generator)
+    """argmin_a E(state, a) (B, A) by ``method`` (a key of ``SEARCHES``), from ``first_population``
+    drawn as ``start`` says, the energies evaluated in ``dtype`` (``evaluation_precision``)."""
+    candidates = first_population(state.shape[0], sampler.samples, mean_step, generator, start)
     ones = torch.ones_like(mean_step)
     with evaluation_precision(dtype, state.device):
         return SEARCHES[method](energy, state, candidates, -ones, ones, sampler, generator)

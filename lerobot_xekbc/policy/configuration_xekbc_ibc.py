@@ -8,13 +8,14 @@ from lerobot.configs import NormalizationMode, PreTrainedConfig
 from lerobot.optim import AdamConfig
 from lerobot.utils.constants import ACTION, OBS_STATE
 
-from lerobot_xekbc.policy.action_search import PRECISIONS
+from lerobot_xekbc.policy.action_search import PRECISIONS, STARTS
 from lerobot_xekbc.policy.counter_examples import CounterExampleConfig, UniformCounterExamples
 
 INFERENCE_METHODS = ("importance_sampling", "softmax_resampling")
 PREVIOUS_STATE_SOURCES = ("column", "window")
 ENERGY_FORMS = ("mlp", "quadratic")
 INFERENCE_DTYPES = tuple(PRECISIONS)
+INFERENCE_STARTS = STARTS
 
 
 @PreTrainedConfig.register_subclass("xekbc_ibc")
@@ -63,6 +64,11 @@ class XekbcIBCConfig(PreTrainedConfig):
             of 0..100). 0 turns it off.
         inference: ``"importance_sampling"`` (the paper's Algorithm 2) or ``"softmax_resampling"``
             (IBC's derivative-free optimiser) to minimise E(s, .) at inference.
+        inference_start: How the search's first candidates are drawn: ``"mean_step"``, uniform in the
+            normalised box with the dataset's mean step among them (the paper's "candidates generated
+            based on the mean action"), or ``"uniform"``, all uniform (IBC's). An MLP energy whose
+            bottom is flat scores the mean step (near zero on a loop) lowest in the first round often
+            enough that the search stays near it and the rollout lags; ``"uniform"`` avoids that.
         inference_samples: Candidates per round of the inference search (N_sample).
         inference_iterations: Rounds of the inference search (N_iter).
         sigma: Initial standard deviation of the search's perturbations (normalised action units).
@@ -99,6 +105,7 @@ class XekbcIBCConfig(PreTrainedConfig):
     state_noise_std: float = 0.01
     # Inference (Algorithm 2).
     inference: str = "importance_sampling"
+    inference_start: str = "mean_step"
     inference_samples: int = 256
     inference_iterations: int = 3
     sigma: float = 0.3
@@ -123,6 +130,10 @@ class XekbcIBCConfig(PreTrainedConfig):
             )
         if self.inference not in INFERENCE_METHODS:
             raise ValueError(f"inference must be one of {INFERENCE_METHODS}, got '{self.inference}'")
+        if self.inference_start not in INFERENCE_STARTS:
+            raise ValueError(
+                f"inference_start must be one of {INFERENCE_STARTS}, got '{self.inference_start}'"
+            )
         if self.inference_dtype not in INFERENCE_DTYPES:
             raise ValueError(
                 f"inference_dtype must be one of {INFERENCE_DTYPES}, got '{self.inference_dtype}'"

@@ -159,6 +159,7 @@ class XekbcIBCPolicy(PreTrainedPolicy):
             self._sampler(),
             self._generator,
             self.config.inference_dtype,
+            self.config.inference_start,
         )
 
     @torch.no_grad()

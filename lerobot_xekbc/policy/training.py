@@ -29,11 +29,18 @@ def epoch_batches(frames: int, batch_size: int, generator: torch.Generator) -> I
 
 
 def train_in_process(
-    policy, states: torch.Tensor, actions: torch.Tensor, steps: int, batch_size: int, seed: int
+    policy,
+    states: torch.Tensor,
+    actions: torch.Tensor,
+    steps: int,
+    batch_size: int,
+    seed: int,
+    previous: torch.Tensor | None = None,
 ) -> None:  # noqa: ANN001
-    """``steps`` Adam updates of ``policy`` on one episode's frames with LeRobot's two-frame window
-    (frame t-1, t; frame 0 padded with itself) and its loader's batches (``epoch_batches``), as
-    ``lerobot-train`` feeds them; a quick path for benchmarks and tests."""
+    """``steps`` Adam updates of ``policy`` with LeRobot's two-frame window and its loader's batches
+    (``epoch_batches``), as ``lerobot-train`` feeds them; a quick path for benchmarks and tests.
+    ``previous`` (T, A) is every frame's q_(t-1) (the dataset's previous-state column, which keeps
+    episodes apart); without it the frames are one episode (frame 0 padded with itself)."""
     optimiser = torch.optim.Adam(policy.parameters(), lr=policy.config.optimizer_lr)
     generator = torch.Generator().manual_seed(seed)
     batches = epoch_batches(len(states), batch_size, generator)
@@ -41,8 +48,8 @@ def train_in_process(
         policy.train()
         for _ in range(steps):
             index = next(batches)
-            previous = (index - 1).clamp_min(0)
-            batch = {OBS_STATE: torch.stack((states[previous], states[index]), 1), "action": actions[index]}
+            before = states[(index - 1).clamp_min(0)] if previous is None else previous[index]
+            batch = {OBS_STATE: torch.stack((before, states[index]), 1), "action": actions[index]}
             loss, _ = policy.forward(batch)
             optimiser.zero_grad()
             loss.backward()

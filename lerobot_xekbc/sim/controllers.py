@@ -37,9 +37,12 @@ class Controller(Protocol):
 
 
 class PolicyController:
-    """A checkpoint loaded with LeRobot's own code; maps the simulated joint state to the next target."""
+    """A checkpoint loaded with LeRobot's own code; maps the simulated joint state to the next target.
 
-    def __init__(self, path: str | Path, device: str = "cpu", task: str = "") -> None:
+    Every rollout starts from torch's generator seeded with ``seed``, so that a sampling policy (the
+    energy search, a diffusion policy's noise) gives the same rollout from the same checkpoint."""
+
+    def __init__(self, path: str | Path, device: str = "cpu", task: str = "", seed: int = 0) -> None:
         logging.getLogger("lerobot.utils.import_utils").setLevel(logging.ERROR)
         import torch
         from lerobot.configs.policies import PreTrainedConfig
@@ -60,6 +63,7 @@ class PolicyController:
         )
         self.environment_state = ENVIRONMENT_STATE in (self.policy.config.input_features or {})
         self.task = task
+        self.seed = seed
         self.name = str(path)
         self._torch = torch
 
@@ -68,7 +72,8 @@ class PolicyController:
         check_policy_robot(self.info, card.name, tuple(card.model.joint_names), card_units(card).size)
 
     def reset(self) -> None:
-        """Clear the policy's observation window and action queue."""
+        """Clear the policy's observation window and action queue, and reseed torch's generator."""
+        self._torch.manual_seed(self.seed)
         self.policy.reset()
 
     def __call__(self, step: int, q: np.ndarray) -> np.ndarray:
@@ -122,4 +127,5 @@ class ReplayController:
         """Nothing to clear."""
 
     def __call__(self, step: int, q: np.ndarray) -> np.ndarray:
-        return self.actions[step]
+        """The episode's action at ``step``; past the episode's end, its last (the arm holds still)."""
+        return self.actions[min(step, len(self.actions) - 1)]

@@ -14,7 +14,7 @@ from lerobot_xekbc.outputs import write_json, write_with
 from lerobot_xekbc.sim.checkpoint import read_checkpoint
 from lerobot_xekbc.sim.controllers import Controller, PolicyController, ReplayController
 from lerobot_xekbc.sim.figures import plot_ee_paths, plot_energy
-from lerobot_xekbc.sim.metrics import reference_positions, rollout_metrics
+from lerobot_xekbc.sim.metrics import evaluation_steps, reference_positions, rollout_metrics
 from lerobot_xekbc.sim.reference import load_reference
 from lerobot_xekbc.sim.rollout import Rollout, run_rollout
 from lerobot_xekbc.sim.simulation import ArmSimulation, SimParams
@@ -88,7 +88,7 @@ def sim_eval(
     controller: Controller = (
         ReplayController(reference)
         if policy is None
-        else PolicyController(policy, options.device, reference.task)
+        else PolicyController(policy, options.device, reference.task, options.seed)
     )
     controller.check_robot(card)
     params = SimParams(
@@ -96,7 +96,9 @@ def sim_eval(
     )
     out.mkdir(parents=True, exist_ok=True)
     with ArmSimulation(card, params) as sim:
-        rollout = run_rollout(sim, reference, controller, progress=options.progress)
+        rollout = run_rollout(
+            sim, reference, controller, progress=options.progress, steps=evaluation_steps(reference.steps)
+        )
         ref_path = reference_positions(reference, card.model)
         metrics = rollout_metrics(rollout, reference, card.model, options.tolerance_m)
         metrics["dataset"] = str(root)

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import math
+from dataclasses import dataclass
+
 import numpy as np
 
 from lerobot_xekbc.kinematics.robot_model import RobotModel
@@ -9,9 +12,24 @@ from lerobot_xekbc.retarget.metrics import path_rmse, shape_error
 from lerobot_xekbc.sim.reference import Reference
 from lerobot_xekbc.sim.rollout import Rollout
 
-PROGRESS_FRACTION = 0.9
 PAIRWISE_FRAMES = 1000  # longer paths are subsampled for path_distance and aligned_distance
 FOLLOW_FRACTION = 0.25  # `follows`: aligned distance within this fraction of the reference path size
+# `follows`: and the path completed between 1 / PACE_FACTOR and PACE_FACTOR times the demonstration's
+# duration; rollouts run a step longer than PACE_FACTOR times the episode (``evaluation_steps``), so
+# that a slower one can still complete and one that has not completed by then does not follow.
+PACE_FACTOR = 1.5
+
+
+def evaluation_steps(reference_steps: int) -> int:
+    """Control steps of an evaluation rollout of an episode of ``reference_steps``."""
+    return math.ceil(PACE_FACTOR * reference_steps) + 1
+
+
+def follows(aligned_normalised: float, pace: float) -> bool:
+    """Whether a rollout follows its reference: it traces the path in order (aligned distance within
+    ``FOLLOW_FRACTION`` of the path size) and completes it at the demonstration's pace within
+    ``PACE_FACTOR`` either way (``pace``: time to complete over the episode's duration)."""
+    return aligned_normalised <= FOLLOW_FRACTION and 1.0 / PACE_FACTOR <= pace <= PACE_FACTOR
 
 
 def reference_positions(reference: Reference, model: RobotModel) -> np.ndarray:
@@ -27,27 +45,56 @@ def path_size(path: np.ndarray) -> float:
     return float(np.sqrt(((path - path.mean(axis=0)) ** 2).sum(axis=1).mean()))
 
 
-def _evenly(path: np.ndarray, most: int = PAIRWISE_FRAMES) -> np.ndarray:
-    """At most ``most`` frames of a path, evenly spaced in time and keeping both ends: the pairwise
-    measures below cost frames x frames in memory and time."""
+def _evenly(path: np.ndarray, most: int = PAIRWISE_FRAMES) -> tuple[np.ndarray, np.ndarray]:
+    """At most ``most`` frames of a path, evenly spaced in time and keeping both ends, and their
+    indices: the pairwise measures below cost frames x frames in memory and time."""
     path = np.asarray(path, float)
     if len(path) <= most:
-        return path
-    return path[np.round(np.linspace(0, len(path) - 1, most)).astype(int)]
+        return path, np.arange(len(path))
+    index = np.round(np.linspace(0, len(path) - 1, most)).astype(int)
+    return path[index], index
 
 
-def _pairwise(path: np.ndarray, reference: np.ndarray) -> np.ndarray:
-    """(n, m) distances between every frame of ``path`` and of ``reference``, both subsampled."""
-    path, reference = _evenly(path), _evenly(reference)
-    return np.linalg.norm(path[:, None, :] - reference[None, :, :], axis=2)
+def _pairwise(path: np.ndarray, reference: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(n, m) distances between every frame of ``path`` and of ``reference``, both subsampled, and
+    the frames of ``path`` the n rows stand for."""
+    (path, rows), (reference, _) = _evenly(path), _evenly(reference)
+    return np.linalg.norm(path[:, None, :] - reference[None, :, :], axis=2), rows
 
 
 def path_distance(path: np.ndarray, reference: np.ndarray) -> float:
     """Time-free distance between two paths (m): the mean of each point's distance to the nearest
     point of the other path, averaged over both directions (chamfer). Small when a rollout traces
     the reference path even if it runs ahead of or behind it, which EE RMSE counts as error."""
-    distances = _pairwise(path, reference)
+    distances, _ = _pairwise(path, reference)
     return float((distances.min(axis=1).mean() + distances.min(axis=0).mean()) / 2)
+
+
+def _warping(cost: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Dynamic time warping over a (n, m) cost: for every i, the least total cost of a monotone
+    alignment of rows 0..i with all m columns (first with first, row i with the last column), and
+    the number of cells on it; evaluated one anti-diagonal at a time."""
+    n, m = cost.shape
+    total = np.full((n + 1, m + 1), np.inf)
+    cells = np.zeros((n + 1, m + 1), dtype=np.int64)
+    total[0, 0] = 0.0
+    for diagonal in range(2, n + m + 1):
+        i = np.arange(max(1, diagonal - m), min(n, diagonal - 1) + 1)
+        j = diagonal - i
+        before = np.stack((total[i - 1, j - 1], total[i - 1, j], total[i, j - 1]))
+        step = np.argmin(before, axis=0)  # ties: the diagonal first, then from above
+        total[i, j] = before[step, np.arange(len(i))] + cost[i - 1, j - 1]
+        counted = np.stack((cells[i - 1, j - 1], cells[i - 1, j], cells[i, j - 1]))
+        cells[i, j] = counted[step, np.arange(len(i))] + 1
+    return total[1:, m], cells[1:, m]
+
+
+@dataclass(frozen=True)
+class Alignment:
+    """A rollout's path aligned in order with its reference's."""
+
+    distance_m: float  # mean point distance over the best monotone alignment
+    end_frame: int  # the rollout frame aligned with the reference's last: where it completed the path
 
 
 def aligned_distance(path: np.ndarray, reference: np.ndarray) -> float:
@@ -55,77 +102,70 @@ def aligned_distance(path: np.ndarray, reference: np.ndarray) -> float:
     of the two paths, first frame with first and last with last. Small for a rollout that traces the
     reference in order at its own pace; large for one that stalls, turns back or stops short, which
     the time-free ``path_distance`` misses."""
-    cost = _pairwise(path, reference)
-    n, m = cost.shape
-    total = np.full((n + 1, m + 1), np.inf)
-    total[0, 0] = 0.0
-    for i in range(1, n + 1):
-        above, here, row = total[i - 1], total[i], cost[i - 1]
-        from_above = np.minimum(above[:-1], above[1:]) + row
-        for j in range(1, m + 1):  # the left neighbour is this row's own result, hence the loop
-            here[j] = min(from_above[j - 1], here[j - 1] + row[j - 1])
-    cells, i, j = 1, n, m
-    while (i, j) != (1, 1):  # walk the alignment back to count its cells
-        moves = (total[i - 1, j - 1], total[i - 1, j], total[i, j - 1])
-        step = int(np.argmin(moves))
-        i, j = (i - 1, j - 1) if step == 0 else (i - 1, j) if step == 1 else (i, j - 1)
-        cells += 1
-    return float(total[n, m] / cells)
+    total, cells = _warping(_pairwise(path, reference)[0])
+    return float(total[-1] / cells[-1])
 
 
-def _arc_length(path: np.ndarray) -> np.ndarray:
-    return np.concatenate(([0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))))
-
-
-def completion_step(path: np.ndarray, reference: np.ndarray, tolerance: float) -> int | None:
-    """First frame where ``path`` is within ``tolerance`` of the reference's end point after covering
-    90 % of the reference's length (closed paths start at their end point), else None."""
-    travelled = _arc_length(path)
-    needed = PROGRESS_FRACTION * _arc_length(reference)[-1]
-    near = np.linalg.norm(path - reference[-1], axis=1) <= tolerance
-    hits = np.flatnonzero(near & (travelled >= needed))
-    return int(hits[0]) if hits.size else None
+def completion(path: np.ndarray, reference: np.ndarray) -> Alignment:
+    """The aligned distance with an open end: the path's first frames whose alignment with the whole
+    reference costs least in total, and the frame where they end. A rollout given more time than the
+    demonstration is thus measured up to where it completed the reference's path (frames after it,
+    held at the end or going round again, only add cost), and the frame says how long it took."""
+    cost, rows = _pairwise(path, reference)
+    total, cells = _warping(cost)
+    best = int(np.argmin(total))
+    return Alignment(float(total[best] / cells[best]), int(rows[best]))
 
 
 def rollout_metrics(rollout: Rollout, reference: Reference, model: RobotModel, tolerance: float) -> dict:
-    """Every tracking figure of one rollout against its reference (units in the key names)."""
+    """Every tracking figure of one rollout against its reference (units in the key names).
+
+    The frame-by-frame figures (EE and joint RMSE, success) compare the episode's T + 1 frames; the
+    alignment (``aligned_distance_*``, ``pace``, ``follows``) takes the whole rollout, which may run
+    longer than the episode (``run_rollout``'s ``overtime``), up to where it completed the path."""
     ref_path = reference_positions(reference, model)
     ref_q = reference.q
-    errors = np.linalg.norm(rollout.positions - ref_path, axis=1)
+    on_time = slice(0, min(len(ref_q), len(rollout.q)))
+    positions, q = rollout.positions[on_time], rollout.q[on_time]
+    ref_path_on_time, ref_q_on_time = ref_path[on_time], ref_q[on_time]
+    errors = np.linalg.norm(positions - ref_path_on_time, axis=1)
     size = path_size(ref_path)
-    ee_rmse = path_rmse(rollout.positions, ref_path)
+    ee_rmse = path_rmse(positions, ref_path_on_time)
     velocity_limit = np.asarray(model.velocity_limit, float)
     reference_speed = np.abs(np.diff(ref_q, axis=0)).max(axis=0) * reference.fps
-    done = completion_step(rollout.positions, ref_path, tolerance)
-    aligned = aligned_distance(rollout.positions, ref_path)
-    steps = rollout.steps
+    done = completion(rollout.positions, ref_path)
+    aligned = done.distance_m / size if size > 0 else 0.0
+    pace = done.end_frame / reference.steps if reference.steps else 1.0
+    joint_error = q - ref_q_on_time
     return {
         "robot": model.name,
         "controller": rollout.controller,
         "episode": reference.episode,
-        "steps": steps,
+        "steps": rollout.steps,
+        "reference_steps": reference.steps,
         "fps": rollout.fps,
-        "duration_s": steps / rollout.fps,
+        "duration_s": rollout.steps / rollout.fps,
         "ee_rmse_m": ee_rmse,
         "ee_rmse_normalised": ee_rmse / size if size > 0 else 0.0,
         "ee_max_error_m": float(errors.max()),
-        "ee_final_error_m": float(errors[-1]),
+        "ee_final_error_m": float(np.linalg.norm(rollout.positions[done.end_frame] - ref_path[-1])),
         "reference_path_size_m": size,
-        "shape_error": shape_error(rollout.positions, ref_path),
-        "path_distance_m": path_distance(rollout.positions, ref_path),
-        "aligned_distance_m": aligned,
-        "aligned_distance_normalised": aligned / size if size > 0 else 0.0,
-        "follows": bool(aligned <= FOLLOW_FRACTION * size),
-        "joint_rmse": float(np.sqrt(((rollout.q - ref_q) ** 2).mean())),
+        "shape_error": shape_error(positions, ref_path_on_time),
+        "path_distance_m": path_distance(rollout.positions[: done.end_frame + 1], ref_path),
+        "aligned_distance_m": done.distance_m,
+        "aligned_distance_normalised": aligned,
+        "pace": pace,
+        "follows": follows(aligned, pace),
+        "joint_rmse": float(np.sqrt((joint_error**2).mean())),
         "joint_rmse_per_joint": dict(
-            zip(model.joint_names, np.sqrt(((rollout.q - ref_q) ** 2).mean(axis=0)).tolist(), strict=True)
+            zip(model.joint_names, np.sqrt((joint_error**2).mean(axis=0)).tolist(), strict=True)
         ),
         "peak_joint_speed": dict(zip(model.joint_names, rollout.peak_speed.tolist(), strict=True)),
         "peak_joint_speed_ratio": float((rollout.peak_speed / velocity_limit).max()),
         "reference_peak_joint_speed_ratio": float((reference_speed / velocity_limit).max()),
         "tolerance_m": tolerance,
         "success": bool(errors.max() <= tolerance),
-        "completed": done is not None,
-        "time_to_complete_steps": steps if done is None else done,
-        "time_to_complete_s": (steps if done is None else done) / rollout.fps,
+        "completed": aligned <= FOLLOW_FRACTION and pace <= PACE_FACTOR,
+        "time_to_complete_steps": done.end_frame,
+        "time_to_complete_s": done.end_frame / rollout.fps,
     }

@@ -50,6 +50,8 @@ def _write(
     drawing.log_geometry(rec)
     log_trail(rec, "world/reference_trail", reference_path, REFERENCE_COLOR)
     log_trail(rec, "world/rollout_trail", rollout.positions, ROLLOUT_COLOR)
+    # The rollout may run past the episode (sim.metrics.evaluation_steps): the reference then holds its end.
+    reference_at = reference_path[np.minimum(np.arange(len(rollout.q)), len(reference_path) - 1)]
     for frame, q in enumerate(rollout.q):
         set_frame(rec, frame, rollout.fps)
         drawing.log_pose(rec, q)
@@ -57,9 +59,9 @@ def _write(
             "world/rollout_tip", rr.Points3D([rollout.positions[frame]], colors=[ROLLOUT_COLOR], radii=0.01)
         )
         rec.log(
-            "world/reference_tip", rr.Points3D([reference_path[frame]], colors=[REFERENCE_COLOR], radii=0.008)
+            "world/reference_tip", rr.Points3D([reference_at[frame]], colors=[REFERENCE_COLOR], radii=0.008)
         )
-    error = np.linalg.norm(rollout.positions - reference_path, axis=1)
+    error = np.linalg.norm(rollout.positions - reference_at, axis=1)
     send_series(rec, "plots/ee_error_m", error, rollout.fps, ROLLOUT_COLOR, "rollout - reference")
     if energy is not None:
         send_series(

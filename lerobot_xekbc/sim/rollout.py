@@ -44,8 +44,10 @@ def run_rollout(
     reference: Reference,
     controller: Controller,
     progress: bool = True,
+    steps: int | None = None,
 ) -> Rollout:
-    """Start at the episode's first state and send the controller's targets for the episode's length."""
+    """Start at the episode's first state and send the controller's targets for ``steps`` control
+    steps (default: the episode's length)."""
     from tqdm import tqdm
 
     boundary = UnitsBoundary(reference.units)
@@ -54,13 +56,13 @@ def run_rollout(
     controller.reset()
     states, targets = [q], []
     observations, actions = [boundary.observe(q)], []
-    steps = range(reference.steps)
+    count = reference.steps if steps is None else steps
     bar = tqdm(
-        steps,
+        range(count),
         desc=f"{sim.card.name} rollout",
         unit="step",
         leave=False,
-        disable=not progress or reference.steps < PROGRESS_MIN_STEPS,
+        disable=not progress or count < PROGRESS_MIN_STEPS,
     )
     for step in bar:
         action = np.asarray(controller(step, observations[-1]), dtype=float).reshape(-1)

@@ -1,0 +1,180 @@
+"""Two demonstrations that leave one pose in opposite directions: which policies commit to one?
+
+The same circle drawn counter-clockwise and clockwise from its top (``make-demo --motion circle`` and
+``circle_cw``, one lap each, the same demonstrator and noise) make one dataset of two episodes, whose
+first states are the same pose at rest. From that pose a regression of the step sees two answers
+and averages them; an energy over (s, a) can hold both and pick one. Each policy is rolled out in
+PyBullet from episode 0's first state for 1.5x the episode's length and measured against both
+references (``sim.metrics.follows``: in order within a quarter of the path size, at the pace within
+1.5x); it "completes a path" when it follows one of them. Run:
+
+    .venv/bin/python benchmarks/multimodal_task.py [--robot nao] [--seeds 1000 1 2 3 4] [--act] \
+        [--steps 600] [--batch-size 150] [--mlp KEY=VALUE ...]
+
+``xekbc_ibc`` is trained in-process as ``lerobot-train`` would (``policy.training``), with the MLP
+energy of the paper (uniform counter-examples, the search started uniformly) and with the demo's
+quadratic energy, both on the demo's network and schedule; ``--act`` also trains LeRobot's ACT with
+``lerobot-train`` (configs/train/act_demo.json, seed 1000) and rolls it out the same way.
+"""
+
+from __future__ import annotations
+
+import argparse
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from dataset_builders import BuildOptions, build_datasets
+from lerobot_xekbc.datasets import PREVIOUS_STATE, read_frames, read_info
+from lerobot_xekbc.demonstration.synthetic import synthesize_demo
+from lerobot_xekbc.resources import configs_dir
+from lerobot_xekbc.skeleton import write_openpose_folder
+
+sys.path.insert(0, str(Path(__file__).parent))
+from policy_rollout import demo_options, overrides, untrained_policy  # noqa: E402
+
+MOTIONS = ("circle", "circle_cw")
+MLP = ["energy=mlp", "counter_examples=uniform", "inference_iterations=3", "inference_start=uniform"]
+QUADRATIC: list[str] = []  # the demo's options as they are
+
+
+def two_way_dataset(robot: str, out: Path, frames: int, fps: float) -> Path:
+    """One dataset of ``robot`` with the circle counter-clockwise (episode 0) and clockwise (1)."""
+    folders = []
+    for motion in MOTIONS:
+        demo = synthesize_demo(motion, frames, fps, laps=1.0, seed=0)
+        folder = out / "captures" / motion
+        write_openpose_folder(demo.sequence, folder, prefix=motion, units="mm")
+        folders.append(folder)
+    options = BuildOptions(progress=False, environment_state=True)
+    return build_datasets(folders, [robot], out / "datasets", options).datasets[robot]
+
+
+def episode_tensors(root: Path) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """Every frame's q_t, q_(t-1) (the dataset's column: the episodes kept apart) and action."""
+    frames = read_frames(read_info(root), ("observation.state", PREVIOUS_STATE, "action"))
+    as_tensor = lambda key: torch.as_tensor(frames[key]).float()  # noqa: E731
+    return as_tensor("observation.state"), as_tensor(PREVIOUS_STATE), as_tensor("action")
+
+
+def which_path(controller, root: Path) -> tuple[list[dict], np.ndarray]:  # noqa: ANN001
+    """Roll ``controller`` out from episode 0's first state; its measures against each episode."""
+    from lerobot_xekbc.kinematics.cards import load_card
+    from lerobot_xekbc.sim.metrics import (
+        completion,
+        evaluation_steps,
+        follows,
+        path_size,
+        reference_positions,
+    )
+    from lerobot_xekbc.sim.reference import load_reference
+    from lerobot_xekbc.sim.rollout import run_rollout
+    from lerobot_xekbc.sim.simulation import ArmSimulation, SimParams
+
+    references = [load_reference(root, episode) for episode in range(len(MOTIONS))]
+    card = load_card(references[0].robot)
+    with ArmSimulation(card, SimParams(fps=references[0].fps)) as sim:
+        rollout = run_rollout(
+            sim, references[0], controller, progress=False, steps=evaluation_steps(references[0].steps)
+        )
+    measures = []
+    for reference in references:
+        path = reference_positions(reference, card.model)
+        done = completion(rollout.positions, path)
+        aligned, pace = done.distance_m / path_size(path), done.end_frame / reference.steps
+        measures.append({"aligned": aligned, "pace": pace, "follows": follows(aligned, pace)})
+    return measures, rollout.positions
+
+
+def verdict(measures: list[dict]) -> str:
+    """Which demonstrated path the rollout completed."""
+    done = [motion for motion, m in zip(MOTIONS, measures, strict=True) if m["follows"]]
+    return " and ".join(done) if done else "neither"
+
+
+def in_process(root: Path, robot: str, settings: list[str], seed: int, steps: int, batch_size: int):  # noqa: ANN201
+    """An ``xekbc_ibc`` policy trained in this process with the demo's options and ``settings``."""
+    from lerobot_xekbc.policy.training import train_in_process
+
+    options = overrides(settings, demo_options())
+    policy, _, _ = untrained_policy(root, f"local/xekbc_{robot}", seed, options)
+    states, previous, actions = episode_tensors(root)
+    train_in_process(policy, states, actions, steps, batch_size, seed, previous=previous)
+    return policy
+
+
+def act_checkpoint(root: Path, robot: str, out: Path) -> Path:
+    """LeRobot's ACT trained by ``lerobot-train`` with configs/train/act_demo.json on ``root``."""
+    trainer = Path(sys.executable).with_name("lerobot-train")
+    command = [
+        str(trainer),
+        f"--config_path={configs_dir() / 'train' / 'act_demo.json'}",
+        f"--dataset.repo_id=local/xekbc_{robot}",
+        f"--dataset.root={root}",
+        f"--output_dir={out}",
+    ]
+    result = subprocess.run(
+        command, capture_output=True, text=True, env={"HF_HUB_OFFLINE": "1", "PATH": "/usr/bin:/bin"}
+    )
+    if result.returncode != 0:
+        raise SystemExit(f"lerobot-train (ACT) failed:\n{result.stderr[-2000:]}")
+    return out / "checkpoints" / "last" / "pretrained_model"
+
+
+def report(name: str, seed: int | str, measures: list[dict], seconds: float) -> str:
+    figures = "; ".join(
+        f"{motion} {m['aligned']:.2f} at pace {m['pace']:.2f}"
+        for motion, m in zip(MOTIONS, measures, strict=True)
+    )
+    return f"{name:<10} seed {seed}: completes {verdict(measures):<9} ({figures}; trained in {seconds:.0f} s)"
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--robot", default="nao")
+    parser.add_argument("--seeds", type=int, nargs="+", default=[1000, 1, 2, 3, 4])
+    parser.add_argument("--steps", type=int, default=600)
+    parser.add_argument("--batch-size", type=int, default=150)
+    parser.add_argument("--frames", type=int, default=150, help="frames per demonstration (one lap)")
+    parser.add_argument("--fps", type=float, default=30.0)
+    parser.add_argument(
+        "--mlp", action="append", default=[], metavar="KEY=VALUE", help="an option of the MLP energy"
+    )
+    parser.add_argument("--act", action="store_true", help="also train and roll out LeRobot's ACT")
+    parser.add_argument("--keep", type=Path, help="keep the datasets and checkpoints in this folder")
+    args = parser.parse_args()
+    from lerobot_xekbc.sim.controllers import InProcessController, PolicyController
+
+    with tempfile.TemporaryDirectory() as tmp:
+        work = args.keep or Path(tmp)
+        root = two_way_dataset(args.robot, work, args.frames, args.fps)
+        print(f"{args.robot}: {root} (episode 0 {MOTIONS[0]}, episode 1 {MOTIONS[1]})", flush=True)
+        counts: dict[str, list[str]] = {}
+        for name, settings in (("mlp", MLP + args.mlp), ("quadratic", QUADRATIC)):
+            for seed in args.seeds:
+                start = time.perf_counter()
+                policy = in_process(root, args.robot, settings, seed, args.steps, args.batch_size)
+                seconds = time.perf_counter() - start
+                measures, _ = which_path(InProcessController(policy), root)
+                counts.setdefault(name, []).append(verdict(measures))
+                print(report(name, seed, measures, seconds), flush=True)
+        if args.act:
+            start = time.perf_counter()
+            checkpoint = act_checkpoint(root, args.robot, work / "act")
+            measures, _ = which_path(PolicyController(checkpoint), root)
+            counts["act"] = [verdict(measures)]
+            print(report("act", 1000, measures, time.perf_counter() - start), flush=True)
+    for name, verdicts in counts.items():
+        completed = sum(v != "neither" for v in verdicts)
+        print(
+            f"{name}: completes one of the two paths in {completed} of {len(verdicts)} ({', '.join(verdicts)})"
+        )
+
+
+if __name__ == "__main__":
+    main()

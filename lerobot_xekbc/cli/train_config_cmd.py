@@ -1,0 +1,50 @@
+"""``xekbc train-config``: a ``lerobot-train --config_path`` file for a dataset, its schedule in epochs."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> None:
+    from lerobot_xekbc.policy.schedule import PAPER_EPOCHS, TEMPLATES
+
+    paper = ", ".join(f"{robot} {epochs}" for robot, epochs in PAPER_EPOCHS.items())
+    parser = subparsers.add_parser(
+        "train-config",
+        help="write a lerobot-train config for a dataset, the schedule in epochs",
+        description="Write the xekbc_ibc options of configs/train/ for a dataset, with the number of steps that "
+        f"makes the template's epochs over the dataset's frames (the paper's: {paper}), for "
+        "`lerobot-train --config_path FILE`.",
+    )
+    parser.add_argument("dataset", type=Path, metavar="ROOT", help="the LeRobotDataset to train on")
+    parser.add_argument("--out", type=Path, required=True, help="the config file (.json) to write")
+    parser.add_argument(
+        "--template",
+        choices=TEMPLATES,
+        help="the options to start from (default: the paper's for the dataset's robot when it is one of "
+        "the paper's four, else demo)",
+    )
+    parser.add_argument("--epochs", type=int, help="passes over the dataset (default: the template's)")
+    parser.add_argument("--batch-size", type=int, help="frames per step (default: the template's)")
+    parser.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from lerobot_xekbc.datasets import read_info
+    from lerobot_xekbc.outputs import write_json
+    from lerobot_xekbc.policy.schedule import PAPER_EPOCHS, training_config
+    from lerobot_xekbc.validation import AT_LEAST_1, check_option
+
+    check_option("--epochs", args.epochs, AT_LEAST_1, integer=True)
+    check_option("--batch-size", args.batch_size, AT_LEAST_1, integer=True)
+    info = read_info(args.dataset)
+    robot = str((info.provenance.get("robot") or {}).get("name", ""))
+    name = args.template or (robot if robot in PAPER_EPOCHS else "demo")
+    config, schedule = training_config(
+        name, info.repo_id, info.root.resolve(), info.meta.total_frames, args.epochs, args.batch_size
+    )
+    write_json(args.out, config)
+    print(f"{args.out}: template {name}, {schedule.describe()}")
+    print(f"train with: lerobot-train --config_path {args.out} --output_dir DIR")
+    return 0

@@ -1,0 +1,67 @@
+"""``xekbc train-config``: the paper's epochs as steps for a dataset of any length, in a file that
+``lerobot-train --config_path`` runs as it is."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from dataset_builders import BuildOptions, build_datasets
+from lerobot_xekbc.cli.main import main
+from lerobot_xekbc.policy.schedule import PAPER_EPOCHS, Schedule, steps_per_epoch
+from lerobot_xekbc.resources import bundled_demo
+
+pytestmark = pytest.mark.slow
+
+
+@pytest.fixture(scope="module")
+def lbr_dataset(tmp_path_factory) -> Path:  # noqa: ANN001
+    options = BuildOptions(progress=False, segments=((0.0, 2.0),))
+    out = tmp_path_factory.mktemp("train_config")
+    return build_datasets([bundled_demo()], ["lbr"], out, options).datasets["lbr"]
+
+
+def test_an_epoch_counts_the_last_smaller_batch() -> None:
+    assert (
+        steps_per_epoch(299, 256) == 2 and steps_per_epoch(256, 256) == 1 and steps_per_epoch(1247, 256) == 5
+    )
+    assert Schedule(299, 256, PAPER_EPOCHS["nao"]).steps == 1000  # configs/train/xekbc_ibc_nao.json
+    assert Schedule(1247, 256, PAPER_EPOCHS["lbr"]).steps == 3000
+
+
+def test_the_config_takes_the_datasets_robot_and_length_and_lerobot_train_runs_it(
+    lbr_dataset: Path, tmp_path: Path, capsys
+) -> None:  # noqa: ANN001
+    frames = json.loads((lbr_dataset / "meta" / "info.json").read_text())["total_frames"]
+    paper = tmp_path / "lbr.json"
+    assert main(["train-config", str(lbr_dataset), "--out", str(paper)]) == 0
+    config = json.loads(paper.read_text())
+    assert config["steps"] == PAPER_EPOCHS["lbr"] * steps_per_epoch(frames, 256) == config["save_freq"]
+    assert config["dataset"] == {"repo_id": "local/xekbc_lbr", "root": str(lbr_dataset.resolve())}
+    assert config["policy"]["hidden_dim"] == 256 and "template lbr" in capsys.readouterr().out
+
+    short = tmp_path / "short.json"
+    assert (
+        main(["train-config", str(lbr_dataset), "--out", str(short), "--epochs", "2", "--batch-size", "32"])
+        == 0
+    )
+    assert json.loads(short.read_text())["steps"] == 2 * steps_per_epoch(frames, 32)
+    out = tmp_path / "run"
+    command = [str(Path(sys.executable).parent / "lerobot-train"), f"--config_path={short}"]
+    command += ["--policy.hidden_dim=16", "--policy.num_layers=1", f"--output_dir={out}"]
+    env = {"HF_HUB_OFFLINE": "1", "PATH": "/usr/bin:/bin"}
+    result = subprocess.run(command, capture_output=True, text=True, env=env, cwd=tmp_path)
+    assert result.returncode == 0, result.stderr[-3000:]
+    saved = json.loads((out / "checkpoints" / "last" / "pretrained_model" / "train_config.json").read_text())
+    assert saved["steps"] == 2 * steps_per_epoch(frames, 32) and saved["batch_size"] == 32
+
+
+def test_a_bad_option_or_folder_is_refused_by_name(tmp_path: Path, capsys) -> None:  # noqa: ANN001
+    assert main(["train-config", str(tmp_path), "--out", str(tmp_path / "c.json")]) != 0
+    assert "not a LeRobotDataset" in capsys.readouterr().err
+    assert main(["train-config", str(tmp_path), "--out", str(tmp_path / "c.json"), "--epochs", "0"]) != 0
+    assert "--epochs 0" in capsys.readouterr().err and not (tmp_path / "c.json").exists()
