@@ -237,7 +237,48 @@ def training_contenders(options: dict, steps: int) -> dict[str, Callable[[], obj
         plain_optimiser.step()
         return loss
 
-    return {"training step, ours": ours, "training step, plain MLP": plain_step}
+    bf16_policy = copy.deepcopy(policy)
+    bf16_optimiser = torch.optim.Adam(bf16_policy.parameters(), lr=policy.config.optimizer_lr)
+
+    def ours_bf16() -> object:
+        # what lerobot-train does with --policy.use_amp=true on a CPU: Accelerate's bf16 autocast
+        with torch.autocast("cpu", dtype=torch.bfloat16):
+            loss, _ = bf16_policy.forward(batch)
+        bf16_optimiser.zero_grad()
+        loss.backward()
+        bf16_optimiser.step()
+        return loss
+
+    return {
+        "training step, ours": ours,
+        "training step, ours, bfloat16 autocast": ours_bf16,
+        "training step, plain MLP": plain_step,
+    }
+
+
+def bf16_action_difference(samples: int, options: dict, states: int = 64) -> tuple[float, float]:
+    """Largest and median |a_bf16 - a_fp32| (joint units, rad) of select_action over random states, one
+    set of weights and one sampling seed per state: how far bf16 energies move the chosen action."""
+    dof = REFERENCE_DOF
+    policies = {}
+    for dtype in ("float32", "bfloat16"):
+        torch.manual_seed(0)
+        policies[dtype] = make_policy(
+            dof, {**REFERENCE_SHAPE, **options, "inference_samples": samples, "inference_dtype": dtype}
+        )
+    policies["bfloat16"].policy.energy = policies["float32"].policy.energy
+    gaps = []
+    generator = torch.Generator().manual_seed(1)
+    for _ in range(states):
+        state = torch.rand((1, dof), generator=generator) * 2 - 1
+        actions = {}
+        for dtype, policy in policies.items():
+            policy.eval()
+            policy.reset()
+            torch.manual_seed(2)
+            actions[dtype] = policy.select_action({"observation.state": state})
+        gaps.append(float((actions["bfloat16"] - actions["float32"]).abs().max()))
+    return max(gaps), statistics.median(gaps)
 
 
 def side_by_side(args: argparse.Namespace) -> None:
@@ -270,6 +311,12 @@ def side_by_side(args: argparse.Namespace) -> None:
         p50 = statistics.median(values)
         print(f"| {name} | {p50:.0f} | {1000 * BATCH / p50:,.0f} | {floor / p50:.2f} | {tag} |")
     print(f"(goal: fp32 select_action p50 at most {GOAL_RATIO}x the plain MLP at N = 256 and 1,024)")
+    for samples in SIDE_BY_SIDE_SAMPLES:
+        worst, median = bf16_action_difference(samples, options)
+        print(
+            f"bf16 vs fp32 select_action at N = {samples}, 64 random states, one sampling seed: "
+            f"|a_bf16 - a_fp32| median {median:.2e}, max {worst:.2e} rad"
+        )
 
 
 def main() -> None:

@@ -4,7 +4,9 @@ Cameras stand on a circle around the demonstrator, looking at the body's centre,
 distortion; 2D keypoints are the true 3D keypoints projected with ``cv2.projectPoints`` (plus
 pixel noise), written as OpenPose 2D JSON, one folder per camera. Calibrations are written from the
 format descriptions: OpenPose's OpenCV FileStorage XML (through ``cv2.FileStorage``, extrinsics
-relative to the first camera, millimetres), Pose2Sim TOML and a plain JSON.
+relative to the first camera, millimetres), Pose2Sim TOML, a plain JSON and Qualisys' ``.qca.txt``
+(camera positions in millimetres, rotations to a camera frame looking along -z with y up,
+intrinsics in 1/64 pixel).
 """
 
 from __future__ import annotations
@@ -175,6 +177,33 @@ def write_openpose_xml(folder: Path, cams: list[RigCamera]) -> None:
         storage.write("Intrinsics", cam.K)
         storage.write("Distortion", cam.dist[None, :])
         storage.release()
+
+
+def write_qualisys(path: Path, cams: list[RigCamera], marker_camera: bool = True) -> None:
+    """A Qualisys Track Manager calibration export; with ``marker_camera`` a marker-only camera first."""
+    flip = np.diag([1.0, -1.0, -1.0])  # OpenCV's camera frame to Qualisys' (y up, looking along -z)
+    lines = ['<?xml version="1.0" encoding="ASCII"?>', '<calibration type="regular">', "  <cameras>"]
+    entries = [(c, "Miqus Video") for c in cams]
+    if marker_camera:
+        entries.insert(0, (cams[0], "Miqus M3"))
+    for i, (cam, model) in enumerate(entries):
+        rot = flip @ cam.R
+        centre = -cam.R.T @ cam.t * 1000.0
+        serial = f"marker{i}" if model == "Miqus M3" else cam.name
+        pose = " ".join(f'r{a + 1}{b + 1}="{float(rot[a, b])!r}"' for a in range(3) for b in range(3))
+        k = cam.K * 64.0
+        lines += [
+            f'    <camera active="1" serial="{serial}" model="{model}" viewrotation="0">',
+            f'      <fov_video left="0" top="0" right="{SIZE[0] - 1}" bottom="{SIZE[1] - 1}"/>',
+            f'      <transform x="{float(centre[0])!r}" y="{float(centre[1])!r}" z="{float(centre[2])!r}" {pose}/>',
+            f'      <intrinsic focalLengthU="{float(k[0, 0])!r}" focalLengthV="{float(k[1, 1])!r}" centerPointU="{float(k[0, 2])!r}" '
+            f'centerPointV="{float(k[1, 2])!r}" radialDistortion1="{float(cam.dist[0])!r}" radialDistortion2="{float(cam.dist[1])!r}" '
+            f'radialDistortion3="{float(cam.dist[4] if len(cam.dist) > 4 else 0.0)!r}" '
+            f'tangentalDistortion1="{float(cam.dist[2])!r}" tangentalDistortion2="{float(cam.dist[3])!r}"/>',
+            "    </camera>",
+        ]
+    lines += ["  </cameras>", "</calibration>", ""]
+    path.write_text("\n".join(lines), encoding="ascii")
 
 
 RWRIST = 4

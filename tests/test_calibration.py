@@ -1,5 +1,6 @@
-"""Camera calibrations: OpenPose's XML (written by OpenCV's own FileStorage), Pose2Sim TOML and plain
-JSON read into one convention, give the same triangulation, and are refused with one-line errors."""
+"""Camera calibrations: OpenPose's XML (written by OpenCV's own FileStorage), Pose2Sim TOML, plain JSON
+and Qualisys .qca.txt read into one convention, give the same triangulation, and are refused with
+one-line errors."""
 
 from __future__ import annotations
 
@@ -11,7 +12,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from rig_fixtures import build_scene, write_json, write_openpose_xml, write_toml
+from rig_fixtures import build_scene, write_json, write_openpose_xml, write_qualisys, write_toml
 
 from lerobot_xekbc.errors import XekbcError
 from lerobot_xekbc.skeleton.calibration import (
@@ -33,6 +34,7 @@ def rig_files(tmp_path_factory: pytest.TempPathFactory):
     write_json(root / "rig.json", scene.cams)
     write_json(root / "rig_c2w_mm.json", scene.cams, convention="camera_to_world", units="mm")
     write_openpose_xml(root / "openpose", scene.cams)
+    write_qualisys(root / "rig.qca.txt", scene.cams)
     return scene, root
 
 
@@ -45,7 +47,7 @@ def _relative(rig: Rig) -> list[np.ndarray]:
 def test_the_formats_read_to_the_same_cameras(rig_files) -> None:
     scene, root = rig_files
     toml = read_calibration(root / "rig.toml")
-    for path in ("rig.json", "rig_c2w_mm.json", "openpose"):
+    for path in ("rig.json", "rig_c2w_mm.json", "openpose", "rig.qca.txt"):
         other = read_calibration(root / path)
         assert other.names == toml.names == [c.name for c in scene.cams]
         for a, b in zip(toml.cameras, other.cameras, strict=True):
@@ -69,6 +71,7 @@ def test_the_formats_give_the_same_triangulation(rig_files) -> None:
         p: triangulate_views(scene.folders, root / p, options) for p in ("rig.toml", "rig.json", "openpose")
     }
     results["c2w"] = triangulate_views(scene.folders, root / "rig_c2w_mm.json", options)
+    results["qualisys"] = triangulate_views(scene.folders, root / "rig.qca.txt", options)
     base = results["rig.toml"]
     err = np.linalg.norm(base.sequence.keypoints[..., :3] - scene.truth, axis=-1)
     assert np.nanmedian(err) < 0.006
@@ -81,6 +84,42 @@ def test_the_formats_give_the_same_triangulation(rig_files) -> None:
         db = np.linalg.norm(b[:, :, None] - b[:, None], axis=-1)
         np.testing.assert_allclose(da, db, atol=1e-6, err_msg=name)
     assert any("up axis detected as -y" in n for n in results["openpose"].sequence.source.notes)
+
+
+def test_qualisys_reads_in_the_capture_volume_frame_without_marker_cameras(rig_files, tmp_path: Path) -> None:
+    scene, root = rig_files
+    rig = read_calibration(root / "rig.qca.txt")
+    assert rig.names == [c.name for c in scene.cams]  # the marker-only camera is left out
+    assert any("1 inactive or marker-only camera(s) left out" in n for n in rig.notes)
+    assert "positions in mm (Qualisys writes millimetres)" in rig.notes[0]
+    for cam, truth in zip(rig.cameras, scene.cams, strict=True):
+        np.testing.assert_allclose(cam.R, truth.R, atol=1e-12)  # the same world as the TOML, not a camera's
+        np.testing.assert_allclose(cam.t, truth.t, atol=1e-9)
+        np.testing.assert_allclose(cam.K, truth.K, atol=1e-12)
+        assert cam.size == (1920, 1080)
+    text = (root / "rig.qca.txt").read_text()
+    head, tail = text.split('serial="cam01"')
+    head += 'serial="cam01"'
+    cases = {
+        "no_focal.qca.txt": (
+            head + tail.replace("focalLengthU=", "focalLength=", 1),
+            r"attribute 'focalLengthU' is None",
+        ),
+        "skewed.qca.txt": (
+            head + tail.replace('r11="', 'r11="2', 1),
+            r"skewed\.qca\.txt camera 'cam01': <transform> rotation is not a rotation matrix",
+        ),
+        "cut.qca.txt": (
+            text[: len(text) // 2],
+            r"cut\.qca\.txt: not a readable Qualisys \.qca\.txt XML file",
+        ),
+        "other.qca.txt": ("<opencv_storage/>", r"not a Qualisys calibration \(no <calibration><cameras>\)"),
+    }
+    for name, (body, pattern) in cases.items():
+        (tmp_path / name).write_text(body)
+        with pytest.raises(CalibrationError, match=pattern) as info:
+            read_calibration(tmp_path / name)
+        assert "\n" not in str(info.value)
 
 
 def test_xml_read_in_the_wrong_units_is_refused_saying_which_fit(rig_files) -> None:
@@ -101,6 +140,8 @@ def test_cameras_are_matched_by_name_or_in_order(rig_files) -> None:
     rig = read_calibration(root / "rig.toml")
     cams, note = match_cameras(rig, ["CAM-03", "cam01"])
     assert [c.name for c in cams] == ["cam03", "cam01"] and "by name" in note and "CAM-03 -> cam03" in note
+    cams, note = match_cameras(rig, ["cam3_json", "cam_1_json"])  # leading zeros and suffixes ignored
+    assert [c.name for c in cams] == ["cam03", "cam01"] and "by name" in note
     cams, note = match_cameras(rig, ["left", "right"])
     assert [c.name for c in cams] == ["cam01", "cam02"] and "in the order given" in note
     with pytest.raises(

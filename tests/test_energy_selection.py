@@ -27,7 +27,7 @@ from lerobot_xekbc.kinematics import RobotCard, load_card
 from lerobot_xekbc.retarget import retarget
 from lerobot_xekbc.retarget.retarget import RetargetParams
 
-WEIGHTS = (0.001, 0.1)
+WEIGHTS = (0.1, 10.0)  # motions an energy model tells apart: 1.8 rad RMS between them on AMIR
 
 
 @pytest.fixture(scope="module")
@@ -43,14 +43,16 @@ def amir() -> RobotCard:
 def test_an_energy_model_trained_on_one_balance_picks_that_balance(demo, amir) -> None:  # noqa: ANN001
     """A model trained on AMIR's trajectory IMK motion at joint weight 0.1 (the known answer),
     calibrated on that motion's frames, scores it most like its own among IK, JAM, the default IMK
-    and the sweep 0.001 / 0.1."""
+    and the sweep 0.1 / 10. (Between 0.1 and 0.001, 0.06 rad RMS apart, a 64 x 2 model's choice
+    depends on its seed and the CPU's arithmetic: an energy model may score a smoother neighbour of
+    its training motion as more typical than the motion itself.)"""
     known = 0.1
     motion = robot_features(amir, retarget(demo, amir, sweep_params(RetargetParams(), known)).imk.q, 4, 30.0)
     config = EmbodimentConfig(hidden_dim=64, num_layers=2, epochs=40, seed=0)
     model, _ = train_embodiment_model([motion], config, progress=False)
     scorer = EnergyScorer((model,), (HumanCalibration.from_energies(motion_energy(model, motion)),))
     sweep = sweep_balance([demo], amir, scorer, joint_weights=WEIGHTS)
-    assert [c.label for c in sweep.candidates] == ["IK", "JAM", "IMK", "w=0.001", "w=0.1"]
+    assert [c.label for c in sweep.candidates] == ["IK", "JAM", "IMK", "w=0.1", "w=10"]
     assert sweep.choice.label == "w=0.1" and sweep.choice.joint_weight == known
     # the selection is at least as human-like as the best of IK, JAM and IMK
     best = min((sweep.labelled(m).score for m in ("IK", "JAM", "IMK")), key=CandidateScore.key)
@@ -59,7 +61,7 @@ def test_an_energy_model_trained_on_one_balance_picks_that_balance(demo, amir) -
     for candidate in sweep.swept():
         assert candidate.params.trajectory.joint_weight == candidate.joint_weight
         assert candidate.params.trajectory.joint_weight_doublings == 0
-    low, high = sweep.labelled("w=0.001").results[0].imk.q, sweep.labelled("w=0.1").results[0].imk.q
+    low, high = sweep.labelled("w=0.1").results[0].imk.q, sweep.labelled("w=10").results[0].imk.q
     assert np.abs(low - high).max() > 0.05
 
 

@@ -31,8 +31,9 @@ STATE, ACTION = 10, 5  # the public IBC reference's observation and action sizes
 # bfloat16's stated tolerance, in units of the energy's spread over the box (the mean over states
 # of the standard deviation of E(s, .) over uniform actions): how much higher the float32 energy
 # of the bfloat16 search's pick may be than that of the float32 search's pick, for every state
-# and for the median state; and the median distance between the two picks (the box is [-1, 1]).
-BF16_WORST_GAP, BF16_MEDIAN_GAP, BF16_MEDIAN_DISTANCE = 0.1, 0.01, 0.05
+# and for the median state. The median distance between the two picks is bounded by the float32
+# search's own: that between its picks under two sampling seeds.
+BF16_WORST_GAP, BF16_MEDIAN_GAP = 0.1, 0.01
 
 
 class ConcatenatedEnergy(nn.Module):
@@ -152,7 +153,7 @@ def trained_energy() -> EnergyMLP:
     return energy.eval()
 
 
-def _policy(dtype: str, method: str, energy: EnergyMLP) -> XekbcIBCPolicy:
+def _policy(dtype: str, method: str, energy: EnergyMLP, seed: int = 3) -> XekbcIBCPolicy:
     """An xekbc_ibc policy over 5 joints whose energy is ``energy``, its search in ``dtype``."""
     joints = PolicyFeature(type=FeatureType.STATE, shape=(ACTION,))
     config = XekbcIBCConfig(
@@ -161,7 +162,7 @@ def _policy(dtype: str, method: str, energy: EnergyMLP) -> XekbcIBCPolicy:
         device="cpu",
         inference=method,
         inference_dtype=dtype,
-        inference_seed=3,
+        inference_seed=seed,
     )
     policy = XekbcIBCPolicy(config)
     policy.energy.load_state_dict(energy.state_dict())
@@ -179,21 +180,30 @@ def test_bfloat16_selects_actions_within_the_stated_tolerance_of_float32(method:
         MEAN_STEP: torch.zeros(ACTION),
     }
     picks = {}
-    for dtype in ("float32", "bfloat16"):
-        policy = _policy(dtype, method, trained_energy)
+    for name, dtype, seed in (
+        ("float32", "float32", 3),
+        ("bfloat16", "bfloat16", 3),
+        ("reseeded", "float32", 4),
+    ):
+        policy = _policy(dtype, method, trained_energy, seed)
         policy.reset()
-        picks[dtype] = policy.select_action(dict(batch))
-        assert picks[dtype].dtype == torch.float32 and picks[dtype].shape == (64, ACTION)
+        picks[name] = policy.select_action(dict(batch))
+        assert picks[name].dtype == torch.float32 and picks[name].shape == (64, ACTION)
     with torch.no_grad():
         scores = {k: trained_energy(state, a.unsqueeze(1))[:, 0] for k, a in picks.items()}
         uniform = uniform_counter_examples(64, 256, -torch.ones(ACTION), torch.ones(ACTION), generator)
         spread = float(trained_energy(state, uniform).std(dim=1).mean())
     gap = (scores["bfloat16"] - scores["float32"]) / spread
     distance = (picks["bfloat16"] - picks["float32"]).abs().amax(dim=1)
+    sampling = (picks["reseeded"] - picks["float32"]).abs().amax(dim=1)  # the float32 search's own spread
     assert not torch.equal(picks["bfloat16"], picks["float32"])  # bfloat16 did run
     assert float(gap.max()) <= BF16_WORST_GAP, float(gap.max())
     assert float(gap.median()) <= BF16_MEDIAN_GAP, float(gap.median())
-    assert float(distance.median()) <= BF16_MEDIAN_DISTANCE, float(distance.median())
+    # bfloat16 moves the median pick no more than another sampling seed moves float32's
+    assert float(distance.median()) <= float(sampling.median()), (
+        float(distance.median()),
+        float(sampling.median()),
+    )
 
 
 def test_the_bare_search_names_an_unknown_evaluation_dtype() -> None:

@@ -31,7 +31,7 @@ from lerobot_xekbc.skeleton.calibration import Camera, read_calibration
 from lerobot_xekbc.skeleton.multiview import TriangulationOptions, triangulate_views
 from lerobot_xekbc.skeleton.openpose import BODY_25B_NAMES, COCO_NAMES
 from lerobot_xekbc.skeleton.openpose2d import frame_number
-from lerobot_xekbc.skeleton.triangulation import project, triangulate, undistort
+from lerobot_xekbc.skeleton.triangulation import dlt, project, reprojection_errors, triangulate, undistort
 
 # 1 px noise at about 3.2 m with f = 1100 px: about 3 mm per view
 MEDIAN_ERROR_M = 0.006
@@ -373,16 +373,19 @@ def test_demo_info_on_the_camera_folders_agrees_with_demo_info_on_the_output(
                 str(out),
                 "--offsets",
                 offsets,
+                "--fps",
+                "60",
             ]
         )
         == 0
     )
     capsys.readouterr()
-    assert main(["demo-info", str(out), "--json"]) == 0
+    assert main(["demo-info", str(out), "--json"]) == 0  # the frame rate comes from the report
     from_output = json.loads(capsys.readouterr().out)
-    assert (
-        main(["demo-info", *folders, "--calibration", str(calibration), "--offsets", offsets, "--json"]) == 0
-    )
+    assert from_output["fps"] == 60
+    assert any("from triangulation_report.json" in note for note in from_output["notes"])
+    command = ["demo-info", *folders, "--calibration", str(calibration), "--offsets", offsets, "--fps", "60"]
+    assert main([*command, "--json"]) == 0
     direct = json.loads(capsys.readouterr().out)
     for key in ("frames", "fps", "missing_keypoints", "upper_arm_m", "forearm_m", "scale_constant_m"):
         assert direct[key] == pytest.approx(from_output[key], abs=1e-5), key
@@ -576,3 +579,31 @@ def test_build_dataset_reads_the_camera_folders_directly(scene, tmp_path: Path, 
     assert provenance["episodes"][0]["source"]["format"] == "openpose_multiview"
     assert main(["build-dataset", *args, "--robot", "nao", "--out", str(out), "--segment", "0:1"]) == 2
     assert "--segment is not taken with --calibration; triangulate first" in capsys.readouterr().err
+
+
+def test_three_views_that_agree_within_the_limit_are_all_used_though_no_pair_admits_the_third() -> None:
+    rig = make_rig(np.array([0.0, 0.0, 1.0]), count=3)
+    cams = [Camera(c.name, c.K, np.zeros(5), c.R, c.t) for c in rig]
+    point = np.array([0.05, 0.1, 1.2])
+    offsets_px = np.array([[-20.9, -2.0], [-11.2, -6.6], [-4.9, -2.8]])  # detector noise, one view 21 px off
+    uv = np.array(
+        [
+            [
+                (c.R @ point + c.t)[:2] / (c.R @ point + c.t)[2] + o / c.focal
+                for c, o in zip(cams, offsets_px, strict=True)
+            ]
+        ]
+    )
+    extr = np.stack([c.extrinsics for c in cams])
+    focal = np.array([c.focal for c in cams])
+    for pair in ((0, 1), (0, 2), (1, 2)):  # the premise: each pair's point leaves the third view beyond 15 px
+        weights = np.zeros((1, 3))
+        weights[0, list(pair)] = 1.0
+        err, _ = reprojection_errors(extr, focal, uv, dlt(extr, uv, weights))
+        assert err[0, 3 - sum(pair)] > 15.0
+    solved = triangulate(cams, uv, np.ones((1, 3)), max_error_px=15.0)
+    assert solved.used.all() and not solved.dropped.any()
+    assert np.nanmax(solved.view_error_px) < 10.0
+    assert (
+        np.linalg.norm(solved.points[0] - point) < 0.1
+    )  # the offsets lean one way: a biased, not a wrong, point

@@ -7,9 +7,10 @@ import json
 from pathlib import Path
 
 from lerobot_xekbc.errors import XekbcError
+from lerobot_xekbc.skeleton.openpose import TRIANGULATION_REPORT
 from lerobot_xekbc.validation import POSITIVE, Bound, check_option
 
-REPORT_NAME = "triangulation_report.json"
+REPORT_NAME = TRIANGULATION_REPORT
 PREFIX = "triangulated"
 
 
@@ -31,7 +32,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument(
         "--calibration",
         type=Path,
-        help="Pose2Sim/anipose .toml, a .json of K, dist, R, t, or OpenPose's camera .xml files (a folder); "
+        help="Pose2Sim/anipose .toml, a .json of K, dist, R, t, a Qualisys .qca.txt, or OpenPose's camera .xml files "
+        "(a folder); "
         "required unless the cameras come from the Hub with theirs",
     )
     parser.add_argument(
@@ -39,7 +41,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     )
     parser.add_argument(
         "--calibration-units",
-        help="units of the calibration's translations (default: mm for OpenPose XML, m for TOML, JSON's 'units')",
+        help="units of the calibration's translations (default: mm for OpenPose XML and Qualisys, m for TOML, "
+        "JSON's 'units')",
     )
     parser.add_argument(
         "--fps", type=float, help="frame rate of the cameras (default: a shared capture's, else 30)"

@@ -4,7 +4,7 @@ A repo holds one demonstration, as its files were given:
 
 - a 3D capture: ``capture/<name>`` (an OpenPose 3D folder, a TRC, BVH or Azure Kinect file);
 - the OpenPose 2D folders of calibrated cameras: ``cameras/<name>/`` per camera and the calibration
-  as ``calibration/<name>`` (a TOML or JSON file, or a folder of OpenPose XML files).
+  as ``calibration/<name>`` (a TOML, JSON or Qualisys .qca.txt file, or a folder of OpenPose XML files).
 
 Beside them, ``xekbc_demo.json`` (the manifest: which kind, the paths, frame rate, frame offsets and
 the reader options the capture was read with) and ``README.md`` (the card: format, cameras, fps,

@@ -1,4 +1,5 @@
-"""Camera calibrations for multi-view triangulation: OpenPose XML, Pose2Sim / anipose TOML, plain JSON.
+"""Camera calibrations for multi-view triangulation: OpenPose XML, Pose2Sim / anipose TOML, plain JSON,
+Qualisys ``.qca.txt``.
 
 Every reader returns a :class:`Rig` in one convention: extrinsics map world to camera
 (``x_cam = R @ x_world + t``, OpenCV's), translations in **metres**, intrinsics ``K`` in pixels,
@@ -8,13 +9,16 @@ first camera's; its up axis is found later from the skeleton).
 
 Units of translations: OpenPose's XML files carry none and its examples are in millimetres, so XML
 defaults to ``mm``; Pose2Sim / anipose TOML write metres (default ``m``); JSON states ``units``
-(default ``m``). ``units=`` overrides the default; what was taken is in :attr:`Rig.notes`.
+(default ``m``); Qualisys Track Manager writes millimetres (default ``mm``). ``units=`` overrides
+the default; what was taken is in :attr:`Rig.notes`.
 """
 
 from __future__ import annotations
 
 import json
+import re
 import tomllib
+import xml.etree.ElementTree as ET
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -357,11 +361,109 @@ def read_json_calibration(path: str | Path, *, units: str | None = None) -> Rig:
     return _rig(cameras, str(path), notes, unit)
 
 
+QUALISYS_SUBPIXELS = 64
+"""Qualisys writes focal lengths and principal points in 1/64 pixel."""
+_QUALISYS_FLIP = np.diag([1.0, -1.0, -1.0])
+"""Qualisys' camera frame (x right, y up, looking along -z) to OpenCV's (x right, y down, along +z)."""
+
+
+def _qualisys_attributes(node: ET.Element | None, keys: Sequence[str], where: str) -> dict[str, float]:
+    if node is None:
+        raise CalibrationError(f"{where}: element missing")
+    values = {}
+    for key in keys:
+        raw = node.get(key)
+        try:
+            values[key] = float(raw)  # type: ignore[arg-type]
+        except (TypeError, ValueError):
+            raise CalibrationError(f"{where}: attribute {key!r} is {raw!r}, not a number") from None
+    return values
+
+
+def _read_qualisys_camera(node: ET.Element, index: int, scale: float, binning: int, source: str) -> Camera:
+    name = node.get("serial") or f"camera{index + 1}"
+    where = f"{source} camera {name!r}"
+    fov = _qualisys_attributes(
+        node.find("fov_video"), ("left", "top", "right", "bottom"), f"{where} <fov_video>"
+    )
+    pose = _qualisys_attributes(
+        node.find("transform"),
+        ("x", "y", "z", *(f"r{i}{j}" for i in (1, 2, 3) for j in (1, 2, 3))),
+        f"{where} <transform>",
+    )
+    distortion = ("radialDistortion1", "radialDistortion2", "tangentalDistortion1", "tangentalDistortion2")
+    lens = _qualisys_attributes(
+        node.find("intrinsic"),
+        ("focalLengthU", "focalLengthV", "centerPointU", "centerPointV", *distortion),
+        f"{where} <intrinsic>",
+    )
+    k3 = node.find("intrinsic").get("radialDistortion3")  # type: ignore[union-attr]
+    coefficients = [lens[key] for key in distortion] + [float(k3) if k3 not in (None, "") else 0.0]
+    px = QUALISYS_SUBPIXELS * binning
+    K = [
+        [lens["focalLengthU"] / px, 0.0, lens["centerPointU"] / px - fov["left"] / binning],
+        [0.0, lens["focalLengthV"] / px, lens["centerPointV"] / px - fov["top"] / binning],
+        [0.0, 0.0, 1.0],
+    ]
+    world_to_qualisys = _rotation(
+        [[pose[f"r{i}{j}"] for j in (1, 2, 3)] for i in (1, 2, 3)], where, "<transform> rotation"
+    )
+    rotation = _QUALISYS_FLIP @ world_to_qualisys
+    centre = _matrix([pose["x"], pose["y"], pose["z"]], (3,), where, "<transform> position")
+    size = ((fov["right"] - fov["left"] + 1) / binning, (fov["bottom"] - fov["top"] + 1) / binning)
+    # t in file units: -R @ centre; _camera scales it to metres
+    return _camera(name, K, coefficients, rotation, -rotation @ centre, scale, where, size)
+
+
+def read_qualisys_calibration(path: str | Path, *, units: str | None = None, binning: int = 1) -> Rig:
+    """Qualisys Track Manager's calibration export (``.qca.txt``, XML): the active video cameras.
+
+    Each ``<camera>`` gives its position (``<transform>`` x, y, z, millimetres) and the rotation
+    r11..r33 (read row by row) from the world to its own frame, which looks along -z with y up; the
+    focal lengths and principal point are in 1/64 pixel, the principal point counted from the
+    sensor's corner (``<fov_video>`` left, top is the image's); the radial and tangential
+    coefficients are taken as OpenCV's k1, k2, p1, p2, k3. ``binning`` is 2 for video recorded
+    binned (540p on a 1080p sensor). Marker-only cameras are left out when video cameras are present.
+    """
+    path = Path(path)
+    if binning not in (1, 2, 4):
+        raise CalibrationError(f"{path}: binning must be 1, 2 or 4, got {binning}")
+    try:
+        root = ET.parse(path).getroot()
+    except (OSError, ET.ParseError) as exc:
+        raise CalibrationError(f"{path}: not a readable Qualisys .qca.txt XML file ({exc})") from None
+    if root.tag != "calibration" or root.find("cameras") is None:
+        raise CalibrationError(f"{path}: not a Qualisys calibration (no <calibration><cameras>)")
+    scale, unit = _scale(units, "mm", str(path))
+    nodes = list(root.iter("camera"))
+    active = [n for n in nodes if n.get("active", "1") != "0"]
+    video = [n for n in active if "video" in (n.get("model") or "").lower()]
+    chosen = video or active
+    cameras = [_read_qualisys_camera(n, i, scale, binning, str(path)) for i, n in enumerate(chosen)]
+    notes = [
+        f"Qualisys calibration ({', '.join(c.name for c in cameras)}), {len(cameras)} cameras; positions in "
+        f"{unit} ({'given' if units else 'Qualisys writes millimetres'}); world frame = the capture volume's"
+    ]
+    skipped = len(nodes) - len(chosen)
+    if skipped:
+        notes.append(f"{skipped} inactive or marker-only camera(s) left out")
+    rotated = [n.get("serial") for n in chosen if n.get("viewrotation", "0") not in ("0", "")]
+    if rotated:
+        notes.append(
+            f"camera(s) {', '.join(map(str, rotated))} have a view rotation in QTM; the calibration is used as "
+            "the sensor sees, so keypoints must come from unrotated video"
+        )
+    return _rig(cameras, str(path), notes, unit)
+
+
 def read_calibration(path: str | Path, *, units: str | None = None) -> Rig:
-    """Any supported calibration by its extension: ``.xml`` or a folder of them (OpenPose), ``.toml``, ``.json``."""
+    """Any supported calibration by its extension: ``.xml`` or a folder of them (OpenPose), ``.toml``,
+    ``.json``, ``.qca.txt`` (Qualisys)."""
     path = Path(path)
     if not path.exists():
         raise CalibrationError(f"{path}: no such calibration file or folder")
+    if path.name.lower().endswith((".qca.txt", ".qca")):
+        return read_qualisys_calibration(path, units=units)
     if path.is_dir() or path.suffix.lower() == ".xml":
         return read_openpose_calibration(path, units=units)
     if path.suffix.lower() == ".toml":
@@ -370,7 +472,7 @@ def read_calibration(path: str | Path, *, units: str | None = None) -> Rig:
         return read_json_calibration(path, units=units)
     raise CalibrationError(
         f"{path}: unknown calibration extension {path.suffix or '(none)'!r}; expected .toml (Pose2Sim, anipose), "
-        ".json (K, dist, R, t) or OpenPose .xml files (a folder of them)"
+        ".json (K, dist, R, t), .qca.txt (Qualisys) or OpenPose .xml files (a folder of them)"
     )
 
 
@@ -378,12 +480,15 @@ def read_calibration(path: str | Path, *, units: str | None = None) -> Rig:
 
 
 def _key(name: str) -> str:
-    return "".join(ch for ch in name.lower() if ch.isalnum())
+    """Lower-case letters and digits, numbers without leading zeros: ``cam_01`` and ``Cam1`` agree."""
+    key = "".join(ch for ch in name.lower() if ch.isalnum())
+    return re.sub(r"\d+", lambda m: str(int(m.group())), key)
 
 
 def match_cameras(rig: Rig, views: Sequence[str]) -> tuple[list[Camera], str]:
     """The camera of each view (a folder name): by name where every view names one camera
-    (equal or one containing the other, ignoring case and punctuation), else in the order given."""
+    (equal or one containing the other, ignoring case, punctuation and leading zeros), else in the order
+    given."""
     if len(views) > len(rig.cameras):
         raise CalibrationError(
             f"{rig.source}: {len(views)} camera folders but the calibration has {len(rig.cameras)} cameras "

@@ -89,6 +89,10 @@ MAX_INSERTED_FRAMES = 100_000
 """Most missing frames the absent frame numbers of a folder may insert (about 150 MB), whatever the gap option."""
 _FRAME_NUMBER = re.compile(r"(\d+)(?!.*\d)")
 _SUFFIX = "_keypoints.json"
+TRIANGULATION_REPORT = "triangulation_report.json"
+"""Written by ``xekbc triangulate`` beside its OpenPose 3D files; its ``fps`` is the cameras' frame rate."""
+DEFAULT_FPS = 30.0
+"""Frame rate of an OpenPose folder when neither the user nor a triangulation report gives one."""
 
 
 def _mapping_to_body25(names: Sequence[str]) -> dict[int, int]:
@@ -434,7 +438,7 @@ def read_openpose_folder(
     model: str = "auto",
     units: str = "auto",
     up: str = "auto",
-    fps: float = 30.0,
+    fps: float | None = None,
     max_gap_frames: int | None = None,
 ) -> Body25Sequence:
     """Read a folder of OpenPose ``*_keypoints.json`` files holding 3D keypoints (``--3d``).
@@ -443,7 +447,9 @@ def read_openpose_folder(
     Absent frame numbers become missing frames; a run of more than ``max_gap_frames`` of them (None:
     no limit but :data:`MAX_INSERTED_FRAMES` in all) is refused before anything is read.
     ``person``: 'largest' or a person_id. ``model``: 'auto', 'BODY_25', 'BODY_25B' or 'COCO'.
-    ``units``/``up``: 'auto' (guessed, noted) or given. ``fps``: the files carry none (default 30).
+    ``units``/``up``: 'auto' (guessed, noted) or given. ``fps``: the files carry none; when not
+    given, the frame rate ``xekbc triangulate`` wrote beside them (:data:`TRIANGULATION_REPORT`),
+    else :data:`DEFAULT_FPS`.
     """
     folder = Path(folder)
     model = _normalise_model(model)
@@ -501,7 +507,8 @@ def read_openpose_folder(
     kp, model_notes = _to_body25(raw, model, str(folder))
     notes += model_notes
     notes.append(f"{len(files)} frame files, {files[0].name} .. {files[-1].name}")
-    notes.append(f"fps {float(fps):g} from the fps option (OpenPose files carry no frame rate)")
+    fps, fps_note = _folder_fps(folder, fps)
+    notes.append(fps_note)
     options = {"person": person, "model": model, "units": units, "up": up, "fps": fps}
     return build_sequence(
         kp,
@@ -514,6 +521,23 @@ def read_openpose_folder(
         notes=notes,
         hand_right=hand if has_hand else None,
         units_from="given",
+    )
+
+
+def _folder_fps(folder: Path, fps: float | None) -> tuple[float, str]:
+    """The frame rate to use and where it came from: the option, the triangulation report, or the default."""
+    if fps is not None:
+        return float(fps), f"fps {float(fps):g} from the fps option (OpenPose files carry no frame rate)"
+    report = folder / TRIANGULATION_REPORT
+    if report.is_file():
+        try:
+            value = json.loads(report.read_text(encoding="utf-8")).get("fps")
+        except (OSError, ValueError, AttributeError):
+            value = None
+        if isinstance(value, (int, float)) and not isinstance(value, bool) and 0 < value < 10_000:
+            return float(value), f"fps {float(value):g} from {TRIANGULATION_REPORT} (the cameras' frame rate)"
+    return DEFAULT_FPS, (
+        f"fps {DEFAULT_FPS:g}, the default: OpenPose files carry no frame rate; give the capture's with --fps"
     )
 
 

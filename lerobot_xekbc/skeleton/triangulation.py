@@ -5,9 +5,14 @@ points are first undistorted to normalised camera coordinates (``cv2.undistortPo
 ``cv2.fisheye.undistortPoints``), where each camera's projection is its [R | t]. Reprojection errors
 are measured there and multiplied by the camera's focal length: undistorted pixels.
 
-Outlier views are dropped RANSAC-style, exhaustively: every pair of observing views gives a
-hypothesis point; the one that most views reproject within ``max_error_px`` of (ties: the smallest
-summed error) picks the inlier views, and the point is solved again from them alone.
+Outlier views are dropped RANSAC-style, exhaustively: every pair of observing views, and (up to
+:data:`MAX_SUBSET_CAMERAS` cameras) every larger set of them, gives a hypothesis point; the one that
+most views reproject within ``max_error_px`` of (ties: the smallest summed error over every observing
+view, each capped at :data:`OUTLIER_COST_FACTOR` times the limit, so that of two pairs the one the
+other views nearly agree with wins) picks the inlier views, and the point is solved again from them
+alone. The larger sets matter on real detections: two views' point fits those two exactly and may
+leave a third view, which agrees with both within the detector's noise, just beyond the limit;
+solved from all three, each is within it.
 """
 
 from __future__ import annotations
@@ -19,6 +24,20 @@ from dataclasses import dataclass
 import numpy as np
 
 from lerobot_xekbc.skeleton.calibration import Camera
+
+MAX_SUBSET_CAMERAS = 6
+"""Up to this many cameras every set of two or more views is a hypothesis; above, the pairs and all views."""
+
+OUTLIER_COST_FACTOR = 3.0
+"""A view's error counts in the tie-break up to this many times ``max_error_px``."""
+
+
+def hypothesis_views(cameras: int) -> list[tuple[int, ...]]:
+    """The sets of views whose points are tried: pairs first, then larger sets (see the module docstring)."""
+    views = range(cameras)
+    if cameras <= MAX_SUBSET_CAMERAS:
+        return [s for size in range(2, cameras + 1) for s in itertools.combinations(views, size)]
+    return [*itertools.combinations(views, 2), tuple(views)]
 
 
 def undistort(camera: Camera, pixels: np.ndarray) -> np.ndarray:
@@ -136,18 +155,20 @@ def triangulate(
     best_count = np.zeros(n, dtype=np.int64)
     best_cost = np.full(n, np.inf)
     best_inliers = np.zeros((n, c), dtype=bool)
-    for a, b in itertools.combinations(range(c), 2):
-        pair = observed[:, a] & observed[:, b]
-        if not pair.any():
+    for views in hypothesis_views(c):
+        seen = observed[:, views].all(axis=1)
+        if not seen.any():
             continue
-        idx = np.flatnonzero(pair)
+        idx = np.flatnonzero(seen)
         w = np.zeros((len(idx), c))
-        w[:, a], w[:, b] = weights[idx, a], weights[idx, b]
+        w[:, views] = weights[idx][:, views]
         x = dlt(extr, uv[idx], w)
         err, depth = reprojection_errors(extr, focal, uv[idx], x)
         inl = observed[idx] & (err <= max_error_px) & (depth > 0)
         count = inl.sum(axis=1)
-        cost = np.where(inl, err, 0.0).sum(axis=1)
+        cap = OUTLIER_COST_FACTOR * max_error_px
+        capped = np.where(depth > 0, np.minimum(np.nan_to_num(err, nan=cap), cap), cap)
+        cost = np.where(observed[idx], capped, 0.0).sum(axis=1)
         better = (count > best_count[idx]) | ((count == best_count[idx]) & (cost < best_cost[idx]))
         sel = idx[better]
         best_count[sel], best_cost[sel], best_inliers[sel] = count[better], cost[better], inl[better]
