@@ -65,13 +65,7 @@ def episode_tensors(root: Path) -> tuple[torch.Tensor, torch.Tensor, torch.Tenso
 def which_path(controller, root: Path) -> tuple[list[dict], np.ndarray]:  # noqa: ANN001
     """Roll ``controller`` out from episode 0's first state; its measures against each episode."""
     from lerobot_xekbc.kinematics.cards import load_card
-    from lerobot_xekbc.sim.metrics import (
-        completion,
-        evaluation_steps,
-        follows,
-        path_size,
-        reference_positions,
-    )
+    from lerobot_xekbc.sim.metrics import evaluation_steps, following, reference_positions
     from lerobot_xekbc.sim.reference import load_reference
     from lerobot_xekbc.sim.rollout import run_rollout
     from lerobot_xekbc.sim.simulation import ArmSimulation, SimParams
@@ -85,9 +79,8 @@ def which_path(controller, root: Path) -> tuple[list[dict], np.ndarray]:  # noqa
     measures = []
     for reference in references:
         path = reference_positions(reference, card.model)
-        done = completion(rollout.positions, path)
-        aligned, pace = done.distance_m / path_size(path), done.end_frame / reference.steps
-        measures.append({"aligned": aligned, "pace": pace, "follows": follows(aligned, pace)})
+        track = following(rollout.positions, path, reference.steps)
+        measures.append({"aligned": track.aligned, "pace": track.pace, "follows": track.follows})
     return measures, rollout.positions
 
 

@@ -10,7 +10,6 @@ from lerobot_xekbc.errors import XekbcError
 from lerobot_xekbc.skeleton.openpose import TRIANGULATION_REPORT
 from lerobot_xekbc.validation import POSITIVE, Bound, check_option
 
-REPORT_NAME = TRIANGULATION_REPORT
 PREFIX = "triangulated"
 
 
@@ -20,7 +19,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         help="triangulate OpenPose 2D folders of two or more calibrated cameras",
         description="Synchronise the cameras' OpenPose 2D JSON files by frame number, associate the people "
         "across views, track the demonstrator and triangulate their BODY_25 keypoints (and right hand), "
-        f"dropping outlier views; write an OpenPose 3D folder (every command reads it) with {REPORT_NAME}.",
+        f"dropping outlier views; write an OpenPose 3D folder (every command reads it) with {TRIANGULATION_REPORT}.",
     )
     parser.add_argument(
         "camdirs",
@@ -104,7 +103,9 @@ def _offsets(text: str | None, count: int) -> tuple[int, ...] | None:
 
 
 def _check_out(out: Path) -> None:
-    if out.exists() and (not out.is_dir() or (any(out.iterdir()) and not (out / REPORT_NAME).exists())):
+    if out.exists() and (
+        not out.is_dir() or (any(out.iterdir()) and not (out / TRIANGULATION_REPORT).exists())
+    ):
         raise XekbcError(
             f"--out {out}: exists and is not an earlier triangulation output; choose a new folder"
         )
@@ -146,7 +147,7 @@ def run(args: argparse.Namespace) -> int:
     with OutputSet() as outputs:  # the folder and the recording are moved in together, or neither
         tmp = outputs.stage(args.out)
         write_openpose_folder(capture.sequence, tmp, prefix=PREFIX, units="mm", up="z")
-        (tmp / REPORT_NAME).write_text(json.dumps(report, indent=1) + "\n", encoding="utf-8")
+        (tmp / TRIANGULATION_REPORT).write_text(json.dumps(report, indent=1) + "\n", encoding="utf-8")
         if args.rrd:
             from lerobot_xekbc.demonstration.capture_recording import record_capture
 
@@ -165,7 +166,7 @@ def format_report(report: dict, out: Path) -> str:
     person = report["person"]
     lines = [
         f"wrote {report['frames']} frames (from file frame {report['first_frame']}) to {out} "
-        f"and {out / REPORT_NAME}",
+        f"and {out / TRIANGULATION_REPORT}",
         f"  demonstrator: {person['why']}; {len(person['tracks'])} people tracked",
         f"  frames lost: {report['frames_dropped']['count']}"
         + (

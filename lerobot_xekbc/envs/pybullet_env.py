@@ -26,7 +26,7 @@ from lerobot_xekbc.errors import XekbcError
 from lerobot_xekbc.kinematics.cards import load_card
 from lerobot_xekbc.kinematics.lerobot_units import card_units
 from lerobot_xekbc.sim.boundary import UnitsBoundary
-from lerobot_xekbc.sim.metrics import completion, evaluation_steps, follows, path_size, reference_positions
+from lerobot_xekbc.sim.metrics import evaluation_steps, following, reference_positions
 from lerobot_xekbc.sim.reference import load_reference
 from lerobot_xekbc.sim.simulation import ArmSimulation, SimParams
 
@@ -71,7 +71,6 @@ class XekbcPyBulletEnv(gym.Env):
             SimParams(fps=self.reference.fps, substeps=substeps, position_gain=position_gain, seed=seed),
         )
         self.ref_path = reference_positions(self.reference, self.card.model)
-        self._path_size = path_size(self.ref_path)
         self._positions: list[np.ndarray] = []
         points = np.concatenate(
             [self.ref_path] + [self.card.model.joint_origins(q) for q in self.reference.states[::10]]
@@ -110,10 +109,8 @@ class XekbcPyBulletEnv(gym.Env):
 
     def _follow(self) -> dict[str, Any]:
         """The rollout so far against the reference: aligned distance / path size, pace, follows."""
-        done = completion(np.array(self._positions), self.ref_path)
-        aligned = done.distance_m / self._path_size if self._path_size > 0 else 0.0
-        pace = done.end_frame / self.reference.steps if self.reference.steps else 1.0
-        return {"aligned_distance_normalised": aligned, "pace": pace, "follows": follows(aligned, pace)}
+        track = following(np.array(self._positions), self.ref_path, self.reference.steps)
+        return {"aligned_distance_normalised": track.aligned, "pace": track.pace, "follows": track.follows}
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[dict, dict]:
         """Back to the episode's first state (the seed only drives the optional initial-state noise)."""

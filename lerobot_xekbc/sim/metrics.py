@@ -117,12 +117,41 @@ def completion(path: np.ndarray, reference: np.ndarray) -> Alignment:
     return Alignment(float(total[best] / cells[best]), int(rows[best]))
 
 
+@dataclass(frozen=True)
+class Following:
+    """How a rollout's path follows its reference's: the open-end alignment in units of the path size
+    and of the demonstrated duration."""
+
+    alignment: Alignment
+    aligned: float  # aligned distance / reference path size
+    pace: float  # frame where the path was completed / the episode's steps
+
+    @property
+    def follows(self) -> bool:
+        """Within ``FOLLOW_FRACTION`` of the path and ``PACE_FACTOR`` of the pace (``follows``)."""
+        return follows(self.aligned, self.pace)
+
+    @property
+    def completed(self) -> bool:
+        """The path traced within ``FOLLOW_FRACTION`` and ended no later than ``PACE_FACTOR`` allows."""
+        return self.aligned <= FOLLOW_FRACTION and self.pace <= PACE_FACTOR
+
+
+def following(path: np.ndarray, reference: np.ndarray, reference_steps: int) -> Following:
+    """``completion`` of ``path`` against ``reference`` (an episode of ``reference_steps``), normalised."""
+    done = completion(path, reference)
+    size = path_size(reference)
+    aligned = done.distance_m / size if size > 0 else 0.0
+    pace = done.end_frame / reference_steps if reference_steps else 1.0
+    return Following(done, aligned, pace)
+
+
 def rollout_metrics(rollout: Rollout, reference: Reference, model: RobotModel, tolerance: float) -> dict:
     """Every tracking figure of one rollout against its reference (units in the key names).
 
     The frame-by-frame figures (EE and joint RMSE, success) compare the episode's T + 1 frames; the
     alignment (``aligned_distance_*``, ``pace``, ``follows``) takes the whole rollout, which may run
-    longer than the episode (``run_rollout``'s ``overtime``), up to where it completed the path."""
+    longer than the episode (``evaluation_steps``), up to where it completed the path."""
     ref_path = reference_positions(reference, model)
     ref_q = reference.q
     on_time = slice(0, min(len(ref_q), len(rollout.q)))
@@ -133,9 +162,8 @@ def rollout_metrics(rollout: Rollout, reference: Reference, model: RobotModel, t
     ee_rmse = path_rmse(positions, ref_path_on_time)
     velocity_limit = np.asarray(model.velocity_limit, float)
     reference_speed = np.abs(np.diff(ref_q, axis=0)).max(axis=0) * reference.fps
-    done = completion(rollout.positions, ref_path)
-    aligned = done.distance_m / size if size > 0 else 0.0
-    pace = done.end_frame / reference.steps if reference.steps else 1.0
+    track = following(rollout.positions, ref_path, reference.steps)
+    done = track.alignment
     joint_error = q - ref_q_on_time
     return {
         "robot": model.name,
@@ -153,9 +181,9 @@ def rollout_metrics(rollout: Rollout, reference: Reference, model: RobotModel, t
         "shape_error": shape_error(positions, ref_path_on_time),
         "path_distance_m": path_distance(rollout.positions[: done.end_frame + 1], ref_path),
         "aligned_distance_m": done.distance_m,
-        "aligned_distance_normalised": aligned,
-        "pace": pace,
-        "follows": follows(aligned, pace),
+        "aligned_distance_normalised": track.aligned,
+        "pace": track.pace,
+        "follows": track.follows,
         "joint_rmse": float(np.sqrt((joint_error**2).mean())),
         "joint_rmse_per_joint": dict(
             zip(model.joint_names, np.sqrt((joint_error**2).mean(axis=0)).tolist(), strict=True)
@@ -165,7 +193,7 @@ def rollout_metrics(rollout: Rollout, reference: Reference, model: RobotModel, t
         "reference_peak_joint_speed_ratio": float((reference_speed / velocity_limit).max()),
         "tolerance_m": tolerance,
         "success": bool(errors.max() <= tolerance),
-        "completed": aligned <= FOLLOW_FRACTION and pace <= PACE_FACTOR,
+        "completed": track.completed,
         "time_to_complete_steps": done.end_frame,
         "time_to_complete_s": done.end_frame / rollout.fps,
     }

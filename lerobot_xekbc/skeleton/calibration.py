@@ -367,12 +367,19 @@ _QUALISYS_FLIP = np.diag([1.0, -1.0, -1.0])
 """Qualisys' camera frame (x right, y up, looking along -z) to OpenCV's (x right, y down, along +z)."""
 
 
-def _qualisys_attributes(node: ET.Element | None, keys: Sequence[str], where: str) -> dict[str, float]:
+def _qualisys_attributes(
+    node: ET.Element | None, keys: Sequence[str], where: str, optional: Mapping[str, float] | None = None
+) -> dict[str, float]:
+    """The numeric attributes ``keys`` of ``node``; those in ``optional`` take its value when absent or empty."""
     if node is None:
         raise CalibrationError(f"{where}: element missing")
+    optional = optional or {}
     values = {}
-    for key in keys:
+    for key in (*keys, *optional):
         raw = node.get(key)
+        if key in optional and raw in (None, ""):
+            values[key] = optional[key]
+            continue
         try:
             values[key] = float(raw)  # type: ignore[arg-type]
         except (TypeError, ValueError):
@@ -396,9 +403,9 @@ def _read_qualisys_camera(node: ET.Element, index: int, scale: float, binning: i
         node.find("intrinsic"),
         ("focalLengthU", "focalLengthV", "centerPointU", "centerPointV", *distortion),
         f"{where} <intrinsic>",
+        optional={"radialDistortion3": 0.0},
     )
-    k3 = node.find("intrinsic").get("radialDistortion3")  # type: ignore[union-attr]
-    coefficients = [lens[key] for key in distortion] + [float(k3) if k3 not in (None, "") else 0.0]
+    coefficients = [lens[key] for key in (*distortion, "radialDistortion3")]
     px = QUALISYS_SUBPIXELS * binning
     K = [
         [lens["focalLengthU"] / px, 0.0, lens["centerPointU"] / px - fov["left"] / binning],
