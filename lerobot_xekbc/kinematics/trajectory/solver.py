@@ -39,11 +39,6 @@ from lerobot_xekbc.kinematics.trajectory.normal_equations import NormalEquations
 from lerobot_xekbc.kinematics.trajectory.state import ChainKinematics, Placement, TrajectoryState
 from lerobot_xekbc.validation import AT_LEAST_0, AT_LEAST_1, POSITIVE, Bound, check_fields
 
-STORAGE_SPEED_MARGIN = 1e-4
-"""Steps are held this fraction inside the speed limit: a dataset stores angles as float32, whose
-rounding moves a step of a few radians' joint by up to about 5e-7 rad, 2e-5 of a 25 mrad step at
-60 fps, and the stored motion must stay within the limit too."""
-
 
 @dataclass(frozen=True)
 class TrajectoryIMKParams:
@@ -426,7 +421,7 @@ class TrajectoryIMK:
         terms = self.costs(
             positions, rotations, np.asarray(q_target, float), mask, np.asarray(rest, float), dt, offset, p
         )
-        max_step = self.robot.velocity_limit * dt * (1.0 - STORAGE_SPEED_MARGIN)
+        max_step = self.robot.velocity_limit * dt
         if q_init is None:
             q_init = tracking_start(
                 self.kinematics,
