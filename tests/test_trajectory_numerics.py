@@ -10,7 +10,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from lerobot_xekbc.kinematics import load_card
-from lerobot_xekbc.kinematics.trajectory.solver import project_into_limits
+from lerobot_xekbc.kinematics.trajectory.solver import project_into_limits, storable_step
 from lerobot_xekbc.kinematics.trajectory.state import ChainKinematics, rotation_log
 
 
@@ -38,6 +38,32 @@ def test_projection_equals_the_frame_by_frame_clip() -> None:
         walked += int(not np.array_equal(expected, np.clip(q, lower, upper)))
         assert (np.abs(np.diff(expected, axis=0)) <= max_step + 1e-12).all()
     assert walked > 100  # most draws needed the step limit, not only the position clip
+
+
+def stored(q: np.ndarray, lower: np.ndarray, upper: np.ndarray, units: str) -> np.ndarray:
+    """``q`` (rad) after a dataset stores it as float32 in ``units`` and reads it back."""
+    if units == "degrees":
+        return np.radians(np.degrees(q).astype(np.float32).astype(float))
+    if units == "range_m100_100":
+        values = (200.0 * (q - lower) / (upper - lower) - 100.0).astype(np.float32).astype(float)
+        return lower + (values + 100.0) * (upper - lower) / 200.0
+    return q.astype(np.float32).astype(float)
+
+
+@pytest.mark.parametrize("units", ["rad", "degrees", "range_m100_100"])
+def test_a_motion_at_its_speed_limit_stays_within_it_once_stored_as_float32(units: str) -> None:
+    """Steps at the limit in float64 can round past it in float32; the storable step leaves room."""
+    rng = np.random.default_rng(1)
+    lower, upper = np.array([-2.9, -2.0, -3.05]), np.array([2.9, 2.3, 3.05])
+    max_step = np.array([1.71, 1.13, 3.14]) / 60.0  # rad per frame of a 60 fps capture
+    q = 2.8 * np.sin(np.cumsum(rng.normal(0.0, 0.1, (2000, 3)), axis=0))  # often faster than the limit
+    over = {}
+    for name, step in (("plain", max_step), ("storable", storable_step(max_step, q, lower, upper))):
+        motion = project_into_limits(q.copy(), lower, upper, step)
+        assert (np.abs(np.diff(motion, axis=0)) <= max_step + 1e-12).all()  # within it in float64
+        over[name] = int((np.abs(np.diff(stored(motion, lower, upper, units), axis=0)) > max_step).sum())
+    assert over["plain"] > 0  # the premise: float32 rounding alone breaks the plain limit
+    assert over["storable"] == 0
 
 
 @pytest.mark.parametrize("degrees", [(0.0, 1e-5), (0.0, 30.0), (30.0, 149.9), (149.9, 150.1), (150.1, 180.0)])

@@ -156,6 +156,15 @@ def project_into_limits(
     return out
 
 
+def storable_step(max_step: np.ndarray, q: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
+    """``max_step`` less what rounding to float32 can add to a step of ``q`` (T, dof) in any linear
+    units (a dataset's degrees, a motor's -100..100 range): a motion at its speed limit stays within
+    it once stored."""
+    span = np.where(np.isfinite(upper - lower) & (upper - lower < 1e3), upper - lower, 0.0)
+    scale = np.abs(q).max(axis=0) + span
+    return np.maximum(max_step - 4.0 * float(np.finfo(np.float32).eps) * scale, 0.0)
+
+
 def reachable_offset(
     positions: np.ndarray,
     shoulder: np.ndarray,
@@ -505,7 +514,7 @@ class TrajectoryIMK:
                 trial_converged,
                 2.0 * joint_weight,
             )
-        final = project_into_limits(state.q, self.lower, self.upper, max_step)
+        final = self._stored(state.q, max_step)
         guarded = np.zeros(len(final), dtype=bool)
         for _ in range(p.collision_rounds if self.collision is not None and self.collision.num_pairs else 0):
             close = np.array([self.collision.near(q, p.collision_margin) for q in final])
@@ -524,7 +533,7 @@ class TrajectoryIMK:
             )
             state, cost, more, converged = self._minimise(terms, state, feasible)
             iterations += more
-            final = project_into_limits(state.q, self.lower, self.upper, max_step)
+            final = self._stored(state.q, max_step)
         solution = TrajectorySolution(
             q=final,
             scale=size * float(state.placement.scale),
@@ -540,6 +549,13 @@ class TrajectoryIMK:
             sizes_tried=(size,),
         )
         return solution, moved
+
+    def _stored(self, q: np.ndarray, max_step: np.ndarray) -> np.ndarray:
+        """The final motion: ``q`` projected into the position limits and the speed limits as a
+        dataset stores them (:func:`storable_step`)."""
+        return project_into_limits(
+            q, self.lower, self.upper, storable_step(max_step, q, self.lower, self.upper)
+        )
 
     def _minimise(
         self, terms: list, state: TrajectoryState, max_step: np.ndarray | None = None
