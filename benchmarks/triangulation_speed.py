@@ -33,13 +33,16 @@ def main() -> None:
     parser.add_argument("--seconds", type=float, default=10.0, help="capture length (default 10 s)")
     parser.add_argument("--cameras", type=int, default=4)
     parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument(
+        "--temporal-window", type=int, default=2, help="frames either side of the second pass (0: one pass)"
+    )
     args = parser.parse_args()
     frames = int(args.seconds * FPS)
     with tempfile.TemporaryDirectory() as tmp:
         root = Path(tmp)
         scene = build_scene(root, frames=frames, cameras=args.cameras, hand=True, fps=FPS)
         write_toml(root / "calibration.toml", scene.cams)
-        options = TriangulationOptions(fps=FPS, offsets=scene.offsets)
+        options = TriangulationOptions(fps=FPS, offsets=scene.offsets, temporal_window=args.temporal_window)
         best = np.inf
         for _ in range(args.repeats):
             start = time.perf_counter()
@@ -49,7 +52,7 @@ def main() -> None:
     rate = frames / best
     print(
         f"{args.cameras} cameras x {frames} frames at {FPS:g} Hz (body + right hand, 2 people); "
-        f"best of {args.repeats}; CPU: {cpu_model()}"
+        f"temporal window {args.temporal_window}; best of {args.repeats}; CPU: {cpu_model()}"
     )
     print("| cameras | frames | seconds | frames/s | x real time | median 3D error (mm) |")
     print("|---:|---:|---:|---:|---:|---:|")

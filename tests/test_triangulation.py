@@ -607,3 +607,50 @@ def test_three_views_that_agree_within_the_limit_are_all_used_though_no_pair_adm
     assert (
         np.linalg.norm(solved.points[0] - point) < 0.1
     )  # the offsets lean one way: a biased, not a wrong, point
+
+
+def test_where_two_views_see_a_keypoint_in_one_place_and_two_in_another_its_neighbours_in_time_decide() -> (
+    None
+):
+    """Two views each (a left/right swap in two cameras): equal support, so without a prior the
+    tighter pair wins; with the point's neighbours in time as prior, the pair that agrees with them."""
+    rig = make_rig(np.array([0.0, 0.0, 1.0]), count=4)
+    cams = [Camera(c.name, c.K, np.zeros(5), c.R, c.t) for c in rig]
+    true_point, swapped = np.array([0.05, 0.1, 1.2]), np.array([0.05, 0.1, 0.95])  # a wrist and a hip
+    noise_px = np.array([[3.0, -2.0], [-2.5, 2.0], [0.3, 0.2], [-0.2, 0.3]])  # the swapped pair agrees better
+
+    def seen(cam: Camera, point: np.ndarray, offset: np.ndarray) -> np.ndarray:
+        x = cam.R @ point + cam.t
+        return x[:2] / x[2] + offset / cam.focal
+
+    uv = np.array(
+        [
+            [
+                seen(c, p, o)
+                for c, p, o in zip(cams, [true_point, true_point, swapped, swapped], noise_px, strict=True)
+            ]
+        ]
+    )
+    plain = triangulate(cams, uv, np.ones((1, 4)))
+    assert plain.used[0].tolist() == [False, False, True, True]  # the premise: the tighter, wrong pair
+    guided = triangulate(cams, uv, np.ones((1, 4)), prior=(true_point + [0.01, 0.0, -0.01])[None])
+    assert guided.used[0].tolist() == [True, True, False, False]
+    assert (
+        np.linalg.norm(guided.points[0] - true_point)
+        < 0.05
+        < 0.2
+        < np.linalg.norm(plain.points[0] - true_point)
+    )
+    unknown = triangulate(cams, uv, np.ones((1, 4)), prior=np.full((1, 3), np.nan))  # no neighbours: no prior
+    np.testing.assert_array_equal(unknown.used, plain.used)
+
+
+def test_the_neighbour_median_leaves_the_frame_out_and_needs_two_neighbours() -> None:
+    from lerobot_xekbc.skeleton.multiview import neighbour_median
+
+    frames = np.array([0, 1, 2, 3, 4, 7])
+    points = np.zeros((6, 1, 3))
+    points[:, 0, 0] = [0.0, 1.0, 50.0, 3.0, 4.0, 7.0]  # frame 2 is an outlier
+    median = neighbour_median(frames, points, window=2)[:, 0, 0]
+    np.testing.assert_allclose(median[:5], [25.5, 3.0, 2.0, 4.0, 26.5])  # frame 2 is not its own neighbour
+    assert np.isnan(median[5])  # frame 7: none of frames 5..9 around it solved

@@ -58,6 +58,14 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         help="largest reprojection error of an inlier view in pixels (default 15)",
     )
     parser.add_argument(
+        "--temporal-window",
+        type=int,
+        default=2,
+        metavar="FRAMES",
+        help="where a keypoint's views disagree, prefer the answer nearest its median over this many frames "
+        "either side (default 2; 0: each frame on its own)",
+    )
+    parser.add_argument(
         "--association",
         type=float,
         default=25.0,
@@ -127,6 +135,7 @@ def run(args: argparse.Namespace) -> int:
     check_option("--confidence", args.confidence, Bound(minimum=0, maximum=1))
     check_option("--max-error", args.max_error, POSITIVE)
     check_option("--association", args.association, POSITIVE)
+    check_option("--temporal-window", args.temporal_window, Bound(minimum=0), integer=True)
     if len(args.camdirs) < 2:
         raise XekbcError(f"{args.camdirs[0]}: {SINGLE_VIEW_MESSAGE}")
     _check_out(args.out)
@@ -135,6 +144,7 @@ def run(args: argparse.Namespace) -> int:
         min_confidence=args.confidence,
         max_error_px=args.max_error,
         association_px=args.association,
+        temporal_window=args.temporal_window,
         person=args.person,
         model=args.model.upper().replace("-", "_") if args.model.lower() != "auto" else "auto",
         fps=30.0 if args.fps is None else args.fps,

@@ -20,11 +20,18 @@ bounding box in undistorted image coordinates, in focal lengths, averaged over t
 it; the 3D size over the distance, so a smaller or farther person looks smaller), or ``centre``, the
 one whose median distance to the rig centre (the point nearest every camera's optical axis) is
 smallest.
+
+Triangulation runs twice over the demonstrator's frames: the second time, where a keypoint's views
+disagree (hypotheses with as many inlier views), the answer nearest the median of its points over
+``temporal_window`` frames either side wins, so that a keypoint does not jump between two views'
+answers from one frame to the next.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -73,6 +80,7 @@ class TriangulationOptions:
     track_gate_m: float = 0.4
     max_speed_m_s: float = 2.5
     max_lost_s: float = 1.0
+    temporal_window: int = 2
 
     def check(self) -> None:
         """Refuse values outside their ranges, naming the option."""
@@ -84,6 +92,10 @@ class TriangulationOptions:
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and np.isfinite(value) and value > 0):
                 raise DemoFormatError(f"{name} must be a positive number, got {value!r}")
+        if not isinstance(self.temporal_window, int) or self.temporal_window < 0:
+            raise DemoFormatError(
+                f"temporal_window must be an integer >= 0 (frames either side; 0: none), got {self.temporal_window!r}"
+            )
         if not (0 <= self.min_confidence <= 1):
             raise DemoFormatError(f"min_confidence must be within 0..1, got {self.min_confidence!r}")
         if self.person not in PERSON_RULES and not str(self.person).isdigit():
@@ -376,8 +388,10 @@ def _solve_groups(
     frames: np.ndarray,
     members: list[dict[int, int]],
     options: TriangulationOptions,
+    prior: np.ndarray | None = None,
 ) -> Triangulated:
-    """Triangulate every group's keypoints at once: result points are (G * K)."""
+    """Triangulate every group's keypoints at once: result points are (G * K); ``prior`` (G * K, 3)
+    is where each is expected (see :func:`triangulate`)."""
     c, k = len(cameras), uv.shape[3]
     g = len(members)
     guv = np.zeros((g, k, c, 2))
@@ -393,7 +407,25 @@ def _solve_groups(
         min_views=options.min_views,
         min_confidence=options.min_confidence,
         max_error_px=options.max_error_px,
+        prior=prior,
     )
+
+
+def neighbour_median(frames: np.ndarray, points: np.ndarray, window: int) -> np.ndarray:
+    """(F, K, 3) per frame of ``frames`` (sorted, F) the median of ``points`` (F, K, 3) over the
+    ``window`` frames either side, the frame itself left out; NaN where fewer than two were solved.
+    Where a keypoint's views disagree, it says which answer its neighbours in time support."""
+    t0, length = int(frames.min()), int(frames.max() - frames.min()) + 1
+    timeline = np.full((length + 2 * window, *points.shape[1:]), np.nan)
+    timeline[frames - t0 + window] = points
+    shifts = [s for s in range(-window, window + 1) if s != 0]
+    around = np.stack([timeline[frames - t0 + window + s] for s in shifts])  # (S, F, K, 3)
+    enough = np.isfinite(around[..., 0]).sum(axis=0) >= 2
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN neighbourhoods
+        median = np.nanmedian(around, axis=0)
+    median[~enough] = np.nan
+    return median
 
 
 PERSON_SIZE_M = (0.3, 4.0)
@@ -509,13 +541,18 @@ def triangulate_views(
     groups = np.asarray(chosen.groups)
     frames = np.asarray(chosen.frames)
     gi = (groups[:, None] * k + np.arange(k)[None]).ravel()
-    raw[frames, :, :3] = solved.points[gi].reshape(len(frames), k, 3)
-    raw[frames, :, 3] = solved.confidence[gi].reshape(len(frames), k)
+    final = Triangulated(*(getattr(solved, f.name)[gi] for f in dataclasses.fields(Triangulated)))
+    if options.temporal_window:
+        prior = neighbour_median(frames, final.points.reshape(len(frames), k, 3), options.temporal_window)
+        chosen_members = [members[i] for i in groups]
+        final = _solve_groups(cameras, uv, conf, frames, chosen_members, options, prior.reshape(-1, 3))
+    raw[frames, :, :3] = final.points.reshape(len(frames), k, 3)
+    raw[frames, :, 3] = final.confidence.reshape(len(frames), k)
     raw[np.isnan(raw[..., 0]), 3] = 0.0
-    error[frames] = solved.error_px[gi].reshape(len(frames), k)
-    used[frames] = solved.used[gi].reshape(len(frames), k, c)
-    view_error[frames] = solved.view_error_px[gi].reshape(len(frames), k, c)
-    dropped[frames] = solved.dropped[gi].reshape(len(frames), k, c)
+    error[frames] = final.error_px.reshape(len(frames), k)
+    used[frames] = final.used.reshape(len(frames), k, c)
+    view_error[frames] = final.view_error_px.reshape(len(frames), k, c)
+    dropped[frames] = final.dropped.reshape(len(frames), k, c)
     pixels = np.zeros((t_total, c, k, 3))
     for cam in range(c):
         file_of = np.full(t_total, -1)
@@ -583,6 +620,7 @@ def triangulate_views(
             "min_views": options.min_views,
             "min_confidence": options.min_confidence,
             "max_error_px": options.max_error_px,
+            "temporal_window": options.temporal_window,
             "person": options.person,
             "model": options.model,
             "fps": options.fps,
@@ -682,6 +720,7 @@ def _report(
             "min_confidence": options.min_confidence,
             "max_error_px": options.max_error_px,
             "association_px": options.association_px,
+            "temporal_window": options.temporal_window,
             "person": options.person,
             "offsets": list(options.offsets) if options.offsets else None,
         },

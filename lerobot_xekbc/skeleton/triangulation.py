@@ -132,11 +132,15 @@ def triangulate(
     min_views: int = 2,
     min_confidence: float = 0.1,
     max_error_px: float = 15.0,
+    prior: np.ndarray | None = None,
 ) -> Triangulated:
     """Solve (N, C, 2) normalised observations with (N, C) confidences; see the module docstring.
 
     A view observes a point when its confidence is at least ``min_confidence``; a point needs
     ``min_views`` inlier views (reprojection error at most ``max_error_px``, in front of the camera).
+    ``prior`` (N, 3, world; NaN rows: none) is where each point is expected (its neighbours in time):
+    between hypotheses with as many inlier views, each observing view's distance between the
+    hypothesis and the prior counts in the tie-break like an error (capped the same way).
     """
     # Solve in coordinates centred on the cameras and scaled by their spread: better conditioned,
     # and the same solution whatever world frame and unit the calibration uses.
@@ -152,6 +156,15 @@ def triangulate(
     observed = (confidence >= min_confidence) & (confidence > 0) & np.isfinite(uv).all(axis=-1)
     uv = np.where(observed[..., None], uv, 0.0)
     weights = np.where(observed, confidence, 0.0)
+    prior_uv = None
+    if prior is not None:
+        expected = (np.asarray(prior, float) - origin) / spread
+        has_prior = np.isfinite(expected).all(axis=1)
+        homog = np.concatenate([np.nan_to_num(expected), np.ones((n, 1))], axis=1)
+        cam = np.einsum("cij,nj->nci", extr, homog)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            prior_uv = cam[..., :2] / cam[..., 2:3]
+        prior_seen = observed & has_prior[:, None] & (cam[..., 2] > 0)
     best_count = np.zeros(n, dtype=np.int64)
     best_cost = np.full(n, np.inf)
     best_inliers = np.zeros((n, c), dtype=bool)
@@ -169,6 +182,9 @@ def triangulate(
         cap = OUTLIER_COST_FACTOR * max_error_px
         capped = np.where(depth > 0, np.minimum(np.nan_to_num(err, nan=cap), cap), cap)
         cost = np.where(observed[idx], capped, 0.0).sum(axis=1)
+        if prior_uv is not None:
+            apart, _ = reprojection_errors(extr, focal, np.nan_to_num(prior_uv[idx]), x)
+            cost += np.where(prior_seen[idx], np.minimum(np.nan_to_num(apart, nan=cap), cap), 0.0).sum(axis=1)
         better = (count > best_count[idx]) | ((count == best_count[idx]) & (cost < best_cost[idx]))
         sel = idx[better]
         best_count[sel], best_cost[sel], best_inliers[sel] = count[better], cost[better], inl[better]
