@@ -68,8 +68,12 @@ def test_merged_dataset_loads_with_lerobot_and_maps_back_to_each_robot(built) ->
         rows = np.isin(episode_index, robot.episodes)
         assert rows.sum() == own.num_frames and set(robot_id[rows]) == {robot.index}
         assert np.all(embodiment[rows, : len(ROBOTS)] == np.eye(len(ROBOTS))[robot.index])
+        np.testing.assert_array_equal(
+            embodiment[rows], np.broadcast_to(robot.embodiment, embodiment[rows].shape)
+        )
         for key, merged in (("observation.state", state), ("action", action)):
             np.testing.assert_array_equal(robot.joints(merged[rows]), _column(own, key))
+            np.testing.assert_array_equal(robot.shared(_column(own, key)), merged[rows])  # and back
             assert np.all(merged[rows][:, ~robot.mask] == 0)
             for stat in ("mean", "std", "min", "max"):
                 np.testing.assert_allclose(
@@ -117,8 +121,11 @@ def _train(policy: list[str], root: Path, out: Path) -> subprocess.CompletedProc
     )
 
 
-def test_lerobot_trains_act_on_the_merged_dataset(built, tmp_path: Path) -> None:  # noqa: ANN001
+@pytest.fixture(scope="module")
+def act_checkpoint(built, tmp_path_factory) -> Path:  # noqa: ANN001
+    """LeRobot's ACT trained two steps on the merged dataset by lerobot-train."""
     root, _ = built
+    out = tmp_path_factory.mktemp("act") / "run"
     act = [
         "--policy.type=act",
         "--policy.chunk_size=5",
@@ -130,18 +137,88 @@ def test_lerobot_trains_act_on_the_merged_dataset(built, tmp_path: Path) -> None
         "--policy.n_decoder_layers=1",
         "--policy.latent_dim=4",
     ]
-    result = _train(act, root, tmp_path / "act")
+    result = _train(act, root, out)
     assert result.returncode == 0, result.stderr[-3000:]
-    assert (tmp_path / "act" / "checkpoints" / "000002" / "pretrained_model" / "model.safetensors").is_file()
+    return out / "checkpoints" / "000002" / "pretrained_model"
 
 
-def test_xekbc_ibc_refuses_the_merged_dataset_in_one_line(built, tmp_path: Path) -> None:  # noqa: ANN001
-    root, _ = built
-    result = _train(["--policy.type=xekbc_ibc"], root, tmp_path / "ibc")
-    assert result.returncode != 0
-    last = result.stderr.strip().splitlines()[-1]
-    assert str(root) in last and "cross-embodiment training is not supported yet" in last
-    assert not (tmp_path / "ibc" / "checkpoints").exists()
+def test_lerobot_trains_act_on_the_merged_dataset(act_checkpoint: Path) -> None:
+    assert (act_checkpoint / "model.safetensors").is_file()
+
+
+def test_one_policy_of_the_merged_dataset_drives_each_of_its_robots_in_simulation(
+    built,  # noqa: ANN001
+    act_checkpoint: Path,
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """sim-eval on a robot's own dataset: its joints go into the shared vector and its entries of
+    the shared action come back as its targets."""
+    from lerobot_xekbc.sim.controllers import PolicyController
+    from lerobot_xekbc.sim.evaluate import SimEvalOptions, sim_eval
+
+    _, single = built
+    fed: list[np.ndarray] = []  # the observation.state the policy's pre-processor received
+    check = PolicyController.check_robot
+
+    def spy(self, card) -> None:  # noqa: ANN001
+        check(self, card)
+        pre = self.pre
+        self.pre = lambda observation: (
+            fed.append(observation["observation.state"].numpy()[0]) or pre(observation)
+        )
+
+    monkeypatch.setattr(PolicyController, "check_robot", spy)
+    options = SimEvalOptions(record=False, snapshots=False, progress=False)
+    robots = merged_robots(read_info(built[0]))
+    for name in ("nao", "lbr"):
+        fed.clear()
+        report = sim_eval(act_checkpoint, single.datasets[name], tmp_path / name, options)
+        robot = robots[name]
+        assert report.rollout.q.shape[1] == len(robot.indices)
+        assert np.isfinite(report.metrics["aligned_distance_m"])
+        shared = np.stack(fed)
+        assert shared.shape == (len(report.rollout.observations) - 1, len(robot.mask))
+        np.testing.assert_allclose(robot.joints(shared), report.rollout.observations[:-1], atol=1e-6)
+        assert np.all(shared[:, ~robot.mask] == 0)
+    with pytest.raises(XekbcError, match=r"trained on the robots nao, amir, lbr .*cannot drive robot 'mh5'"):
+        mh5 = build_datasets([bundled_demo()], ["mh5"], tmp_path / "mh5", BuildOptions(progress=False))
+        sim_eval(act_checkpoint, mh5.datasets["mh5"], tmp_path / "mh5_eval", options)
+    with pytest.raises(XekbcError, match="pass --dataset ROOT of the robot it should drive"):
+        sim_eval(act_checkpoint, None, tmp_path / "none", options)
+
+
+def test_lerobot_trains_xekbc_ibc_on_the_merged_dataset_with_the_body_beside_the_state(
+    built,  # noqa: ANN001
+    tmp_path: Path,
+) -> None:
+    """The energy takes the shared state, its velocity and observation.embodiment; the checkpoint
+    drives a robot of the set, and neither sim-eval nor the env take the merged dataset as a reference."""
+    from lerobot_xekbc.envs.configuration import XekbcPyBulletEnvConfig
+    from lerobot_xekbc.sim.evaluate import SimEvalOptions, sim_eval
+
+    root, single = built
+    result = _train(["--policy.type=xekbc_ibc", "--policy.energy=mlp"], root, tmp_path / "ibc")
+    assert result.returncode == 0, result.stderr[-3000:]
+    checkpoint = tmp_path / "ibc" / "checkpoints" / "000002" / "pretrained_model"
+    config = json.loads((checkpoint / "config.json").read_text())
+    size, body = (config["input_features"][key]["shape"][0] for key in ("observation.state", EMBODIMENT))
+    assert body == len(merged_robots(read_info(root))["nao"].embodiment)
+    from safetensors import safe_open
+
+    with safe_open(checkpoint / "model.safetensors", framework="pt") as weights:
+        first = weights.get_tensor("energy.net.0.weight")
+    assert first.shape[1] == 2 * size + body + size  # (q, velocity, body) and the step
+    options = SimEvalOptions(record=False, snapshots=False, progress=False)
+    report = sim_eval(checkpoint, single.datasets["amir"], tmp_path / "amir", options)
+    assert report.rollout.q.shape[1] == load_card("amir").K.dof
+    with pytest.raises(XekbcError, match="needs one robot's own dataset"):
+        sim_eval(checkpoint, root, tmp_path / "merged", options)
+    env = XekbcPyBulletEnvConfig(
+        robot="nao", policy_path=str(checkpoint), dataset_root=str(single.datasets["nao"])
+    )
+    with pytest.raises(XekbcError, match="observes one robot's own joints"):
+        env.check_policy()
 
 
 def test_a_lerobot_card_is_merged_in_its_joint_radians(tmp_path: Path) -> None:

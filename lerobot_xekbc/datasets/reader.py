@@ -201,10 +201,35 @@ class MergedRobot:
     stats: dict  # its own state / action statistics (mean, std, min, max, ...), in its joints
     card: dict  # the robot card: name, title, URDF, chain links, source, and its [lerobot] table
     joint_limits: dict
+    embodiment: np.ndarray  # (E,) its observation.embodiment: one-hot id, aligned K, lower, upper per entry
 
     def joints(self, shared: np.ndarray) -> np.ndarray:
         """The robot's own joint angles (..., dof) from shared vectors (..., size)."""
         return np.asarray(shared)[..., list(self.indices)]
+
+    def shared(self, q: np.ndarray) -> np.ndarray:
+        """Shared vectors (..., size) float32 of the robot's joint angles (..., dof): each at its
+        entry, 0 where the robot has no joint (as the dataset writes them)."""
+        q = np.asarray(q)
+        out = np.zeros((*q.shape[:-1], len(self.mask)), dtype=np.float32)
+        out[..., list(self.indices)] = q
+        return out
+
+
+def _embodiment(entry: dict, robots: int, size: int) -> np.ndarray:
+    """A robot's ``observation.embodiment`` from its ``cross_embodiment`` entry, as the dataset
+    writes it: its one-hot id, its aligned joint matrix, then its limits per entry (0 where it has
+    no joint or the limit is unbounded)."""
+    one_hot = np.zeros(robots, dtype=np.float32)
+    one_hot[int(entry["index"])] = 1.0
+    aligned = np.asarray(entry["aligned_joint_matrix"], dtype=np.float32).reshape(-1)
+    bounds = []
+    for side in ("lower", "upper"):
+        values = np.asarray(entry["joint_limits"][side], dtype=float)
+        out = np.zeros(size, dtype=np.float32)
+        out[[int(i) for i in entry["indices"]]] = np.where(np.isfinite(values), values, 0.0)
+        bounds.append(out)
+    return np.concatenate((one_hot, aligned, *bounds))
 
 
 def merged_robots(info: DatasetInfo) -> dict[str, MergedRobot]:
@@ -228,6 +253,7 @@ def merged_robots(info: DatasetInfo) -> dict[str, MergedRobot]:
                 stats=dict(entry.get("stats") or {}),
                 card=dict(entry.get("robot") or {}) | {"lerobot": entry.get("lerobot")},
                 joint_limits=dict(entry.get("joint_limits") or {}),
+                embodiment=_embodiment(entry, len(merged.get("robots") or {}), size),
             )
         except (KeyError, TypeError, ValueError) as err:
             raise DatasetError(f"{where}: robot '{name}' of cross_embodiment is incomplete ({err})") from None
@@ -241,12 +267,12 @@ def merged_robots(info: DatasetInfo) -> dict[str, MergedRobot]:
 
 
 def refuse_cross_embodiment(info: DatasetInfo, who: str) -> None:
-    """Refuse, in one line naming the dataset, a cross-embodiment dataset to ``who``, which drives one chain."""
+    """Refuse, in one line naming the dataset, a cross-embodiment dataset to ``who``, which needs one
+    robot's episodes in that robot's own joints."""
     merged = info.cross_embodiment
     if merged:
         names = ", ".join(merged.get("robots") or {})
         raise DatasetError(
-            f"{info.root}: a cross-embodiment dataset ({names}); {who} trains on one robot's joints and "
-            "limits, cross-embodiment training is not supported yet: build one robot's dataset "
+            f"{info.root}: a cross-embodiment dataset ({names}); {who} needs one robot's own dataset "
             "(xekbc build-dataset without --merge)"
         )

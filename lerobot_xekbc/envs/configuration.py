@@ -149,6 +149,11 @@ class XekbcPyBulletEnvConfig(EnvConfig):
         from lerobot_xekbc.sim.checkpoint import check_policy_robot
 
         checkpoint = self._checkpoint()
+        if checkpoint is not None and checkpoint.robots:
+            raise XekbcError(
+                f"env xekbc_pybullet: {checkpoint.path} was trained on {checkpoint.describe()}; the env "
+                "observes one robot's own joints: evaluate it with xekbc sim-eval --policy CKPT --dataset ROOT"
+            )
         if checkpoint is not None:
             from lerobot_xekbc.kinematics.lerobot_units import card_units
 

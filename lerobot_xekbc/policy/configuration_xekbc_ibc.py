@@ -8,6 +8,7 @@ from lerobot.configs import NormalizationMode, PreTrainedConfig
 from lerobot.optim import AdamConfig
 from lerobot.utils.constants import ACTION, OBS_STATE
 
+from lerobot_xekbc.datasets.reader import EMBODIMENT
 from lerobot_xekbc.policy.action_search import PRECISIONS, STARTS
 from lerobot_xekbc.policy.counter_examples import CounterExampleConfig, UniformCounterExamples
 
@@ -31,7 +32,10 @@ class XekbcIBCConfig(PreTrainedConfig):
 
     ``input_features`` must hold ``observation.state`` and ``output_features`` ``action``, both joint
     positions of one size in the dataset's units: URDF angles (rad), or LeRobot's motor values for a
-    dataset built for a card with a ``[lerobot]`` table (the SO-101's degrees and 0..100 gripper). The
+    dataset built for a card with a ``[lerobot]`` table (the SO-101's degrees and 0..100 gripper).
+    Trained on a cross-embodiment dataset (``xekbc build-dataset --merge``), they are the shared
+    joint-matrix vector and the energy also takes ``observation.embodiment`` (which robot, its
+    aligned joint matrix and limits), so that one model holds every robot's motion. The
     statistics that normalise them live in the pre/post-processors (``processor_xekbc_ibc``), fitted
     from the dataset's LeRobot statistics and units and saved with them.
 
@@ -159,6 +163,13 @@ class XekbcIBCConfig(PreTrainedConfig):
             )
         if self.state_noise_std < 0 or self.bound_margin < 0:
             raise ValueError("state_noise_std and bound_margin must be >= 0")
+
+    @property
+    def embodiment_dim(self) -> int:
+        """Size of ``observation.embodiment`` among the inputs (a cross-embodiment dataset's body of
+        each frame, which the energy takes beside the state), 0 without it."""
+        feature = (self.input_features or {}).get(EMBODIMENT)
+        return int(feature.shape[0]) if feature is not None else 0
 
     @property
     def observation_delta_indices(self) -> list[int] | None:

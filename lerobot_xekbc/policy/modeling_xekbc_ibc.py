@@ -16,6 +16,7 @@ from lerobot.policies.pretrained import PreTrainedPolicy
 from lerobot.utils.constants import ACTION, OBS_STATE
 from torch import Tensor
 
+from lerobot_xekbc.datasets.reader import EMBODIMENT
 from lerobot_xekbc.ebm import EnergyMLP, QuadraticEnergy, SamplerConfig, info_nce_loss
 from lerobot_xekbc.ebm.denormals import flush_denormals
 from lerobot_xekbc.errors import XekbcError
@@ -40,17 +41,19 @@ class LegacyCheckpointError(XekbcError, ValueError):
 
 
 def make_energy(config: XekbcIBCConfig, dof: int) -> EnergyMLP | QuadraticEnergy:
-    """The energy network the configuration names, over states of 2 x ``dof`` and steps of ``dof``."""
+    """The energy network the configuration names, over states of 2 x ``dof`` (and the embodiment
+    vector, when the inputs have one) and steps of ``dof``."""
+    state_dim = 2 * dof + config.embodiment_dim
     if config.energy == "quadratic":
         return QuadraticEnergy(
-            2 * dof,
+            state_dim,
             dof,
             config.hidden_dim,
             config.num_layers,
             config.leaky_relu_slope,
             config.quadratic_log_precision,
         )
-    return EnergyMLP(2 * dof, dof, config.hidden_dim, config.num_layers, config.leaky_relu_slope)
+    return EnergyMLP(state_dim, dof, config.hidden_dim, config.num_layers, config.leaky_relu_slope)
 
 
 def _require(batch: dict[str, Tensor], key: str) -> Tensor:
@@ -98,7 +101,7 @@ class XekbcIBCPolicy(PreTrainedPolicy):
                 else "xekbc_ibc: the training batch has no previous state q_(t-1); with "
                 "--policy.previous_state=window, observation.state must come as a two-frame window"
             )
-        state = torch.cat((position, batch[OBS_VELOCITY]), dim=-1)
+        state = self._state(batch, position, batch[OBS_VELOCITY])
         positive = batch[ACTION]
         if positive.ndim == 3:
             positive = positive[:, 0]
@@ -118,6 +121,15 @@ class XekbcIBCPolicy(PreTrainedPolicy):
         loss = info_nce_loss(energies[:, 0], energies[:, 1:], reduction=reduction, log_proposal=log_proposal)
         value = loss.mean() if reduction == "none" else loss
         return loss, {"info_nce": float(value.detach())}
+
+    def _state(self, batch: dict[str, Tensor], position: Tensor, velocity: Tensor) -> Tensor:
+        """The energy's state: normalised q_t and velocity, then the embodiment vector if it takes one."""
+        if not self.config.embodiment_dim:
+            return torch.cat((position, velocity), dim=-1)
+        body = _require(batch, EMBODIMENT).to(position.dtype)
+        if body.ndim == 3:  # a two-frame window: the body is the same in both
+            body = body[:, -1]
+        return torch.cat((position, velocity, body), dim=-1)
 
     # inference ----------------------------------------------------------------------------------
     def reset(self) -> None:
@@ -150,7 +162,7 @@ class XekbcIBCPolicy(PreTrainedPolicy):
         if self._generator is None and self.config.inference_seed is not None:
             self.reset()
             self._previous_scaled = scaled.clone()
-        state = torch.cat((position, velocity), dim=-1)
+        state = self._state(batch, position, velocity)
         return search(
             self.config.inference,
             self.energy,

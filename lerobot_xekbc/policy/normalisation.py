@@ -29,7 +29,6 @@ import torch
 from torch import Tensor
 
 from lerobot_xekbc.datasets import ACTION, PROVENANCE_FILE, STATE, DatasetInfo, read_frames, read_provenance
-from lerobot_xekbc.datasets.reader import refuse_cross_embodiment
 from lerobot_xekbc.errors import XekbcError
 from lerobot_xekbc.kinematics.lerobot_units import DatasetUnits, dataset_units
 
@@ -127,8 +126,8 @@ class JointStepNormaliser:
 
 def units_of(info: DatasetInfo) -> DatasetUnits:
     """The units of a dataset's ``observation.state`` / ``action``, from its ``meta/xekbc.json``
-    (a dataset without one is taken to hold joint angles in rad); a cross-embodiment dataset is refused."""
-    refuse_cross_embodiment(info, "xekbc_ibc")
+    (a dataset without one is taken to hold joint angles in rad). A cross-embodiment dataset's
+    shared vector is in rad with no limits of its own (each robot's are in ``observation.embodiment``)."""
     return dataset_units(info.provenance, info.joint_names, str(info.root / PROVENANCE_FILE))
 
 

@@ -7,6 +7,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from lerobot_xekbc.datasets import ENVIRONMENT_STATE, STATE, is_dataset, read_info
+from lerobot_xekbc.datasets.reader import MergedRobot, merged_robots
 from lerobot_xekbc.errors import XekbcError
 from lerobot_xekbc.kinematics.lerobot_units import DatasetUnits
 from lerobot_xekbc.policy.migration import PAIRS
@@ -36,9 +37,12 @@ class CheckpointInfo:
     robot: str | None
     joint_names: tuple[str, ...]
     units: DatasetUnits | None = None
+    robots: dict[str, MergedRobot] | None = None  # a cross-embodiment dataset's robots
 
     def describe(self) -> str:
         """'robot <name> (joints [...])' as far as the checkpoint tells."""
+        if self.robots:
+            return f"the robots {', '.join(self.robots)} (a cross-embodiment dataset)"
         name = self.robot or "unknown"
         joints = list(self.joint_names) if self.joint_names else f"{self.state_dim} unnamed"
         return f"robot '{name}' (joints {joints})"
@@ -121,7 +125,8 @@ def read_checkpoint(path: str | Path) -> CheckpointInfo:
         if dataset.get("root"):
             root = _resolve_root(str(dataset["root"]), path)
     dataset = read_info(root) if root is not None else None
-    units = units_of(dataset) if dataset is not None else None
+    robots = merged_robots(dataset) if dataset is not None and dataset.cross_embodiment else None
+    units = units_of(dataset) if dataset is not None and robots is None else None
     return CheckpointInfo(
         path=path,
         policy_type=str(config.get("type", "?")),
@@ -131,6 +136,7 @@ def read_checkpoint(path: str | Path) -> CheckpointInfo:
         robot=dataset.robot if dataset is not None else None,
         joint_names=units.joint_names if units is not None else (),
         units=units,
+        robots=robots,
     )
 
 
@@ -141,6 +147,14 @@ def check_policy_robot(
     ``state_dim`` is the robot's state size in its datasets' units (default: one per joint), checked
     when the checkpoint's dataset is not found."""
     target = f"robot '{robot}' (joints {list(joint_names)})"
+    if info.robots:
+        known = info.robots.get(robot)
+        if known is None or tuple(known.joint_names) != tuple(joint_names):
+            raise RobotMismatchError(
+                f"{info.path}: this {info.policy_type} policy was trained on {info.describe()}, "
+                f"it cannot drive {target}; evaluate it on one of them"
+            )
+        return
     same_joints = (
         tuple(info.joint_names) == tuple(joint_names)
         if info.joint_names

@@ -15,6 +15,7 @@ from typing import Protocol
 import numpy as np
 
 from lerobot_xekbc.datasets import ENVIRONMENT_STATE, STATE
+from lerobot_xekbc.datasets.reader import EMBODIMENT, MergedRobot
 from lerobot_xekbc.kinematics.cards import RobotCard
 from lerobot_xekbc.kinematics.lerobot_units import card_units
 from lerobot_xekbc.sim.checkpoint import CheckpointInfo, check_policy_robot, read_checkpoint
@@ -40,7 +41,10 @@ class PolicyController:
     """A checkpoint loaded with LeRobot's own code; maps the simulated joint state to the next target.
 
     Every rollout starts from torch's generator seeded with ``seed``, so that a sampling policy (the
-    energy search, a diffusion policy's noise) gives the same rollout from the same checkpoint."""
+    energy search, a diffusion policy's noise) gives the same rollout from the same checkpoint.
+    A policy trained on a cross-embodiment dataset drives any of its robots: the robot's joints go
+    into the shared vector (with its ``observation.embodiment`` where the policy takes it) and its
+    own entries of the shared action come back."""
 
     def __init__(self, path: str | Path, device: str = "cpu", task: str = "", seed: int = 0) -> None:
         logging.getLogger("lerobot.utils.import_utils").setLevel(logging.ERROR)
@@ -61,7 +65,11 @@ class PolicyController:
             pretrained_path=str(path),
             preprocessor_overrides={"device_processor": {"device": device}},
         )
-        self.environment_state = ENVIRONMENT_STATE in (self.policy.config.input_features or {})
+        inputs = self.policy.config.input_features or {}
+        self.environment_state = ENVIRONMENT_STATE in inputs
+        self.embodiment = EMBODIMENT in inputs
+        self.place: MergedRobot | None = None  # the driven robot's entries of a cross-embodiment policy
+        self.units = None
         self.task = task
         self.seed = seed
         self.name = str(path)
@@ -70,6 +78,8 @@ class PolicyController:
     def check_robot(self, card: RobotCard) -> None:
         """Refuse to drive a robot other than the one the checkpoint was trained for."""
         check_policy_robot(self.info, card.name, tuple(card.model.joint_names), card_units(card).size)
+        if self.info.robots:
+            self.place, self.units = self.info.robots[card.name], card_units(card)
 
     def reset(self) -> None:
         """Clear the policy's observation window and action queue, and reseed torch's generator."""
@@ -78,13 +88,20 @@ class PolicyController:
 
     def __call__(self, step: int, q: np.ndarray) -> np.ndarray:
         torch = self._torch
-        state = torch.as_tensor(np.asarray(q, dtype=np.float32)).unsqueeze(0)
+        place = self.place
+        if self.info.robots and place is None:
+            raise RuntimeError("a cross-embodiment policy drives a robot once check_robot has named it")
+        values = np.asarray(q, dtype=float) if place is None else place.shared(self.units.to_chain(q))
+        state = torch.as_tensor(np.asarray(values, dtype=np.float32)).unsqueeze(0)
         observation = {STATE: state, "task": [self.task]}
         if self.environment_state:
             observation[ENVIRONMENT_STATE] = state.clone()
+        if self.embodiment and place is not None:
+            observation[EMBODIMENT] = torch.as_tensor(place.embodiment).unsqueeze(0)
         with torch.inference_mode():
             action = self.post(self.policy.select_action(self.pre(observation)))
-        return action.detach().to("cpu").numpy().reshape(-1).astype(float)
+        target = action.detach().to("cpu").numpy().reshape(-1).astype(float)
+        return target if place is None else self.units.from_chain(place.joints(target))
 
 
 class InProcessController:

@@ -52,7 +52,13 @@ def _dataset_root(policy: Path | None, dataset: Path | None) -> Path:
     if dataset is not None:
         return dataset
     if policy is not None:
-        root = read_checkpoint(policy).dataset_root
+        info = read_checkpoint(policy)
+        if info.robots:
+            raise XekbcError(
+                f"{policy}: a policy trained on {info.describe()}; pass --dataset ROOT of the robot it "
+                "should drive (its own dataset, e.g. built from the same demonstrations without --merge)"
+            )
+        root = info.dataset_root
         if root is not None:
             return root
         raise XekbcError(

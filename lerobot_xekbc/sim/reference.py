@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from lerobot_xekbc.datasets import ACTION, STATE, X_IMK, read_frames, read_info
+from lerobot_xekbc.datasets.reader import refuse_cross_embodiment
 from lerobot_xekbc.kinematics.lerobot_units import DatasetUnits
 from lerobot_xekbc.policy.normalisation import units_of
 
@@ -63,6 +64,7 @@ def load_reference(root: str | Path, episode: int = 0) -> Reference:
     """Episode ``episode`` of the LeRobot dataset at ``root``, its values converted to chain angles."""
     info = read_info(root)
     info.require(STATE, ACTION)
+    refuse_cross_embodiment(info, "a simulated rollout")
     units = units_of(info)
     keys = (STATE, ACTION) + ((X_IMK,) if X_IMK in info.features else ())
     frames = read_frames(info, keys, episodes=[episode])
