@@ -45,6 +45,8 @@ from lerobot_xekbc.datasets.reader import (
     PROVENANCE_FILE,
     ROBOT_ID,
     STATE,
+    embodiment_vector,
+    shared_vector,
 )
 from lerobot_xekbc.errors import XekbcError
 from lerobot_xekbc.kinematics.alignment import align
@@ -82,9 +84,7 @@ class RobotSlots:
 
     def scatter(self, q: np.ndarray) -> np.ndarray:
         """(T, units * 3) float32: each joint angle at its slot, 0 where the robot has no joint."""
-        out = np.zeros((len(q), self.aligned.units * 3), dtype=np.float32)
-        out[:, list(self.indices)] = q
-        return out
+        return shared_vector(q, self.indices, self.aligned.units * 3)
 
 
 @dataclass(frozen=True)
@@ -113,14 +113,10 @@ class MergedLayout:
     def embodiment(self, robot: str) -> np.ndarray:
         """The fixed ``observation.embodiment`` vector of ``robot`` (unbounded limits as 0)."""
         slots = self.robots[robot]
-        one_hot = np.zeros(len(self.robots), dtype=np.float32)
-        one_hot[slots.index] = 1.0
-        lower, upper = (np.zeros(self.units * 3, dtype=np.float32) for _ in range(2))
         model = slots.card.model
-        limits = (np.asarray(model.lower, float), np.asarray(model.upper, float))
-        for out, values in zip((lower, upper), limits, strict=True):
-            out[list(slots.indices)] = np.where(np.isfinite(values), values, 0.0)
-        return np.concatenate((one_hot, slots.aligned.K.reshape(-1).astype(np.float32), lower, upper))
+        return embodiment_vector(
+            slots.index, len(self.robots), slots.aligned.K, slots.indices, model.lower, model.upper
+        )
 
 
 def merged_layout(cards: list[RobotCard]) -> MergedLayout:

@@ -208,27 +208,38 @@ class MergedRobot:
         return np.asarray(shared)[..., list(self.indices)]
 
     def shared(self, q: np.ndarray) -> np.ndarray:
-        """Shared vectors (..., size) float32 of the robot's joint angles (..., dof): each at its
-        entry, 0 where the robot has no joint (as the dataset writes them)."""
-        q = np.asarray(q)
-        out = np.zeros((*q.shape[:-1], len(self.mask)), dtype=np.float32)
-        out[..., list(self.indices)] = q
-        return out
+        """Shared vectors (..., size) float32 of the robot's joint angles (..., dof) (:func:`shared_vector`)."""
+        return shared_vector(q, self.indices, len(self.mask))
 
 
-def _embodiment(entry: dict, robots: int, size: int) -> np.ndarray:
-    """A robot's ``observation.embodiment`` from its ``cross_embodiment`` entry, as the dataset
-    writes it: its one-hot id, its aligned joint matrix, then its limits per entry (0 where it has
+def shared_vector(q: np.ndarray, indices: tuple[int, ...], size: int) -> np.ndarray:
+    """(..., size) float32: each joint angle of ``q`` (..., dof) at its entry, 0 where the robot has
+    no joint; how a merged dataset writes a robot's state and action."""
+    q = np.asarray(q)
+    out = np.zeros((*q.shape[:-1], size), dtype=np.float32)
+    out[..., list(indices)] = q
+    return out
+
+
+def embodiment_vector(
+    index: int,
+    robots: int,
+    aligned_k: np.ndarray,
+    indices: tuple[int, ...],
+    lower: np.ndarray,
+    upper: np.ndarray,
+) -> np.ndarray:
+    """A robot's ``observation.embodiment``: its one-hot id among ``robots``, its aligned joint
+    matrix flattened, then its lower and upper limits per entry of the shared vector (0 where it has
     no joint or the limit is unbounded)."""
     one_hot = np.zeros(robots, dtype=np.float32)
-    one_hot[int(entry["index"])] = 1.0
-    aligned = np.asarray(entry["aligned_joint_matrix"], dtype=np.float32).reshape(-1)
-    bounds = []
-    for side in ("lower", "upper"):
-        values = np.asarray(entry["joint_limits"][side], dtype=float)
-        out = np.zeros(size, dtype=np.float32)
-        out[[int(i) for i in entry["indices"]]] = np.where(np.isfinite(values), values, 0.0)
-        bounds.append(out)
+    one_hot[index] = 1.0
+    aligned = np.asarray(aligned_k, dtype=np.float32).reshape(-1)
+    size = len(aligned)
+    bounds = [
+        shared_vector(np.where(np.isfinite(v), v, 0.0), indices, size)
+        for v in (np.asarray(lower, float), np.asarray(upper, float))
+    ]
     return np.concatenate((one_hot, aligned, *bounds))
 
 
@@ -253,7 +264,14 @@ def merged_robots(info: DatasetInfo) -> dict[str, MergedRobot]:
                 stats=dict(entry.get("stats") or {}),
                 card=dict(entry.get("robot") or {}) | {"lerobot": entry.get("lerobot")},
                 joint_limits=dict(entry.get("joint_limits") or {}),
-                embodiment=_embodiment(entry, len(merged.get("robots") or {}), size),
+                embodiment=embodiment_vector(
+                    int(entry["index"]),
+                    len(merged.get("robots") or {}),
+                    np.asarray(entry["aligned_joint_matrix"]),
+                    tuple(int(i) for i in entry["indices"]),
+                    entry["joint_limits"]["lower"],
+                    entry["joint_limits"]["upper"],
+                ),
             )
         except (KeyError, TypeError, ValueError) as err:
             raise DatasetError(f"{where}: robot '{name}' of cross_embodiment is incomplete ({err})") from None

@@ -103,13 +103,19 @@ def reprojection_errors(
 ) -> tuple[np.ndarray, np.ndarray]:
     """(N, C) errors in undistorted pixels of points (N, 3) against observations (N, C, 2), and
     (N, C) depths (a point behind a camera has depth <= 0)."""
+    proj, depth = _projected(extrinsics, points)
+    with np.errstate(invalid="ignore"):
+        err = np.linalg.norm(proj - uv, axis=-1) * focal[None, :]
+    return err, depth
+
+
+def _projected(extrinsics: np.ndarray, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(N, C, 2) normalised image coordinates of points (N, 3) in every camera, and (N, C) depths."""
     homog = np.concatenate([points, np.ones((len(points), 1))], axis=1)
     cam = np.einsum("cij,nj->nci", extrinsics, homog)  # (N, C, 3)
     depth = cam[..., 2]
     with np.errstate(divide="ignore", invalid="ignore"):
-        proj = cam[..., :2] / depth[..., None]
-        err = np.linalg.norm(proj - uv, axis=-1) * focal[None, :]
-    return err, depth
+        return cam[..., :2] / depth[..., None], depth
 
 
 @dataclass(frozen=True, eq=False)
@@ -160,11 +166,8 @@ def triangulate(
     if prior is not None:
         expected = (np.asarray(prior, float) - origin) / spread
         has_prior = np.isfinite(expected).all(axis=1)
-        homog = np.concatenate([np.nan_to_num(expected), np.ones((n, 1))], axis=1)
-        cam = np.einsum("cij,nj->nci", extr, homog)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            prior_uv = cam[..., :2] / cam[..., 2:3]
-        prior_seen = observed & has_prior[:, None] & (cam[..., 2] > 0)
+        prior_uv, prior_depth = _projected(extr, np.nan_to_num(expected))
+        prior_seen = observed & has_prior[:, None] & (prior_depth > 0)
     best_count = np.zeros(n, dtype=np.int64)
     best_cost = np.full(n, np.inf)
     best_inliers = np.zeros((n, c), dtype=bool)
