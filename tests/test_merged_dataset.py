@@ -19,7 +19,7 @@ from lerobot_xekbc.demonstration import load_demonstration
 from lerobot_xekbc.demonstration.synthetic import synthesize_demo
 from lerobot_xekbc.errors import XekbcError
 from lerobot_xekbc.kinematics.cards import load_card
-from lerobot_xekbc.resources import bundled_demo
+from lerobot_xekbc.resources import bundled_demo, configs_dir
 from lerobot_xekbc.retarget import retarget
 from lerobot_xekbc.skeleton import write_trc
 
@@ -188,8 +188,21 @@ def test_one_policy_of_the_merged_dataset_drives_each_of_its_robots_in_simulatio
         sim_eval(act_checkpoint, None, tmp_path / "none", options)
 
 
+@pytest.fixture(scope="module")
+def ibc_checkpoint(built, tmp_path_factory) -> Path:  # noqa: ANN001
+    """xekbc_ibc trained two steps on the merged dataset by lerobot-train with the merged schedule's
+    config (configs/train/xekbc_ibc_merged.json), its energy the MLP one."""
+    root, _ = built
+    out = tmp_path_factory.mktemp("ibc") / "run"
+    config = f"--config_path={configs_dir() / 'train' / 'xekbc_ibc_merged.json'}"
+    result = _train([config, "--policy.energy=mlp"], root, out)
+    assert result.returncode == 0, result.stderr[-3000:]
+    return out / "checkpoints" / "000002" / "pretrained_model"
+
+
 def test_lerobot_trains_xekbc_ibc_on_the_merged_dataset_with_the_body_beside_the_state(
     built,  # noqa: ANN001
+    ibc_checkpoint: Path,
     tmp_path: Path,
 ) -> None:
     """The energy takes the shared state, its velocity and observation.embodiment; the checkpoint
@@ -198,9 +211,7 @@ def test_lerobot_trains_xekbc_ibc_on_the_merged_dataset_with_the_body_beside_the
     from lerobot_xekbc.sim.evaluate import SimEvalOptions, sim_eval
 
     root, single = built
-    result = _train(["--policy.type=xekbc_ibc", "--policy.energy=mlp"], root, tmp_path / "ibc")
-    assert result.returncode == 0, result.stderr[-3000:]
-    checkpoint = tmp_path / "ibc" / "checkpoints" / "000002" / "pretrained_model"
+    checkpoint = ibc_checkpoint
     config = json.loads((checkpoint / "config.json").read_text())
     size, body = (config["input_features"][key]["shape"][0] for key in ("observation.state", EMBODIMENT))
     assert body == len(merged_robots(read_info(root))["nao"].embodiment)
@@ -214,11 +225,178 @@ def test_lerobot_trains_xekbc_ibc_on_the_merged_dataset_with_the_body_beside_the
     assert report.rollout.q.shape[1] == load_card("amir").K.dof
     with pytest.raises(XekbcError, match="needs one robot's own dataset"):
         sim_eval(checkpoint, root, tmp_path / "merged", options)
+    with pytest.raises(XekbcError, match="pass --env.dataset_root=ROOT, a dataset of robot 'nao' alone"):
+        XekbcPyBulletEnvConfig(robot="nao", policy_path=str(checkpoint)).check_policy()
+    with pytest.raises(XekbcError, match="cannot drive robot 'mh5'"):
+        XekbcPyBulletEnvConfig(robot="mh5", policy_path=str(checkpoint)).check_policy()
+
+
+def test_lerobot_eval_drives_a_robot_of_the_set_through_the_env_processors(
+    built,  # noqa: ANN001
+    ibc_checkpoint: Path,
+    tmp_path: Path,
+) -> None:
+    """The env processors put the robot's joints into the shared vector with its body and take its
+    entries of the shared action back; lerobot-eval runs the merged policy on the robot's own env."""
+    import torch
+    from lerobot.utils.constants import OBS_STATE
+
+    from lerobot_xekbc.envs.configuration import XekbcPyBulletEnvConfig
+
+    root, single = built
+    robot = merged_robots(read_info(root))["lbr"]
     env = XekbcPyBulletEnvConfig(
-        robot="nao", policy_path=str(checkpoint), dataset_root=str(single.datasets["nao"])
+        robot="lbr", policy_path=str(ibc_checkpoint), dataset_root=str(single.datasets["lbr"])
     )
-    with pytest.raises(XekbcError, match="observes one robot's own joints"):
-        env.check_policy()
+    assert env.features["action"].shape == (len(robot.mask),)  # the policy's action is the shared vector
+    observe, act = env.get_env_processors()
+    q = torch.rand(2, len(robot.indices))
+    out = observe({OBS_STATE: q, "task": ["track", "track"]})
+    torch.testing.assert_close(out[OBS_STATE], torch.as_tensor(robot.shared(q.numpy().astype(float))))
+    torch.testing.assert_close(out[EMBODIMENT], torch.as_tensor(robot.embodiment).expand(2, -1))
+    shared = torch.rand(2, len(robot.mask))
+    torch.testing.assert_close(act({"action": shared})["action"], shared[:, list(robot.indices)])
+    result = subprocess.run(
+        [
+            str(Path(sys.executable).parent / "lerobot-eval"),
+            f"--policy.path={ibc_checkpoint}",
+            "--env.type=xekbc_pybullet",
+            f"--env.policy_path={ibc_checkpoint}",
+            "--env.robot=lbr",
+            f"--env.dataset_root={single.datasets['lbr']}",
+            "--eval.n_episodes=1",
+            "--eval.batch_size=1",
+            "--policy.device=cpu",
+            "--env.render_width=64",
+            "--env.render_height=48",
+            f"--output_dir={tmp_path / 'eval'}",
+        ],
+        capture_output=True,
+        text=True,
+        env=ENV,
+        cwd=tmp_path,
+    )
+    assert result.returncode == 0, result.stderr[-3000:]
+    overall = json.loads((tmp_path / "eval" / "eval_info.json").read_text())["overall"]
+    assert overall["n_episodes"] == 1 and 0 < overall["avg_max_reward"] <= 1
+
+
+def test_xekbc_ibc_normalises_and_clips_each_frame_by_its_own_robot(built, ibc_checkpoint: Path) -> None:  # noqa: ANN001
+    """The checkpoint's processors hold a row of statistics per robot: a frame is normalised with
+    its robot's state range and its step goes back within that robot's joint limits, 0 where it has
+    no joint; a body outside the set is refused."""
+    import torch
+    from lerobot.policies.factory import make_pre_post_processors
+
+    from lerobot_xekbc.policy import XekbcIBCConfig
+    from lerobot_xekbc.policy.normalisation import StatisticsError
+
+    root, _ = built
+    info = read_info(root)
+    robots = merged_robots(info)
+    config = XekbcIBCConfig.from_pretrained(ibc_checkpoint)
+    pre, post = make_pre_post_processors(config, pretrained_path=str(ibc_checkpoint))
+    (normaliser,) = [step for step in pre.steps if type(step).__name__ == "JointNormalizerStep"]
+    statistics = normaliser.statistics
+    assert statistics.robots == len(robots)
+    frames = read_frames(info, ["observation.state", EMBODIMENT, ROBOT_ID])
+    for robot in robots.values():
+        own = frames[ROBOT_ID][:, 0] == robot.index
+        q = frames["observation.state"][own]
+        low, high = (getattr(statistics, key)[robot.index].numpy() for key in ("state_low", "state_high"))
+        assert np.all(low[robot.mask] < q.min(axis=0)[robot.mask])
+        assert np.all(high[robot.mask] > q.max(axis=0)[robot.mask])
+        np.testing.assert_allclose(
+            statistics.joint_upper[robot.index].numpy()[list(robot.indices)],
+            np.float32(robot.joint_limits["upper"]),
+        )
+        assert np.all(statistics.joint_upper[robot.index].numpy()[~robot.mask] == 0)
+    # One batch holding a frame of each robot: each normalised by its own row, each clipped to its own limits.
+    rows = [int(np.flatnonzero(frames[ROBOT_ID][:, 0] == robot.index)[0]) for robot in robots.values()]
+    q = torch.as_tensor(frames["observation.state"][rows])
+    body = torch.as_tensor(frames[EMBODIMENT][rows])
+    out = pre({"observation.state": q, EMBODIMENT: body})
+    index = torch.tensor([robot.index for robot in robots.values()])
+    low, high = statistics.state_low[index], statistics.state_high[index]
+    torch.testing.assert_close(out["observation.state"], 2 * (q - low) / (high - low) - 1)
+    targets = post(torch.full_like(q, 1e4))  # a step far beyond every limit
+    torch.testing.assert_close(targets, statistics.joint_upper[index])
+    with pytest.raises(StatisticsError, match="does not name one of the policy.s robots"):
+        pre({"observation.state": q[:1], EMBODIMENT: torch.zeros_like(body[:1])})
+
+
+def test_a_robot_outside_the_set_is_placed_in_the_layout_as_the_set_s_own_are(
+    built,  # noqa: ANN001
+    tmp_path: Path,
+) -> None:
+    """Placing each robot of the set again gives its own entries and body (without its id); a robot
+    with more units than the layout keeps the units that share most slots and holds the others."""
+    from lerobot_xekbc.datasets.placement import place_robot
+
+    info = read_info(built[0])
+    for name, robot in merged_robots(info).items():
+        placed = place_robot(info.cross_embodiment, load_card(name))
+        assert placed.indices == robot.indices and placed.free == ()
+        assert np.all(placed.embodiment[: len(ROBOTS)] == 0)
+        np.testing.assert_array_equal(placed.embodiment[len(ROBOTS) :], robot.embodiment[len(ROBOTS) :])
+    seq = synthesize_demo("circle", frames=30, laps=0.5, seed=0).sequence
+    demo = write_trc(seq, tmp_path / "circle.trc", units="mm")
+    report = build_datasets(
+        [demo], ["nao", "amir"], tmp_path / "out", BuildOptions(progress=False, merge=True)
+    )
+    (root,) = report.datasets.values()
+    three_units = read_info(root).cross_embodiment
+    lbr = load_card("lbr")
+    assert lbr.K.units == 4 and three_units["units"] == 3
+    placed = place_robot(three_units, lbr)
+    assert len(placed.placed) + len(placed.free) == lbr.K.dof and placed.free
+    assert len(set(placed.indices)) == len(placed.indices) and max(placed.indices) < placed.size
+    q = np.linspace(-0.5, 0.5, lbr.K.dof)
+    hold = np.full(lbr.K.dof, 0.25)
+    back = placed.joints(placed.shared(q), hold)
+    np.testing.assert_allclose(back[list(placed.placed)], q[list(placed.placed)], atol=1e-6)
+    np.testing.assert_array_equal(back[list(placed.free)], hold[list(placed.free)])
+
+
+def test_sim_eval_drives_a_robot_outside_the_set_zero_shot(
+    built,  # noqa: ANN001
+    ibc_checkpoint: Path,
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """--zero-shot places the robot, fits its statistics row from its own dataset, and feeds the
+    policy its state at its entries with a body that names none of the set; a robot of the set is
+    refused, and without --zero-shot the robot outside is."""
+    from lerobot_xekbc.datasets.placement import place_robot
+    from lerobot_xekbc.sim.controllers import PolicyController
+    from lerobot_xekbc.sim.evaluate import SimEvalOptions, sim_eval
+
+    root, single = built
+    mh5 = build_datasets([bundled_demo()], ["mh5"], tmp_path / "mh5", BuildOptions(progress=False))
+    fed: list[dict] = []
+    pre = PolicyController.check_robot
+
+    def spy(self, card) -> None:  # noqa: ANN001
+        pre(self, card)
+        inner = self.pre
+        self.pre = lambda observation: fed.append(dict(observation)) or inner(observation)
+
+    monkeypatch.setattr(PolicyController, "check_robot", spy)
+    options = SimEvalOptions(record=False, snapshots=False, progress=False, zero_shot=True)
+    report = sim_eval(ibc_checkpoint, mh5.datasets["mh5"], tmp_path / "zero_shot", options)
+    assert report.rollout.q.shape[1] == load_card("mh5").K.dof
+    assert np.isfinite(report.metrics["aligned_distance_m"])
+    placed = place_robot(read_info(root).cross_embodiment, load_card("mh5"))
+    shared = np.stack([o["observation.state"].numpy()[0] for o in fed])
+    np.testing.assert_allclose(
+        shared[:, list(placed.indices)], report.rollout.observations[: len(shared)], atol=1e-6
+    )
+    assert np.all(shared[:, ~placed.mask] == 0)
+    np.testing.assert_array_equal(fed[0][EMBODIMENT].numpy()[0], placed.embodiment)
+    with pytest.raises(XekbcError, match="robot 'nao' is one of the policy's robots"):
+        sim_eval(ibc_checkpoint, single.datasets["nao"], tmp_path / "nao", options)
+    with pytest.raises(XekbcError, match="cannot drive robot 'mh5'"):
+        sim_eval(ibc_checkpoint, mh5.datasets["mh5"], tmp_path / "refused", SimEvalOptions(progress=False))
 
 
 def test_a_lerobot_card_is_merged_in_its_joint_radians(tmp_path: Path) -> None:

@@ -205,6 +205,7 @@ def test_every_training_config_parses_with_lerobot(tmp_path: Path, nao_dataset: 
         "xekbc_ibc_mh5",
         "xekbc_ibc_lbr",
         "xekbc_ibc_demo",
+        "xekbc_ibc_merged",  # trained by lerobot-train in tests/test_merged_dataset.py
     }
     for path in configs:
         spec = json.loads(path.read_text())

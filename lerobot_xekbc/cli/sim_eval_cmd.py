@@ -47,6 +47,12 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument(
         "--robot", metavar="CARD", help="robot card name or .toml path (default: the robot the dataset names)"
     )
+    parser.add_argument(
+        "--zero-shot",
+        action="store_true",
+        help="drive a robot outside a cross-embodiment policy's set, placed in its shared layout "
+        "(--dataset is that robot's own dataset)",
+    )
     parser.add_argument("--device", default="cpu", help="torch device of the policy (default cpu)")
     parser.add_argument("--no-rrd", action="store_true", help="skip the Rerun recording")
     parser.add_argument("--no-snapshots", action="store_true", help="skip the rendered snapshots")
@@ -65,6 +71,8 @@ def run(args: argparse.Namespace) -> int:
     check_option("--episode", args.episode, AT_LEAST_0, integer=True)
     if args.replay and args.dataset is None:
         raise XekbcError("--replay needs --dataset ROOT")
+    if args.zero_shot and (args.replay or args.dataset is None):
+        raise XekbcError("--zero-shot needs --policy CKPT and --dataset ROOT of the robot to drive")
     options = SimEvalOptions(
         episode=args.episode,
         substeps=args.substeps,
@@ -73,6 +81,7 @@ def run(args: argparse.Namespace) -> int:
         device=args.device,
         embodiment_model=args.embodiment_model,
         robot=args.robot,
+        zero_shot=args.zero_shot,
         record=not args.no_rrd,
         snapshots=not args.no_snapshots,
     )

@@ -3,7 +3,9 @@
 Everything the env knows comes from its fields. The reference episode comes from ``--env.dataset_root``
 or, when it is not given, from the dataset the checkpoint named by ``--env.policy_path`` was trained
 on; with ``--env.policy_path`` a checkpoint trained for another robot is refused before any env is
-built, and a checkpoint that takes ``observation.environment_state`` is fed it.
+built, and a checkpoint that takes ``observation.environment_state`` is fed it. A checkpoint trained on
+a cross-embodiment dataset drives any robot of its set through the env processors
+(``envs.shared_joints``), with that robot's own dataset as ``--env.dataset_root``.
 """
 
 from __future__ import annotations
@@ -72,6 +74,9 @@ class XekbcPyBulletEnvConfig(EnvConfig):
         if checkpoint is not None and checkpoint.uses_environment_state:
             self.environment_state = True
         dof = self._state_size(load_card(self.robot))
+        if checkpoint is not None and checkpoint.robots:
+            # The policy's features: the shared vector, which the env processors map to the robot's joints.
+            dof = len(next(iter(checkpoint.robots.values())).mask)
         self.features = {
             ACTION: PolicyFeature(type=FeatureType.ACTION, shape=(dof,)),
             "agent_pos": PolicyFeature(type=FeatureType.STATE, shape=(dof,)),
@@ -149,16 +154,38 @@ class XekbcPyBulletEnvConfig(EnvConfig):
         from lerobot_xekbc.sim.checkpoint import check_policy_robot
 
         checkpoint = self._checkpoint()
-        if checkpoint is not None and checkpoint.robots:
-            raise XekbcError(
-                f"env xekbc_pybullet: {checkpoint.path} was trained on {checkpoint.describe()}; the env "
-                "observes one robot's own joints: evaluate it with xekbc sim-eval --policy CKPT --dataset ROOT"
-            )
         if checkpoint is not None:
             from lerobot_xekbc.kinematics.lerobot_units import card_units
 
             card = load_card(self.robot)
             check_policy_robot(checkpoint, card.name, tuple(card.model.joint_names), card_units(card).size)
+            if checkpoint.robots and not self.dataset_root:
+                raise XekbcError(
+                    f"env xekbc_pybullet: {checkpoint.path} was trained on {checkpoint.describe()}; pass "
+                    f"--env.dataset_root=ROOT, a dataset of robot '{self.robot}' alone, as the reference"
+                )
+
+    def get_env_processors(self):  # noqa: ANN201
+        """LeRobot's env processors: none for a one-robot policy; for a cross-embodiment one, the
+        robot's joints into the shared vector with its body, and its entries of the shared action
+        back (``envs.shared_joints``)."""
+        from lerobot.processor import PolicyProcessorPipeline
+
+        checkpoint = self._checkpoint()
+        if checkpoint is None or not checkpoint.robots:
+            return super().get_env_processors()
+        from lerobot_xekbc.envs.shared_joints import RobotJointsActionStep, SharedJointsObservationStep
+        from lerobot_xekbc.kinematics.cards import load_card
+        from lerobot_xekbc.kinematics.lerobot_units import card_units
+
+        self.check_policy()
+        card = load_card(self.robot)
+        robot, units = checkpoint.robots[card.name], card_units(card)
+        observe = SharedJointsObservationStep(robot, units, embodiment=checkpoint.uses_embodiment)
+        return (
+            PolicyProcessorPipeline(steps=[observe]),
+            PolicyProcessorPipeline(steps=[RobotJointsActionStep(robot, units)]),
+        )
 
     def create_envs(self, n_envs: int, use_async_envs: bool = False):  # noqa: ANN201
         """LeRobot's vector envs, after the robot check."""

@@ -20,6 +20,12 @@ PRECISIONS = {"float32": None, "bfloat16": torch.bfloat16}
 STARTS = ("mean_step", "uniform")
 
 
+def _box(mean_step: Tensor) -> Tensor:
+    """The upper corner (A,) of the normalised action box, for a mean step of one robot (A,) or of
+    each frame's robot (B, A)."""
+    return mean_step.new_ones(mean_step.shape[-1])
+
+
 def evaluation_precision(dtype: str, device: torch.device) -> AbstractContextManager:
     """The context the search evaluates energies in: autocast to ``dtype`` (a key of ``PRECISIONS``)
     on ``device``'s type, or none for float32 (nothing entered on the control loop's path)."""
@@ -37,10 +43,10 @@ def first_population(
     start: str = "mean_step",
 ) -> Tensor:
     """The search's starting candidates (batch, count, A), uniform in the box; with ``start``
-    ``"mean_step"`` the first of them is the mean demonstrated step."""
+    ``"mean_step"`` the first of them is the mean demonstrated step ((A,) or each frame's (B, A))."""
     if start not in STARTS:
         raise ValueError(f"the search's start must be one of {STARTS}, got '{start}'")
-    ones = torch.ones_like(mean_step)
+    ones = _box(mean_step)
     candidates = uniform_counter_examples(batch, count, -ones, ones, generator)
     if start == "mean_step":
         candidates[:, 0] = mean_step
@@ -61,7 +67,7 @@ def search(
     """argmin_a E(state, a) (B, A) by ``method`` (a key of ``SEARCHES``), from ``first_population``
     drawn as ``start`` says, the energies evaluated in ``dtype`` (``evaluation_precision``)."""
     candidates = first_population(state.shape[0], sampler.samples, mean_step, generator, start)
-    ones = torch.ones_like(mean_step)
+    ones = _box(mean_step)
     with evaluation_precision(dtype, state.device):
         return SEARCHES[method](energy, state, candidates, -ones, ones, sampler, generator)
 
@@ -72,7 +78,7 @@ def energy_minimum(
 ) -> Tensor:
     """Where E(s, .) is lowest now (B, A): mu(s) of the quadratic energy (kept in the box), or a short
     Algorithm 2 (``MODEL_SEARCH``) over any other energy."""
-    ones = torch.ones_like(mean_step)
+    ones = _box(mean_step)
     if isinstance(energy, QuadraticEnergy):
         return torch.maximum(torch.minimum(energy.minimum(state), ones), -ones)
     start = first_population(state.shape[0], MODEL_SEARCH.samples, mean_step)

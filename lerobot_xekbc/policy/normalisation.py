@@ -12,6 +12,10 @@ one built for a card with a ``[lerobot]`` table (the SO-101's degrees and its 0.
 joint limits are converted into those units, and the state noise, stated in rad, is converted per
 entry (``state_noise``).
 
+A cross-embodiment dataset (``xekbc build-dataset --merge``) gets a row per robot (``fit_per_robot``),
+from that robot's frames and limits; a robot outside its set gets one from its own dataset
+(``fit_placed_robot``).
+
 Sources, in order: the dataset's LeRobot statistics (``stats.json``: ``observation.state``, and, when
 the dataset has them, the features ``xekbc.joint_step`` and ``xekbc.joint_velocity``); otherwise the
 step and velocity ranges of a local dataset's frames, read once through ``lerobot_xekbc.datasets``;
@@ -22,15 +26,19 @@ from __future__ import annotations
 
 import logging
 from dataclasses import dataclass, fields
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import torch
 from torch import Tensor
 
 from lerobot_xekbc.datasets import ACTION, PROVENANCE_FILE, STATE, DatasetInfo, read_frames, read_provenance
+from lerobot_xekbc.datasets.reader import ROBOT_ID, merged_robots
 from lerobot_xekbc.errors import XekbcError
 from lerobot_xekbc.kinematics.lerobot_units import DatasetUnits, dataset_units
+
+if TYPE_CHECKING:
+    from lerobot_xekbc.datasets.placement import PlacedRobot
 
 logger = logging.getLogger(__name__)
 STEP_STATS = "xekbc.joint_step"  # statistics of a_t = action - observation.state, when a dataset has them
@@ -72,6 +80,30 @@ class JointStepStatistics:
     def to(self, device: torch.device | str) -> JointStepStatistics:
         """The same statistics on ``device``."""
         return JointStepStatistics(**{f.name: getattr(self, f.name).to(device) for f in fields(self)})
+
+    @property
+    def robots(self) -> int:
+        """How many robots the statistics hold a row each for (a cross-embodiment dataset's, in the
+        order of their ``xekbc.robot_id``), or 0 for one robot's (A,) statistics."""
+        return int(self.state_low.shape[0]) if self.state_low.ndim == 2 else 0
+
+    def of_robots(self, rows: Tensor) -> JointStepStatistics:
+        """Each frame's robot's statistics (B, A), from per-robot statistics (K, A) and the frames'
+        robot indices (B,)."""
+        return JointStepStatistics(**{f.name: getattr(self, f.name)[rows] for f in fields(self)})
+
+    def with_row(self, row: JointStepStatistics) -> JointStepStatistics:
+        """Per-robot statistics (K + 1, A) with one more robot's (A,) row after the others."""
+        return JointStepStatistics(
+            **{
+                f.name: torch.cat((getattr(self, f.name), getattr(row, f.name).unsqueeze(0)))
+                for f in fields(self)
+            }
+        )
+
+    def over_time(self) -> JointStepStatistics:
+        """Per-frame statistics (B, A) broadcast over an action chunk's time axis (B, 1, A)."""
+        return JointStepStatistics(**{f.name: getattr(self, f.name).unsqueeze(-2) for f in fields(self)})
 
     @property
     def knows_joint_limits(self) -> bool:
@@ -199,34 +231,123 @@ def fit_statistics(
 ) -> JointStepStatistics:
     """The policy's statistics from LeRobot's dataset statistics (and, through ``info``, the dataset's
     units and joint limits, and its frames when the statistics lack the joint steps), all in the
-    dataset's units; ``state_noise_std`` is in rad (converted by ``state_noise``)."""
+    dataset's units; ``state_noise_std`` is in rad (converted by ``state_noise``). A cross-embodiment
+    dataset gets a row per robot (``fit_per_robot``)."""
+    if info is not None and info.cross_embodiment:
+        return fit_per_robot(info, dof, state_noise_std, bound_margin)
     low, high = _vector(stats, STATE, "min"), _vector(stats, STATE, "max")
     if len(low) != dof:
         raise StatisticsError(f"'{STATE}' statistics have {len(low)} entries, the policy {dof} joints")
-    step_low, step_high, step_mean, velocity_scale = _step_ranges(stats, info, low, high)
+    lower, upper = np.full(dof, -np.inf), np.full(dof, np.inf)
+    units = units_of(info) if info is not None else None
+    if units is not None and units.size == dof:
+        lower, upper = units.limits()
+    ranges = _step_ranges(stats, info, low, high)
+    return _fitted(low, high, *ranges, state_noise(state_noise_std, info, dof), bound_margin, lower, upper)
+
+
+def fit_per_robot(
+    info: DatasetInfo, dof: int, state_noise_std: float, bound_margin: float
+) -> JointStepStatistics:
+    """(K, A) statistics of a cross-embodiment dataset, a row per robot in ``xekbc.robot_id`` order:
+    each robot's state, step and velocity ranges from its own frames, and its joint limits, at its
+    entries of the shared vector; an entry it has no joint for holds 0, and is clipped to 0."""
+    robots = sorted(merged_robots(info).values(), key=lambda robot: robot.index)
+    if [robot.index for robot in robots] != list(range(len(robots))):
+        raise StatisticsError(
+            f"{info.root / PROVENANCE_FILE}: the robots' indices are not 0..{len(robots) - 1}"
+        )
+    if not _has_local_frames(info):
+        raise StatisticsError(
+            f"{info.root}: a cross-embodiment dataset's per-robot statistics need its frames"
+        )
+    frames = read_frames(info, (STATE, ACTION, ROBOT_ID))
+    if frames[STATE].shape[1] != dof:
+        raise StatisticsError(f"'{STATE}' has {frames[STATE].shape[1]} entries, the policy {dof} joints")
+    rows = []
+    for robot in robots:
+        own = frames[ROBOT_ID][:, 0].astype(int) == robot.index
+        if not own.any():
+            raise StatisticsError(f"{info.root}: robot '{robot.name}' has no frames")
+        limits = robot.joint_limits
+        lower, upper = (robot.shared(np.asarray(limits[k], dtype=np.float64)) for k in ("lower", "upper"))
+        state, action, episode = frames[STATE][own], frames[ACTION][own], frames["episode_index"][own]
+        rows.append(_robot_row(state, action, episode, lower, upper, state_noise_std, bound_margin))
+    return stack_rows(rows)
+
+
+def fit_placed_robot(
+    info: DatasetInfo, robot: PlacedRobot, state_noise_std: float, bound_margin: float
+) -> JointStepStatistics:
+    """(A,) statistics of a robot outside a cross-embodiment policy's set (``datasets.placement``),
+    from its own dataset's frames put into the shared vector: its normalisation, not training."""
+    units = units_of(info)
+    frames = read_frames(info, (STATE, ACTION))
+    state, action = (robot.shared(units.to_chain(frames[key])) for key in (STATE, ACTION))
+    low, high = units.limits()
+    limits = [robot.shared(units.to_chain(np.asarray(v, dtype=np.float64))) for v in (low, high)]
+    return _robot_row(state, action, frames["episode_index"], *limits, state_noise_std, bound_margin)
+
+
+def stack_rows(rows: list[JointStepStatistics]) -> JointStepStatistics:
+    """(K, A) statistics of K robots' (A,) rows."""
+    return JointStepStatistics(
+        **{f.name: torch.stack([getattr(r, f.name) for r in rows]) for f in fields(rows[0])}
+    )
+
+
+def _robot_row(
+    state: np.ndarray,
+    action: np.ndarray,
+    episode: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    state_noise_std: float,
+    bound_margin: float,
+) -> JointStepStatistics:
+    """One robot's statistics (A,) from its frames in the shared vector (0 where it has no joint)."""
+    step = action - state
+    velocity = (state[1:] - state[:-1])[episode[1:] == episode[:-1]]
+    scale = np.abs(velocity).max(axis=0) if len(velocity) else np.abs(step).max(axis=0)
+    sigma = np.full(state.shape[1], float(state_noise_std))  # the noise step perturbs every entry
+    ranges = (step.min(axis=0), step.max(axis=0), step.mean(axis=0), scale)
+    return _fitted(state.min(axis=0), state.max(axis=0), *ranges, sigma, bound_margin, lower, upper)
+
+
+def _fitted(
+    low: np.ndarray,
+    high: np.ndarray,
+    step_low: np.ndarray,
+    step_high: np.ndarray,
+    step_mean: np.ndarray,
+    velocity_scale: np.ndarray,
+    sigma64: np.ndarray,
+    margin: float,
+    lower: np.ndarray,
+    upper: np.ndarray,
+) -> JointStepStatistics:
+    """The normalisation ranges of observed state and step ranges widened for the training noise
+    ``sigma64`` (per entry, float64) and ``margin``."""
     # Perturbed states and the steps back from them lie up to NOISE_BOUND_SIGMAS x state_noise_std
     # further out; a joint the data never moves still gets that much room (and a velocity scale of
     # one standard deviation), so that the noise does not blow up its normalised value.
     # The per-entry noise is computed in float64 and rounded once, so that a dataset in radians
     # gets bit for bit the statistics of a scalar noise.
-    sigma64, margin = state_noise(state_noise_std, info, dof), bound_margin
+    low, high = np.asarray(low, np.float32), np.asarray(high, np.float32)
+    step_low, step_high = np.asarray(step_low, np.float32), np.asarray(step_high, np.float32)
     sigma = np.maximum(sigma64, 1e-6).astype(np.float32)
     reach = (NOISE_BOUND_SIGMAS * sigma64).astype(np.float32)
     span = np.maximum(high - low, np.maximum(2 * (NOISE_BOUND_SIGMAS * sigma64), 1e-6).astype(np.float32))
     step_span = np.maximum(step_high - step_low, 1e-6)
     middle = (high + low) / 2
-    lower, upper = np.full(dof, -np.inf), np.full(dof, np.inf)
-    units = units_of(info) if info is not None else None
-    if units is not None and units.size == dof:
-        lower, upper = units.limits()
 
     def tensor(value: np.ndarray) -> Tensor:
-        return torch.as_tensor(value, dtype=torch.float32)
+        return torch.as_tensor(np.asarray(value, dtype=np.float32), dtype=torch.float32)
 
     return JointStepStatistics(
         state_low=tensor(middle - (0.5 + margin) * span),
         state_high=tensor(middle + (0.5 + margin) * span),
-        velocity_scale=tensor(np.maximum(velocity_scale, sigma)),
+        velocity_scale=tensor(np.maximum(np.asarray(velocity_scale, np.float32), sigma)),
         step_low=tensor(step_low - margin * step_span - reach),
         step_high=tensor(step_high + margin * step_span + reach),
         step_mean=tensor(step_mean),

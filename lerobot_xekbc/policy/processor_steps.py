@@ -11,18 +11,24 @@ from typing import Any
 import torch
 from lerobot.configs import PipelineFeatureType, PolicyFeature
 from lerobot.lerobot_types import EnvTransition, TransitionKey
-from lerobot.processor import AbsoluteActionsProcessorStep, ProcessorStep, ProcessorStepRegistry
+from lerobot.processor import (
+    AbsoluteActionsProcessorStep,
+    ProcessorStep,
+    ProcessorStepRegistry,
+    RelativeActionsProcessorStep,
+)
 from lerobot.utils.constants import OBS_STATE
 from torch import Tensor
 
 from lerobot_xekbc.datasets import PREVIOUS_STATE
+from lerobot_xekbc.datasets.reader import EMBODIMENT
 from lerobot_xekbc.policy.normalisation import JointStepNormaliser, JointStepStatistics, StatisticsError
 
 # Keys the pre-processor hands the policy besides observation.state (the normalised q_t).
 OBS_PREVIOUS_STATE = PREVIOUS_STATE  # q_(t-1): the dataset's column, or split off a two-frame window
 OBS_VELOCITY = "observation.xekbc_velocity"  # normalised q_t - q_(t-1), when a window was given
 OBS_SCALED_STATE = "observation.xekbc_scaled_state"  # q_t in velocity units, for the next call's velocity
-MEAN_STEP = "xekbc_mean_step"  # complementary data: the normalised mean demonstrated step (A,)
+MEAN_STEP = "xekbc_mean_step"  # complementary data: the normalised mean demonstrated step (A,) or (B, A)
 
 
 def _observation(transition: EnvTransition) -> dict[str, Any]:
@@ -90,6 +96,46 @@ class StateNoiseStep(ProcessorStep):
         return features
 
 
+@ProcessorStepRegistry.register("xekbc_state_cache")
+@dataclass
+class StateCacheStep(RelativeActionsProcessorStep):
+    """LeRobot's relative-action step (disabled: it caches q_t for the post-processor), also caching
+    the frame's ``observation.embodiment`` when it has one, so that the post-processor maps the step
+    back with that robot's statistics and limits."""
+
+    _last_body: Tensor | None = field(default=None, init=False, repr=False)
+
+    def __call__(self, transition: EnvTransition) -> EnvTransition:
+        body = _observation(transition).get(EMBODIMENT)
+        self._last_body = body[:, -1] if body is not None and body.ndim == 3 else body
+        return super().__call__(transition)
+
+    def get_cached_body(self) -> Tensor | None:
+        """The last frame's ``observation.embodiment`` (B, E), or None."""
+        return self._last_body
+
+
+def robot_rows(body: Tensor | None, statistics: JointStepStatistics, where: str) -> Tensor:
+    """Each frame's row of per-robot statistics (B,): the robot its ``observation.embodiment``'s
+    one-hot id names (``datasets.reader.embodiment_vector``); a body with no id (a robot outside the
+    set, ``datasets.placement``) takes the row after the set's, when the statistics have one."""
+    rows = statistics.robots
+    if body is None:
+        raise StatisticsError(
+            f"{where}: statistics of {rows} robots need each frame's '{EMBODIMENT}' (which robot it is)"
+        )
+    ids = body.shape[-1] - 3 * statistics.state_low.shape[-1]  # the one-hot before K, lower, upper
+    one_hot = body[..., : max(ids, 0)]
+    named = ((one_hot == 1).sum(dim=-1) == 1) & ((one_hot == 0).sum(dim=-1) == ids - 1)
+    unnamed = (one_hot == 0).all(dim=-1) & (rows == ids + 1)
+    if ids < 1 or rows not in (ids, ids + 1) or not torch.all(named | unnamed):
+        raise StatisticsError(
+            f"{where}: '{EMBODIMENT}' does not name one of the policy's robots by its one-hot id; a robot "
+            "outside its set needs its own statistics (xekbc sim-eval --zero-shot)"
+        )
+    return torch.where(unnamed, torch.full_like(one_hot.argmax(dim=-1), ids), one_hot.argmax(dim=-1))
+
+
 @dataclass
 class _StatisticsStep(ProcessorStep):
     """A step holding the policy's statistics, saved in the processor's safetensors file."""
@@ -126,7 +172,8 @@ class _StatisticsStep(ProcessorStep):
 @dataclass
 class JointNormalizerStep(_StatisticsStep):
     """q_t to [-1, 1], q_t - q_(t-1) by the velocity scale, the action to the joint step
-    a_t = action - q_t in [-1, 1]; adds the normalised mean step for the policy's search."""
+    a_t = action - q_t in [-1, 1]; adds the normalised mean step for the policy's search. Statistics
+    of several robots (a cross-embodiment dataset's) normalise each frame with its robot's row."""
 
     def __call__(self, transition: EnvTransition) -> EnvTransition:
         observation = _observation(transition)
@@ -134,6 +181,10 @@ class JointNormalizerStep(_StatisticsStep):
         if q is None:
             return transition
         normaliser = self.normaliser(q)
+        robots = normaliser.statistics.robots
+        if robots:
+            rows = robot_rows(observation.get(EMBODIMENT), normaliser.statistics, self._registry_name)
+            normaliser = JointStepNormaliser(normaliser.statistics.of_robots(rows.to(q.device)))
         previous = observation.pop(OBS_PREVIOUS_STATE, None)
         observation[OBS_STATE] = normaliser.position(q)
         observation[OBS_SCALED_STATE] = normaliser.scaled_position(q)
@@ -156,6 +207,9 @@ class JointTargetStep(_StatisticsStep, AbsoluteActionsProcessorStep):
     joint limits when the dataset stated them and ``clip_to_joint_limits`` is set; both in the
     dataset's units (an SO-101 dataset's degrees are clipped to the limits in degrees).
 
+    With statistics of several robots, each frame's robot is the one its ``observation.embodiment``,
+    cached by the pre-processor's ``StateCacheStep``, names: its step range and its limits apply.
+
     q_t is the state LeRobot's ``RelativeActionsProcessorStep`` of the pre-processor cached on this
     tick (``relative_step``, which LeRobot reconnects when it loads the processors). That step stays
     disabled (the normaliser makes the step relative), so LeRobot's rollout, which refuses enabled
@@ -174,6 +228,16 @@ class JointTargetStep(_StatisticsStep, AbsoluteActionsProcessorStep):
                 "xekbc_joint_target: no state cached by the pre-processor; run it on the observation first"
             )
         normaliser = self.normaliser(action)
+        robots = normaliser.statistics.robots
+        if robots:
+            body = (
+                self.relative_step.get_cached_body()
+                if isinstance(self.relative_step, StateCacheStep)
+                else None
+            )
+            rows = robot_rows(body, normaliser.statistics, self._registry_name).to(action.device)
+            statistics = normaliser.statistics.of_robots(rows)
+            normaliser = JointStepNormaliser(statistics.over_time() if action.ndim == 3 else statistics)
         q = q.to(device=action.device, dtype=action.dtype)
         target = normaliser.unstep(action) + (q.unsqueeze(-2) if action.ndim == 3 else q)
         if self.clip_to_joint_limits and normaliser.statistics.knows_joint_limits:

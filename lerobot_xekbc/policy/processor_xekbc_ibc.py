@@ -5,7 +5,8 @@ statistics, the joint limits and the state noise are converted into them where t
 made (``normalisation``), so no step assumes radians.
 
 Pre-processor: rename, batch, device, the two-frame window split, the training state noise, LeRobot's
-relative-action step (disabled: it caches q_t for the post-processor), LeRobot's normaliser
+relative-action step (disabled: ``StateCacheStep`` caches q_t, and the body of a cross-embodiment
+dataset's frame, for the post-processor), LeRobot's normaliser
 (identity: kept so that ``lerobot-train``'s overrides find it), and our joint normaliser (q_t, the
 velocity, and the step a_t = action - q_t). Post-processor: LeRobot's unnormaliser (identity), our
 joint target (q_t + a_t, clipped to the joint limits), and back to the CPU.
@@ -21,7 +22,7 @@ from __future__ import annotations
 from typing import Any
 
 import torch
-from lerobot.processor import PolicyAction, PolicyProcessorPipeline, RelativeActionsProcessorStep
+from lerobot.processor import PolicyAction, PolicyProcessorPipeline
 from lerobot.processor.factory import make_default_policy_processor_steps, make_policy_processor_pipelines
 
 from lerobot_xekbc.policy.configuration_xekbc_ibc import XekbcIBCConfig
@@ -36,6 +37,7 @@ from lerobot_xekbc.policy.processor_steps import (
     JointNormalizerStep,
     JointTargetStep,
     ObservationWindowStep,
+    StateCacheStep,
     StateNoiseStep,
 )
 
@@ -78,7 +80,7 @@ def make_xekbc_ibc_pre_post_processors(
     if statistics is None:
         statistics = statistics_for(config, dataset_stats, meta)
     defaults = make_default_policy_processor_steps(config, None)
-    state_cache = RelativeActionsProcessorStep(enabled=False)
+    state_cache = StateCacheStep(enabled=False)
     return make_policy_processor_pipelines(
         input_steps=[
             defaults.rename_observations,

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from lerobot_xekbc.datasets import ENVIRONMENT_STATE, STATE, is_dataset, read_info
-from lerobot_xekbc.datasets.reader import MergedRobot, merged_robots
+from lerobot_xekbc.datasets.reader import EMBODIMENT, MergedRobot, merged_robots
 from lerobot_xekbc.errors import XekbcError
 from lerobot_xekbc.kinematics.lerobot_units import DatasetUnits
 from lerobot_xekbc.policy.migration import PAIRS
@@ -38,6 +38,7 @@ class CheckpointInfo:
     joint_names: tuple[str, ...]
     units: DatasetUnits | None = None
     robots: dict[str, MergedRobot] | None = None  # a cross-embodiment dataset's robots
+    uses_embodiment: bool = False  # takes observation.embodiment
 
     def describe(self) -> str:
         """'robot <name> (joints [...])' as far as the checkpoint tells."""
@@ -137,6 +138,7 @@ def read_checkpoint(path: str | Path) -> CheckpointInfo:
         joint_names=units.joint_names if units is not None else (),
         units=units,
         robots=robots,
+        uses_embodiment=EMBODIMENT in inputs,
     )
 
 

@@ -15,7 +15,9 @@ from typing import Protocol
 import numpy as np
 
 from lerobot_xekbc.datasets import ENVIRONMENT_STATE, STATE
+from lerobot_xekbc.datasets.placement import PlacedRobot
 from lerobot_xekbc.datasets.reader import EMBODIMENT, MergedRobot
+from lerobot_xekbc.errors import XekbcError
 from lerobot_xekbc.kinematics.cards import RobotCard
 from lerobot_xekbc.kinematics.lerobot_units import card_units
 from lerobot_xekbc.sim.checkpoint import CheckpointInfo, check_policy_robot, read_checkpoint
@@ -44,9 +46,17 @@ class PolicyController:
     energy search, a diffusion policy's noise) gives the same rollout from the same checkpoint.
     A policy trained on a cross-embodiment dataset drives any of its robots: the robot's joints go
     into the shared vector (with its ``observation.embodiment`` where the policy takes it) and its
-    own entries of the shared action come back."""
+    own entries of the shared action come back. Given ``unseen_dataset``, it drives a robot outside
+    the set zero-shot: placed in the layout, its joints without an entry held where they started."""
 
-    def __init__(self, path: str | Path, device: str = "cpu", task: str = "", seed: int = 0) -> None:
+    def __init__(
+        self,
+        path: str | Path,
+        device: str = "cpu",
+        task: str = "",
+        seed: int = 0,
+        unseen_dataset: Path | None = None,
+    ) -> None:
         logging.getLogger("lerobot.utils.import_utils").setLevel(logging.ERROR)
         import torch
         from lerobot.configs.policies import PreTrainedConfig
@@ -68,7 +78,10 @@ class PolicyController:
         inputs = self.policy.config.input_features or {}
         self.environment_state = ENVIRONMENT_STATE in inputs
         self.embodiment = EMBODIMENT in inputs
-        self.place: MergedRobot | None = None  # the driven robot's entries of a cross-embodiment policy
+        # The driven robot's entries of a cross-embodiment policy's shared vector.
+        self.place: MergedRobot | PlacedRobot | None = None
+        self.unseen_dataset = unseen_dataset  # a robot outside the set: its own dataset, for its statistics
+        self._hold: np.ndarray | None = None  # a placed robot's chain angles at the rollout's start
         self.units = None
         self.task = task
         self.seed = seed
@@ -76,22 +89,65 @@ class PolicyController:
         self._torch = torch
 
     def check_robot(self, card: RobotCard) -> None:
-        """Refuse to drive a robot other than the one the checkpoint was trained for."""
+        """Refuse to drive a robot other than the one the checkpoint was trained for (or, with
+        ``unseen_dataset``, place a robot outside a cross-embodiment policy's set in its layout)."""
+        if self.unseen_dataset is not None:
+            self._place_unseen(card)
+            return
         check_policy_robot(self.info, card.name, tuple(card.model.joint_names), card_units(card).size)
         if self.info.robots:
             self.place, self.units = self.info.robots[card.name], card_units(card)
+
+    def _place_unseen(self, card: RobotCard) -> None:
+        """Zero-shot: the robot's joints in the policy's shared layout (``datasets.placement``), and
+        for per-robot statistics a row of its own, fitted from its dataset."""
+        from lerobot_xekbc.datasets import read_info
+        from lerobot_xekbc.datasets.placement import place_robot
+        from lerobot_xekbc.policy.normalisation import fit_placed_robot
+        from lerobot_xekbc.policy.processor_steps import JointNormalizerStep, JointTargetStep
+
+        robots = self.info.robots
+        if not robots:
+            raise XekbcError(
+                f"{self.info.path}: a zero-shot rollout needs a policy trained on a cross-embodiment dataset, "
+                f"this one was trained on {self.info.describe()}"
+            )
+        if card.name in robots:
+            raise XekbcError(
+                f"{self.info.path}: robot '{card.name}' is one of the policy's robots ({', '.join(robots)}); "
+                "a zero-shot rollout is for a robot outside its set"
+            )
+        root = self.info.dataset_root
+        self.place = place_robot(read_info(root).cross_embodiment, card, str(root))
+        self.units = card_units(card)
+        steps = [
+            s
+            for s in (*self.pre.steps, *self.post.steps)
+            if isinstance(s, (JointNormalizerStep, JointTargetStep))
+        ]
+        if steps and steps[0].statistics is not None and steps[0].statistics.robots == len(robots):
+            config = self.policy.config
+            row = fit_placed_robot(
+                read_info(self.unseen_dataset), self.place, config.state_noise_std, config.bound_margin
+            )
+            for step in steps:
+                step.load_state_dict(step.statistics.with_row(row).state_dict())
 
     def reset(self) -> None:
         """Clear the policy's observation window and action queue, and reseed torch's generator."""
         self._torch.manual_seed(self.seed)
         self.policy.reset()
+        self._hold = None
 
     def __call__(self, step: int, q: np.ndarray) -> np.ndarray:
         torch = self._torch
         place = self.place
         if self.info.robots and place is None:
             raise RuntimeError("a cross-embodiment policy drives a robot once check_robot has named it")
-        values = np.asarray(q, dtype=float) if place is None else place.shared(self.units.to_chain(q))
+        chain = None if place is None else self.units.to_chain(q)
+        if isinstance(place, PlacedRobot) and self._hold is None:
+            self._hold = chain
+        values = np.asarray(q, dtype=float) if place is None else place.shared(chain)
         state = torch.as_tensor(np.asarray(values, dtype=np.float32)).unsqueeze(0)
         observation = {STATE: state, "task": [self.task]}
         if self.environment_state:
@@ -101,7 +157,10 @@ class PolicyController:
         with torch.inference_mode():
             action = self.post(self.policy.select_action(self.pre(observation)))
         target = action.detach().to("cpu").numpy().reshape(-1).astype(float)
-        return target if place is None else self.units.from_chain(place.joints(target))
+        if place is None:
+            return target
+        own = place.joints(target, self._hold) if isinstance(place, PlacedRobot) else place.joints(target)
+        return self.units.from_chain(own)
 
 
 class InProcessController:

@@ -34,6 +34,7 @@ class SimEvalOptions:
     device: str = "cpu"
     embodiment_model: Path | None = None
     robot: str | Path | None = None  # robot card name or .toml path (default: the one the dataset names)
+    zero_shot: bool = False  # drive a robot outside a cross-embodiment policy's set (PolicyController)
     record: bool = True
     snapshots: bool = True
     progress: bool = True
@@ -94,7 +95,9 @@ def sim_eval(
     controller: Controller = (
         ReplayController(reference)
         if policy is None
-        else PolicyController(policy, options.device, reference.task, options.seed)
+        else PolicyController(
+            policy, options.device, reference.task, options.seed, root if options.zero_shot else None
+        )
     )
     controller.check_robot(card)
     params = SimParams(
