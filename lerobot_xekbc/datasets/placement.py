@@ -79,6 +79,7 @@ def place_robot(cross_embodiment: dict, card: RobotCard, where: str = "the datas
     free = tuple(j for j in range(own.dof) if j not in placed)
     model = card.model
     lower, upper = np.asarray(model.lower, float)[placed], np.asarray(model.upper, float)[placed]
-    body = embodiment_vector(0, len(robots), aligned, tuple(indices), lower, upper)
-    body[: len(robots)] = 0.0  # none of the set's ids
+    body = embodiment_vector(
+        None, len(robots), aligned, tuple(indices), lower, upper
+    )  # none of the set's ids
     return PlacedRobot(card.name, tuple(model.joint_names), tuple(placed), tuple(indices), free, size, body)

@@ -222,18 +222,19 @@ def shared_vector(q: np.ndarray, indices: tuple[int, ...], size: int) -> np.ndar
 
 
 def embodiment_vector(
-    index: int,
+    index: int | None,
     robots: int,
     aligned_k: np.ndarray,
     indices: tuple[int, ...],
     lower: np.ndarray,
     upper: np.ndarray,
 ) -> np.ndarray:
-    """A robot's ``observation.embodiment``: its one-hot id among ``robots``, its aligned joint
-    matrix flattened, then its lower and upper limits per entry of the shared vector (0 where it has
-    no joint or the limit is unbounded)."""
+    """A robot's ``observation.embodiment``: its one-hot id among ``robots`` (all 0 for ``index``
+    None, a robot outside the set), its aligned joint matrix flattened, then its lower and upper
+    limits per entry of the shared vector (0 where it has no joint or the limit is unbounded)."""
     one_hot = np.zeros(robots, dtype=np.float32)
-    one_hot[index] = 1.0
+    if index is not None:
+        one_hot[index] = 1.0
     aligned = np.asarray(aligned_k, dtype=np.float32).reshape(-1)
     size = len(aligned)
     bounds = [
@@ -241,6 +242,12 @@ def embodiment_vector(
         for v in (np.asarray(lower, float), np.asarray(upper, float))
     ]
     return np.concatenate((one_hot, aligned, *bounds))
+
+
+def embodiment_ids(embodiment_size: int, size: int) -> int:
+    """How many robot ids open an ``observation.embodiment`` of ``embodiment_size`` entries over a
+    shared vector of ``size`` (``embodiment_vector``: the one-hot, then K, lower, upper per entry)."""
+    return embodiment_size - 3 * size
 
 
 def merged_robots(info: DatasetInfo) -> dict[str, MergedRobot]:

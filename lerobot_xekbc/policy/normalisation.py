@@ -182,7 +182,13 @@ def _vector(stats: dict[str, Any], key: str, name: str) -> np.ndarray:
 def _frame_ranges(info: DatasetInfo) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Step low, high, mean and the largest velocity magnitude from every frame of a local dataset."""
     frames = read_frames(info, (STATE, ACTION))
-    state, action, episode = frames[STATE], frames[ACTION], frames["episode_index"]
+    return _ranges_of(frames[STATE], frames[ACTION], frames["episode_index"])
+
+
+def _ranges_of(
+    state: np.ndarray, action: np.ndarray, episode: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Step low, high, mean and the largest velocity magnitude within episodes, of frames in order."""
     step = action - state
     velocity = (state[1:] - state[:-1])[episode[1:] == episode[:-1]]
     scale = np.abs(velocity).max(axis=0) if len(velocity) else np.abs(step).max(axis=0)
@@ -306,11 +312,8 @@ def _robot_row(
     bound_margin: float,
 ) -> JointStepStatistics:
     """One robot's statistics (A,) from its frames in the shared vector (0 where it has no joint)."""
-    step = action - state
-    velocity = (state[1:] - state[:-1])[episode[1:] == episode[:-1]]
-    scale = np.abs(velocity).max(axis=0) if len(velocity) else np.abs(step).max(axis=0)
     sigma = np.full(state.shape[1], float(state_noise_std))  # the noise step perturbs every entry
-    ranges = (step.min(axis=0), step.max(axis=0), step.mean(axis=0), scale)
+    ranges = _ranges_of(state, action, episode)
     return _fitted(state.min(axis=0), state.max(axis=0), *ranges, sigma, bound_margin, lower, upper)
 
 

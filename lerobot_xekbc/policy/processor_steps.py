@@ -21,7 +21,7 @@ from lerobot.utils.constants import OBS_STATE
 from torch import Tensor
 
 from lerobot_xekbc.datasets import PREVIOUS_STATE
-from lerobot_xekbc.datasets.reader import EMBODIMENT
+from lerobot_xekbc.datasets.reader import EMBODIMENT, embodiment_ids
 from lerobot_xekbc.policy.normalisation import JointStepNormaliser, JointStepStatistics, StatisticsError
 
 # Keys the pre-processor hands the policy besides observation.state (the normalised q_t).
@@ -124,7 +124,7 @@ def robot_rows(body: Tensor | None, statistics: JointStepStatistics, where: str)
         raise StatisticsError(
             f"{where}: statistics of {rows} robots need each frame's '{EMBODIMENT}' (which robot it is)"
         )
-    ids = body.shape[-1] - 3 * statistics.state_low.shape[-1]  # the one-hot before K, lower, upper
+    ids = embodiment_ids(body.shape[-1], statistics.state_low.shape[-1])
     one_hot = body[..., : max(ids, 0)]
     named = ((one_hot == 1).sum(dim=-1) == 1) & ((one_hot == 0).sum(dim=-1) == ids - 1)
     unnamed = (one_hot == 0).all(dim=-1) & (rows == ids + 1)
