@@ -2,9 +2,11 @@
 forced: the median of |predicted step| / |demonstrated step| and of the predicted step's projection
 on the demonstrated one (1 = the whole step). A policy whose steps fall short completes the path late
 in closed loop (a pace above 1). Works for a one-robot checkpoint and for one of a cross-embodiment
-dataset (its robot's frames go into the shared vector with its body). Run:
+dataset (its robot's frames go into the shared vector with its body). ``--inference minimum`` runs
+a quadratic-energy checkpoint with its exact argmin mu(s) instead of the search it was saved with.
+Run:
 
-    .venv/bin/python benchmarks/step_shrinkage.py CKPT [CKPT ...] --dataset ROBOT_DATASET
+    .venv/bin/python benchmarks/step_shrinkage.py CKPT [CKPT ...] --dataset ROBOT_DATASET [--inference minimum]
 """
 
 from __future__ import annotations
@@ -18,12 +20,14 @@ import torch
 
 from lerobot_xekbc.datasets import ACTION, PREVIOUS_STATE, STATE, read_frames, read_info
 from lerobot_xekbc.datasets.reader import EMBODIMENT
+from lerobot_xekbc.policy.configuration_xekbc_ibc import INFERENCE_METHODS
 from lerobot_xekbc.policy.normalisation import units_of
 from lerobot_xekbc.sim.checkpoint import read_checkpoint
 
 
-def step_shrinkage(checkpoint: Path, dataset: Path) -> tuple[float, float]:
-    """(median |predicted| / |demonstrated|, median projection) of the checkpoint's steps."""
+def step_shrinkage(checkpoint: Path, dataset: Path, inference: str | None = None) -> tuple[float, float]:
+    """(median |predicted| / |demonstrated|, median projection) of the checkpoint's steps, searched
+    as the checkpoint says or by ``inference``."""
     from lerobot.configs.policies import PreTrainedConfig
     from lerobot.policies.factory import get_policy_class, make_pre_post_processors
     from lerobot.utils.import_utils import register_third_party_plugins
@@ -31,6 +35,8 @@ def step_shrinkage(checkpoint: Path, dataset: Path) -> tuple[float, float]:
     register_third_party_plugins()
     info = read_checkpoint(checkpoint)
     config = PreTrainedConfig.from_pretrained(checkpoint)
+    if inference is not None:
+        config.inference = inference
     policy = get_policy_class(config.type).from_pretrained(checkpoint, config=config).eval()
     pre, post = make_pre_post_processors(policy.config, pretrained_path=str(checkpoint))
     robot = read_info(dataset).robot
@@ -61,12 +67,15 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("checkpoints", type=Path, nargs="+", metavar="CKPT")
     parser.add_argument("--dataset", type=Path, required=True, metavar="ROOT", help="the robot's own dataset")
+    parser.add_argument(
+        "--inference", choices=INFERENCE_METHODS, help="the search to run (default: the checkpoint's)"
+    )
     args = parser.parse_args()
     logging.getLogger("lerobot").setLevel(logging.ERROR)
-    print("| checkpoint | median abs. ratio | median projection |\n|---|---:|---:|")
+    print("| checkpoint | inference | median abs. ratio | median projection |\n|---|---|---:|---:|")
     for checkpoint in args.checkpoints:
-        ratio, projection = step_shrinkage(checkpoint, args.dataset)
-        print(f"| {checkpoint} | {ratio:.3f} | {projection:.3f} |")
+        ratio, projection = step_shrinkage(checkpoint, args.dataset, args.inference)
+        print(f"| {checkpoint} | {args.inference or 'as saved'} | {ratio:.3f} | {projection:.3f} |")
 
 
 if __name__ == "__main__":

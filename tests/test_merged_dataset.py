@@ -100,12 +100,12 @@ def test_the_card_says_cross_embodiment_and_lists_the_robots(built) -> None:  # 
     assert meta["cross_embodiment"]["episode_robots"] == ROBOTS
 
 
-def _train(policy: list[str], root: Path, out: Path) -> subprocess.CompletedProcess:
+def _train(policy: list[str], root: Path, out: Path, repo_id: str = REPO_ID) -> subprocess.CompletedProcess:
     return subprocess.run(
         [
             str(Path(sys.executable).parent / "lerobot-train"),
             *policy,
-            f"--dataset.repo_id={REPO_ID}",
+            f"--dataset.repo_id={repo_id}",
             f"--dataset.root={root}",
             "--policy.device=cpu",
             "--policy.push_to_hub=false",
@@ -191,11 +191,12 @@ def test_one_policy_of_the_merged_dataset_drives_each_of_its_robots_in_simulatio
 @pytest.fixture(scope="module")
 def ibc_checkpoint(built, tmp_path_factory) -> Path:  # noqa: ANN001
     """xekbc_ibc trained two steps on the merged dataset by lerobot-train with the merged schedule's
-    config (configs/train/xekbc_ibc_merged.json), its energy the MLP one."""
+    config (configs/train/xekbc_ibc_merged.json, as users run it: the quadratic energy, its exact
+    minimum at inference)."""
     root, _ = built
     out = tmp_path_factory.mktemp("ibc") / "run"
     config = f"--config_path={configs_dir() / 'train' / 'xekbc_ibc_merged.json'}"
-    result = _train([config, "--policy.energy=mlp"], root, out)
+    result = _train([config], root, out)
     assert result.returncode == 0, result.stderr[-3000:]
     return out / "checkpoints" / "000002" / "pretrained_model"
 
@@ -218,8 +219,9 @@ def test_lerobot_trains_xekbc_ibc_on_the_merged_dataset_with_the_body_beside_the
     from safetensors import safe_open
 
     with safe_open(checkpoint / "model.safetensors", framework="pt") as weights:
-        first = weights.get_tensor("energy.net.0.weight")
-    assert first.shape[1] == 2 * size + body + size  # (q, velocity, body) and the step
+        first = weights.get_tensor("energy.centre.0.weight")
+    assert first.shape[1] == 2 * size + body  # mu of (q, velocity, body)
+    assert config["energy"] == "quadratic" and config["inference"] == "minimum"
     options = SimEvalOptions(record=False, snapshots=False, progress=False)
     report = sim_eval(checkpoint, single.datasets["amir"], tmp_path / "amir", options)
     assert report.rollout.q.shape[1] == load_card("amir").K.dof
@@ -283,8 +285,8 @@ def test_lerobot_eval_drives_a_robot_of_the_set_through_the_env_processors(
 
 def test_xekbc_ibc_normalises_and_clips_each_frame_by_its_own_robot(built, ibc_checkpoint: Path) -> None:  # noqa: ANN001
     """The checkpoint's processors hold a row of statistics per robot: a frame is normalised with
-    its robot's state range and its step goes back within that robot's joint limits, 0 where it has
-    no joint; a body outside the set is refused."""
+    its robot's state range and its step goes back within that robot's speed and joint limits, 0
+    where it has no joint; a body outside the set is refused."""
     import torch
     from lerobot.policies.factory import make_pre_post_processors
 
@@ -311,6 +313,13 @@ def test_xekbc_ibc_normalises_and_clips_each_frame_by_its_own_robot(built, ibc_c
             np.float32(robot.joint_limits["upper"]),
         )
         assert np.all(statistics.joint_upper[robot.index].numpy()[~robot.mask] == 0)
+        step_limit = statistics.step_limit[robot.index].numpy()  # one frame at the speed limits
+        np.testing.assert_allclose(
+            step_limit[list(robot.indices)],
+            np.float32(robot.joint_limits["velocity"]) / np.float32(info.fps),
+            rtol=1e-6,
+        )
+        assert np.all(step_limit[~robot.mask] == 0)
     # One batch holding a frame of each robot: each normalised by its own row, each clipped to its own limits.
     rows = [int(np.flatnonzero(frames[ROBOT_ID][:, 0] == robot.index)[0]) for robot in robots.values()]
     q = torch.as_tensor(frames["observation.state"][rows])
@@ -320,7 +329,13 @@ def test_xekbc_ibc_normalises_and_clips_each_frame_by_its_own_robot(built, ibc_c
     low, high = statistics.state_low[index], statistics.state_high[index]
     torch.testing.assert_close(out["observation.state"], 2 * (q - low) / (high - low) - 1)
     targets = post(torch.full_like(q, 1e4))  # a step far beyond every limit
-    torch.testing.assert_close(targets, statistics.joint_upper[index])
+    upper, step_limit = statistics.joint_upper[index], statistics.step_limit[index]
+    assert torch.any(q + step_limit < upper)  # the speed limit binds somewhere
+    torch.testing.assert_close(targets, torch.minimum(q + step_limit, upper))
+    (target_step,) = [step for step in post.steps if type(step).__name__ == "JointTargetStep"]
+    target_step.clip_to_speed_limits = False
+    pre({"observation.state": q, EMBODIMENT: body})
+    torch.testing.assert_close(post(torch.full_like(q, 1e4)), upper)
     with pytest.raises(StatisticsError, match="does not name one of the policy.s robots"):
         pre({"observation.state": q[:1], EMBODIMENT: torch.zeros_like(body[:1])})
 
@@ -358,9 +373,17 @@ def test_a_robot_outside_the_set_is_placed_in_the_layout_as_the_set_s_own_are(
     np.testing.assert_array_equal(back[list(placed.free)], hold[list(placed.free)])
 
 
+@pytest.fixture(scope="module")
+def outside(tmp_path_factory) -> Path:  # noqa: ANN001
+    """The own dataset of a robot outside the set (mh5), from the same demo."""
+    root = tmp_path_factory.mktemp("outside")
+    return build_datasets([bundled_demo()], ["mh5"], root, BuildOptions(progress=False)).datasets["mh5"]
+
+
 def test_sim_eval_drives_a_robot_outside_the_set_zero_shot(
     built,  # noqa: ANN001
     ibc_checkpoint: Path,
+    outside: Path,
     tmp_path: Path,
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
@@ -372,7 +395,6 @@ def test_sim_eval_drives_a_robot_outside_the_set_zero_shot(
     from lerobot_xekbc.sim.evaluate import SimEvalOptions, sim_eval
 
     root, single = built
-    mh5 = build_datasets([bundled_demo()], ["mh5"], tmp_path / "mh5", BuildOptions(progress=False))
     fed: list[dict] = []
     pre = PolicyController.check_robot
 
@@ -383,7 +405,7 @@ def test_sim_eval_drives_a_robot_outside_the_set_zero_shot(
 
     monkeypatch.setattr(PolicyController, "check_robot", spy)
     options = SimEvalOptions(record=False, snapshots=False, progress=False, zero_shot=True)
-    report = sim_eval(ibc_checkpoint, mh5.datasets["mh5"], tmp_path / "zero_shot", options)
+    report = sim_eval(ibc_checkpoint, outside, tmp_path / "zero_shot", options)
     assert report.rollout.q.shape[1] == load_card("mh5").K.dof
     assert np.isfinite(report.metrics["aligned_distance_m"])
     placed = place_robot(read_info(root).cross_embodiment, load_card("mh5"))
@@ -396,7 +418,72 @@ def test_sim_eval_drives_a_robot_outside_the_set_zero_shot(
     with pytest.raises(XekbcError, match="robot 'nao' is one of the policy's robots"):
         sim_eval(ibc_checkpoint, single.datasets["nao"], tmp_path / "nao", options)
     with pytest.raises(XekbcError, match="cannot drive robot 'mh5'"):
-        sim_eval(ibc_checkpoint, mh5.datasets["mh5"], tmp_path / "refused", SimEvalOptions(progress=False))
+        sim_eval(ibc_checkpoint, outside, tmp_path / "refused", SimEvalOptions(progress=False))
+
+
+def test_a_robot_outside_the_set_is_placed_and_fine_tuned_by_lerobot_train(
+    built,  # noqa: ANN001
+    ibc_checkpoint: Path,
+    outside: Path,
+    tmp_path: Path,
+) -> None:
+    """place-robot writes the robot's episodes in the set's layout (its chain angles exactly at its
+    entries, 0 elsewhere, its body without an id) and the policy with the robot's statistics row;
+    lerobot-train fine-tunes that copy on them and sim-eval --zero-shot drives the robot with the
+    result; a robot of the set is refused, and an existing output is kept."""
+    import torch
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+    from lerobot.policies.factory import make_pre_post_processors
+    from safetensors.torch import load_file
+
+    from lerobot_xekbc.datasets.placement import place_robot
+    from lerobot_xekbc.policy import XekbcIBCConfig
+    from lerobot_xekbc.policy.normalisation import fit_placed_robot
+    from lerobot_xekbc.sim.evaluate import SimEvalOptions, sim_eval
+    from lerobot_xekbc.sim.fine_tune import place_for_fine_tune
+
+    root, single = built
+    out = tmp_path / "placed"
+    assert (
+        main(["place-robot", "--policy", str(ibc_checkpoint), "--dataset", str(outside), "--out", str(out)])
+        == 0
+    )
+    placed_root = out / "dataset" / "local" / "xekbc_placed_mh5"
+    dataset = LeRobotDataset("local/xekbc_placed_mh5", root=placed_root)
+    placed = place_robot(read_info(root).cross_embodiment, load_card("mh5"))
+    own = read_frames(read_info(outside), ["observation.state", "action"])
+    for key in ("observation.state", "action"):
+        shared = _column(dataset, key)
+        np.testing.assert_array_equal(shared[:, list(placed.indices)], own[key].astype(np.float32))
+        assert np.all(shared[:, ~placed.mask] == 0)
+    assert np.all(_column(dataset, EMBODIMENT) == placed.embodiment.astype(np.float32))
+    config = XekbcIBCConfig.from_pretrained(out / "policy")
+    pre, _ = make_pre_post_processors(config, pretrained_path=str(out / "policy"))
+    (normaliser,) = [step for step in pre.steps if type(step).__name__ == "JointNormalizerStep"]
+    assert normaliser.statistics.robots == len(ROBOTS) + 1
+    row = fit_placed_robot(read_info(outside), placed, config.state_noise_std, config.bound_margin)
+    for name, value in row.state_dict().items():
+        torch.testing.assert_close(normaliser.statistics.state_dict()[name][-1], value)
+
+    result = _train(
+        [f"--policy.path={out / 'policy'}"], placed_root, tmp_path / "tuned", "local/xekbc_placed_mh5"
+    )
+    assert result.returncode == 0, result.stderr[-3000:]
+    tuned = tmp_path / "tuned" / "checkpoints" / "000002" / "pretrained_model"
+    before, after = load_file(ibc_checkpoint / "model.safetensors"), load_file(tuned / "model.safetensors")
+    assert any(not torch.equal(before[key], after[key]) for key in before)
+    options = SimEvalOptions(record=False, snapshots=False, progress=False, zero_shot=True)
+    report = sim_eval(tuned, outside, tmp_path / "tuned_eval", options)
+    assert report.rollout.q.shape[1] == load_card("mh5").K.dof and np.isfinite(
+        report.metrics["aligned_distance_m"]
+    )
+
+    with pytest.raises(XekbcError, match="robot 'nao' is one of the policy's robots"):
+        place_for_fine_tune(ibc_checkpoint, single.datasets["nao"], tmp_path / "nao")
+    assert not (tmp_path / "nao").exists()
+    with pytest.raises(XekbcError, match="already exist; pass --force"):
+        place_for_fine_tune(ibc_checkpoint, outside, out)
+    assert LeRobotDataset("local/xekbc_placed_mh5", root=placed_root).num_frames == dataset.num_frames
 
 
 def test_a_lerobot_card_is_merged_in_its_joint_radians(tmp_path: Path) -> None:

@@ -184,7 +184,9 @@ def test_statistics_come_from_the_metadata_when_the_frames_are_not_there(meta, t
     }
     from_stats = statistics_for(config, stats, streamed)
     for name, tensor in from_frames.state_dict().items():
-        assert torch.equal(tensor, from_stats.state_dict()[name]), name
+        if name != "step_limit":  # the copy states speed limits
+            assert torch.equal(tensor, from_stats.state_dict()[name]), name
+    assert torch.allclose(from_stats.step_limit, torch.full((3,), 0.1))  # 3 rad/s at 30 fps
     estimated = fit_statistics(streamed.stats, 3, config.state_noise_std, config.bound_margin, None)
     assert not torch.isfinite(estimated.joint_upper).any()
     from lerobot_xekbc.policy.normalisation import dataset_info

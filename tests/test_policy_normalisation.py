@@ -57,7 +57,7 @@ def test_the_data_lies_inside_the_normalised_box_and_comes_back(
     )
 
 
-def test_targets_are_clipped_to_the_joint_limits_only_where_they_are_known() -> None:
+def test_targets_are_clipped_to_the_joint_and_speed_limits_only_where_they_are_known() -> None:
     from lerobot_xekbc.policy.normalisation import JointStepStatistics
 
     inf = float("inf")
@@ -65,10 +65,15 @@ def test_targets_are_clipped_to_the_joint_limits_only_where_they_are_known() -> 
         *(torch.zeros(2) for _ in range(6)),
         joint_lower=torch.tensor([-0.5, -inf]),
         joint_upper=torch.tensor([0.5, inf]),
+        step_limit=torch.tensor([inf, 0.1]),
     )
-    clipped = JointStepNormaliser(statistics).clip(torch.tensor([[2.0, 2.0], [-2.0, -2.0]]))
-    assert torch.equal(clipped, torch.tensor([[0.5, 2.0], [-0.5, -2.0]]))
+    normaliser = JointStepNormaliser(statistics)
+    far = torch.tensor([[2.0, 2.0], [-2.0, -2.0]])
+    assert torch.equal(normaliser.clip(far), torch.tensor([[0.5, 2.0], [-0.5, -2.0]]))
+    assert torch.equal(normaliser.clip_step(far), torch.tensor([[2.0, 0.1], [-2.0, -0.1]]))
     assert statistics.knows_joint_limits
+    older = {k: v for k, v in statistics.state_dict().items() if k != "step_limit"}
+    assert torch.isinf(JointStepStatistics.from_state_dict(older).step_limit).all()
 
 
 def test_statistics_without_the_state_or_of_another_size_are_refused() -> None:

@@ -126,16 +126,23 @@ def test_a_degree_target_near_a_limit_is_clipped_in_degrees(datasets) -> None:  
     policy.pre({"observation.state": q})
     largest = policy.post(torch.ones(1, 6))
     assert float(largest[0, 1]) == pytest.approx(100.0, abs=1e-3)
-    upper = policy.normaliser.statistics.joint_upper
-    step_high = policy.normaliser.statistics.step_high
+    statistics = policy.normaliser.statistics
+    upper, limit = (
+        statistics.joint_upper,
+        statistics.step_limit,
+    )  # limit: one frame at the speed limit, degrees
+    step_high, step_low = (
+        torch.minimum(statistics.step_high, limit),
+        torch.maximum(statistics.step_low, -limit),
+    )
     free = [0, 2, 3, 4]
     assert torch.allclose(largest[0, free], (q[0] + step_high)[free], atol=1e-4)
     assert (largest[0, free].abs() > 3.0).all()  # beyond every radian limit (at most 2.84)
     assert float(upper[1]) == pytest.approx(100.0, abs=1e-3)
     smallest = policy.post(-torch.ones(1, 6))
-    assert torch.allclose(smallest[0, :5], (q[0] + policy.normaliser.statistics.step_low)[:5], atol=1e-4)
+    assert torch.allclose(smallest[0, :5], (q[0] + step_low)[:5], atol=1e-4)
     clip = next(s for s in policy.post.steps if isinstance(s, JointTargetStep))
-    assert clip.clip_to_joint_limits
+    assert clip.clip_to_joint_limits and clip.clip_to_speed_limits
     far = policy.normaliser.clip(torch.tensor([[500.0, 500.0, -500.0, 500.0, -500.0, 150.0]]))
     assert torch.allclose(far[0], torch.tensor([110.0, 100.0, -96.83, 95.0, -157.21, 100.0]), atol=0.01)
 

@@ -64,3 +64,41 @@ def test_the_configuration_names_an_unknown_start() -> None:
     assert config.inference_start == "uniform"
     with pytest.raises(ValueError, match="inference_start"):
         XekbcIBCConfig(input_features={OBS_STATE: joints}, inference_start="zero")
+
+
+def test_the_quadratic_energys_minimum_is_its_argmin_which_a_search_over_many_entries_falls_short_of() -> (
+    None
+):
+    """``inference="minimum"`` returns mu(s) kept in the box; Algorithm 2 lands on a step of 0.15 in
+    five entries of a 5-entry vector, and falls short of it in a 12-entry one (a cross-embodiment
+    layout); an energy without a closed-form minimum is refused."""
+    from lerobot_xekbc.ebm import QuadraticEnergy
+
+    shares = {}
+    for dim in (5, 12):
+        energy = QuadraticEnergy(2 * dim, dim, hidden_dim=8, layers=1, log_precision=4.5)
+        centre = torch.zeros(dim)
+        centre[:5] = 0.15
+        with torch.no_grad():
+            energy.centre[-1].weight.zero_()
+            energy.centre[-1].bias.copy_(centre)
+        states, mean_step = torch.zeros(400, 2 * dim), torch.zeros(dim)
+        sampler = SamplerConfig(samples=256, iterations=6, sigma=0.3, shrink=0.4)
+        picks = search(
+            "importance_sampling", energy, states, mean_step, sampler, torch.Generator().manual_seed(0)
+        )
+        exact = search("minimum", energy, states, mean_step, sampler)
+        assert torch.equal(exact, centre.expand(400, dim))
+        shares[dim] = float((picks @ centre).median() / (centre @ centre))
+    assert shares[5] > 0.98 and shares[12] < 0.95, shares
+    with torch.no_grad():
+        energy.centre[-1].bias.fill_(3.0)  # beyond the box: kept on its edge
+    assert torch.equal(search("minimum", energy, states, mean_step, sampler), torch.ones(400, 12))
+    with pytest.raises(ValueError, match="inference 'minimum' is the quadratic energy's closed-form argmin"):
+        search(
+            "minimum", FlatBottom(torch.zeros(DIM), 0.1), torch.zeros(2, 2 * DIM), torch.zeros(DIM), sampler
+        )
+    joints = PolicyFeature(type=FeatureType.STATE, shape=(DIM,))
+    features = {"input_features": {OBS_STATE: joints}, "output_features": {ACTION: joints}}
+    with pytest.raises(ValueError, match="inference 'minimum' is the quadratic energy's argmin"):
+        XekbcIBCConfig(**features, energy="mlp", inference="minimum")

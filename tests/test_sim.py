@@ -169,6 +169,43 @@ def test_a_policy_for_one_robot_is_refused_on_another(nao_checkpoint: Path, tmp_
         check_policy_robot(info, "mh5", load_card("mh5").model.joint_names)
 
 
+def test_a_policy_is_refused_at_another_frame_rate_than_it_was_trained_at(
+    nao_checkpoint: Path, tmp_path: Path
+) -> None:
+    """A policy steps once per training frame: on a 15 fps reference a 30 fps policy would move at
+    half speed (on a 60 fps one, at twice its speed limits); sim-eval and lerobot-eval's env refuse it."""
+    from lerobot_xekbc.sim.checkpoint import RateMismatchError
+    from lerobot_xekbc.sim.evaluate import SimEvalOptions, sim_eval
+
+    options = BuildOptions(progress=False, segments=SEGMENT_S, fps=15)
+    slower = build_datasets([bundled_demo()], ["nao"], tmp_path / "ds", options).datasets["nao"]
+    quiet = SimEvalOptions(record=False, snapshots=False, progress=False)
+    with pytest.raises(RateMismatchError, match=r"runs at 15 fps, the policy .* trained at 30 fps") as error:
+        sim_eval(nao_checkpoint, slower, tmp_path / "eval", quiet)
+    assert "--target-fps 30" in str(error.value) and str(slower) in str(error.value)
+    assert not (tmp_path / "eval").exists()
+    result = subprocess.run(
+        [
+            str(LEROBOT_BIN / "lerobot-eval"),
+            f"--policy.path={nao_checkpoint}",
+            "--env.type=xekbc_pybullet",
+            f"--env.policy_path={nao_checkpoint}",
+            f"--env.dataset_root={slower}",
+            "--env.robot=nao",
+            "--eval.n_episodes=1",
+            "--eval.batch_size=1",
+            "--policy.device=cpu",
+            f"--output_dir={tmp_path / 'lerobot_eval'}",
+        ],
+        capture_output=True,
+        text=True,
+        env=ENV,
+        cwd=tmp_path,
+    )
+    assert result.returncode != 0
+    assert "RateMismatchError" in result.stderr and "runs at 15 fps" in result.stderr
+
+
 def test_one_checkpoint_gives_one_rollout(nao_checkpoint: Path, nao_dataset: Path, tmp_path: Path) -> None:
     """The energy search samples from torch's generator; the evaluator seeds it for every rollout."""
     from lerobot_xekbc.sim.evaluate import SimEvalOptions, sim_eval
@@ -436,3 +473,22 @@ def test_the_env_succeeds_when_the_rollout_follows(nao_dataset: Path) -> None:
         assert info["pace"] > 1.5  # the slow one had not completed by the episode's end
     finally:
         env.close()
+
+
+def test_target_speed_counts_the_commanded_motion_and_target_step_the_lag_behind_it() -> None:
+    """Targets 0.1 rad apart at 30 fps move at 3 rad/s, 1.5x a 2 rad/s limit; an arm that lags one
+    target behind a motion within the limit has a step ratio above 1 and a speed ratio within it."""
+    from lerobot_xekbc.sim.metrics import peak_target_ratios
+    from lerobot_xekbc.sim.rollout import Rollout
+
+    def rollout(q: np.ndarray, targets: np.ndarray) -> Rollout:
+        return Rollout(q, targets, np.zeros((len(q), 3)), np.zeros(1), 30.0, "test")
+
+    ramp = 0.1 * np.arange(11.0)[:, None]
+    speed, step = peak_target_ratios(rollout(ramp, ramp[1:]), np.array([2.0]))
+    assert speed == pytest.approx(1.5) and step == pytest.approx(1.5)
+    slow = 0.05 * np.arange(12.0)[:, None]  # 1.5 rad/s; the arm a frame behind the last target
+    lagging = np.vstack((slow[:1], slow[:-1]))
+    speed, step = peak_target_ratios(rollout(lagging, slow[1:]), np.array([2.0]))
+    assert speed == pytest.approx(0.75) and step == pytest.approx(1.5)
+    assert peak_target_ratios(rollout(ramp[:1], ramp[:0]), np.array([2.0])) == (0.0, 0.0)

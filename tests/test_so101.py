@@ -265,6 +265,26 @@ def test_so101_dataset_has_lerobots_names_order_and_units(so101_dataset, tmp_pat
     assert np.allclose(arm, np.degrees(frame["xekbc.q_imk"].numpy()), atol=1e-3)
 
 
+def test_the_policy_steps_within_the_so101_s_speed_limits_in_degrees(so101_dataset) -> None:  # noqa: ANN001
+    """xekbc_ibc's statistics of the SO-101 dataset limit each motor's step to one frame of its
+    joint's speed limit, in degrees; the gripper, whose speed the chain does not state, is unlimited."""
+    from lerobot_xekbc.datasets import read_info
+    from lerobot_xekbc.policy import fit_statistics
+
+    root, _ = so101_dataset
+    info = read_info(root)
+    stats = json.loads((root / "meta" / "stats.json").read_text())
+    names = [name.removesuffix(".pos") for name in info.features["observation.state"]["names"]]
+    statistics = fit_statistics(stats, len(names), 0.01, 0.05, info)
+    model = load_card("so101").model
+    for name, limit in zip(names, statistics.step_limit.tolist(), strict=True):
+        if name == "gripper":
+            assert limit == float("inf")
+        else:
+            speed = model.velocity_limit[list(model.joint_names).index(name)]
+            assert limit == pytest.approx(np.degrees(speed) / info.fps, rel=1e-6), name
+
+
 @pytest.mark.slow
 def test_lerobots_send_action_writes_the_retargeted_angles(so101_dataset, tmp_path: Path) -> None:  # noqa: ANN001
     root, expected = so101_dataset

@@ -16,6 +16,7 @@ from lerobot_xekbc.cli import (
     gap_cmd,
     joint_matrix_cmd,
     make_demo_cmd,
+    place_robot_cmd,
     push_demo_cmd,
     retarget_cmd,
     robots_cmd,
@@ -38,6 +39,7 @@ COMMANDS = (
     push_demo_cmd,
     train_config_cmd,
     sim_eval_cmd,
+    place_robot_cmd,
 )
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 
@@ -97,5 +98,11 @@ def run(args: argparse.Namespace) -> int:
         + ("" if m["completed"] else " (not completed)")
         + (f", energy mean {m['energy_mean']:.3f}" if "energy_mean" in m else "")
     )
+    if m["peak_target_speed_ratio"] > 1.0 + 1e-3:
+        print(
+            f"warning: the targets moved at up to {m['peak_target_speed_ratio']:.2f}x a joint's speed limit "
+            "(the simulator's motors capped it; a real arm would be asked for more than it can do)",
+            file=sys.stderr,
+        )
     print("wrote " + ", ".join(str(f) for f in report.files))
     return 0

@@ -188,6 +188,10 @@ def read_frames(
 
 
 # --------------------------------------------------------------------------- several robots
+# meta/xekbc.json of a placed dataset (xekbc place-robot): the robot outside a policy's set it holds.
+PLACED_KEY = "placed_robot"
+
+
 @dataclass(frozen=True)
 class MergedRobot:
     """One robot of a cross-embodiment dataset: its joints' entries of the shared vector."""

@@ -149,9 +149,11 @@ class XekbcPyBulletEnvConfig(EnvConfig):
         }
 
     def check_policy(self) -> None:
-        """Refuse a checkpoint trained for another robot than ``robot``."""
+        """Refuse a checkpoint trained for another robot than ``robot``, or at another frame rate
+        than the reference episode's (the env steps at that rate)."""
+        from lerobot_xekbc.datasets import is_dataset, read_info
         from lerobot_xekbc.kinematics.cards import load_card
-        from lerobot_xekbc.sim.checkpoint import check_policy_robot
+        from lerobot_xekbc.sim.checkpoint import check_policy_rate, check_policy_robot
 
         checkpoint = self._checkpoint()
         if checkpoint is not None:
@@ -164,6 +166,9 @@ class XekbcPyBulletEnvConfig(EnvConfig):
                     f"env xekbc_pybullet: {checkpoint.path} was trained on {checkpoint.describe()}; pass "
                     f"--env.dataset_root=ROOT, a dataset of robot '{self.robot}' alone, as the reference"
                 )
+            root = self.resolved_dataset_root()
+            if is_dataset(root):
+                check_policy_rate(checkpoint, read_info(root).fps, f"env xekbc_pybullet: {root}")
 
     def get_env_processors(self):  # noqa: ANN201
         """LeRobot's env processors: none for a one-robot policy; for a cross-embodiment one, the

@@ -13,6 +13,7 @@ from lerobot_xekbc.ebm import QuadraticEnergy, SamplerConfig, importance_samplin
 from lerobot_xekbc.ebm.loss import uniform_counter_examples
 
 SEARCHES = {"importance_sampling": importance_sampling, "softmax_resampling": softmax_resampling}
+EXACT_MINIMUM = "minimum"  # the quadratic energy's mu(s), no search
 # Algorithm 2 as it finds the centre of the model counter-examples of an MLP energy during training.
 MODEL_SEARCH = SamplerConfig(samples=64, iterations=2)
 PRECISIONS = {"float32": None, "bfloat16": torch.bfloat16}
@@ -65,9 +66,20 @@ def search(
     start: str = "mean_step",
 ) -> Tensor:
     """argmin_a E(state, a) (B, A) by ``method`` (a key of ``SEARCHES``), from ``first_population``
-    drawn as ``start`` says, the energies evaluated in ``dtype`` (``evaluation_precision``)."""
-    candidates = first_population(state.shape[0], sampler.samples, mean_step, generator, start)
+    drawn as ``start`` says, the energies evaluated in ``dtype`` (``evaluation_precision``); or, for
+    ``method`` ``"minimum"``, the quadratic energy's own argmin mu(s) kept in the box, which no
+    sampling approaches as closely (a search over many joints falls short of it)."""
     ones = _box(mean_step)
+    if method == EXACT_MINIMUM:
+        if not isinstance(energy, QuadraticEnergy):
+            raise ValueError(
+                f"inference '{EXACT_MINIMUM}' is the quadratic energy's closed-form argmin; "
+                f"{type(energy).__name__} has none (use importance_sampling or softmax_resampling)"
+            )
+        with evaluation_precision(dtype, state.device):
+            centre = energy.minimum(state).float()
+        return torch.maximum(torch.minimum(centre, ones), -ones)
+    candidates = first_population(state.shape[0], sampler.samples, mean_step, generator, start)
     with evaluation_precision(dtype, state.device):
         return SEARCHES[method](energy, state, candidates, -ones, ones, sampler, generator)
 

@@ -12,7 +12,7 @@ from lerobot_xekbc.datasets.reader import EMBODIMENT
 from lerobot_xekbc.policy.action_search import PRECISIONS, STARTS
 from lerobot_xekbc.policy.counter_examples import CounterExampleConfig, UniformCounterExamples
 
-INFERENCE_METHODS = ("importance_sampling", "softmax_resampling")
+INFERENCE_METHODS = ("importance_sampling", "softmax_resampling", "minimum")
 PREVIOUS_STATE_SOURCES = ("column", "window")
 ENERGY_FORMS = ("mlp", "quadratic")
 INFERENCE_DTYPES = tuple(PRECISIONS)
@@ -67,7 +67,10 @@ class XekbcIBCConfig(PreTrainedConfig):
             entry (degrees: x 180/pi; a gripper entry: that share of its closed..open range, 0.01 -> 1
             of 0..100). 0 turns it off.
         inference: ``"importance_sampling"`` (the paper's Algorithm 2) or ``"softmax_resampling"``
-            (IBC's derivative-free optimiser) to minimise E(s, .) at inference.
+            (IBC's derivative-free optimiser) to minimise E(s, .) at inference, or ``"minimum"``
+            (quadratic energy only): its closed-form argmin mu(s), kept in the box, with no sampling.
+            A search over a cross-embodiment policy's shared vector (9 to 12 entries) ends well short
+            of mu(s) (docs/simulation.md); on one robot's 5 to 7 joints it lands on it.
         inference_start: How the search's first candidates are drawn: ``"mean_step"``, uniform in the
             normalised box with the dataset's mean step among them (the paper's "candidates generated
             based on the mean action"), or ``"uniform"``, all uniform (IBC's). An MLP energy whose
@@ -87,6 +90,9 @@ class XekbcIBCConfig(PreTrainedConfig):
         clip_to_joint_limits: Whether the post-processor clips targets to the robot's joint limits
             (when the dataset states them in ``meta/xekbc.json``), converted into the dataset's units
             (and a gripper entry to its closed..open range).
+        clip_to_speed_limits: Whether the post-processor clips each step to what the joint travels in
+            one frame of the training data at its speed limit (when the dataset states them): the
+            policy steps once per frame, so this holds the speed limits at the training frame rate.
         optimizer_lr: Adam's learning rate (the trainer's optimiser preset).
         optimizer_weight_decay: Adam's weight decay.
     """
@@ -118,6 +124,7 @@ class XekbcIBCConfig(PreTrainedConfig):
     inference_seed: int | None = None
     inference_dtype: str = "float32"
     clip_to_joint_limits: bool = True
+    clip_to_speed_limits: bool = True
     # Optimiser.
     optimizer_lr: float = 1e-3
     optimizer_weight_decay: float = 0.0
@@ -144,6 +151,8 @@ class XekbcIBCConfig(PreTrainedConfig):
             )
         if self.energy not in ENERGY_FORMS:
             raise ValueError(f"energy must be one of {ENERGY_FORMS}, got '{self.energy}'")
+        if self.inference == "minimum" and self.energy != "quadratic":
+            raise ValueError("inference 'minimum' is the quadratic energy's argmin (energy='quadratic')")
         if isinstance(self.counter_examples, dict):  # as JSON spells it: {"type": ..., options}
             options = dict(self.counter_examples)
             kind = options.pop("type", "uniform")

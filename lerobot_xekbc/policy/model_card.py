@@ -39,8 +39,9 @@ pip install {plugin}
 - One frame per call is enough: the policy keeps the previous frame for the velocity, and `reset()`
   forgets it at the start of an episode. A two-frame window (batch, 2, joints) works as well.
 - The pre-processor normalises with the training data's statistics (saved in this repository's
-  processor files); the post-processor adds the chosen step to q_t and clips to the joint limits
-  {limits}.
+  processor files); the post-processor clips the chosen step to one frame's travel at the joint
+  speed limits {speed_limits}, adds it to q_t and clips to the joint limits {limits}. The policy
+  steps once per frame of its training data: run it at that rate.
 - Energy: `{energy}`, {layers} hidden layers of {width}; counter-examples: `{counter_examples}`
   ({negatives} per sample); inference: `{inference}` with {samples} samples x {iterations} rounds.
 
@@ -133,6 +134,7 @@ def model_card(
         action_shape=tuple(action.shape) if action else "?",
         joint_names=_names(dataset_meta),
         limits="when the training dataset stated them" if config.clip_to_joint_limits else "(turned off)",
+        speed_limits="at the training data's fps" if config.clip_to_speed_limits else "(turned off)",
         energy=config.energy,
         layers=config.num_layers,
         width=config.hidden_dim,

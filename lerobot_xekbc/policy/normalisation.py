@@ -4,7 +4,8 @@ The policy's state is s_t = (q_t, q_t - q_(t-1)) and its action the joint step a
 q maps to [-1, 1] over its range, the velocity by its largest magnitude, the step to [-1, 1] over
 its range plus ``bound_margin`` each side. The step range widens by three standard deviations of the
 training state noise to hold the steps back from perturbed states. The result is clipped to the
-robot's joint limits when the dataset states them.
+robot's joint limits when the dataset states them, and each tick's step to its speed limits over the
+dataset's frame rate (what the robot can travel in one control period at the rate it was trained at).
 
 Everything here is in the dataset's own units (``lerobot_xekbc.kinematics.lerobot_units.DatasetUnits``,
 read from ``meta/xekbc.json``): radians for a dataset of URDF joint angles, LeRobot's motor values for
@@ -33,7 +34,7 @@ import torch
 from torch import Tensor
 
 from lerobot_xekbc.datasets import ACTION, PROVENANCE_FILE, STATE, DatasetInfo, read_frames, read_provenance
-from lerobot_xekbc.datasets.reader import ROBOT_ID, merged_robots
+from lerobot_xekbc.datasets.reader import PLACED_KEY, ROBOT_ID, merged_robots
 from lerobot_xekbc.errors import XekbcError
 from lerobot_xekbc.kinematics.lerobot_units import DatasetUnits, dataset_units
 
@@ -53,8 +54,9 @@ class StatisticsError(XekbcError, ValueError):
 
 @dataclass(frozen=True)
 class JointStepStatistics:
-    """Per-entry float32 tensors (A,), in the dataset's units: normalisation ranges and the robot's
-    joint limits."""
+    """Per-entry float32 tensors (A,), in the dataset's units: normalisation ranges, the robot's
+    joint limits, and ``step_limit``, the largest step one frame may take (its speed limit over the
+    dataset's fps; infinite where unknown)."""
 
     state_low: Tensor
     state_high: Tensor
@@ -64,6 +66,7 @@ class JointStepStatistics:
     step_mean: Tensor
     joint_lower: Tensor
     joint_upper: Tensor
+    step_limit: Tensor
 
     def state_dict(self) -> dict[str, Tensor]:
         """The tensors by field name (what the processor steps save)."""
@@ -71,7 +74,10 @@ class JointStepStatistics:
 
     @classmethod
     def from_state_dict(cls, state: dict[str, Tensor]) -> JointStepStatistics:
-        """Back from ``state_dict``; refuses a dictionary without every field."""
+        """Back from ``state_dict``; refuses a dictionary without every field (a checkpoint saved
+        before ``step_limit`` existed gets an infinite one: its steps are clipped by position only)."""
+        if "step_limit" not in state and "joint_upper" in state:
+            state = {**state, "step_limit": torch.full_like(torch.as_tensor(state["joint_upper"]), torch.inf)}
         missing = [f.name for f in fields(cls) if f.name not in state]
         if missing:
             raise StatisticsError(f"xekbc_ibc statistics lack {', '.join(missing)}")
@@ -149,6 +155,11 @@ class JointStepNormaliser:
     def mean_step(self) -> Tensor:
         """The mean demonstrated step, normalised (Algorithm 2's first candidate)."""
         return self.step(self.statistics.step_mean)
+
+    def clip_step(self, step: Tensor) -> Tensor:
+        """Joint steps (dataset units) clipped to one frame's travel at the speed limits."""
+        limit = self.statistics.step_limit
+        return torch.maximum(torch.minimum(step, limit), -limit)
 
     def clip(self, target: Tensor) -> Tensor:
         """Absolute joint targets clipped to the joint limits."""
@@ -244,12 +255,14 @@ def fit_statistics(
     low, high = _vector(stats, STATE, "min"), _vector(stats, STATE, "max")
     if len(low) != dof:
         raise StatisticsError(f"'{STATE}' statistics have {len(low)} entries, the policy {dof} joints")
-    lower, upper = np.full(dof, -np.inf), np.full(dof, np.inf)
+    lower, upper, step_limit = np.full(dof, -np.inf), np.full(dof, np.inf), np.full(dof, np.inf)
     units = units_of(info) if info is not None else None
     if units is not None and units.size == dof:
         lower, upper = units.limits()
+        step_limit = units.speed_limits() / float(info.fps)
     ranges = _step_ranges(stats, info, low, high)
-    return _fitted(low, high, *ranges, state_noise(state_noise_std, info, dof), bound_margin, lower, upper)
+    noise = state_noise(state_noise_std, info, dof)
+    return _fitted(low, high, *ranges, noise, bound_margin, lower, upper, step_limit)
 
 
 def fit_per_robot(
@@ -258,6 +271,12 @@ def fit_per_robot(
     """(K, A) statistics of a cross-embodiment dataset, a row per robot in ``xekbc.robot_id`` order:
     each robot's state, step and velocity ranges from its own frames, and its joint limits, at its
     entries of the shared vector; an entry it has no joint for holds 0, and is clipped to 0."""
+    placed = (info.provenance or {}).get(PLACED_KEY)
+    if placed:
+        raise StatisticsError(
+            f"{info.root}: robot '{placed.get('robot')}' placed in the layout of {placed.get('policy')} "
+            "(xekbc place-robot), to fine-tune that policy: lerobot-train --policy.path=OUT/policy"
+        )
     robots = sorted(merged_robots(info).values(), key=lambda robot: robot.index)
     if [robot.index for robot in robots] != list(range(len(robots))):
         raise StatisticsError(
@@ -277,8 +296,12 @@ def fit_per_robot(
             raise StatisticsError(f"{info.root}: robot '{robot.name}' has no frames")
         limits = robot.joint_limits
         lower, upper = (robot.shared(np.asarray(limits[k], dtype=np.float64)) for k in ("lower", "upper"))
+        speed = limits.get("velocity") or [None] * len(robot.indices)
+        step_limit = robot.shared(np.array([np.inf if v is None else v for v in speed]) / float(info.fps))
         state, action, episode = frames[STATE][own], frames[ACTION][own], frames["episode_index"][own]
-        rows.append(_robot_row(state, action, episode, lower, upper, state_noise_std, bound_margin))
+        rows.append(
+            _robot_row(state, action, episode, lower, upper, step_limit, state_noise_std, bound_margin)
+        )
     return stack_rows(rows)
 
 
@@ -292,7 +315,10 @@ def fit_placed_robot(
     state, action = (robot.shared(units.to_chain(frames[key])) for key in (STATE, ACTION))
     low, high = units.limits()
     limits = [robot.shared(units.to_chain(np.asarray(v, dtype=np.float64))) for v in (low, high)]
-    return _robot_row(state, action, frames["episode_index"], *limits, state_noise_std, bound_margin)
+    step_limit = robot.shared(np.asarray(units.velocity, dtype=np.float64) / float(info.fps))
+    return _robot_row(
+        state, action, frames["episode_index"], *limits, step_limit, state_noise_std, bound_margin
+    )
 
 
 def stack_rows(rows: list[JointStepStatistics]) -> JointStepStatistics:
@@ -308,13 +334,15 @@ def _robot_row(
     episode: np.ndarray,
     lower: np.ndarray,
     upper: np.ndarray,
+    step_limit: np.ndarray,
     state_noise_std: float,
     bound_margin: float,
 ) -> JointStepStatistics:
     """One robot's statistics (A,) from its frames in the shared vector (0 where it has no joint)."""
     sigma = np.full(state.shape[1], float(state_noise_std))  # the noise step perturbs every entry
     ranges = _ranges_of(state, action, episode)
-    return _fitted(state.min(axis=0), state.max(axis=0), *ranges, sigma, bound_margin, lower, upper)
+    low, high = state.min(axis=0), state.max(axis=0)
+    return _fitted(low, high, *ranges, sigma, bound_margin, lower, upper, step_limit)
 
 
 def _fitted(
@@ -328,9 +356,11 @@ def _fitted(
     margin: float,
     lower: np.ndarray,
     upper: np.ndarray,
+    step_limit: np.ndarray,
 ) -> JointStepStatistics:
     """The normalisation ranges of observed state and step ranges widened for the training noise
-    ``sigma64`` (per entry, float64) and ``margin``."""
+    ``sigma64`` (per entry, float64) and ``margin``; the limits as given (an unknown speed: NaN or
+    infinite, no step limit)."""
     # Perturbed states and the steps back from them lie up to NOISE_BOUND_SIGMAS x state_noise_std
     # further out; a joint the data never moves still gets that much room (and a velocity scale of
     # one standard deviation), so that the noise does not blow up its normalised value.
@@ -356,6 +386,7 @@ def _fitted(
         step_mean=tensor(step_mean),
         joint_lower=tensor(lower),
         joint_upper=tensor(upper),
+        step_limit=tensor(np.where(np.isnan(step_limit), np.inf, step_limit)),
     )
 
 

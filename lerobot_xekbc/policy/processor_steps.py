@@ -203,9 +203,11 @@ class JointNormalizerStep(_StatisticsStep):
 @ProcessorStepRegistry.register("xekbc_joint_target")
 @dataclass
 class JointTargetStep(_StatisticsStep, AbsoluteActionsProcessorStep):
-    """The policy's normalised joint step to the absolute target q_t + a_t, clipped to the robot's
-    joint limits when the dataset stated them and ``clip_to_joint_limits`` is set; both in the
-    dataset's units (an SO-101 dataset's degrees are clipped to the limits in degrees).
+    """The policy's normalised joint step to the absolute target q_t + a_t: the step clipped to what
+    each joint travels in one frame at its speed limit (``clip_to_speed_limits``, at the training
+    data's frame rate, as a LeRobot follower's ``max_relative_target`` bounds a goal's distance from
+    the present position), the target to the joint limits (``clip_to_joint_limits``), where the
+    dataset stated them; in the dataset's units (an SO-101 dataset's degrees are clipped in degrees).
 
     With statistics of several robots, each frame's robot is the one its ``observation.embodiment``,
     cached by the pre-processor's ``StateCacheStep``, names: its step range and its limits apply.
@@ -217,6 +219,7 @@ class JointTargetStep(_StatisticsStep, AbsoluteActionsProcessorStep):
     """
 
     clip_to_joint_limits: bool = True
+    clip_to_speed_limits: bool = True
 
     def __call__(self, transition: EnvTransition) -> EnvTransition:
         action = transition.get(TransitionKey.ACTION)
@@ -239,10 +242,16 @@ class JointTargetStep(_StatisticsStep, AbsoluteActionsProcessorStep):
             statistics = normaliser.statistics.of_robots(rows)
             normaliser = JointStepNormaliser(statistics.over_time() if action.ndim == 3 else statistics)
         q = q.to(device=action.device, dtype=action.dtype)
-        target = normaliser.unstep(action) + (q.unsqueeze(-2) if action.ndim == 3 else q)
+        step = normaliser.unstep(action)
+        if self.clip_to_speed_limits:
+            step = normaliser.clip_step(step)
+        target = step + (q.unsqueeze(-2) if action.ndim == 3 else q)
         if self.clip_to_joint_limits and normaliser.statistics.knows_joint_limits:
             target = normaliser.clip(target)
         return {**transition, TransitionKey.ACTION: target}
 
     def get_config(self) -> dict[str, Any]:
-        return {"clip_to_joint_limits": self.clip_to_joint_limits}
+        return {
+            "clip_to_joint_limits": self.clip_to_joint_limits,
+            "clip_to_speed_limits": self.clip_to_speed_limits,
+        }

@@ -98,6 +98,7 @@ def make_xekbc_ibc_pre_post_processors(
                 statistics=statistics,
                 relative_step=state_cache,
                 clip_to_joint_limits=config.clip_to_joint_limits,
+                clip_to_speed_limits=config.clip_to_speed_limits,
             ),
             defaults.to_cpu,
         ],

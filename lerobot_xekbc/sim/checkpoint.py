@@ -20,6 +20,10 @@ class RobotMismatchError(XekbcError, ValueError):
     """A policy is asked to drive a robot it was not trained for."""
 
 
+class RateMismatchError(XekbcError, ValueError):
+    """A policy is asked to run at another control rate than the frame rate it was trained at."""
+
+
 class CheckpointError(XekbcError, ValueError):
     """A checkpoint folder lacks its weights or holds a damaged weights file."""
 
@@ -39,6 +43,7 @@ class CheckpointInfo:
     units: DatasetUnits | None = None
     robots: dict[str, MergedRobot] | None = None  # a cross-embodiment dataset's robots
     uses_embodiment: bool = False  # takes observation.embodiment
+    fps: float | None = None  # its training dataset's frame rate: the policy steps once per frame
 
     def describe(self) -> str:
         """'robot <name> (joints [...])' as far as the checkpoint tells."""
@@ -139,6 +144,7 @@ def read_checkpoint(path: str | Path) -> CheckpointInfo:
         units=units,
         robots=robots,
         uses_embodiment=EMBODIMENT in inputs,
+        fps=dataset.fps if dataset is not None else None,
     )
 
 
@@ -168,3 +174,17 @@ def check_policy_robot(
             f"{info.path}: this {info.policy_type} policy was trained for {info.describe()}, "
             f"it cannot drive {target}; evaluate it on its own robot or train one for '{robot}'"
         )
+
+
+def check_policy_rate(info: CheckpointInfo, fps: float, where: str) -> None:
+    """Refuse to run a policy at ``fps`` when its training dataset had another frame rate: it steps
+    once per frame, so at twice the rate it would move twice as fast, past the speed limits the
+    training data kept. Unchecked when the checkpoint's dataset is not found."""
+    if info.fps is None or abs(info.fps - fps) <= 1e-6 * info.fps:
+        return
+    raise RateMismatchError(
+        f"{where} runs at {fps:g} fps, the policy {info.path} was trained at {info.fps:g} fps "
+        f"({info.dataset_root}); it takes one step per training frame and would move {fps / info.fps:.2g}x "
+        f"as fast. Build the reference at the policy's rate (xekbc build-dataset --target-fps {info.fps:g}) "
+        "or train the policy at this one"
+    )

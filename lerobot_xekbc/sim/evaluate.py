@@ -11,7 +11,7 @@ from lerobot_xekbc.datasets import PROVENANCE_FILE
 from lerobot_xekbc.errors import XekbcError
 from lerobot_xekbc.kinematics.cards import load_card
 from lerobot_xekbc.outputs import write_json, write_with
-from lerobot_xekbc.sim.checkpoint import read_checkpoint
+from lerobot_xekbc.sim.checkpoint import check_policy_rate, read_checkpoint
 from lerobot_xekbc.sim.controllers import Controller, PolicyController, ReplayController
 from lerobot_xekbc.sim.figures import plot_ee_paths, plot_energy
 from lerobot_xekbc.sim.metrics import evaluation_steps, reference_positions, rollout_metrics
@@ -100,6 +100,10 @@ def sim_eval(
         )
     )
     controller.check_robot(card)
+    if isinstance(controller, PolicyController):
+        check_policy_rate(
+            controller.info, reference.fps, f"{root}: the reference (episode {options.episode})"
+        )
     params = SimParams(
         fps=reference.fps, substeps=options.substeps, position_gain=options.position_gain, seed=options.seed
     )

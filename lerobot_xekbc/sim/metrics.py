@@ -146,6 +146,21 @@ def following(path: np.ndarray, reference: np.ndarray, reference_steps: int) -> 
     return Following(done, aligned, pace)
 
 
+def peak_target_ratios(rollout: Rollout, velocity_limit: np.ndarray) -> tuple[float, float]:
+    """(speed, step): the targets' largest speed (consecutive targets' difference over the control
+    period), and their largest distance from the joint's present angle over what it travels in one
+    period, each over the joint's speed limit. A speed above 1 asks for motion faster than the robot
+    can make (a policy run at another rate than trained, a step too large); a step above 1 with a
+    speed within 1 is the arm lagging behind targets it can follow."""
+    if rollout.steps == 0:
+        return 0.0, 0.0
+    limit = np.asarray(velocity_limit, float)
+    previous = np.vstack((rollout.q[:1], rollout.targets[:-1]))  # the first target moves from the start
+    speed = np.abs(rollout.targets - previous) * rollout.fps / limit
+    step = np.abs(rollout.targets - rollout.q[:-1]) * rollout.fps / limit
+    return float(speed.max()), float(step.max())
+
+
 def rollout_metrics(rollout: Rollout, reference: Reference, model: RobotModel, tolerance: float) -> dict:
     """Every tracking figure of one rollout against its reference (units in the key names).
 
@@ -165,6 +180,7 @@ def rollout_metrics(rollout: Rollout, reference: Reference, model: RobotModel, t
     track = following(rollout.positions, ref_path, reference.steps)
     done = track.alignment
     joint_error = q - ref_q_on_time
+    target_speed, target_step = peak_target_ratios(rollout, velocity_limit)
     return {
         "robot": model.name,
         "controller": rollout.controller,
@@ -191,6 +207,8 @@ def rollout_metrics(rollout: Rollout, reference: Reference, model: RobotModel, t
         "peak_joint_speed": dict(zip(model.joint_names, rollout.peak_speed.tolist(), strict=True)),
         "peak_joint_speed_ratio": float((rollout.peak_speed / velocity_limit).max()),
         "reference_peak_joint_speed_ratio": float((reference_speed / velocity_limit).max()),
+        "peak_target_speed_ratio": target_speed,
+        "peak_target_step_ratio": target_step,
         "tolerance_m": tolerance,
         "success": bool(errors.max() <= tolerance),
         "completed": track.completed,
