@@ -9,10 +9,10 @@ from lerobot.optim import AdamConfig
 from lerobot.utils.constants import ACTION, OBS_STATE
 
 from lerobot_xekbc.datasets.reader import EMBODIMENT
-from lerobot_xekbc.policy.action_search import PRECISIONS, STARTS
+from lerobot_xekbc.policy.action_search import EXACT_MINIMUM, PRECISIONS, STARTS
 from lerobot_xekbc.policy.counter_examples import CounterExampleConfig, UniformCounterExamples
 
-INFERENCE_METHODS = ("importance_sampling", "softmax_resampling", "minimum")
+INFERENCE_METHODS = ("importance_sampling", "softmax_resampling", EXACT_MINIMUM)
 PREVIOUS_STATE_SOURCES = ("column", "window")
 ENERGY_FORMS = ("mlp", "quadratic")
 INFERENCE_DTYPES = tuple(PRECISIONS)
@@ -151,7 +151,7 @@ class XekbcIBCConfig(PreTrainedConfig):
             )
         if self.energy not in ENERGY_FORMS:
             raise ValueError(f"energy must be one of {ENERGY_FORMS}, got '{self.energy}'")
-        if self.inference == "minimum" and self.energy != "quadratic":
+        if self.inference == EXACT_MINIMUM and self.energy != "quadratic":
             raise ValueError("inference 'minimum' is the quadratic energy's argmin (energy='quadratic')")
         if isinstance(self.counter_examples, dict):  # as JSON spells it: {"type": ..., options}
             options = dict(self.counter_examples)

@@ -255,3 +255,9 @@ class JointTargetStep(_StatisticsStep, AbsoluteActionsProcessorStep):
             "clip_to_joint_limits": self.clip_to_joint_limits,
             "clip_to_speed_limits": self.clip_to_speed_limits,
         }
+
+
+def statistics_steps(*pipelines: Any) -> list[_StatisticsStep]:
+    """The steps of processor pipelines that hold the policy's statistics (the joint normaliser and
+    the joint target), in pipeline order: what a new robot's statistics row is loaded into."""
+    return [step for pipeline in pipelines for step in pipeline.steps if isinstance(step, _StatisticsStep)]

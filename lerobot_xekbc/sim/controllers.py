@@ -104,7 +104,7 @@ class PolicyController:
         from lerobot_xekbc.datasets import read_info
         from lerobot_xekbc.datasets.placement import place_robot
         from lerobot_xekbc.policy.normalisation import fit_placed_robot
-        from lerobot_xekbc.policy.processor_steps import JointNormalizerStep, JointTargetStep
+        from lerobot_xekbc.policy.processor_steps import statistics_steps
 
         robots = self.info.robots
         if not robots:
@@ -120,11 +120,7 @@ class PolicyController:
         root = self.info.dataset_root
         self.place = place_robot(read_info(root).cross_embodiment, card, str(root))
         self.units = card_units(card)
-        steps = [
-            s
-            for s in (*self.pre.steps, *self.post.steps)
-            if isinstance(s, (JointNormalizerStep, JointTargetStep))
-        ]
+        steps = statistics_steps(self.pre, self.post)
         if steps and steps[0].statistics is not None and steps[0].statistics.robots == len(robots):
             config = self.policy.config
             row = fit_placed_robot(

@@ -37,6 +37,7 @@ from lerobot_xekbc.kinematics.cards import load_card
 from lerobot_xekbc.kinematics.lerobot_units import DatasetUnits
 from lerobot_xekbc.outputs import OutputSet, safe_child
 from lerobot_xekbc.policy.normalisation import fit_placed_robot, units_of
+from lerobot_xekbc.policy.processor_steps import statistics_steps
 from lerobot_xekbc.sim.checkpoint import CheckpointInfo, check_policy_rate, read_checkpoint
 
 PLACED_PREFIX = "placed_"
@@ -65,12 +66,6 @@ def _policy_steps(info: CheckpointInfo):  # noqa: ANN202
     config = PreTrainedConfig.from_pretrained(info.path)
     pre, post = make_pre_post_processors(config, pretrained_path=str(info.path))
     return config, pre, post
-
-
-def _statistic_steps(pre, post) -> list:  # noqa: ANN001
-    from lerobot_xekbc.policy.processor_steps import JointNormalizerStep, JointTargetStep
-
-    return [s for s in (*pre.steps, *post.steps) if isinstance(s, (JointNormalizerStep, JointTargetStep))]
 
 
 def _columns(
@@ -115,7 +110,7 @@ def place_for_fine_tune(policy: Path, dataset: Path, out: Path, force: bool = Fa
     merged = read_info(info.dataset_root)
     place = place_robot(merged.cross_embodiment, card, str(info.dataset_root))
     config, pre, post = _policy_steps(info)
-    steps = _statistic_steps(pre, post)
+    steps = statistics_steps(pre, post)
     statistics = steps[0].statistics if steps else None
     if statistics is None or statistics.robots != len(info.robots):
         raise XekbcError(
