@@ -23,8 +23,12 @@ lint: setup
 test: lint
 	$(VENV)/bin/python -m pytest $(PYTEST_ARGS)
 
+# The speed measurements, each self-contained; the other scripts in benchmarks/ measure policies and
+# references and take the inputs their docstrings name.
+SPEED_BENCHMARKS = benchmarks/policy_speed.py benchmarks/retarget_speed.py benchmarks/triangulation_speed.py
+
 bench: setup
-	@for script in benchmarks/*.py; do echo "== $$script"; $(VENV)/bin/python $$script || exit 1; done
+	@for script in $(SPEED_BENCHMARKS); do echo "== $$script"; $(VENV)/bin/python $$script || exit 1; done
 
 clean:
 	rm -rf $(VENV) outputs .pytest_cache

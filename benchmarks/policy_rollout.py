@@ -6,7 +6,7 @@ error and the correction gain (policy.offline_metrics). Run:
 
     .venv/bin/python benchmarks/policy_rollout.py [--robot nao] [--steps 600] [--batch-size 150] [--seeds 1000 1 2 3 4 5] \
         [--sim] [--set energy=mlp --set counter_examples=uniform ...] [--imk joint_weight=0.02 ...] [--imk-solver paper] \
-        [--smooth HZ]
+        [--smooth HZ] [--use-amp]
 
 Trains the demo's policy (the options of configs/train/xekbc_ibc_demo.json, each ``--set`` changing
 one) in-process on a dataset built from the bundled demo, with the demo's steps and batch size,
@@ -165,13 +165,20 @@ def untrained_policy(
 
 
 def rollout_ratio(
-    root: Path, repo_id: str, steps: int, seed: int, options: dict, sim: bool = False, batch_size: int = 256
+    root: Path,
+    repo_id: str,
+    steps: int,
+    seed: int,
+    options: dict,
+    sim: bool = False,
+    batch_size: int = 256,
+    use_amp: bool = False,
 ) -> tuple[float, float, SimulatedFollow | None, float, float]:
     """(rollout RMSE / hold RMSE, training seconds, the simulated rollout's measures or None,
     teacher-forced step error, correction gain) for one training seed."""
     policy, states, actions = untrained_policy(root, repo_id, seed, options)
     start = time.perf_counter()
-    train_in_process(policy, states, actions, steps, batch_size=batch_size, seed=seed)
+    train_in_process(policy, states, actions, steps, batch_size=batch_size, seed=seed, use_amp=use_amp)
     seconds = time.perf_counter() - start
     comparison = compare_with_hold(own_action_rollout(policy, states).numpy(), states.numpy())
     one_step = teacher_forced_error(policy, states, actions)
@@ -187,6 +194,11 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, nargs="+", default=[1000, 1, 2, 3, 4, 5])
     parser.add_argument(
         "--sim", action="store_true", help="also roll each policy out closed loop in PyBullet"
+    )
+    parser.add_argument(
+        "--use-amp",
+        action="store_true",
+        help="train in bfloat16 autocast, as lerobot-train --policy.use_amp=true does on a CPU",
     )
     parser.add_argument(
         "--set",
@@ -210,7 +222,14 @@ def main() -> None:
         root = demo_dataset(args.robot, Path(tmp), retarget_params(args), args.smooth)
         results = [
             rollout_ratio(
-                root, f"local/xekbc_{args.robot}", args.steps, seed, options, args.sim, args.batch_size
+                root,
+                f"local/xekbc_{args.robot}",
+                args.steps,
+                seed,
+                options,
+                args.sim,
+                args.batch_size,
+                args.use_amp,
             )
             for seed in args.seeds
         ]

@@ -114,6 +114,48 @@ def test_both_searches_choose_the_actions_of_the_energy_evaluated_whole(method, 
     assert torch.equal(candidates, _inputs(4, 256, torch.float64)[1])
 
 
+def test_the_search_keeps_its_layer_buffers_between_calls_and_its_16_bit_weights_follow_the_model() -> None:
+    """Without gradients the hidden layers write into buffers kept from call to call: the energies
+    are those of the allocating path, the returned energies are the caller's own, and the bfloat16
+    copies of the weights are renewed when training or loading changes the weights."""
+    torch.manual_seed(0)
+    energy = EnergyMLP(STATE, ACTION)
+    state, actions = _inputs(1, 256, torch.float32)
+    with torch.no_grad():
+        first = energy(state, actions)
+        kept = [buffer.data_ptr() for buffer in energy._workspace.buffers(256, 256, first)]
+        second = energy(state, actions.flip(1))
+        assert [buffer.data_ptr() for buffer in energy._workspace.buffers(256, 256, first)] == kept
+    assert torch.equal(second, first.flip(1))  # the first call's result was not overwritten
+    with torch.enable_grad():  # the training path allocates as it goes
+        assert torch.allclose(first, energy(state, actions), rtol=0, atol=1e-5)
+
+    def bf16_energies() -> torch.Tensor:
+        with torch.no_grad(), torch.autocast("cpu", dtype=torch.bfloat16):
+            return energy(state, actions).float()
+
+    def float32_energies() -> torch.Tensor:
+        with torch.no_grad():
+            return energy(state, actions)
+
+    before = bf16_energies()
+    # An optimiser's step changes the weights in place, loading replaces their values: either way
+    # the bfloat16 energies are those of the new weights, within bfloat16's rounding of them (a small
+    # share of how far the energies moved), and not those of the cast kept from before.
+    for change in ("step", "load"):
+        with torch.no_grad():
+            if change == "step":
+                for parameter in energy.parameters():
+                    parameter.add_(0.05 * torch.randn_like(parameter))
+            else:
+                energy.load_state_dict(EnergyMLP(STATE, ACTION).state_dict())
+        now, reference = bf16_energies(), float32_energies()
+        moved = (reference - before).abs().max()
+        assert moved > 0
+        assert (now - reference).abs().max() <= 0.05 * moved, change
+        before = now
+
+
 def test_a_checkpoint_of_the_concatenated_layout_loads_unchanged() -> None:
     """The recorded checkpoints' energy (written before the split) loads strictly, key for key."""
     stored = load_file(FIXTURES / "mlp_uniform" / "model.safetensors")

@@ -2,7 +2,9 @@
 
 Both split their work into a part of the state alone (``state_part``, once per state) and a part
 per candidate action (``action_energies``), so that a search over N candidates does the state's
-share once rather than N times; ``forward`` is the two in a row.
+share once rather than N times; ``forward`` is the two in a row. Without gradients the MLP's hidden
+layers write into buffers it keeps from call to call (``HiddenWorkspace``), so that a search's rounds
+allocate no layer-sized memory, and run in autocast's dtype with weights cast once per change.
 """
 
 from __future__ import annotations
@@ -29,6 +31,53 @@ def leaky_relu_mlp(in_dim: int, out_dim: int, hidden_dim: int, layers: int, slop
     return nn.Sequential(*blocks)
 
 
+# Largest hidden buffer kept between calls (bytes); bigger evaluations (a whole dataset's states at
+# once) allocate as they go.
+WORKSPACE_LIMIT_BYTES = 16 << 20
+
+
+class HiddenWorkspace:
+    """Two (M, H) buffers the hidden layers write into in turn, and the weights cast to a 16-bit
+    evaluation dtype, kept from call to call and renewed when the shape, dtype, device or a weight's
+    version changes. Not shared between threads."""
+
+    def __init__(self) -> None:
+        self._buffers: tuple[torch.Tensor, torch.Tensor] | None = None
+        self._weights: dict[int, tuple[tuple, torch.Tensor]] = {}
+
+    def buffers(self, rows: int, width: int, like: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor] | None:
+        """Two (rows, width) buffers of ``like``'s dtype and device, or None above the size limit."""
+        if rows * width * like.element_size() > WORKSPACE_LIMIT_BYTES:
+            return None
+        kept = self._buffers
+        if (
+            kept is None
+            or kept[0].shape != (rows, width)
+            or kept[0].dtype != like.dtype
+            or kept[0].device != like.device
+        ):
+            kept = self._buffers = tuple(like.new_empty((rows, width)) for _ in range(2))
+        return kept
+
+    def cast(self, tensor: torch.Tensor, dtype: torch.dtype) -> torch.Tensor:
+        """A parameter in ``dtype``, cast once per change of its values (its version)."""
+        if tensor.dtype == dtype:
+            return tensor
+        stamp = (tensor._version, tensor.data_ptr(), dtype)
+        kept = self._weights.get(id(tensor))
+        if kept is None or kept[0] != stamp:
+            kept = self._weights[id(tensor)] = (stamp, tensor.detach().to(dtype))
+        return kept[1]
+
+
+def _evaluation_dtype(like: torch.Tensor) -> torch.dtype:
+    """The dtype autocast evaluates a linear layer of float32 ``like`` in, else ``like``'s own."""
+    device = like.device.type
+    if like.dtype == torch.float32 and torch.is_autocast_enabled(device):
+        return torch.get_autocast_dtype(device)
+    return like.dtype
+
+
 def _full_precision_linear(layer: nn.Linear, hidden: torch.Tensor) -> torch.Tensor:
     """``layer(hidden)`` in float32 even under autocast: the energy's last sum, whose rounding in a
     16-bit type would be of the order of the energy gaps between nearby candidates."""
@@ -53,6 +102,7 @@ class EnergyMLP(nn.Module):
         super().__init__()
         self.net = leaky_relu_mlp(state_dim + action_dim, 1, hidden_dim, layers, slope)
         self.state_dim, self.action_dim = state_dim, action_dim
+        self._workspace = HiddenWorkspace()
 
     def state_part(self, state: torch.Tensor) -> torch.Tensor:
         """W_s s + b (B, H): the first layer's share of the state (B, S)."""
@@ -62,14 +112,48 @@ class EnergyMLP(nn.Module):
     def action_energies(self, state_part: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
         """Energies (B, N) of N candidate actions (B, N, A) given ``state_part`` (B, H) of their states."""
         batch, count = actions.shape[:2]
-        weight = self.net[0].weight[:, self.state_dim :].t()
         flat = actions.reshape(batch * count, actions.shape[-1])
+        if not torch.is_grad_enabled():
+            energies = self._searched_energies(state_part, flat)
+            if energies is not None:
+                return energies.view(batch, count)
+        weight = self.net[0].weight[:, self.state_dim :].t()
         if batch == 1:  # one state: the broadcast add rides in the product
             hidden = torch.addmm(state_part, flat, weight)
         else:
             hidden = torch.mm(flat, weight).view(batch, count, -1).add_(state_part.unsqueeze(1))
             hidden = hidden.view(batch * count, -1)
         return self._rest(hidden).view(batch, count)
+
+    def _searched_energies(self, state_part: torch.Tensor, flat: torch.Tensor) -> torch.Tensor | None:
+        """Energies (M,) of candidates (M, A) under no_grad, every hidden layer written into the
+        workspace's buffers, in autocast's dtype when it is on (the last sum in float32, as in
+        ``_rest``); None when the buffers would exceed ``WORKSPACE_LIMIT_BYTES``."""
+        dtype = _evaluation_dtype(flat)
+        first = self.net[0]
+        rows, width = flat.shape[0], first.out_features
+        buffers = self._workspace.buffers(rows, width, flat.new_empty((), dtype=dtype))
+        if buffers is None:
+            return None
+        device, cast = flat.device.type, self._workspace.cast
+        with torch.autocast(device, enabled=False):
+            weight = cast(first.weight, dtype)[:, self.state_dim :].t()
+            part, flat = state_part.to(dtype), flat.to(dtype)
+            hidden = buffers[0]
+            if part.shape[0] == 1:
+                torch.addmm(part, flat, weight, out=hidden)
+            else:
+                torch.mm(flat, weight, out=hidden)
+                hidden.view(part.shape[0], -1, width).add_(part.unsqueeze(1))
+            layers = list(self.net)
+            slope = layers[1].negative_slope
+            F.leaky_relu(hidden, slope, inplace=True)
+            for position in range(2, len(layers) - 1, 2):
+                layer, out = layers[position], buffers[position // 2 % 2]
+                torch.addmm(cast(layer.bias, dtype), hidden, cast(layer.weight, dtype).t(), out=out)
+                hidden = F.leaky_relu(out, layers[position + 1].negative_slope, inplace=True)
+            last = layers[-1]
+            return F.linear(hidden.to(last.weight.dtype), last.weight, last.bias).view(-1)
 
     def forward(self, state: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
         """Energies (B, N) of N candidate actions (B, N, A) for each state (B, S).

@@ -36,11 +36,13 @@ def train_in_process(
     batch_size: int,
     seed: int,
     previous: torch.Tensor | None = None,
+    use_amp: bool = False,
 ) -> None:  # noqa: ANN001
     """``steps`` Adam updates of ``policy`` with LeRobot's two-frame window and its loader's batches
     (``epoch_batches``), as ``lerobot-train`` feeds them; a quick path for benchmarks and tests.
     ``previous`` (T, A) is every frame's q_(t-1) (the dataset's previous-state column, which keeps
-    episodes apart); without it the frames are one episode (frame 0 padded with itself)."""
+    episodes apart); without it the frames are one episode (frame 0 padded with itself). ``use_amp``
+    runs the loss under bfloat16 autocast, as ``lerobot-train --policy.use_amp=true`` does on a CPU."""
     optimiser = torch.optim.Adam(policy.parameters(), lr=policy.config.optimizer_lr)
     generator = torch.Generator().manual_seed(seed)
     batches = epoch_batches(len(states), batch_size, generator)
@@ -50,7 +52,8 @@ def train_in_process(
             index = next(batches)
             before = states[(index - 1).clamp_min(0)] if previous is None else previous[index]
             batch = {OBS_STATE: torch.stack((before, states[index]), 1), "action": actions[index]}
-            loss, _ = policy.forward(batch)
+            with torch.autocast("cpu", dtype=torch.bfloat16, enabled=use_amp):
+                loss, _ = policy.forward(batch)
             optimiser.zero_grad()
             loss.backward()
             optimiser.step()
