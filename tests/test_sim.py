@@ -109,27 +109,31 @@ def test_the_simulator_is_deterministic_and_keeps_the_urdf_limits() -> None:
         assert (sim.peak_speed <= model.velocity_limit * 1.01).all()  # motors capped at the URDF velocity
 
 
-def test_lerobot_eval_runs_a_checkpoint_in_the_env(nao_checkpoint: Path, tmp_path: Path) -> None:
-    out = tmp_path / "eval"
-    result = subprocess.run(
+def _lerobot_eval(checkpoint: Path, robot: str, out: Path, *options: str) -> subprocess.CompletedProcess:
+    """``lerobot-eval`` of ``checkpoint`` in the ``xekbc_pybullet`` env on ``robot``, one episode."""
+    return subprocess.run(
         [
             str(LEROBOT_BIN / "lerobot-eval"),
-            f"--policy.path={nao_checkpoint}",
+            f"--policy.path={checkpoint}",
             "--env.type=xekbc_pybullet",
-            f"--env.policy_path={nao_checkpoint}",
-            "--env.robot=nao",
+            f"--env.policy_path={checkpoint}",
+            *options,
+            f"--env.robot={robot}",
             "--eval.n_episodes=1",
             "--eval.batch_size=1",
             "--policy.device=cpu",
-            "--env.render_width=64",
-            "--env.render_height=48",
             f"--output_dir={out}",
         ],
         capture_output=True,
         text=True,
         env=ENV,
-        cwd=tmp_path,
+        cwd=out.parent,
     )
+
+
+def test_lerobot_eval_runs_a_checkpoint_in_the_env(nao_checkpoint: Path, tmp_path: Path) -> None:
+    out = tmp_path / "eval"
+    result = _lerobot_eval(nao_checkpoint, "nao", out, "--env.render_width=64", "--env.render_height=48")
     assert result.returncode == 0, result.stderr[-3000:]
     overall = json.loads((out / "eval_info.json").read_text())["overall"]
     assert overall["n_episodes"] == 1
@@ -139,23 +143,7 @@ def test_lerobot_eval_runs_a_checkpoint_in_the_env(nao_checkpoint: Path, tmp_pat
 
 
 def test_a_policy_for_one_robot_is_refused_on_another(nao_checkpoint: Path, tmp_path: Path) -> None:
-    result = subprocess.run(
-        [
-            str(LEROBOT_BIN / "lerobot-eval"),
-            f"--policy.path={nao_checkpoint}",
-            "--env.type=xekbc_pybullet",
-            f"--env.policy_path={nao_checkpoint}",
-            "--env.robot=amir",
-            "--eval.n_episodes=1",
-            "--eval.batch_size=1",
-            "--policy.device=cpu",
-            f"--output_dir={tmp_path / 'eval'}",
-        ],
-        capture_output=True,
-        text=True,
-        env=ENV,
-        cwd=tmp_path,
-    )
+    result = _lerobot_eval(nao_checkpoint, "amir", tmp_path / "eval")
     assert result.returncode != 0
     last = result.stderr.strip().splitlines()[-1]
     assert "RobotMismatchError" in last and "'nao'" in last and "'amir'" in last
@@ -184,24 +172,7 @@ def test_a_policy_is_refused_at_another_frame_rate_than_it_was_trained_at(
         sim_eval(nao_checkpoint, slower, tmp_path / "eval", quiet)
     assert "--target-fps 30" in str(error.value) and str(slower) in str(error.value)
     assert not (tmp_path / "eval").exists()
-    result = subprocess.run(
-        [
-            str(LEROBOT_BIN / "lerobot-eval"),
-            f"--policy.path={nao_checkpoint}",
-            "--env.type=xekbc_pybullet",
-            f"--env.policy_path={nao_checkpoint}",
-            f"--env.dataset_root={slower}",
-            "--env.robot=nao",
-            "--eval.n_episodes=1",
-            "--eval.batch_size=1",
-            "--policy.device=cpu",
-            f"--output_dir={tmp_path / 'lerobot_eval'}",
-        ],
-        capture_output=True,
-        text=True,
-        env=ENV,
-        cwd=tmp_path,
-    )
+    result = _lerobot_eval(nao_checkpoint, "nao", tmp_path / "lerobot_eval", f"--env.dataset_root={slower}")
     assert result.returncode != 0
     assert "RateMismatchError" in result.stderr and "runs at 15 fps" in result.stderr
 
