@@ -9,7 +9,7 @@ references (``sim.metrics.follows``: in order within a quarter of the path size,
 1.5x); it "completes a path" when it follows one of them. Run:
 
     .venv/bin/python benchmarks/multimodal_task.py [--robot nao] [--seeds 1000 1 2 3 4] [--act] \
-        [--steps 600] [--batch-size 150] [--mlp KEY=VALUE ...]
+        [--steps 600] [--batch-size 150] [--mlp KEY=VALUE ...] [--mlp-config CONFIG.json] [--use-amp]
 
 ``xekbc_ibc`` is trained in-process as ``lerobot-train`` would (``policy.training``), with the MLP
 energy of the paper (uniform counter-examples, the search started uniformly) and with the demo's
@@ -20,11 +20,13 @@ quadratic energy, both on the demo's network and schedule; ``--act`` also trains
 from __future__ import annotations
 
 import argparse
+import json
 import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 import torch
@@ -90,14 +92,32 @@ def verdict(measures: list[dict]) -> str:
     return " and ".join(done) if done else "neither"
 
 
-def in_process(root: Path, robot: str, settings: list[str], seed: int, steps: int, batch_size: int):  # noqa: ANN201
-    """An ``xekbc_ibc`` policy trained in this process with the demo's options and ``settings``."""
+class Schedule(NamedTuple):
+    """What one energy is trained with: its options over the demo's, steps and batch size."""
+
+    options: dict
+    steps: int
+    batch_size: int
+
+
+def paper_schedule(config: Path, settings: list[str]) -> Schedule:
+    """The policy options, steps and batch size of a ``lerobot-train`` config (the paper's per-robot
+    configs/train/xekbc_ibc_ROBOT.json), with ``settings`` over them."""
+    train = json.loads(config.read_text())
+    options = {k: v for k, v in train["policy"].items() if k not in ("type", "device", "push_to_hub")}
+    return Schedule(overrides(settings, options), int(train["steps"]), int(train["batch_size"]))
+
+
+def in_process(root: Path, robot: str, schedule: Schedule, seed: int, use_amp: bool):  # noqa: ANN201
+    """An ``xekbc_ibc`` policy trained in this process as ``schedule`` says (in bfloat16 autocast
+    with ``use_amp``, as ``--policy.use_amp=true``)."""
     from lerobot_xekbc.policy.training import train_in_process
 
-    options = overrides(settings, demo_options())
-    policy, _, _ = untrained_policy(root, f"local/xekbc_{robot}", seed, options)
+    policy, _, _ = untrained_policy(root, f"local/xekbc_{robot}", seed, schedule.options)
     states, previous, actions = episode_tensors(root)
-    train_in_process(policy, states, actions, steps, batch_size, seed, previous=previous)
+    train_in_process(
+        policy, states, actions, schedule.steps, schedule.batch_size, seed, previous=previous, use_amp=use_amp
+    )
     return policy
 
 
@@ -138,6 +158,14 @@ def main() -> None:
     parser.add_argument(
         "--mlp", action="append", default=[], metavar="KEY=VALUE", help="an option of the MLP energy"
     )
+    parser.add_argument(
+        "--mlp-config",
+        type=Path,
+        help="train the MLP energy with this lerobot-train config's policy options, steps and batch "
+        "size (e.g. configs/train/xekbc_ibc_nao.json) instead of the demo's",
+    )
+    parser.add_argument("--use-amp", action="store_true", help="train xekbc_ibc in bfloat16 autocast")
+    parser.add_argument("--energies", nargs="+", choices=("mlp", "quadratic"), default=["mlp", "quadratic"])
     parser.add_argument("--act", action="store_true", help="also train and roll out LeRobot's ACT")
     parser.add_argument("--keep", type=Path, help="keep the datasets and checkpoints in this folder")
     args = parser.parse_args()
@@ -148,10 +176,17 @@ def main() -> None:
         root = two_way_dataset(args.robot, work, args.frames, args.fps)
         print(f"{args.robot}: {root} (episode 0 {MOTIONS[0]}, episode 1 {MOTIONS[1]})", flush=True)
         counts: dict[str, list[str]] = {}
-        for name, settings in (("mlp", MLP + args.mlp), ("quadratic", QUADRATIC)):
+        demo = lambda settings: Schedule(  # noqa: E731
+            overrides(settings, demo_options()), args.steps, args.batch_size
+        )
+        schedules = {
+            "mlp": paper_schedule(args.mlp_config, args.mlp) if args.mlp_config else demo(MLP + args.mlp),
+            "quadratic": demo(QUADRATIC),
+        }
+        for name in args.energies:
             for seed in args.seeds:
                 start = time.perf_counter()
-                policy = in_process(root, args.robot, settings, seed, args.steps, args.batch_size)
+                policy = in_process(root, args.robot, schedules[name], seed, args.use_amp)
                 seconds = time.perf_counter() - start
                 measures, _ = which_path(InProcessController(policy), root)
                 counts.setdefault(name, []).append(verdict(measures))

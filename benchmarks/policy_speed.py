@@ -148,8 +148,9 @@ def default_mode(args: argparse.Namespace) -> None:
 
 
 def inference_contenders(samples: int, options: dict) -> dict[str, Callable[[], object]]:
-    """At ``samples`` candidates: select_action (through the processors, fp32 and bf16) and the bare
-    search of both methods, and the plain MLP (the energy's own ``nn.Sequential`` on the concatenated
+    """At ``samples`` candidates: select_action (through the processors, fp32 and bf16), the policy's
+    own ``select_action`` on a batch its pre-processor made (what LeRobot's loops call between the
+    processors), the bare search of both methods, and the plain MLP (the energy's own ``nn.Sequential`` on the concatenated
     inputs) doing the same energy evaluations, all with one set of weights."""
     contenders: dict[str, Callable[[], object]] = {}
     dof = REFERENCE_DOF
@@ -180,6 +181,12 @@ def inference_contenders(samples: int, options: dict) -> dict[str, Callable[[], 
 
             contenders[f"select_action, {method}, {dtype}"] = select
             if dtype == "float32":
+                processed = policy.pre({"observation.state": state})
+
+                def policy_only(policy: PolicyWithProcessors = policy, batch: dict = processed) -> object:
+                    return policy.policy.select_action(batch)
+
+                contenders[f"policy.select_action (processed batch), {method}, float32"] = policy_only
                 energy, config = policy.policy.energy, policy.config
                 sampler = SamplerConfig(
                     samples, config.inference_iterations, config.sigma, config.sigma_shrink

@@ -123,9 +123,13 @@ def test_the_search_keeps_its_layer_buffers_between_calls_and_its_16_bit_weights
     state, actions = _inputs(1, 256, torch.float32)
     with torch.no_grad():
         first = energy(state, actions)
-        kept = [buffer.data_ptr() for buffer in energy._workspace.buffers(256, 256, first)]
+        kept = [
+            buffer.data_ptr() for buffer in energy._workspace.buffers(256, 256, first.dtype, first.device)
+        ]
         second = energy(state, actions.flip(1))
-        assert [buffer.data_ptr() for buffer in energy._workspace.buffers(256, 256, first)] == kept
+        assert [
+            buffer.data_ptr() for buffer in energy._workspace.buffers(256, 256, first.dtype, first.device)
+        ] == kept
     assert torch.equal(second, first.flip(1))  # the first call's result was not overwritten
     with torch.enable_grad():  # the training path allocates as it goes
         assert torch.allclose(first, energy(state, actions), rtol=0, atol=1e-5)

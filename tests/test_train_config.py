@@ -12,8 +12,8 @@ import pytest
 
 from dataset_builders import BuildOptions, build_datasets
 from lerobot_xekbc.cli.main import main
-from lerobot_xekbc.policy.schedule import PAPER_EPOCHS, Schedule, steps_per_epoch
-from lerobot_xekbc.resources import bundled_demo
+from lerobot_xekbc.policy.schedule import PAPER_EPOCHS, TEMPLATE_EPOCHS, Schedule, steps_per_epoch
+from lerobot_xekbc.resources import bundled_demo, configs_dir
 
 pytestmark = pytest.mark.slow
 
@@ -33,6 +33,23 @@ def test_an_epoch_counts_the_last_smaller_batch() -> None:
     assert Schedule(1247, 256, PAPER_EPOCHS["lbr"]).steps == 3000
 
 
+def test_each_robot_config_file_holds_its_template_epochs_over_the_bundled_demo() -> None:
+    demo_frames = 299
+    for robot, epochs in TEMPLATE_EPOCHS.items():
+        config = json.loads((configs_dir() / "train" / f"xekbc_ibc_{robot}.json").read_text())
+        assert config["steps"] == Schedule(demo_frames, config["batch_size"], epochs).steps, robot
+    assert TEMPLATE_EPOCHS == PAPER_EPOCHS | {"amir": 500}  # the paper's, but AMIR's
+
+
+def test_a_short_dataset_gets_at_least_the_templates_steps() -> None:
+    short, long = Schedule(99, 150, 300, min_steps=600), Schedule(1247, 150, 300, min_steps=600)
+    assert (short.epoch_steps, short.steps) == (
+        300,
+        600,
+    ) and "raised to the template's 600" in short.describe()
+    assert (long.epoch_steps, long.steps) == (2700, 2700) and "raised" not in long.describe()
+
+
 def test_the_config_takes_the_datasets_robot_and_length_and_lerobot_train_runs_it(
     lbr_dataset: Path, tmp_path: Path, capsys
 ) -> None:  # noqa: ANN001
@@ -40,9 +57,13 @@ def test_the_config_takes_the_datasets_robot_and_length_and_lerobot_train_runs_i
     paper = tmp_path / "lbr.json"
     assert main(["train-config", str(lbr_dataset), "--out", str(paper)]) == 0
     config = json.loads(paper.read_text())
-    assert config["steps"] == PAPER_EPOCHS["lbr"] * steps_per_epoch(frames, 256) == config["save_freq"]
+    # two seconds of the demo are one batch: 600 epochs are 600 steps, raised to the template's 1,200
+    template_steps = json.loads((configs_dir() / "train" / "xekbc_ibc_lbr.json").read_text())["steps"]
+    assert PAPER_EPOCHS["lbr"] * steps_per_epoch(frames, 256) < template_steps
+    assert config["steps"] == template_steps == config["save_freq"]
     assert config["dataset"] == {"repo_id": "local/xekbc_lbr", "root": str(lbr_dataset.resolve())}
-    assert config["policy"]["hidden_dim"] == 256 and "template lbr" in capsys.readouterr().out
+    printed = capsys.readouterr().out
+    assert config["policy"]["hidden_dim"] == 256 and "template lbr" in printed and "raised" in printed
 
     short = tmp_path / "short.json"
     assert (

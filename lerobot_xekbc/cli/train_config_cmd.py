@@ -7,15 +7,16 @@ from pathlib import Path
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
-    from lerobot_xekbc.policy.schedule import PAPER_EPOCHS, TEMPLATES
+    from lerobot_xekbc.policy.schedule import TEMPLATE_EPOCHS, TEMPLATES
 
-    paper = ", ".join(f"{robot} {epochs}" for robot, epochs in PAPER_EPOCHS.items())
+    paper = ", ".join(f"{robot} {epochs}" for robot, epochs in TEMPLATE_EPOCHS.items())
     parser = subparsers.add_parser(
         "train-config",
         help="write a lerobot-train config for a dataset, the schedule in epochs",
         description="Write the xekbc_ibc options of configs/train/ for a dataset, with the number of steps that "
-        f"makes the template's epochs over the dataset's frames (the paper's: {paper}), for "
-        "`lerobot-train --config_path FILE`.",
+        f"makes the template's epochs over the dataset's frames ({paper}: the paper's, but 500 for AMIR where "
+        "the paper has 340), and no fewer "
+        "than the template's own steps for a short dataset, for `lerobot-train --config_path FILE`.",
     )
     parser.add_argument("dataset", type=Path, metavar="ROOT", help="the LeRobotDataset to train on")
     parser.add_argument("--out", type=Path, required=True, help="the config file (.json) to write")
@@ -25,7 +26,12 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         help="the options to start from (default: the paper's for the dataset's robot when it is one of "
         "the paper's four, else demo)",
     )
-    parser.add_argument("--epochs", type=int, help="passes over the dataset (default: the template's)")
+    parser.add_argument(
+        "--epochs",
+        type=int,
+        help="passes over the dataset, as many steps as they make (default: the template's, and at least "
+        "its steps)",
+    )
     parser.add_argument("--batch-size", type=int, help="frames per step (default: the template's)")
     parser.set_defaults(run=run)
 

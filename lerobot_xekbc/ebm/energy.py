@@ -9,6 +9,7 @@ allocate no layer-sized memory, and run in autocast's dtype with weights cast on
 
 from __future__ import annotations
 
+from contextlib import nullcontext
 from itertools import islice
 
 import torch
@@ -45,18 +46,22 @@ class HiddenWorkspace:
         self._buffers: tuple[torch.Tensor, torch.Tensor] | None = None
         self._weights: dict[int, tuple[tuple, torch.Tensor]] = {}
 
-    def buffers(self, rows: int, width: int, like: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor] | None:
-        """Two (rows, width) buffers of ``like``'s dtype and device, or None above the size limit."""
-        if rows * width * like.element_size() > WORKSPACE_LIMIT_BYTES:
+    def buffers(
+        self, rows: int, width: int, dtype: torch.dtype, device: torch.device
+    ) -> tuple[torch.Tensor, torch.Tensor] | None:
+        """Two (rows, width) buffers of ``dtype`` on ``device``, or None above the size limit."""
+        if rows * width * dtype.itemsize > WORKSPACE_LIMIT_BYTES:
             return None
         kept = self._buffers
         if (
             kept is None
             or kept[0].shape != (rows, width)
-            or kept[0].dtype != like.dtype
-            or kept[0].device != like.device
+            or kept[0].dtype != dtype
+            or kept[0].device != device
         ):
-            kept = self._buffers = tuple(like.new_empty((rows, width)) for _ in range(2))
+            kept = self._buffers = tuple(
+                torch.empty((rows, width), dtype=dtype, device=device) for _ in range(2)
+            )
         return kept
 
     def cast(self, tensor: torch.Tensor, dtype: torch.dtype) -> torch.Tensor:
@@ -132,11 +137,12 @@ class EnergyMLP(nn.Module):
         dtype = _evaluation_dtype(flat)
         first = self.net[0]
         rows, width = flat.shape[0], first.out_features
-        buffers = self._workspace.buffers(rows, width, flat.new_empty((), dtype=dtype))
+        buffers = self._workspace.buffers(rows, width, dtype, flat.device)
         if buffers is None:
             return None
         device, cast = flat.device.type, self._workspace.cast
-        with torch.autocast(device, enabled=False):
+        # autocast off for the hand-cast layers; nothing entered on the float32 path
+        with torch.autocast(device, enabled=False) if torch.is_autocast_enabled(device) else nullcontext():
             weight = cast(first.weight, dtype)[:, self.state_dim :].t()
             part, flat = state_part.to(dtype), flat.to(dtype)
             hidden = buffers[0]

@@ -13,6 +13,9 @@ from lerobot_xekbc.resources import configs_dir
 
 # §4.3: "The number of training epochs was set to 500 for NAO, 340 for AMIR, 400 for MH5, and 600 for LBR."
 PAPER_EPOCHS = {"nao": 500, "amir": 340, "mh5": 400, "lbr": 600}
+# The epochs of configs/train/xekbc_ibc_ROBOT.json: the paper's, but AMIR's 500 (with 340 its
+# MLP-energy policy followed in 2 of 3 training seeds, with 500 in 3 of 3; docs/policy.md).
+TEMPLATE_EPOCHS = PAPER_EPOCHS | {"amir": 500}
 # The main job's schedule: 600 steps of 150 on the bundled demo's 299 frames.
 DEMO_EPOCHS = 300
 TEMPLATES = (*PAPER_EPOCHS, "demo")
@@ -27,22 +30,33 @@ def steps_per_epoch(frames: int, batch_size: int) -> int:
 
 @dataclass(frozen=True)
 class Schedule:
-    """``epochs`` over ``frames`` in batches of ``batch_size``: ``steps`` optimiser steps."""
+    """``epochs`` over ``frames`` in batches of ``batch_size``, and at least ``min_steps``: ``steps``
+    optimiser steps. The floor keeps a short capture from getting fewer updates than the template's
+    own dataset (300 epochs of a 99-frame capture are 300 steps, and those policies did not follow)."""
 
     frames: int
     batch_size: int
     epochs: int
+    min_steps: int = 0
+
+    @property
+    def epoch_steps(self) -> int:
+        """The steps of ``epochs`` passes over the frames."""
+        return self.epochs * steps_per_epoch(self.frames, self.batch_size)
 
     @property
     def steps(self) -> int:
-        return self.epochs * steps_per_epoch(self.frames, self.batch_size)
+        return max(self.epoch_steps, self.min_steps)
 
     def describe(self) -> str:
         per_epoch = steps_per_epoch(self.frames, self.batch_size)
-        return (
+        text = (
             f"{self.frames} frames in batches of {self.batch_size}: {per_epoch} steps per epoch, "
-            f"{self.epochs} epochs = {self.steps} steps"
+            f"{self.epochs} epochs = {self.epoch_steps} steps"
         )
+        if self.steps > self.epoch_steps:
+            text += f", raised to the template's {self.steps} (as many updates as on its own dataset)"
+        return text
 
 
 def template(name: str) -> dict:
@@ -53,17 +67,21 @@ def template(name: str) -> dict:
 
 
 def template_epochs(name: str) -> int:
-    """The epochs a template stands for: the paper's for its robot, the main job's for ``demo``."""
-    return PAPER_EPOCHS.get(name, DEMO_EPOCHS)
+    """The epochs a template stands for: its robot's (``TEMPLATE_EPOCHS``), the main job's for ``demo``."""
+    return TEMPLATE_EPOCHS.get(name, DEMO_EPOCHS)
 
 
 def training_config(
     name: str, repo_id: str, root: Path, frames: int, epochs: int | None = None, batch_size: int | None = None
 ) -> tuple[dict, Schedule]:
     """The template's options for the dataset ``repo_id`` at ``root``, with ``steps`` (and
-    ``save_freq``) for ``epochs`` (default: the template's) over its ``frames``."""
+    ``save_freq``) for ``epochs`` over its ``frames``; by default the template's epochs, and then no
+    fewer steps than the template's own (a short capture)."""
     config = template(name)
-    schedule = Schedule(frames, int(batch_size or config["batch_size"]), int(epochs or template_epochs(name)))
+    floor = int(config["steps"]) if epochs is None else 0
+    schedule = Schedule(
+        frames, int(batch_size or config["batch_size"]), int(epochs or template_epochs(name)), floor
+    )
     config["dataset"] = {**config.get("dataset", {}), "repo_id": repo_id, "root": str(root)}
     config |= {"batch_size": schedule.batch_size, "steps": schedule.steps, "save_freq": schedule.steps}
     return config, schedule
