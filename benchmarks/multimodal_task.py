@@ -6,10 +6,13 @@ first states are the same pose at rest. From that pose a regression of the step 
 and averages them; an energy over (s, a) can hold both and pick one. Each policy is rolled out in
 PyBullet from episode 0's first state for 1.5x the episode's length and measured against both
 references (``sim.metrics.follows``: in order within a quarter of the path size, at the pace within
-1.5x); it "completes a path" when it follows one of them. Run:
+1.5x); it "completes a path" when it follows one of them. Beside it, each ``xekbc_ibc`` policy's
+teacher-forced step on the demonstrated windows of both episodes, along and across the demonstrated
+step (``offline_metrics.step_shares``): short picks make a rollout lag, picks off the line cut. Run:
 
     .venv/bin/python benchmarks/multimodal_task.py [--robot nao] [--seeds 1000 1 2 3 4] [--act] \
-        [--steps 600] [--batch-size 150] [--mlp KEY=VALUE ...] [--mlp-config CONFIG.json] [--use-amp]
+        [--steps 600] [--batch-size 150] [--mlp KEY=VALUE ...] [--mlp-config CONFIG.json] [--use-amp] \
+        [--search-sizes 1024x6 4096x10]
 
 ``xekbc_ibc`` is trained in-process as ``lerobot-train`` would (``policy.training``), with the MLP
 energy of the paper (uniform counter-examples, the search started uniformly) and with the demo's
@@ -139,6 +142,14 @@ def act_checkpoint(root: Path, robot: str, out: Path) -> Path:
     return out / "checkpoints" / "last" / "pretrained_model"
 
 
+def search_size(text: str) -> tuple[int, int]:
+    """``SAMPLESxROUNDS`` as (samples, rounds)."""
+    samples, _, rounds = text.partition("x")
+    if not (samples.isdigit() and rounds.isdigit()):
+        raise argparse.ArgumentTypeError(f"expected SAMPLESxROUNDS such as 1024x6, got '{text}'")
+    return int(samples), int(rounds)
+
+
 def report(name: str, seed: int | str, measures: list[dict], seconds: float) -> str:
     figures = "; ".join(
         f"{motion} {m['aligned']:.2f} at pace {m['pace']:.2f}"
@@ -167,8 +178,18 @@ def main() -> None:
     parser.add_argument("--use-amp", action="store_true", help="train xekbc_ibc in bfloat16 autocast")
     parser.add_argument("--energies", nargs="+", choices=("mlp", "quadratic"), default=["mlp", "quadratic"])
     parser.add_argument("--act", action="store_true", help="also train and roll out LeRobot's ACT")
+    parser.add_argument(
+        "--search-sizes",
+        type=search_size,
+        nargs="*",
+        default=[],
+        metavar="SAMPLESxROUNDS",
+        help="also measure each trained policy's teacher-forced step with these inference searches "
+        "(e.g. 1024x6 4096x10): whether a wider search finds a better minimum of the same energy",
+    )
     parser.add_argument("--keep", type=Path, help="keep the datasets and checkpoints in this folder")
     args = parser.parse_args()
+    from lerobot_xekbc.policy.offline_metrics import step_shares
     from lerobot_xekbc.sim.controllers import InProcessController, PolicyController
 
     with tempfile.TemporaryDirectory() as tmp:
@@ -188,9 +209,27 @@ def main() -> None:
                 start = time.perf_counter()
                 policy = in_process(root, args.robot, schedules[name], seed, args.use_amp)
                 seconds = time.perf_counter() - start
+                states, previous, actions = episode_tensors(root)
+                shares = step_shares(policy, states, actions, previous)
                 measures, _ = which_path(InProcessController(policy), root)
                 counts.setdefault(name, []).append(verdict(measures))
                 print(report(name, seed, measures, seconds), flush=True)
+                print(
+                    f"{'':<10} teacher-forced step over the demonstrated one (median): along "
+                    f"{shares.median_along:.2f}, across {shares.median_across:.2f}",
+                    flush=True,
+                )
+                for samples, rounds in args.search_sizes:
+                    config = policy.config
+                    kept = config.inference_samples, config.inference_iterations
+                    config.inference_samples, config.inference_iterations = samples, rounds
+                    wider = step_shares(policy, states, actions, previous)
+                    config.inference_samples, config.inference_iterations = kept
+                    print(
+                        f"{'':<10} the same searched with {samples} candidates x {rounds} rounds: along "
+                        f"{wider.median_along:.2f}, across {wider.median_across:.2f}",
+                        flush=True,
+                    )
         if args.act:
             start = time.perf_counter()
             checkpoint = act_checkpoint(root, args.robot, work / "act")

@@ -2,7 +2,8 @@
 holding the first pose, per training seed (goal: below 0.5); with ``--sim`` also closed loop in
 PyBullet: the aligned distance to the IMK end-effector path over the path size (follows: <= 0.25),
 and the path's RMS radius and length over the reference's. It also prints the teacher-forced step
-error and the correction gain (policy.offline_metrics). Run:
+error, the teacher-forced step along and across the demonstrated one, and the correction gain
+(policy.offline_metrics). Run:
 
     .venv/bin/python benchmarks/policy_rollout.py [--robot nao] [--steps 600] [--batch-size 150] [--seeds 1000 1 2 3 4 5] \
         [--sim] [--set energy=mlp --set counter_examples=uniform ...] [--imk joint_weight=0.02 ...] [--imk-solver paper] \
@@ -36,6 +37,7 @@ from lerobot_xekbc.policy.offline_metrics import (
     compare_with_hold,
     correction_gain,
     own_action_rollout,
+    step_shares,
     teacher_forced_error,
 )
 from lerobot_xekbc.policy.training import dataset_tensors, train_in_process
@@ -94,8 +96,15 @@ def simulated_follow(policy, root: Path) -> SimulatedFollow:  # noqa: ANN001
     """Closed loop in PyBullet from the episode's first frame, measured against the IMK reference;
     ``policy`` is anything with ``reset()`` and ``select_action`` on the raw joint state (xekbc_ibc,
     or step_regression.py's regressor)."""
-    from lerobot_xekbc.kinematics.cards import load_card
     from lerobot_xekbc.sim.controllers import InProcessController
+
+    return simulated_run(root, lambda reference: InProcessController(policy))
+
+
+def simulated_run(root: Path, controller_for) -> SimulatedFollow:  # noqa: ANN001
+    """The controller ``controller_for(reference)`` run in PyBullet from the dataset's first episode's
+    first frame for 1.5x its length, measured against its IMK reference."""
+    from lerobot_xekbc.kinematics.cards import load_card
     from lerobot_xekbc.sim.metrics import evaluation_steps, path_size, reference_positions, rollout_metrics
     from lerobot_xekbc.sim.reference import load_reference
     from lerobot_xekbc.sim.rollout import run_rollout
@@ -105,10 +114,9 @@ def simulated_follow(policy, root: Path) -> SimulatedFollow:  # noqa: ANN001
     card = load_card(reference.robot)
     with ArmSimulation(
         card, SimParams(fps=reference.fps)
-    ) as sim:  # one PyBullet client per seed, closed after
-        controller = InProcessController(policy)
+    ) as sim:  # one PyBullet client per run, closed after
         rollout = run_rollout(
-            sim, reference, controller, progress=False, steps=evaluation_steps(reference.steps)
+            sim, reference, controller_for(reference), progress=False, steps=evaluation_steps(reference.steps)
         )
     metrics = rollout_metrics(rollout, reference, card.model, tolerance=0.03)
     path = rollout.positions[: metrics["time_to_complete_steps"] + 1]
@@ -164,6 +172,18 @@ def untrained_policy(
     return PolicyWithProcessors.for_dataset(config, meta), states, actions
 
 
+class SeedResult(NamedTuple):
+    """What one training seed's policy does."""
+
+    ratio: float  # rollout RMSE / hold RMSE, fed its own actions
+    seconds: float  # training time
+    follow: SimulatedFollow | None  # the closed-loop PyBullet rollout's measures (with --sim)
+    one_step: float  # teacher-forced step error / step
+    along: float  # median teacher-forced step along the demonstrated one, over its length
+    across: float  # median distance of the teacher-forced step off the demonstrated line, over its length
+    gain: float  # correction gain
+
+
 def rollout_ratio(
     root: Path,
     repo_id: str,
@@ -173,17 +193,20 @@ def rollout_ratio(
     sim: bool = False,
     batch_size: int = 256,
     use_amp: bool = False,
-) -> tuple[float, float, SimulatedFollow | None, float, float]:
-    """(rollout RMSE / hold RMSE, training seconds, the simulated rollout's measures or None,
-    teacher-forced step error, correction gain) for one training seed."""
+) -> SeedResult:
+    """What the policy trained with one seed does."""
     policy, states, actions = untrained_policy(root, repo_id, seed, options)
     start = time.perf_counter()
     train_in_process(policy, states, actions, steps, batch_size=batch_size, seed=seed, use_amp=use_amp)
     seconds = time.perf_counter() - start
     comparison = compare_with_hold(own_action_rollout(policy, states).numpy(), states.numpy())
     one_step = teacher_forced_error(policy, states, actions)
+    shares = step_shares(policy, states, actions)
     gain = correction_gain(policy, states)
-    return comparison.ratio, seconds, simulated_follow(policy, root) if sim else None, one_step, gain
+    follow = simulated_follow(policy, root) if sim else None
+    return SeedResult(
+        comparison.ratio, seconds, follow, one_step, shares.median_along, shares.median_across, gain
+    )
 
 
 def main() -> None:
@@ -233,18 +256,20 @@ def main() -> None:
             )
             for seed in args.seeds
         ]
-    ratios = [r for r, _, _, _, _ in results]
+    ratios = [r.ratio for r in results]
     print(
         f"{args.robot}, {args.steps} steps of {args.batch_size}, demo options{f' with {changed}' if changed else ''}, smoothing {args.smooth:g} Hz: rollout / hold = "
         + " / ".join(f"{r:.2f}" for r in ratios)
         + f" (seeds {args.seeds}; median {np.median(ratios):.2f}; goal < {GOAL_RATIO}); "
-        f"{np.mean([s for _, s, _, _, _ in results]):.1f} s training per seed; teacher-forced step error / step "
-        + " / ".join(f"{e:.2f}" for _, _, _, e, _ in results)
+        f"{np.mean([r.seconds for r in results]):.1f} s training per seed; teacher-forced step error / step "
+        + " / ".join(f"{r.one_step:.2f}" for r in results)
+        + "; teacher-forced step along / across the demonstrated one (medians) "
+        + " / ".join(f"{r.along:.2f}, {r.across:.2f}" for r in results)
         + "; correction gain (share of a 0.03 rad offset undone in one step) "
-        + " / ".join(f"{g:.3f}" for *_, g in results)
+        + " / ".join(f"{r.gain:.3f}" for r in results)
     )
     if args.sim:
-        follows = [f for _, _, f, _, _ in results]
+        follows = [r.follow for r in results]
         aligned = [f.aligned for f in follows]
         print(
             f"{args.robot}, closed loop in PyBullet: aligned distance / path size = "

@@ -35,7 +35,7 @@ from lerobot_xekbc.policy.training import train_in_process
 from lerobot_xekbc.skeleton import write_openpose_folder
 
 sys.path.insert(0, str(Path(__file__).parent))
-from policy_rollout import simulated_follow, untrained_policy  # noqa: E402
+from policy_rollout import simulated_follow, simulated_run, untrained_policy  # noqa: E402
 
 
 class Capture(NamedTuple):
@@ -91,25 +91,10 @@ def capture_datasets(name: str, robots: list[str], out: Path) -> dict[str, Path]
 
 def replayed(root: Path) -> tuple[float, float, bool]:
     """The episode's own actions, open loop in PyBullet, measured against its reference."""
-    from lerobot_xekbc.kinematics.cards import load_card
     from lerobot_xekbc.sim.controllers import ReplayController
-    from lerobot_xekbc.sim.metrics import evaluation_steps, rollout_metrics
-    from lerobot_xekbc.sim.reference import load_reference
-    from lerobot_xekbc.sim.rollout import run_rollout
-    from lerobot_xekbc.sim.simulation import ArmSimulation, SimParams
 
-    reference = load_reference(root)
-    card = load_card(reference.robot)
-    with ArmSimulation(card, SimParams(fps=reference.fps)) as sim:
-        rollout = run_rollout(
-            sim,
-            reference,
-            ReplayController(reference),
-            progress=False,
-            steps=evaluation_steps(reference.steps),
-        )
-    metrics = rollout_metrics(rollout, reference, card.model, tolerance=0.03)
-    return metrics["aligned_distance_normalised"], metrics["pace"], bool(metrics["follows"])
+    replay = simulated_run(root, ReplayController)
+    return replay.aligned, replay.pace, bool(replay.follows)
 
 
 def trained_follow(

@@ -592,6 +592,56 @@ def test_teacher_forced_error_is_zero_for_the_demonstration_and_one_for_holding_
     assert teacher_forced_error(Hold(), states, actions) == pytest.approx(1.0)
 
 
+def test_step_shares_split_a_pick_along_and_across_the_demonstrated_step() -> None:
+    from lerobot_xekbc.policy.offline_metrics import step_shares
+
+    time = torch.linspace(0, 3, 40)
+    states = torch.stack((torch.sin(time), torch.cos(time)), dim=1)
+    actions = torch.cat((states[1:], states[-1:] + (states[-1:] - states[-2:-1])))
+    steps = actions - states
+    turn = torch.stack((-steps[:, 1], steps[:, 0]), dim=1)  # each step turned by 90 degrees
+
+    class Picks:  # each frame's step as a share of the demonstrated one plus a share of its normal
+        def __init__(self, along: float, across: float) -> None:
+            self.along, self.across = along, across
+
+        def eval(self) -> None: ...
+        def reset(self) -> None: ...
+        def select_action(self, batch: dict) -> torch.Tensor:
+            window = batch["observation.state"]
+            assert torch.equal(window[:, 1], states[1:]) and torch.equal(window[:, 0], states[:-1])
+            return states[1:] + self.along * steps[1:] + self.across * turn[1:]
+
+    for along, across in ((1.0, 0.0), (0.5, 0.0), (0.8, 0.3), (-1.0, 0.0)):
+        shares = step_shares(Picks(along, across), states, actions)
+        assert len(shares.along) == len(states) - 1
+        assert shares.median_along == pytest.approx(along, abs=1e-5)
+        assert shares.median_across == pytest.approx(across, abs=1e-5)
+
+
+def test_step_shares_take_the_previous_state_column_and_leave_frames_at_rest_out() -> None:
+    from lerobot_xekbc.policy.offline_metrics import step_shares
+
+    states = torch.tensor([[0.0, 0.0], [0.0, 0.0], [0.1, 0.0], [0.2, 0.0], [0.0, 0.0], [0.0, 0.1]])
+    previous = torch.tensor([[0.0, 0.0], [0.0, 0.0], [0.0, 0.0], [0.1, 0.0], [0.0, 0.0], [0.0, 0.0]])
+    actions = torch.tensor([[0.0, -0.1], [0.1, 0.0], [0.2, 0.0], [0.3, 0.0], [0.0, 0.1], [0.0, 0.2]])
+
+    class HalfStep:  # half the window's own velocity: zero at rest
+        def eval(self) -> None: ...
+        def reset(self) -> None: ...
+        def select_action(self, batch: dict) -> torch.Tensor:
+            window = batch["observation.state"]
+            assert torch.equal(window[:, 0], previous) and torch.equal(window[:, 1], states)
+            return window[:, 1] + 0.5 * (actions - states)
+
+    shares = step_shares(HalfStep(), states, actions, previous=previous)
+    assert len(shares.along) == 6  # every frame moves towards its action
+    assert np.allclose(shares.along, 0.5, atol=1e-6) and np.allclose(shares.across, 0.0, atol=1e-6)
+    still = actions.clone()
+    still[0] = states[0]  # frame 0 at rest
+    assert len(step_shares(HalfStep(), states, still, previous=previous).along) == 5
+
+
 def test_correction_gain_is_one_for_stepping_back_to_the_demonstration_and_zero_for_ignoring_it() -> None:
     from lerobot_xekbc.policy.offline_metrics import correction_gain
 

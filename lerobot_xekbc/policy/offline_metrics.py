@@ -2,7 +2,8 @@
 
 A policy fed its own actions (start from an episode's first state, take each action as the next
 state), compared by joint RMSE with holding the first pose still (below 0.5 means the rollout
-follows the motion); its teacher-forced step error; and how much of an offset it corrects.
+follows the motion); its teacher-forced step error, and that error split along and across the
+demonstrated step; and how much of an offset it corrects.
 """
 
 from __future__ import annotations
@@ -50,6 +51,51 @@ def teacher_forced_error(policy, states: torch.Tensor, actions: torch.Tensor) ->
     predicted = policy.select_action({OBS_STATE: torch.stack((states[:-1], states[1:]), 1)}) - states[1:]
     demonstrated = actions[1:] - states[1:]
     return float((predicted - demonstrated).norm(dim=1).mean() / demonstrated.norm(dim=1).mean())
+
+
+@dataclass(frozen=True)
+class StepShares:
+    """Each teacher-forced pick against its frame's demonstrated step d: ``along`` = <pick, d> / |d|²
+    (1 is the demonstrated length, below 1 a short step) and ``across`` = the pick's distance from
+    d's line over |d| (0 is the demonstrated direction)."""
+
+    along: np.ndarray
+    across: np.ndarray
+
+    @property
+    def median_along(self) -> float:
+        return float(np.median(self.along))
+
+    @property
+    def median_across(self) -> float:
+        return float(np.median(self.across))
+
+
+@torch.no_grad()
+def step_shares(
+    policy,  # noqa: ANN001
+    states: torch.Tensor,
+    actions: torch.Tensor,
+    previous: torch.Tensor | None = None,
+    rest: float = 0.1,
+) -> StepShares:
+    """The policy's step from each demonstrated window against the demonstrated step, frame by frame
+    (``StepShares``): a pick of the right direction but short says the rollout will lag, one off the
+    line that it will cut the path. ``previous`` (T, A) is every frame's q_(t-1) (the dataset's
+    column, which keeps episodes apart); without it the windows are frames (t-1, t) of one episode.
+    Frames whose step is under ``rest`` of the median step (the arm at rest) are left out."""
+    if previous is None:
+        states, previous, actions = states[1:], states[:-1], actions[1:]
+    policy.eval()
+    policy.reset()
+    picked = policy.select_action({OBS_STATE: torch.stack((previous, states), 1)}) - states
+    demonstrated = actions - states
+    length = demonstrated.norm(dim=1)
+    moving = length > rest * length.median()
+    picked, demonstrated, length = picked[moving], demonstrated[moving], length[moving]
+    along = (picked * demonstrated).sum(dim=1) / length**2
+    across = (picked - along[:, None] * demonstrated).norm(dim=1) / length
+    return StepShares(along.numpy(), across.numpy())
 
 
 @torch.no_grad()
