@@ -9,6 +9,7 @@ from lerobot.optim import AdamConfig
 from lerobot.utils.constants import ACTION, OBS_STATE
 
 from lerobot_xekbc.datasets.reader import EMBODIMENT
+from lerobot_xekbc.ebm.precision import warn_if_bfloat16_is_emulated
 from lerobot_xekbc.policy.action_search import EXACT_MINIMUM, PRECISIONS, STARTS
 from lerobot_xekbc.policy.counter_examples import CounterExampleConfig, UniformCounterExamples
 
@@ -149,6 +150,11 @@ class XekbcIBCConfig(PreTrainedConfig):
             raise ValueError(
                 f"inference_dtype must be one of {INFERENCE_DTYPES}, got '{self.inference_dtype}'"
             )
+        if str(self.device).startswith("cpu"):
+            if self.use_amp:
+                warn_if_bfloat16_is_emulated("xekbc_ibc use_amp=true")
+            if self.inference_dtype == "bfloat16":
+                warn_if_bfloat16_is_emulated("xekbc_ibc inference_dtype=bfloat16")
         if self.energy not in ENERGY_FORMS:
             raise ValueError(f"energy must be one of {ENERGY_FORMS}, got '{self.energy}'")
         if self.inference == EXACT_MINIMUM and self.energy != "quadratic":
