@@ -41,7 +41,7 @@ from lerobot_xekbc.resources import configs_dir
 from lerobot_xekbc.skeleton import write_openpose_folder
 
 sys.path.insert(0, str(Path(__file__).parent))
-from policy_rollout import demo_options, overrides, untrained_policy  # noqa: E402
+from policy_rollout import demo_options, overrides, policy_options, untrained_policy  # noqa: E402
 
 MOTIONS = ("circle", "circle_cw")
 MLP = ["energy=mlp", "counter_examples=uniform", "inference_iterations=3", "inference_start=uniform"]
@@ -107,17 +107,23 @@ def paper_schedule(config: Path, settings: list[str]) -> Schedule:
     """The policy options, steps and batch size of a ``lerobot-train`` config (the paper's per-robot
     configs/train/xekbc_ibc_ROBOT.json), with ``settings`` over them."""
     train = json.loads(config.read_text())
-    options = {k: v for k, v in train["policy"].items() if k not in ("type", "device", "push_to_hub")}
-    return Schedule(overrides(settings, options), int(train["steps"]), int(train["batch_size"]))
+    return Schedule(overrides(settings, policy_options(train)), int(train["steps"]), int(train["batch_size"]))
 
 
-def in_process(root: Path, robot: str, schedule: Schedule, seed: int, use_amp: bool):  # noqa: ANN201
-    """An ``xekbc_ibc`` policy trained in this process as ``schedule`` says (in bfloat16 autocast
-    with ``use_amp``, as ``--policy.use_amp=true``)."""
+def in_process(  # noqa: ANN201
+    root: Path,
+    robot: str,
+    frames: tuple[torch.Tensor, torch.Tensor, torch.Tensor],
+    schedule: Schedule,
+    seed: int,
+    use_amp: bool,
+):
+    """An ``xekbc_ibc`` policy trained in this process on ``frames`` (``episode_tensors(root)``) as
+    ``schedule`` says (in bfloat16 autocast with ``use_amp``, as ``--policy.use_amp=true``)."""
     from lerobot_xekbc.policy.training import train_in_process
 
     policy, _, _ = untrained_policy(root, f"local/xekbc_{robot}", seed, schedule.options)
-    states, previous, actions = episode_tensors(root)
+    states, previous, actions = frames
     train_in_process(
         policy, states, actions, schedule.steps, schedule.batch_size, seed, previous=previous, use_amp=use_amp
     )
@@ -204,12 +210,13 @@ def main() -> None:
             "mlp": paper_schedule(args.mlp_config, args.mlp) if args.mlp_config else demo(MLP + args.mlp),
             "quadratic": demo(QUADRATIC),
         }
+        frames = episode_tensors(root)
+        states, previous, actions = frames
         for name in args.energies:
             for seed in args.seeds:
                 start = time.perf_counter()
-                policy = in_process(root, args.robot, schedules[name], seed, args.use_amp)
+                policy = in_process(root, args.robot, frames, schedules[name], seed, args.use_amp)
                 seconds = time.perf_counter() - start
-                states, previous, actions = episode_tensors(root)
                 shares = step_shares(policy, states, actions, previous)
                 measures, _ = which_path(InProcessController(policy), root)
                 counts.setdefault(name, []).append(verdict(measures))
@@ -223,8 +230,10 @@ def main() -> None:
                     config = policy.config
                     kept = config.inference_samples, config.inference_iterations
                     config.inference_samples, config.inference_iterations = samples, rounds
-                    wider = step_shares(policy, states, actions, previous)
-                    config.inference_samples, config.inference_iterations = kept
+                    try:
+                        wider = step_shares(policy, states, actions, previous)
+                    finally:
+                        config.inference_samples, config.inference_iterations = kept
                     print(
                         f"{'':<10} the same searched with {samples} candidates x {rounds} rounds: along "
                         f"{wider.median_along:.2f}, across {wider.median_across:.2f}",

@@ -57,6 +57,12 @@ def demo_options() -> dict:
     return {k: v for k, v in DEMO["policy"].items() if k not in ("type", "device", "push_to_hub")}
 
 
+def policy_options(train_config: dict) -> dict:
+    """The ``xekbc_ibc`` options of a ``lerobot-train`` config (its ``policy`` entry without the
+    entries that are not policy options: type, device, push_to_hub)."""
+    return {k: v for k, v in train_config["policy"].items() if k not in ("type", "device", "push_to_hub")}
+
+
 def overrides(pairs: list[str], base: dict | None = None) -> dict:
     """``base`` with ``KEY=VALUE`` pairs as XekbcIBCConfig fields, each converted to the field's type;
     ``counter_examples=TYPE`` picks a proposal and ``counter_examples.fraction=0.3`` (or ``.std``)

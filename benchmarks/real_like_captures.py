@@ -35,7 +35,7 @@ from lerobot_xekbc.policy.training import train_in_process
 from lerobot_xekbc.skeleton import write_openpose_folder
 
 sys.path.insert(0, str(Path(__file__).parent))
-from policy_rollout import simulated_follow, simulated_run, untrained_policy  # noqa: E402
+from policy_rollout import policy_options, simulated_follow, simulated_run, untrained_policy  # noqa: E402
 
 
 class Capture(NamedTuple):
@@ -106,8 +106,7 @@ def trained_follow(
 
     frames = read_info(root, f"local/xekbc_{robot}").meta.total_frames
     config, schedule = training_config(template, f"local/xekbc_{robot}", root, frames, epochs)
-    options = {k: v for k, v in config["policy"].items() if k not in ("type", "device", "push_to_hub")}
-    policy, states, actions = untrained_policy(root, f"local/xekbc_{robot}", seed, options)
+    policy, states, actions = untrained_policy(root, f"local/xekbc_{robot}", seed, policy_options(config))
     start = time.perf_counter()
     train_in_process(policy, states, actions, schedule.steps, schedule.batch_size, seed, use_amp=use_amp)
     seconds = time.perf_counter() - start
