@@ -12,7 +12,13 @@ import pytest
 
 from dataset_builders import BuildOptions, build_datasets
 from lerobot_xekbc.cli.main import main
-from lerobot_xekbc.policy.schedule import PAPER_EPOCHS, TEMPLATE_EPOCHS, Schedule, steps_per_epoch
+from lerobot_xekbc.policy.schedule import (
+    PAPER_EPOCHS,
+    TEMPLATE_EPOCHS,
+    Schedule,
+    steps_per_epoch,
+    template_for,
+)
 from lerobot_xekbc.resources import bundled_demo, configs_dir
 
 pytestmark = pytest.mark.slow
@@ -38,7 +44,17 @@ def test_each_robot_config_file_holds_its_template_epochs_over_the_bundled_demo(
     for robot, epochs in TEMPLATE_EPOCHS.items():
         config = json.loads((configs_dir() / "train" / f"xekbc_ibc_{robot}.json").read_text())
         assert config["steps"] == Schedule(demo_frames, config["batch_size"], epochs).steps, robot
-    assert TEMPLATE_EPOCHS == PAPER_EPOCHS | {"amir": 500}  # the paper's, but AMIR's
+    assert TEMPLATE_EPOCHS == PAPER_EPOCHS | {"amir": 500, "so101": 600}  # the paper's, but AMIR's
+
+
+def test_the_so101_template_is_the_demos_options_over_twice_its_steps() -> None:
+    read = lambda name: json.loads((configs_dir() / "train" / f"xekbc_ibc_{name}.json").read_text())  # noqa: E731
+    demo, so101 = read("demo"), read("so101")
+    assert so101["policy"] == demo["policy"] and so101["steps"] == 2 * demo["steps"] == so101["save_freq"]
+    assert template_for("so101") == "so101" and template_for("lbr") == "lbr" and template_for("ur5") == "demo"
+    from lerobot_xekbc.cli.demo_cmd import DEMO_ROBOTS, DEMO_TEMPLATES  # make demo trains the SO-101 with it
+
+    assert DEMO_TEMPLATES == {"so101": "so101"} and set(DEMO_TEMPLATES) <= set(DEMO_ROBOTS)
 
 
 def test_a_short_dataset_gets_at_least_the_templates_steps() -> None:

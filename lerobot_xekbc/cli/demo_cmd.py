@@ -15,6 +15,9 @@ from lerobot_xekbc.outputs import atomic_output, output_folder, safe_child, writ
 PAPER_ROBOTS = ("nao", "amir", "mh5", "lbr")
 # The paper's four robots and the arm most LeRobot users own (LeRobot-native dataset: degrees, gripper).
 DEMO_ROBOTS = (*PAPER_ROBOTS, "so101")
+# The training template of a demo robot other than the demo's own: the SO-101's, the same options over
+# 1,200 steps (at 600 its policy followed in 2 of 3 training seeds; docs/simulation.md).
+DEMO_TEMPLATES = {"so101": "so101"}
 # The paper's embodiment network (8 x 256) with a short CPU schedule; `xekbc gap` defaults to 500 epochs.
 DEMO_EMBODIMENT_EPOCHS = 60
 # Seeds of the embodiment model: the first trains for DEMO_EMBODIMENT_EPOCHS, the others for
@@ -111,16 +114,17 @@ def datasets_stage(demo, results: list, out: Path) -> dict:  # noqa: ANN001
 
 
 def policies_stage(datasets: dict, out: Path) -> dict:
-    """Train one xekbc_ibc policy per robot with lerobot-train and the short CPU schedule."""
+    """Train one xekbc_ibc policy per robot with lerobot-train and the short CPU schedule
+    (configs/train/xekbc_ibc_demo.json; the SO-101's own, the same options over twice the steps)."""
     import subprocess
     import sys
 
-    from lerobot_xekbc.resources import configs_dir
+    from lerobot_xekbc.policy.schedule import template_path
 
     trainer = Path(sys.executable).with_name("lerobot-train")
-    config = configs_dir() / "train" / "xekbc_ibc_demo.json"
     checkpoints = {}
     for robot, root in datasets.items():
+        config = template_path(DEMO_TEMPLATES.get(robot, "demo"))
         run_dir = safe_child(out / "policies", robot, "robot card name", parts=1)
         with atomic_output(run_dir) as staging:  # a previous run's policy stays until the new one is trained
             command = [
@@ -251,7 +255,10 @@ def run(args: argparse.Namespace) -> int:
         "Datasets: one LeRobotDataset (v3.0) per robot, observation.state = q_IMK(t), action = q_IMK(t+1)"
     ):
         datasets = datasets_stage(demo, results, out)
-    with _stage("Policies: xekbc_ibc trained per robot by lerobot-train (configs/train/xekbc_ibc_demo.json)"):
+    with _stage(
+        "Policies: xekbc_ibc trained per robot by lerobot-train "
+        "(configs/train/xekbc_ibc_demo.json; the SO-101's xekbc_ibc_so101.json)"
+    ):
         policies = policies_stage(datasets, out)
     with _stage(
         f"Embodiment gap (paper §4.2): the human embodiment model, {DEMO_EMBODIMENT_EPOCHS} epochs, "

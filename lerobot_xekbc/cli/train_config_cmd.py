@@ -15,7 +15,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         help="write a lerobot-train config for a dataset, the schedule in epochs",
         description="Write the xekbc_ibc options of configs/train/ for a dataset, with the number of steps that "
         f"makes the template's epochs over the dataset's frames ({paper}: the paper's, but 500 for AMIR where "
-        "the paper has 340), and no fewer "
+        "the paper has 340; the SO-101's the demo's options at twice its steps), and no fewer "
         "than the template's own steps for a short dataset, for `lerobot-train --config_path FILE`.",
     )
     parser.add_argument("dataset", type=Path, metavar="ROOT", help="the LeRobotDataset to train on")
@@ -23,8 +23,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument(
         "--template",
         choices=TEMPLATES,
-        help="the options to start from (default: the paper's for the dataset's robot when it is one of "
-        "the paper's four, else demo)",
+        help="the options to start from (default: the dataset's robot's own when it has one, the paper's "
+        "four and the SO-101, else demo)",
     )
     parser.add_argument(
         "--epochs",
@@ -39,14 +39,14 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     from lerobot_xekbc.datasets import read_info
     from lerobot_xekbc.outputs import write_json
-    from lerobot_xekbc.policy.schedule import PAPER_EPOCHS, training_config
+    from lerobot_xekbc.policy.schedule import template_for, training_config
     from lerobot_xekbc.validation import AT_LEAST_1, check_option
 
     check_option("--epochs", args.epochs, AT_LEAST_1, integer=True)
     check_option("--batch-size", args.batch_size, AT_LEAST_1, integer=True)
     info = read_info(args.dataset)
     robot = str((info.provenance.get("robot") or {}).get("name", ""))
-    name = args.template or (robot if robot in PAPER_EPOCHS else "demo")
+    name = args.template or template_for(robot)
     config, schedule = training_config(
         name, info.repo_id, info.root.resolve(), info.meta.total_frames, args.epochs, args.batch_size
     )

@@ -14,11 +14,13 @@ from lerobot_xekbc.resources import configs_dir
 # §4.3: "The number of training epochs was set to 500 for NAO, 340 for AMIR, 400 for MH5, and 600 for LBR."
 PAPER_EPOCHS = {"nao": 500, "amir": 340, "mh5": 400, "lbr": 600}
 # The epochs of configs/train/xekbc_ibc_ROBOT.json: the paper's, but AMIR's 500 (with 340 its
-# MLP-energy policy followed in 2 of 3 training seeds, with 500 in 3 of 3; docs/policy.md).
-TEMPLATE_EPOCHS = PAPER_EPOCHS | {"amir": 500}
+# MLP-energy policy followed in 2 of 3 training seeds, with 500 in 3 of 3; docs/policy.md); and the
+# SO-101's, the demo's options over twice the demo's steps (with 600 its policy followed in 2 of 3
+# training seeds, with 1,200 in 3 of 3; docs/simulation.md).
+TEMPLATE_EPOCHS = PAPER_EPOCHS | {"amir": 500, "so101": 600}
 # The main job's schedule: 600 steps of 150 on the bundled demo's 299 frames.
 DEMO_EPOCHS = 300
-TEMPLATES = (*PAPER_EPOCHS, "demo")
+TEMPLATES = (*TEMPLATE_EPOCHS, "demo")
 
 
 def steps_per_epoch(frames: int, batch_size: int) -> int:
@@ -59,11 +61,21 @@ class Schedule:
         return text
 
 
-def template(name: str) -> dict:
-    """The ``configs/train`` file of a paper robot (``nao``, ``amir``, ``mh5``, ``lbr``) or the demo."""
+def template_path(name: str) -> Path:
+    """configs/train/xekbc_ibc_NAME.json of a template in ``TEMPLATES``."""
     if name not in TEMPLATES:
         raise XekbcError(f"no training template '{name}'; choose one of {', '.join(TEMPLATES)}")
-    return json.loads((configs_dir() / "train" / f"xekbc_ibc_{name}.json").read_text(encoding="utf-8"))
+    return configs_dir() / "train" / f"xekbc_ibc_{name}.json"
+
+
+def template_for(robot: str) -> str:
+    """The template a dataset of ``robot`` starts from: its own when it has one, else the demo's."""
+    return robot if robot in TEMPLATE_EPOCHS else "demo"
+
+
+def template(name: str) -> dict:
+    """The ``configs/train`` file of a robot with its own (the paper's four, the SO-101) or the demo."""
+    return json.loads(template_path(name).read_text(encoding="utf-8"))
 
 
 def template_epochs(name: str) -> int:
