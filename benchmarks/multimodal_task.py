@@ -1,23 +1,30 @@
 """Two demonstrations that leave one pose in opposite directions: which policies commit to one?
 
 The same circle drawn counter-clockwise and clockwise from its top (``make-demo --motion circle`` and
-``circle_cw``, one lap each, the same demonstrator and noise) make one dataset of two episodes, whose
-first states are the same pose at rest. From that pose a regression of the step sees two answers
-and averages them; an energy over (s, a) can hold both and pick one. Each policy is rolled out in
-PyBullet from episode 0's first state for 1.5x the episode's length and measured against both
-references (``sim.metrics.follows``: in order within a quarter of the path size, at the pace within
-1.5x); it "completes a path" when it follows one of them. Beside it, each ``xekbc_ibc`` policy's
-teacher-forced step on the demonstrated windows of both episodes, along and across the demonstrated
-step (``offline_metrics.step_shares``): short picks make a rollout lag, picks off the line cut. Run:
+``circle_cw``, the same demonstrator and noise; half a lap each by default, so that the two ways
+leave the top pose and meet again only at the bottom, as around an obstacle) make one dataset of
+two episodes, whose first states are the same pose at rest. From that pose a regression of the
+step sees two answers and averages them; an energy over (s, a) can hold both and pick one. With
+``--laps 1`` (and ``--frames 150``) the two ways also pass the bottom pose at the same time,
+0.002 rad apart and in opposite directions: a second fork halfway along. Each policy is rolled
+out in PyBullet from episode 0's first state for 1.5x the episode's length and measured against
+both references (``sim.metrics.follows``: in order within a quarter of the path size, at the pace
+within 1.5x); it "completes a path" when it follows one of them. Beside it, each ``xekbc_ibc``
+policy's teacher-forced step on the demonstrated windows of both episodes, along and across the
+demonstrated step (``offline_metrics.step_shares``): short picks make a rollout lag, picks off the
+line cut. Run:
 
     .venv/bin/python benchmarks/multimodal_task.py [--robot nao] [--seeds 1000 1 2 3 4] [--act] \
-        [--steps 600] [--batch-size 150] [--mlp KEY=VALUE ...] [--mlp-config CONFIG.json] [--use-amp] \
+        [--laps 0.5] [--frames 75] [--steps 1200] [--batch-size 150] [--energies mlp quadratic wells] \
+        [--mlp KEY=VALUE ...] [--wells KEY=VALUE ...] [--mlp-config CONFIG.json] [--use-amp] \
         [--search-sizes 1024x6 4096x10]
 
-``xekbc_ibc`` is trained in-process as ``lerobot-train`` would (``policy.training``), with the MLP
-energy of the paper (uniform counter-examples, the search started uniformly) and with the demo's
-quadratic energy, both on the demo's network and schedule; ``--act`` also trains LeRobot's ACT with
-``lerobot-train`` (configs/train/act_demo.json, seed 1000) and rolls it out the same way.
+``xekbc_ibc`` is trained in-process as ``lerobot-train`` would (``policy.training``), on the demo's
+network and batch size for ``--steps``, with the MLP energy of the paper (uniform counter-examples,
+the search started uniformly), with the demo's quadratic energy, and with two quadratic wells per
+state (``energy=wells``, each step the centre of the previous step's well); ``--act`` also trains
+LeRobot's ACT with ``lerobot-train`` (configs/train/act_demo.json, seed 1000) and rolls it out the
+same way.
 """
 
 from __future__ import annotations
@@ -46,13 +53,15 @@ from policy_rollout import demo_options, overrides, policy_options, untrained_po
 MOTIONS = ("circle", "circle_cw")
 MLP = ["energy=mlp", "counter_examples=uniform", "inference_iterations=3", "inference_start=uniform"]
 QUADRATIC: list[str] = []  # the demo's options as they are
+# The demo's options with two quadratic wells per state, each step the centre of the previous step's well.
+WELLS = ["energy=wells", "energy_modes=2", "inference=minimum", "inference_start=previous_step"]
 
 
-def two_way_dataset(robot: str, out: Path, frames: int, fps: float) -> Path:
+def two_way_dataset(robot: str, out: Path, frames: int, fps: float, laps: float = 1.0) -> Path:
     """One dataset of ``robot`` with the circle counter-clockwise (episode 0) and clockwise (1)."""
     folders = []
     for motion in MOTIONS:
-        demo = synthesize_demo(motion, frames, fps, laps=1.0, seed=0)
+        demo = synthesize_demo(motion, frames, fps, laps=laps, seed=0)
         folder = out / "captures" / motion
         write_openpose_folder(demo.sequence, folder, prefix=motion, units="mm")
         folders.append(folder)
@@ -168,10 +177,17 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--robot", default="nao")
     parser.add_argument("--seeds", type=int, nargs="+", default=[1000, 1, 2, 3, 4])
-    parser.add_argument("--steps", type=int, default=600)
+    parser.add_argument("--steps", type=int, default=1200)
     parser.add_argument("--batch-size", type=int, default=150)
-    parser.add_argument("--frames", type=int, default=150, help="frames per demonstration (one lap)")
+    parser.add_argument("--frames", type=int, default=75, help="frames per demonstration")
     parser.add_argument("--fps", type=float, default=30.0)
+    parser.add_argument(
+        "--laps",
+        type=float,
+        default=0.5,
+        help="laps per demonstration: 0.5 leaves the top both ways and meets at the bottom (one fork), "
+        "1 also crosses there halfway (two forks)",
+    )
     parser.add_argument(
         "--mlp", action="append", default=[], metavar="KEY=VALUE", help="an option of the MLP energy"
     )
@@ -182,7 +198,12 @@ def main() -> None:
         "size (e.g. configs/train/xekbc_ibc_nao.json) instead of the demo's",
     )
     parser.add_argument("--use-amp", action="store_true", help="train xekbc_ibc in bfloat16 autocast")
-    parser.add_argument("--energies", nargs="+", choices=("mlp", "quadratic"), default=["mlp", "quadratic"])
+    parser.add_argument(
+        "--wells", action="append", default=[], metavar="KEY=VALUE", help="an option of the wells energy"
+    )
+    parser.add_argument(
+        "--energies", nargs="+", choices=("mlp", "quadratic", "wells"), default=["mlp", "quadratic", "wells"]
+    )
     parser.add_argument("--act", action="store_true", help="also train and roll out LeRobot's ACT")
     parser.add_argument(
         "--search-sizes",
@@ -200,7 +221,7 @@ def main() -> None:
 
     with tempfile.TemporaryDirectory() as tmp:
         work = args.keep or Path(tmp)
-        root = two_way_dataset(args.robot, work, args.frames, args.fps)
+        root = two_way_dataset(args.robot, work, args.frames, args.fps, args.laps)
         print(f"{args.robot}: {root} (episode 0 {MOTIONS[0]}, episode 1 {MOTIONS[1]})", flush=True)
         counts: dict[str, list[str]] = {}
         demo = lambda settings: Schedule(  # noqa: E731
@@ -209,6 +230,7 @@ def main() -> None:
         schedules = {
             "mlp": paper_schedule(args.mlp_config, args.mlp) if args.mlp_config else demo(MLP + args.mlp),
             "quadratic": demo(QUADRATIC),
+            "wells": demo(WELLS + args.wells),
         }
         frames = episode_tensors(root)
         states, previous, actions = frames

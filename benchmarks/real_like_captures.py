@@ -10,7 +10,8 @@ capture's length (``xekbc train-config``'s rule), rolled out closed loop and mea
 reference as ``xekbc sim-eval`` does (``sim.metrics.follows``). Run:
 
     .venv/bin/python benchmarks/real_like_captures.py [--robots nao amir mh5 lbr] \\
-        [--captures short_fast long low_rate] [--template demo | --paper] [--seeds 1000] [--use-amp]
+        [--captures short_fast long low_rate] [--template demo | --paper] [--seeds 1000] [--use-amp] \\
+        [--epochs N] [--set energy=mlp --set counter_examples=uniform ...]
 
 ``--template demo`` (the default) is the main job's policy (configs/train/xekbc_ibc_demo.json, 300
 epochs); ``--paper`` trains each robot with its own paper configuration
@@ -35,7 +36,13 @@ from lerobot_xekbc.policy.training import train_in_process
 from lerobot_xekbc.skeleton import write_openpose_folder
 
 sys.path.insert(0, str(Path(__file__).parent))
-from policy_rollout import policy_options, simulated_follow, simulated_run, untrained_policy  # noqa: E402
+from policy_rollout import (  # noqa: E402
+    overrides,
+    policy_options,
+    simulated_follow,
+    simulated_run,
+    untrained_policy,
+)
 
 
 class Capture(NamedTuple):
@@ -98,15 +105,22 @@ def replayed(root: Path) -> tuple[float, float, bool]:
 
 
 def trained_follow(
-    root: Path, robot: str, template: str, seed: int, use_amp: bool, epochs: int | None = None
+    root: Path,
+    robot: str,
+    template: str,
+    seed: int,
+    use_amp: bool,
+    epochs: int | None = None,
+    settings: list[str] | None = None,
 ) -> tuple[tuple[float, float, bool], int, float]:
-    """A policy trained in-process on ``root`` with ``template``'s options and epochs (``epochs``
-    if given), as steps for this dataset's length, and its closed-loop measures."""
+    """A policy trained in-process on ``root`` with ``template``'s options (``settings`` over them)
+    and epochs (``epochs`` if given), as steps for this dataset's length, and its closed-loop measures."""
     from lerobot_xekbc.datasets import read_info
 
     frames = read_info(root, f"local/xekbc_{robot}").meta.total_frames
     config, schedule = training_config(template, f"local/xekbc_{robot}", root, frames, epochs)
-    policy, states, actions = untrained_policy(root, f"local/xekbc_{robot}", seed, policy_options(config))
+    options = overrides(settings or [], policy_options(config))
+    policy, states, actions = untrained_policy(root, f"local/xekbc_{robot}", seed, options)
     start = time.perf_counter()
     train_in_process(policy, states, actions, schedule.steps, schedule.batch_size, seed, use_amp=use_amp)
     seconds = time.perf_counter() - start
@@ -130,6 +144,9 @@ def main() -> None:
     choice.add_argument("--paper", action="store_true", help="each robot's own paper configuration")
     parser.add_argument("--seeds", type=int, nargs="+", default=[1000])
     parser.add_argument("--epochs", type=int, help="epochs instead of the template's")
+    parser.add_argument(
+        "--set", action="append", default=[], metavar="KEY=VALUE", help="a policy option over the template's"
+    )
     parser.add_argument("--use-amp", action="store_true", help="train in bfloat16 autocast")
     parser.add_argument("--keep", type=Path, help="keep the captures and datasets in this folder")
     args = parser.parse_args()
@@ -153,7 +170,7 @@ def main() -> None:
                 for seed in args.seeds:
                     template = robot if args.paper else args.template
                     policy, steps, seconds = trained_follow(
-                        datasets[robot], robot, template, seed, args.use_amp, args.epochs
+                        datasets[robot], robot, template, seed, args.use_amp, args.epochs, args.set
                     )
                     rows.append((replay[2], policy[2]))
                     print(

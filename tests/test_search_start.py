@@ -94,11 +94,78 @@ def test_the_quadratic_energys_minimum_is_its_argmin_which_a_search_over_many_en
     with torch.no_grad():
         energy.centre[-1].bias.fill_(3.0)  # beyond the box: kept on its edge
     assert torch.equal(search("minimum", energy, states, mean_step, sampler), torch.ones(400, 12))
-    with pytest.raises(ValueError, match="inference 'minimum' is the quadratic energy's closed-form argmin"):
+    with pytest.raises(
+        ValueError, match="inference 'minimum' is the quadratic or wells energy's closed-form minimum"
+    ):
         search(
             "minimum", FlatBottom(torch.zeros(DIM), 0.1), torch.zeros(2, 2 * DIM), torch.zeros(DIM), sampler
         )
     joints = PolicyFeature(type=FeatureType.STATE, shape=(DIM,))
     features = {"input_features": {OBS_STATE: joints}, "output_features": {ACTION: joints}}
-    with pytest.raises(ValueError, match="inference 'minimum' is the quadratic energy's argmin"):
+    with pytest.raises(
+        ValueError, match="inference 'minimum' is the quadratic or wells energy's own minimum"
+    ):
         XekbcIBCConfig(**features, energy="mlp", inference="minimum")
+
+
+class TwoWells(nn.Module):
+    """E(s, a) = min(|a - c|, |a + c|): two minima equally low, whatever the state."""
+
+    def __init__(self, centre: torch.Tensor) -> None:
+        super().__init__()
+        self.centre = centre
+
+    def forward(self, state: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
+        return torch.minimum((actions - self.centre).norm(dim=-1), (actions + self.centre).norm(dim=-1))
+
+
+def test_a_warm_start_stays_in_the_well_of_the_previous_step() -> None:
+    """Uniform starts split between two equal wells; started around a step in one of them (the
+    previous frame's), the search stays in it; without a previous step it starts uniformly."""
+    centre = torch.full((DIM,), 0.5)
+    energy, states, mean_step = TwoWells(centre), torch.zeros(400, 2 * DIM), torch.zeros(DIM)
+    previous = (centre + 0.1).expand(400, DIM)
+    picks = {}
+    for start, known in (("uniform", None), ("previous_step", previous), ("previous_step", None)):
+        generator = torch.Generator().manual_seed(2)
+        picks[start, known is not None] = search(
+            "importance_sampling",
+            energy,
+            states,
+            mean_step,
+            SamplerConfig(),
+            generator,
+            start=start,
+            previous_step=known,
+        )
+    in_first = {
+        key: float(((pick - centre).norm(dim=-1) < 0.3).float().mean()) for key, pick in picks.items()
+    }
+    assert 0.3 < in_first["uniform", False] < 0.7, in_first
+    assert 0.3 < in_first["previous_step", False] < 0.7, in_first
+    assert in_first["previous_step", True] > 0.95, in_first
+    population = first_population(
+        4, 64, mean_step, torch.Generator().manual_seed(0), "previous_step", previous[:4]
+    )
+    assert torch.equal(population[:, 0], previous[:4]) and population.abs().max() <= 1.0
+
+
+def test_the_policy_remembers_its_step_for_the_next_search_and_forgets_it_on_reset() -> None:
+    from lerobot_xekbc.policy import XekbcIBCPolicy
+    from lerobot_xekbc.policy.processor_steps import MEAN_STEP, OBS_SCALED_STATE
+
+    joints = PolicyFeature(type=FeatureType.STATE, shape=(DIM,))
+    features = {"input_features": {OBS_STATE: joints}, "output_features": {ACTION: joints}}
+    batch = {
+        OBS_STATE: torch.zeros(1, DIM),
+        OBS_SCALED_STATE: torch.zeros(1, DIM),
+        MEAN_STEP: torch.zeros(DIM),
+    }
+    for start, remembers in (("previous_step", True), ("uniform", False)):
+        policy = XekbcIBCPolicy(XekbcIBCConfig(**features, hidden_dim=8, num_layers=1, inference_start=start))
+        step = policy.select_action(dict(batch))
+        assert (policy._previous_step is not None) == remembers
+        if remembers:
+            assert torch.equal(policy._previous_step, step)
+        policy.reset()
+        assert policy._previous_step is None

@@ -1,6 +1,7 @@
 """The energy-based model core shared by the IBC policy and the human embodiment model (§3.4.1).
 
-An energy E(s, a) (the paper's MLP, or a quadratic well around an MLP of the state), trained with
+An energy E(s, a) (the paper's MLP, a quadratic well around an MLP of the state, or several such
+wells), trained with
 InfoNCE against counter-examples (eqs. 25-28) drawn by proposals that state their own log-density,
 and the two derivative-free minimisers of E over a: the paper's iterative importance sampling
 (Algorithm 2) and IBC's softmax-resampling optimiser.
@@ -22,6 +23,7 @@ from lerobot_xekbc.ebm.proposals import (
     Proposal,
     UniformProposal,
 )
+from lerobot_xekbc.ebm.wells import WellsEnergy
 
 __all__ = [
     "AroundCentresProposal",
@@ -38,5 +40,6 @@ __all__ = [
     "proposal_log_density",
     "softmax_resampling",
     "UniformProposal",
+    "WellsEnergy",
     "uniform_counter_examples",
 ]

@@ -9,16 +9,24 @@ from dataclasses import replace
 import torch
 from torch import Tensor, nn
 
-from lerobot_xekbc.ebm import QuadraticEnergy, SamplerConfig, importance_sampling, softmax_resampling
+from lerobot_xekbc.ebm import (
+    QuadraticEnergy,
+    SamplerConfig,
+    WellsEnergy,
+    importance_sampling,
+    softmax_resampling,
+)
 from lerobot_xekbc.ebm.loss import uniform_counter_examples
 
 SEARCHES = {"importance_sampling": importance_sampling, "softmax_resampling": softmax_resampling}
-EXACT_MINIMUM = "minimum"  # the quadratic energy's mu(s), no search
+EXACT_MINIMUM = "minimum"  # the quadratic energy's mu(s) or a wells energy's centre, no search
 # Algorithm 2 as it finds the centre of the model counter-examples of an MLP energy during training.
 MODEL_SEARCH = SamplerConfig(samples=64, iterations=2)
 PRECISIONS = {"float32": None, "bfloat16": torch.bfloat16}
 # How the search's first population is drawn (``first_population``).
-STARTS = ("mean_step", "uniform")
+STARTS = ("mean_step", "uniform", "previous_step")
+# With start "previous_step", the share of the first population drawn around the previous step.
+PREVIOUS_STEP_SHARE = 0.5
 
 
 def _box(mean_step: Tensor) -> Tensor:
@@ -42,15 +50,28 @@ def first_population(
     mean_step: Tensor,
     generator: torch.Generator | None = None,
     start: str = "mean_step",
+    previous_step: Tensor | None = None,
+    sigma: float = 0.3,
 ) -> Tensor:
     """The search's starting candidates (batch, count, A), uniform in the box; with ``start``
-    ``"mean_step"`` the first of them is the mean demonstrated step ((A,) or each frame's (B, A))."""
+    ``"mean_step"`` the first of them is the mean demonstrated step ((A,) or each frame's (B, A));
+    with ``"previous_step"`` and the step selected at the previous frame (B, A), that step and a
+    ``PREVIOUS_STEP_SHARE`` of them drawn N(previous_step, sigma²) in the box (a warm start: where
+    the energy has two minima equally low, the search stays with the one the motion is on)."""
     if start not in STARTS:
         raise ValueError(f"the search's start must be one of {STARTS}, got '{start}'")
     ones = _box(mean_step)
     candidates = uniform_counter_examples(batch, count, -ones, ones, generator)
     if start == "mean_step":
         candidates[:, 0] = mean_step
+    elif start == "previous_step" and previous_step is not None:
+        near = max(1, int(count * PREVIOUS_STEP_SHARE))
+        noise = torch.randn(
+            (batch, near, ones.shape[-1]), generator=generator, device=ones.device, dtype=ones.dtype
+        )
+        centre = previous_step.unsqueeze(1)
+        candidates[:, :near] = (centre + sigma * noise).clamp_(-ones, ones)
+        candidates[:, 0] = previous_step
     return candidates
 
 
@@ -64,22 +85,31 @@ def search(
     generator: torch.Generator | None = None,
     dtype: str = "float32",
     start: str = "mean_step",
+    previous_step: Tensor | None = None,
 ) -> Tensor:
     """argmin_a E(state, a) (B, A) by ``method`` (a key of ``SEARCHES``), from ``first_population``
-    drawn as ``start`` says, the energies evaluated in ``dtype`` (``evaluation_precision``); or, for
-    ``method`` ``"minimum"``, the quadratic energy's own argmin mu(s) kept in the box, which no
-    sampling approaches as closely (a search over many joints falls short of it)."""
+    drawn as ``start`` says (around ``previous_step`` for ``"previous_step"``), the energies
+    evaluated in ``dtype`` (``evaluation_precision``); or, for ``method`` ``"minimum"``, the
+    quadratic energy's own argmin mu(s) kept in the box, which no sampling approaches as closely (a
+    search over many joints falls short of it), or a wells energy's centre: the heaviest well's, or
+    with start ``"previous_step"`` the well of the previous step."""
     ones = _box(mean_step)
     if method == EXACT_MINIMUM:
-        if not isinstance(energy, QuadraticEnergy):
+        if not isinstance(energy, QuadraticEnergy | WellsEnergy):
             raise ValueError(
-                f"inference '{EXACT_MINIMUM}' is the quadratic energy's closed-form argmin; "
+                f"inference '{EXACT_MINIMUM}' is the quadratic or wells energy's closed-form minimum; "
                 f"{type(energy).__name__} has none (use importance_sampling or softmax_resampling)"
             )
         with evaluation_precision(dtype, state.device):
-            centre = energy.minimum(state).float()
+            if isinstance(energy, WellsEnergy):
+                near = previous_step if start == "previous_step" else None
+                centre = energy.minimum(state, near).float()
+            else:
+                centre = energy.minimum(state).float()
         return torch.maximum(torch.minimum(centre, ones), -ones)
-    candidates = first_population(state.shape[0], sampler.samples, mean_step, generator, start)
+    candidates = first_population(
+        state.shape[0], sampler.samples, mean_step, generator, start, previous_step, sampler.sigma
+    )
     with evaluation_precision(dtype, state.device):
         return SEARCHES[method](energy, state, candidates, -ones, ones, sampler, generator)
 
@@ -88,10 +118,10 @@ def search(
 def energy_minimum(
     energy: nn.Module, state: Tensor, mean_step: Tensor, sigma: float, shrink: float
 ) -> Tensor:
-    """Where E(s, .) is lowest now (B, A): mu(s) of the quadratic energy (kept in the box), or a short
-    Algorithm 2 (``MODEL_SEARCH``) over any other energy."""
+    """Where E(s, .) is lowest now (B, A): mu(s) of the quadratic energy or the heaviest well's centre
+    of a wells energy (kept in the box), or a short Algorithm 2 (``MODEL_SEARCH``) over any other."""
     ones = _box(mean_step)
-    if isinstance(energy, QuadraticEnergy):
+    if isinstance(energy, QuadraticEnergy | WellsEnergy):
         return torch.maximum(torch.minimum(energy.minimum(state), ones), -ones)
     start = first_population(state.shape[0], MODEL_SEARCH.samples, mean_step)
     return importance_sampling(

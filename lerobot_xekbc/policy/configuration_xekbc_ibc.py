@@ -15,7 +15,7 @@ from lerobot_xekbc.policy.counter_examples import CounterExampleConfig, UniformC
 
 INFERENCE_METHODS = ("importance_sampling", "softmax_resampling", EXACT_MINIMUM)
 PREVIOUS_STATE_SOURCES = ("column", "window")
-ENERGY_FORMS = ("mlp", "quadratic")
+ENERGY_FORMS = ("mlp", "quadratic", "wells")
 INFERENCE_DTYPES = tuple(PRECISIONS)
 INFERENCE_STARTS = STARTS
 
@@ -51,11 +51,14 @@ class XekbcIBCConfig(PreTrainedConfig):
             policy's own normaliser steps in the processors do the work.
         energy: ``"mlp"``, the paper's MLP over (s, a) with Leaky ReLU (eq. 32), or ``"quadratic"``,
             1/2 sum_j exp(l_j) (a_j - mu_j(s))^2 with mu the same MLP over s alone: its minimum follows
-            the state as a network output does, with one mode per state.
+            the state as a network output does, with one mode per state; or ``"wells"``, ``energy_modes``
+            such wells, placed and weighted by one MLP of the state (-log sum_k exp(w_k(s) - the k-th
+            well's quadratic)): the quadratic energy's precision with several modes per state.
+        energy_modes: Wells of the ``"wells"`` energy.
         hidden_dim: Width of every hidden layer of the energy's MLP.
         num_layers: Number of hidden layers of the energy's MLP.
         leaky_relu_slope: Negative slope of the Leaky ReLU activations.
-        quadratic_log_precision: Initial log-precision l_j of every joint of the quadratic energy.
+        quadratic_log_precision: Initial log-precision l_j of every joint of the quadratic (and wells) energy.
         num_negatives: Counter-examples per training sample in InfoNCE (eqs. 26-28).
         bound_margin: Share of the demonstrated step range (and state range) added on each side of the
             normalised action box (and state range); IBC's uniform_boundary_buffer.
@@ -69,7 +72,9 @@ class XekbcIBCConfig(PreTrainedConfig):
             of 0..100). 0 turns it off.
         inference: ``"importance_sampling"`` (the paper's Algorithm 2) or ``"softmax_resampling"``
             (IBC's derivative-free optimiser) to minimise E(s, .) at inference, or ``"minimum"``
-            (quadratic energy only): its closed-form argmin mu(s), kept in the box, with no sampling.
+            (quadratic and wells energies): the quadratic's closed-form argmin mu(s), or a wells
+            energy's centre (the heaviest well's; with ``inference_start="previous_step"`` the well
+            of the previous frame's step), kept in the box, with no sampling.
             A search over a cross-embodiment policy's shared vector (9 to 12 entries) ends well short
             of mu(s) (docs/simulation.md); on one robot's 5 to 7 joints it lands on it.
         inference_start: How the search's first candidates are drawn: ``"mean_step"``, uniform in the
@@ -77,6 +82,10 @@ class XekbcIBCConfig(PreTrainedConfig):
             based on the mean action"), or ``"uniform"``, all uniform (IBC's). An MLP energy whose
             bottom is flat scores the mean step (near zero on a loop) lowest in the first round often
             enough that the search stays near it and the rollout lags; ``"uniform"`` avoids that.
+            ``"previous_step"``: half of them around the step selected at the previous frame (that
+            step among them), the others uniform; all uniform at an episode's first frame. A warm
+            start: where the energy holds two minima equally low, the search stays with the one the
+            motion is on instead of picking between them afresh every frame.
         inference_samples: Candidates per round of the inference search (N_sample).
         inference_iterations: Rounds of the inference search (N_iter).
         sigma: Initial standard deviation of the search's perturbations (normalised action units).
@@ -109,6 +118,7 @@ class XekbcIBCConfig(PreTrainedConfig):
     num_layers: int = 4
     leaky_relu_slope: float = 0.01
     quadratic_log_precision: float = 3.0
+    energy_modes: int = 2
     # InfoNCE.
     num_negatives: int = 128
     bound_margin: float = 0.05
@@ -157,8 +167,13 @@ class XekbcIBCConfig(PreTrainedConfig):
                 warn_if_bfloat16_is_emulated("xekbc_ibc inference_dtype=bfloat16")
         if self.energy not in ENERGY_FORMS:
             raise ValueError(f"energy must be one of {ENERGY_FORMS}, got '{self.energy}'")
-        if self.inference == EXACT_MINIMUM and self.energy != "quadratic":
-            raise ValueError("inference 'minimum' is the quadratic energy's argmin (energy='quadratic')")
+        if self.inference == EXACT_MINIMUM and self.energy == "mlp":
+            raise ValueError(
+                "inference 'minimum' is the quadratic or wells energy's own minimum (energy='quadratic' "
+                "or 'wells')"
+            )
+        if self.energy_modes < 1:
+            raise ValueError(f"energy_modes must be >= 1, got {self.energy_modes}")
         if isinstance(self.counter_examples, dict):  # as JSON spells it: {"type": ..., options}
             options = dict(self.counter_examples)
             kind = options.pop("type", "uniform")

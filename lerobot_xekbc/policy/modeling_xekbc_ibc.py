@@ -17,7 +17,7 @@ from lerobot.utils.constants import ACTION, OBS_STATE
 from torch import Tensor
 
 from lerobot_xekbc.datasets.reader import EMBODIMENT
-from lerobot_xekbc.ebm import EnergyMLP, QuadraticEnergy, SamplerConfig, info_nce_loss
+from lerobot_xekbc.ebm import EnergyMLP, QuadraticEnergy, SamplerConfig, WellsEnergy, info_nce_loss
 from lerobot_xekbc.ebm.denormals import flush_denormals
 from lerobot_xekbc.errors import XekbcError
 from lerobot_xekbc.outputs import write_text
@@ -40,10 +40,20 @@ class LegacyCheckpointError(XekbcError, ValueError):
     """A checkpoint from before the statistics moved into the processors."""
 
 
-def make_energy(config: XekbcIBCConfig, dof: int) -> EnergyMLP | QuadraticEnergy:
+def make_energy(config: XekbcIBCConfig, dof: int) -> EnergyMLP | QuadraticEnergy | WellsEnergy:
     """The energy network the configuration names, over states of 2 x ``dof`` (and the embodiment
     vector, when the inputs have one) and steps of ``dof``."""
     state_dim = 2 * dof + config.embodiment_dim
+    if config.energy == "wells":
+        return WellsEnergy(
+            state_dim,
+            dof,
+            config.energy_modes,
+            config.hidden_dim,
+            config.num_layers,
+            config.leaky_relu_slope,
+            config.quadratic_log_precision,
+        )
     if config.energy == "quadratic":
         return QuadraticEnergy(
             state_dim,
@@ -81,6 +91,7 @@ class XekbcIBCPolicy(PreTrainedPolicy):
         self.config = config
         self.energy = make_energy(config, config.robot_state_feature.shape[0])
         self._previous_scaled: Tensor | None = None
+        self._previous_step: Tensor | None = None
         self._generator: torch.Generator | None = None
 
     # training -----------------------------------------------------------------------------------
@@ -133,8 +144,9 @@ class XekbcIBCPolicy(PreTrainedPolicy):
 
     # inference ----------------------------------------------------------------------------------
     def reset(self) -> None:
-        """Forget the previous frame (new episode) and renew the search's seed."""
+        """Forget the previous frame and step (new episode) and renew the search's seed."""
         self._previous_scaled = None
+        self._previous_step = None
         if self.config.inference_seed is not None:
             device = next(self.energy.parameters()).device
             self._generator = torch.Generator(device=device).manual_seed(self.config.inference_seed)
@@ -163,7 +175,10 @@ class XekbcIBCPolicy(PreTrainedPolicy):
             self.reset()
             self._previous_scaled = scaled.clone()
         state = self._state(batch, position, velocity)
-        return search(
+        previous_step = self._previous_step
+        if previous_step is not None and previous_step.shape[0] != state.shape[0]:
+            previous_step = None
+        step = search(
             self.config.inference,
             self.energy,
             state,
@@ -172,7 +187,11 @@ class XekbcIBCPolicy(PreTrainedPolicy):
             self._generator,
             self.config.inference_dtype,
             self.config.inference_start,
+            previous_step,
         )
+        if self.config.inference_start == "previous_step":
+            self._previous_step = step.clone()
+        return step
 
     @torch.no_grad()
     def predict_action_chunk(self, batch: dict[str, Tensor], **kwargs) -> Tensor:  # noqa: ANN003
