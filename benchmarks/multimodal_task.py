@@ -3,7 +3,7 @@
 The same circle drawn counter-clockwise and clockwise from its top (``make-demo --motion circle`` and
 ``circle_cw``, the same demonstrator and noise; half a lap each by default, so that the two ways
 leave the top pose and meet again only at the bottom, as around an obstacle) make one dataset of
-two episodes, whose first states are the same pose at rest. From that pose a regression of the
+two episodes that start from the same pose at rest. From that pose a regression of the
 step sees two answers and averages them; an energy over (s, a) can hold both and pick one. With
 ``--laps 1`` (and ``--frames 150``) the two ways also pass the bottom pose at the same time,
 0.002 rad apart and in opposite directions: a second fork halfway along. Each policy is rolled

@@ -211,8 +211,9 @@ class QuadraticEnergy(nn.Module):
         self.log_precision = nn.Parameter(torch.full((action_dim,), float(log_precision)))
         self.state_dim, self.action_dim = state_dim, action_dim
 
-    def minimum(self, state: torch.Tensor) -> torch.Tensor:
-        """mu(s) (B, A): where E(s, .) is lowest."""
+    def minimum(self, state: torch.Tensor, near: torch.Tensor | None = None) -> torch.Tensor:
+        """mu(s) (B, A): where E(s, .) is lowest; ``near`` (the previous step, which picks a wells
+        energy's well) changes nothing, as there is one well."""
         return self.centre(state)
 
     def state_part(self, state: torch.Tensor) -> torch.Tensor:

@@ -23,6 +23,8 @@ EXACT_MINIMUM = "minimum"  # the quadratic energy's mu(s) or a wells energy's ce
 # Algorithm 2 as it finds the centre of the model counter-examples of an MLP energy during training.
 MODEL_SEARCH = SamplerConfig(samples=64, iterations=2)
 PRECISIONS = {"float32": None, "bfloat16": torch.bfloat16}
+# The energies whose minimum is a network output (``minimum(state, near)``), found without a search.
+CLOSED_FORM = (QuadraticEnergy, WellsEnergy)
 # How the search's first population is drawn (``first_population``).
 STARTS = ("mean_step", "uniform", "previous_step")
 # With start "previous_step", the share of the first population drawn around the previous step.
@@ -95,17 +97,14 @@ def search(
     with start ``"previous_step"`` the well of the previous step."""
     ones = _box(mean_step)
     if method == EXACT_MINIMUM:
-        if not isinstance(energy, QuadraticEnergy | WellsEnergy):
+        if not isinstance(energy, CLOSED_FORM):
             raise ValueError(
                 f"inference '{EXACT_MINIMUM}' is the quadratic or wells energy's closed-form minimum; "
                 f"{type(energy).__name__} has none (use importance_sampling or softmax_resampling)"
             )
+        near = previous_step if start == "previous_step" else None
         with evaluation_precision(dtype, state.device):
-            if isinstance(energy, WellsEnergy):
-                near = previous_step if start == "previous_step" else None
-                centre = energy.minimum(state, near).float()
-            else:
-                centre = energy.minimum(state).float()
+            centre = energy.minimum(state, near).float()
         return torch.maximum(torch.minimum(centre, ones), -ones)
     candidates = first_population(
         state.shape[0], sampler.samples, mean_step, generator, start, previous_step, sampler.sigma
@@ -121,7 +120,7 @@ def energy_minimum(
     """Where E(s, .) is lowest now (B, A): mu(s) of the quadratic energy or the heaviest well's centre
     of a wells energy (kept in the box), or a short Algorithm 2 (``MODEL_SEARCH``) over any other."""
     ones = _box(mean_step)
-    if isinstance(energy, QuadraticEnergy | WellsEnergy):
+    if isinstance(energy, CLOSED_FORM):
         return torch.maximum(torch.minimum(energy.minimum(state), ones), -ones)
     start = first_population(state.shape[0], MODEL_SEARCH.samples, mean_step)
     return importance_sampling(

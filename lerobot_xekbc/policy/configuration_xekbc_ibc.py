@@ -58,7 +58,8 @@ class XekbcIBCConfig(PreTrainedConfig):
         hidden_dim: Width of every hidden layer of the energy's MLP.
         num_layers: Number of hidden layers of the energy's MLP.
         leaky_relu_slope: Negative slope of the Leaky ReLU activations.
-        quadratic_log_precision: Initial log-precision l_j of every joint of the quadratic (and wells) energy.
+        quadratic_log_precision: Initial log-precision l_j of every joint of the quadratic (and
+            wells) energy.
         num_negatives: Counter-examples per training sample in InfoNCE (eqs. 26-28).
         bound_margin: Share of the demonstrated step range (and state range) added on each side of the
             normalised action box (and state range); IBC's uniform_boundary_buffer.
