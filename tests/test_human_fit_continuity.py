@@ -13,7 +13,7 @@ from collections.abc import Callable
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from lerobot_xekbc.demonstration import load_demonstration
@@ -227,6 +227,8 @@ _LIMITS = np.array([HUMAN_JOINT_LIMITS[name] for name in HUMAN_JOINTS_5DOF[1:]])
     noise_m=st.sampled_from([0.0, 0.002, 0.005]),
     seed=st.integers(0, 2**16),
 )
+# Through the pitch axis and ending 10 deg past it: no anchor frame on the far side.
+@example(start=(1.0, -1.25, 0.0, 0.0), end=(-1.0, -1.75, 2.0, 2.0), noise_m=0.0, seed=0)
 def test_any_motion_inside_the_limits_fits_without_a_jump(start, end, noise_m, seed) -> None:  # noqa: ANN001
     ease = (0.5 - 0.5 * np.cos(np.linspace(0.0, np.pi, 120)))[:, None]
     q = np.column_stack((np.zeros(120), (1 - ease) * np.array(start) + ease * np.array(end)))

@@ -12,7 +12,9 @@ direction by about c sin d). Given a band (low, high) of c:
 
   rho_t the squared direction error of frame t given the angle, b 0 below low (noise), rising from
   1 to exact across the band, w_t the step weight, raised where a step exceeds its bound;
-- the whole turns come from the anchor frames (c halfway into the band or more): unwrapped by
+- the whole turns come from the anchor frames (c halfway into the band or more, and before the
+  first and after the last of them any frame at low or above, so a sequence that ends near the
+  singular posture past it is not held at its value from the other side): unwrapped by
   nearest turns, and per stretch of anchors shifted by the whole turns that keep a penalty (the
   joint limits) least, by dynamic programming, so a passage is crossed the short way round unless
   that leaves the limits. Passages start as the interpolation between their anchors.
@@ -93,6 +95,19 @@ def _choose_shifts(
     return shifts[np.array(chosen[::-1])]
 
 
+def _anchor_frames(conditioning: np.ndarray, band: tuple[float, float]) -> np.ndarray:
+    """Frames whose values decide the whole turns: those at :func:`anchor_level` or above, and
+    beyond the first and last of them (or everywhere, where none is) the frames that carry the
+    angle at all, so a sequence that ends or starts near the singular posture, past it, is not
+    held at the value it had on the other side."""
+    carries, strong = conditioning >= band[0], conditioning >= anchor_level(band)
+    if not strong.any():
+        return np.flatnonzero(carries)
+    first, last = np.flatnonzero(strong)[[0, -1]]
+    frames = np.arange(conditioning.size)
+    return np.flatnonzero(strong | (carries & ((frames < first) | (frames > last))))
+
+
 def anchored_unwrap(
     values: np.ndarray,
     conditioning: np.ndarray,
@@ -101,9 +116,9 @@ def anchored_unwrap(
     rest: float,
     penalty: Callable[[np.ndarray], np.ndarray] | None = None,
 ) -> np.ndarray:
-    """The anchor frames (conditioning at least :func:`anchor_level`, or at least ``band[0]`` where
-    none is) unwrapped by nearest ``period``, the frames between them interpolated (held before the
-    first and after the last); ``rest`` where no frame reaches ``band[0]``.
+    """The anchor frames (:func:`_anchor_frames`) unwrapped by nearest ``period``, the frames
+    between them interpolated (held before the first and after the last); ``rest`` where no frame
+    reaches ``band[0]``.
 
     ``penalty`` (per frame, of a candidate sequence, e.g. its distance outside the joint limits)
     lets each stretch of consecutive anchor frames take the whole number of periods that keeps the
@@ -111,11 +126,7 @@ def anchored_unwrap(
     way round when the short way leaves the limits.
     """
     frames = np.arange(values.size)
-    index = np.flatnonzero(conditioning >= anchor_level(band))
-    if (
-        index.size == 0
-    ):  # the whole sequence near the singular posture: the frames that carry the angle at all
-        index = np.flatnonzero(conditioning >= band[0])
+    index = _anchor_frames(conditioning, band)
     shifts = _shift_order(TURN_CHOICES)
     if index.size == 0:
         base = np.full(values.size, float(rest))
