@@ -7,7 +7,7 @@ error, the teacher-forced step along and across the demonstrated one, and the co
 
     .venv/bin/python benchmarks/policy_rollout.py [--robot nao] [--steps 600] [--batch-size 150] [--seeds 1000 1 2 3 4 5] \
         [--sim] [--set energy=mlp --set counter_examples=uniform ...] [--imk joint_weight=0.02 ...] [--imk-solver paper] \
-        [--smooth HZ] [--use-amp]
+        [--smooth HZ|auto] [--use-amp]
 
 Trains the demo's policy (the options of configs/train/xekbc_ibc_demo.json, each ``--set`` changing
 one) in-process on a dataset built from the bundled demo, with the demo's steps and batch size,
@@ -29,9 +29,10 @@ import numpy as np
 import torch
 
 from dataset_builders import BuildOptions, build_datasets
+from lerobot_xekbc.cli.demo_options import smoothing_value
 from lerobot_xekbc.cli.retarget_cmd import add_imk_arguments, retarget_params
 from lerobot_xekbc.datasets import read_info
-from lerobot_xekbc.demonstration import DEFAULT_SMOOTHING_HZ, DemonstrationOptions
+from lerobot_xekbc.demonstration import DEFAULT_SMOOTHING, DemonstrationOptions
 from lerobot_xekbc.policy import XekbcIBCConfig
 from lerobot_xekbc.policy.offline_metrics import (
     compare_with_hold,
@@ -144,7 +145,7 @@ def demo_dataset(
     robot: str,
     out: Path,
     params: RetargetParams | None = None,
-    smoothing_hz: float | None = DEFAULT_SMOOTHING_HZ,
+    smoothing_hz: float | str | None = DEFAULT_SMOOTHING,
 ) -> Path:
     """The bundled demo's dataset for one robot under ``out``, retargeted with ``params`` (the
     default trajectory IMK when None) and the given smoothing."""
@@ -239,10 +240,10 @@ def main() -> None:
     add_imk_arguments(parser)
     parser.add_argument(
         "--smooth",
-        type=float,
-        default=DEFAULT_SMOOTHING_HZ,
-        metavar="HZ",
-        help=f"low-pass cut-off of the demonstration's keypoints (default {DEFAULT_SMOOTHING_HZ})",
+        type=smoothing_value,
+        default=DEFAULT_SMOOTHING,
+        metavar="HZ|auto",
+        help=f"low-pass cut-off of the demonstration's keypoints (default {DEFAULT_SMOOTHING})",
     )
     args = parser.parse_args()
     changed = overrides(args.set)
@@ -264,7 +265,7 @@ def main() -> None:
         ]
     ratios = [r.ratio for r in results]
     print(
-        f"{args.robot}, {args.steps} steps of {args.batch_size}, demo options{f' with {changed}' if changed else ''}, smoothing {args.smooth:g} Hz: rollout / hold = "
+        f"{args.robot}, {args.steps} steps of {args.batch_size}, demo options{f' with {changed}' if changed else ''}, smoothing {args.smooth}: rollout / hold = "
         + " / ".join(f"{r:.2f}" for r in ratios)
         + f" (seeds {args.seeds}; median {np.median(ratios):.2f}; goal < {GOAL_RATIO}); "
         f"{np.mean([r.seconds for r in results]):.1f} s training per seed; teacher-forced step error / step "

@@ -30,6 +30,8 @@ from typing import NamedTuple
 import torch
 
 from dataset_builders import BuildOptions, build_datasets
+from lerobot_xekbc.cli.demo_options import smoothing_value
+from lerobot_xekbc.demonstration import DEFAULT_SMOOTHING, DemonstrationOptions
 from lerobot_xekbc.demonstration.synthetic import synthesize_demo
 from lerobot_xekbc.policy.schedule import training_config
 from lerobot_xekbc.policy.training import train_in_process
@@ -75,8 +77,11 @@ class Outcome(NamedTuple):
     seconds: float
 
 
-def capture_datasets(name: str, robots: list[str], out: Path) -> dict[str, Path]:
-    """``CAPTURES[name]`` written as an OpenPose 3D folder in millimetres and built for ``robots``."""
+def capture_datasets(
+    name: str, robots: list[str], out: Path, smoothing_hz: float | str | None = DEFAULT_SMOOTHING
+) -> dict[str, Path]:
+    """``CAPTURES[name]`` written as an OpenPose 3D folder in millimetres and built for ``robots``
+    (keypoints low-pass filtered at ``smoothing_hz``)."""
     capture = CAPTURES[name]
     demo = synthesize_demo(
         capture.motion,
@@ -89,7 +94,12 @@ def capture_datasets(name: str, robots: list[str], out: Path) -> dict[str, Path]
     )
     folder = out / "captures" / name
     write_openpose_folder(demo.sequence, folder, prefix=name, units="mm")
-    report = build_datasets([folder], robots, out / "datasets" / name, BuildOptions(progress=False))
+    report = build_datasets(
+        [folder],
+        robots,
+        out / "datasets" / name,
+        BuildOptions(progress=False, demo_options=DemonstrationOptions(smoothing_hz=smoothing_hz)),
+    )
     missing = set(robots) - set(report.datasets)
     if missing:
         raise SystemExit(f"{name}: no dataset for {sorted(missing)}: {report.skipped}")
@@ -148,6 +158,12 @@ def main() -> None:
         "--set", action="append", default=[], metavar="KEY=VALUE", help="a policy option over the template's"
     )
     parser.add_argument("--use-amp", action="store_true", help="train in bfloat16 autocast")
+    parser.add_argument(
+        "--smooth",
+        type=smoothing_value,
+        default=DEFAULT_SMOOTHING,
+        help=f"keypoint low-pass cut-off in Hz, as `xekbc build-dataset --smooth` (default {DEFAULT_SMOOTHING})",
+    )
     parser.add_argument("--keep", type=Path, help="keep the captures and datasets in this folder")
     args = parser.parse_args()
     if args.paper and set(args.robots) - set(PAPER_ROBOTS):
@@ -164,7 +180,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         work = args.keep or Path(tmp)
         for name in args.captures:
-            datasets = capture_datasets(name, args.robots, work)
+            datasets = capture_datasets(name, args.robots, work, args.smooth or None)
             for robot in args.robots:
                 replay = replayed(datasets[robot])
                 for seed in args.seeds:

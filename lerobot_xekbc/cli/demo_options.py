@@ -6,7 +6,12 @@ import argparse
 from collections.abc import Sequence
 from pathlib import Path
 
-from lerobot_xekbc.demonstration import DEFAULT_MAX_GAP_FRAMES, DEFAULT_SMOOTHING_HZ, DemonstrationOptions
+from lerobot_xekbc.demonstration import (
+    AUTO_SMOOTHING,
+    DEFAULT_MAX_GAP_FRAMES,
+    DEFAULT_SMOOTHING,
+    DemonstrationOptions,
+)
 from lerobot_xekbc.errors import XekbcError
 from lerobot_xekbc.validation import AT_LEAST_0, POSITIVE, check_option
 
@@ -37,10 +42,11 @@ def add_demo_arguments(parser: argparse.ArgumentParser) -> None:
     )
     group.add_argument(
         "--smooth",
-        type=float,
-        default=DEFAULT_SMOOTHING_HZ,
-        metavar="HZ",
-        help=f"low-pass cut-off in Hz, 0 to keep the keypoints as read (default {DEFAULT_SMOOTHING_HZ})",
+        type=smoothing_value,
+        default=DEFAULT_SMOOTHING,
+        metavar="HZ|auto",
+        help="low-pass cut-off in Hz, 0 to keep the keypoints as read, or auto to choose it from the "
+        f"keypoints' noise and motion (default {DEFAULT_SMOOTHING})",
     )
     group.add_argument(
         "--dof",
@@ -49,6 +55,16 @@ def add_demo_arguments(parser: argparse.ArgumentParser) -> None:
         default=5,
         help="human arm model: 5 (body keypoints, as the paper) or 7 (needs hand keypoints)",
     )
+
+
+def smoothing_value(text: str) -> float | str:
+    """``--smooth``'s value: ``auto``, or a number of Hz (checked by :func:`demo_options`)."""
+    if text.strip().lower() == AUTO_SMOOTHING:
+        return AUTO_SMOOTHING
+    try:
+        return float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"a cut-off in Hz or {AUTO_SMOOTHING}, not {text!r}") from None
 
 
 ARM_CHOICES = ("right", "left", "both")
@@ -83,10 +99,11 @@ def demo_options(args: argparse.Namespace) -> DemonstrationOptions:
     """Options from parsed arguments; only reader options the user gave are passed on.
 
     Out-of-range numbers are refused by option name: ``--fps`` must be positive, ``--max-gap`` and
-    ``--smooth`` at least 0 (every number finite)."""
+    ``--smooth`` at least 0 or ``auto`` (every number finite)."""
     check_option("--fps", getattr(args, "fps", None), POSITIVE)
     check_option("--max-gap", args.max_gap, AT_LEAST_0, integer=True)
-    check_option("--smooth", args.smooth, AT_LEAST_0)
+    if args.smooth != AUTO_SMOOTHING:
+        check_option("--smooth", args.smooth, AT_LEAST_0)
     reader: dict[str, object] = {}
     for key in ("fps", "units", "up", "model"):
         if getattr(args, key, None) is not None:

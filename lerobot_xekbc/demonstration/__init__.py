@@ -5,8 +5,9 @@ fitted); ``synthetic`` writes captures with known joint angles; ``recording`` dr
 """
 
 from lerobot_xekbc.demonstration.load import (
+    AUTO_SMOOTHING,
     DEFAULT_MAX_GAP_FRAMES,
-    DEFAULT_SMOOTHING_HZ,
+    DEFAULT_SMOOTHING,
     Demonstration,
     DemonstrationOptions,
     arm_demonstrations,
@@ -20,7 +21,8 @@ from lerobot_xekbc.demonstration.load import (
 
 __all__ = [
     "DEFAULT_MAX_GAP_FRAMES",
-    "DEFAULT_SMOOTHING_HZ",
+    "AUTO_SMOOTHING",
+    "DEFAULT_SMOOTHING",
     "Demonstration",
     "DemonstrationOptions",
     "arm_demonstrations",

@@ -25,9 +25,11 @@ from lerobot_xekbc.kinematics.human_fit import (
     mirror_body,
 )
 from lerobot_xekbc.skeleton import BODY25_NAMES, Body25Sequence, fill_gaps, load_demo, smooth, torso_frames
+from lerobot_xekbc.skeleton.cutoff import FILTER_ORDER, choose_cutoff
 
 DEFAULT_MAX_GAP_FRAMES = 5
-DEFAULT_SMOOTHING_HZ = 4.0
+AUTO_SMOOTHING = "auto"
+DEFAULT_SMOOTHING: float | str = 4.0
 
 
 @dataclass(frozen=True)
@@ -35,7 +37,9 @@ class DemonstrationOptions:
     """How a demonstration file is read and prepared.
 
     ``reader_options`` go to the format's reader (units, up, fps, person, model, name_map, ...).
-    ``smoothing_hz``: zero-phase Butterworth cut-off; None or 0 keeps the keypoints as read.
+    ``smoothing_hz``: zero-phase Butterworth cut-off in Hz (default 4), or ``"auto"`` to choose it
+    from the keypoints (``skeleton.cutoff``: the least estimated error to the motion, between 0.5
+    and 6 Hz); None or 0 keeps the keypoints as read.
     ``dof``: 5 or 7 for the human arm model; None picks 7 when hand keypoints are present.
     ``arm``: the demonstrator's arm, ``right`` or ``left`` (fitted on the mirrored body).
     """
@@ -43,13 +47,17 @@ class DemonstrationOptions:
     format: str | None = None
     reader_options: dict[str, Any] = field(default_factory=dict)
     max_gap_frames: int = DEFAULT_MAX_GAP_FRAMES
-    smoothing_hz: float | None = DEFAULT_SMOOTHING_HZ
+    smoothing_hz: float | str | None = DEFAULT_SMOOTHING
     dof: int | None = 5
     arm: str = "right"
 
     def __post_init__(self) -> None:
         if self.arm not in ARMS:
             raise XekbcError(f"arm must be one of {', '.join(ARMS)}, not {self.arm!r}")
+        if isinstance(self.smoothing_hz, str) and self.smoothing_hz != AUTO_SMOOTHING:
+            raise XekbcError(
+                f"smoothing_hz must be a number of Hz or '{AUTO_SMOOTHING}', not {self.smoothing_hz!r}"
+            )
 
 
 @dataclass(frozen=True)
@@ -65,6 +73,9 @@ class Demonstration:
     sequence: Body25Sequence
     motion: HumanArmMotion
     options: DemonstrationOptions
+    smoothing_hz: float | None = (
+        None  # the cut-off the keypoints were filtered at (the chosen one, with "auto")
+    )
 
     @property
     def notes(self) -> tuple[str, ...]:
@@ -103,8 +114,13 @@ def prepare_arms(
         check_arm_present(raw, arm, _where(raw, path))
     needed = list(dict.fromkeys(name for arm in arms for name in fit_keypoints(arm)))
     sequence = fill_gaps(raw, max_gap_frames=options.max_gap_frames, keypoints=needed)
-    if options.smoothing_hz:
-        sequence = smooth(sequence, cutoff_hz=options.smoothing_hz)
+    cutoff_hz = options.smoothing_hz or None
+    if cutoff_hz == AUTO_SMOOTHING:
+        choice = choose_cutoff(sequence, needed)
+        cutoff_hz = choice.hz
+        sequence = smooth(sequence, cutoff_hz=cutoff_hz, order=FILTER_ORDER, reason=choice.note)
+    elif cutoff_hz:
+        sequence = smooth(sequence, cutoff_hz=cutoff_hz, order=FILTER_ORDER)
     demos = {}
     for arm in arms:
         body = mirror_body(sequence) if arm == "left" else sequence  # the body whose right arm is fitted
@@ -115,6 +131,7 @@ def prepare_arms(
             body,
             motion,
             replace(options, arm=arm),
+            cutoff_hz,
         )
     return demos
 
@@ -174,7 +191,7 @@ def summarize(demo: Demonstration) -> dict[str, Any]:
         },
         "clamped_frames": int(motion.clamped_frames.sum()),
         "held_frames": int(motion.held_frames.sum()),
-        "smoothing_hz": demo.options.smoothing_hz or None,
+        "smoothing_hz": demo.smoothing_hz,
         "notes": list(demo.notes),
     }
 

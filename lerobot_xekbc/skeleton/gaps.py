@@ -111,7 +111,7 @@ def fill_gaps(
     return seq.with_keypoints(kp, note=note)
 
 
-def _lowpass(points: np.ndarray, sos: np.ndarray) -> np.ndarray:
+def lowpass(points: np.ndarray, sos: np.ndarray) -> np.ndarray:
     """Zero-phase filter (T, K, 4) positions along time, run by run of observed frames per keypoint."""
     from scipy import signal
 
@@ -127,9 +127,12 @@ def _lowpass(points: np.ndarray, sos: np.ndarray) -> np.ndarray:
     return out
 
 
-def smooth(seq: Body25Sequence, cutoff_hz: float | None = 6.0, order: int = 4) -> Body25Sequence:
+def smooth(
+    seq: Body25Sequence, cutoff_hz: float | None = 6.0, order: int = 4, reason: str | None = None
+) -> Body25Sequence:
     """Zero-phase Butterworth low-pass of the positions (``order`` passed to the design, run forward
-    and backward); each run of observed frames is filtered on its own. None or 0 disables it."""
+    and backward); each run of observed frames is filtered on its own. None or 0 disables it.
+    ``reason`` (how the cut-off was chosen) joins the provenance note."""
     if not cutoff_hz:
         return seq
     nyquist = seq.fps / 2
@@ -142,6 +145,7 @@ def smooth(seq: Body25Sequence, cutoff_hz: float | None = 6.0, order: int = 4) -
     from scipy import signal
 
     sos = signal.butter(int(order), cutoff_hz, btype="low", fs=seq.fps, output="sos")
-    hand = None if seq.hand_right is None else _lowpass(seq.hand_right, sos)
+    hand = None if seq.hand_right is None else lowpass(seq.hand_right, sos)
     note = f"positions low-pass filtered: Butterworth order {order}, cutoff {cutoff_hz:g} Hz, zero-phase"
-    return seq.with_keypoints(_lowpass(seq.keypoints, sos), note=note, hand_right=hand)
+    note += f"; {reason}" if reason else ""
+    return seq.with_keypoints(lowpass(seq.keypoints, sos), note=note, hand_right=hand)
