@@ -15,6 +15,7 @@ capture of a slow motion, higher for a clean or a fast one.
 
 from __future__ import annotations
 
+from collections import Counter
 from collections.abc import Iterable
 from dataclasses import dataclass
 
@@ -53,10 +54,10 @@ def _response_mean(sos: np.ndarray, fps: float, lengths: list[int]) -> float:
     from scipy import signal
 
     total = 0.0
-    for n in lengths:
+    for n, count in Counter(lengths).items():
         freqs = np.abs(np.fft.fftfreq(n, 1.0 / fps))
         _, response = signal.sosfreqz(sos, worN=freqs, fs=fps)
-        total += float(np.sum(np.abs(response) ** 2))
+        total += count * float(np.sum(np.abs(response) ** 2))
     return total / sum(lengths)
 
 
