@@ -73,9 +73,8 @@ class Demonstration:
     sequence: Body25Sequence
     motion: HumanArmMotion
     options: DemonstrationOptions
-    smoothing_hz: float | None = (
-        None  # the cut-off the keypoints were filtered at (the chosen one, with "auto")
-    )
+    # The cut-off (Hz) the keypoints were filtered at (with "auto", the one chosen); None if unfiltered.
+    smoothing_hz: float | None = None
 
     @property
     def notes(self) -> tuple[str, ...]:

@@ -80,7 +80,7 @@ def choose_cutoff(seq: Body25Sequence, keypoints: Iterable[str] = REQUIRED_KEYPO
             hz,
             float("nan"),
             sum(lengths),
-            f"{hz:g} Hz: too few observed frames to choose a cut-off from the data",
+            "too few observed frames to choose a cut-off from the data: the fixed one",
         )
 
     def residual(cutoff_hz: float) -> float:
@@ -100,6 +100,6 @@ def choose_cutoff(seq: Body25Sequence, keypoints: Iterable[str] = REQUIRED_KEYPO
         hz,
         noise,
         sum(lengths),
-        f"cut-off {hz:.2f} Hz chosen from the keypoints (least estimated error to the motion; keypoint "
-        f"noise about {1000 * noise:.1f} mm per coordinate)",
+        f"chosen from the keypoints (least estimated error to the motion; keypoint noise about "
+        f"{1000 * noise:.1f} mm per coordinate)",
     )
