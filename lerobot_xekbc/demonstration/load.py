@@ -25,7 +25,7 @@ from lerobot_xekbc.kinematics.human_fit import (
     mirror_body,
 )
 from lerobot_xekbc.skeleton import BODY25_NAMES, Body25Sequence, fill_gaps, load_demo, smooth, torso_frames
-from lerobot_xekbc.skeleton.cutoff import FILTER_ORDER, choose_cutoff
+from lerobot_xekbc.skeleton.cutoff import choose_cutoff
 
 DEFAULT_MAX_GAP_FRAMES = 5
 AUTO_SMOOTHING = "auto"
@@ -117,9 +117,9 @@ def prepare_arms(
     if cutoff_hz == AUTO_SMOOTHING:
         choice = choose_cutoff(sequence, needed)
         cutoff_hz = choice.hz
-        sequence = smooth(sequence, cutoff_hz=cutoff_hz, order=FILTER_ORDER, reason=choice.note)
+        sequence = smooth(sequence, cutoff_hz=cutoff_hz, reason=choice.note)
     elif cutoff_hz:
-        sequence = smooth(sequence, cutoff_hz=cutoff_hz, order=FILTER_ORDER)
+        sequence = smooth(sequence, cutoff_hz=cutoff_hz)
     demos = {}
     for arm in arms:
         body = mirror_body(sequence) if arm == "left" else sequence  # the body whose right arm is fitted

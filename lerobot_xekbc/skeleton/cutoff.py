@@ -22,9 +22,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from lerobot_xekbc.skeleton.body25 import Body25Sequence, index
-from lerobot_xekbc.skeleton.gaps import REQUIRED_KEYPOINTS, lowpass, missing_runs
+from lerobot_xekbc.skeleton.gaps import REQUIRED_KEYPOINTS, butterworth, lowpass, missing_runs
 
-FILTER_ORDER = 4
 MIN_CUTOFF_HZ = 0.5  # below it the filter takes the motion of a slow reach with the noise
 MAX_CUTOFF_HZ = 6.0  # voluntary arm motion carries little above it (Pose2Sim's default cut-off)
 NOISE_SHARE = 0.6  # of the Nyquist frequency: the filter whose residual measures the noise
@@ -41,12 +40,6 @@ class CutoffChoice:
     noise_m: float  # estimated keypoint noise, standard deviation per coordinate (NaN if not estimated)
     frames: int  # observed keypoint frames the estimate used
     note: str
-
-
-def _sos(cutoff_hz: float, fps: float) -> np.ndarray:
-    from scipy import signal
-
-    return signal.butter(FILTER_ORDER, cutoff_hz, btype="low", fs=fps, output="sos")
 
 
 def _response_mean(sos: np.ndarray, fps: float, lengths: list[int]) -> float:
@@ -83,17 +76,17 @@ def choose_cutoff(seq: Body25Sequence, keypoints: Iterable[str] = REQUIRED_KEYPO
             "too few observed frames to choose a cut-off from the data: the fixed one",
         )
 
-    def residual(cutoff_hz: float) -> float:
-        filtered = lowpass(points, _sos(cutoff_hz, seq.fps))
-        return float(np.mean((filtered[..., :3] - points[..., :3])[observed] ** 2))
+    def removed_and_kept(cutoff_hz: float) -> tuple[float, float]:
+        """|y - x|² / N of the filter at ``cutoff_hz``, and its tr(H) / N."""
+        sos = butterworth(cutoff_hz, seq.fps)
+        filtered = lowpass(points, sos)
+        removed = float(np.mean((filtered[..., :3] - points[..., :3])[observed] ** 2))
+        return removed, _response_mean(sos, seq.fps, lengths)
 
-    noise_sos = _sos(NOISE_SHARE * nyquist, seq.fps)
-    variance = residual(NOISE_SHARE * nyquist) / max(1.0 - _response_mean(noise_sos, seq.fps, lengths), 1e-6)
+    removed, kept = removed_and_kept(NOISE_SHARE * nyquist)
+    variance = removed / max(1.0 - kept, 1e-6)
     grid = np.geomspace(MIN_CUTOFF_HZ, high, GRID_POINTS)
-    risks = [
-        residual(hz) - variance + 2.0 * variance * _response_mean(_sos(hz, seq.fps), seq.fps, lengths)
-        for hz in grid
-    ]
+    risks = [removed - variance + 2.0 * variance * kept for removed, kept in map(removed_and_kept, grid)]
     hz = round(float(grid[int(np.argmin(risks))]), 2)
     noise = float(np.sqrt(variance))
     return CutoffChoice(

@@ -21,6 +21,9 @@ FILLED_CONFIDENCE = 0.5
 
 FILL_METHODS: tuple[str, ...] = ("linear", "pchip")
 
+FILTER_ORDER = 4
+"""Order of the Butterworth low-pass design (run forward and backward)."""
+
 
 def missing_runs(mask: np.ndarray) -> list[tuple[int, int]]:
     """(start, stop) index pairs of the runs of True in a 1-D mask (stop exclusive)."""
@@ -111,6 +114,13 @@ def fill_gaps(
     return seq.with_keypoints(kp, note=note)
 
 
+def butterworth(cutoff_hz: float, fps: float, order: int = FILTER_ORDER) -> np.ndarray:
+    """Second-order sections of the Butterworth low-pass at ``cutoff_hz`` for samples at ``fps``."""
+    from scipy import signal
+
+    return signal.butter(int(order), cutoff_hz, btype="low", fs=fps, output="sos")
+
+
 def lowpass(points: np.ndarray, sos: np.ndarray) -> np.ndarray:
     """Zero-phase filter (T, K, 4) positions along time, run by run of observed frames per keypoint."""
     from scipy import signal
@@ -128,7 +138,7 @@ def lowpass(points: np.ndarray, sos: np.ndarray) -> np.ndarray:
 
 
 def smooth(
-    seq: Body25Sequence, cutoff_hz: float | None = 6.0, order: int = 4, reason: str | None = None
+    seq: Body25Sequence, cutoff_hz: float | None = 6.0, order: int = FILTER_ORDER, reason: str | None = None
 ) -> Body25Sequence:
     """Zero-phase Butterworth low-pass of the positions (``order`` passed to the design, run forward
     and backward); each run of observed frames is filtered on its own. None or 0 disables it.
@@ -142,9 +152,7 @@ def smooth(
         )
     if isinstance(order, bool) or not isinstance(order, (int, np.integer)) or order < 1:
         raise DemoFormatError(f"smoothing order must be a positive integer, got {order!r}")
-    from scipy import signal
-
-    sos = signal.butter(int(order), cutoff_hz, btype="low", fs=seq.fps, output="sos")
+    sos = butterworth(cutoff_hz, seq.fps, order)
     hand = None if seq.hand_right is None else lowpass(seq.hand_right, sos)
     note = f"positions low-pass filtered: Butterworth order {order}, cutoff {cutoff_hz:g} Hz, zero-phase"
     note += f"; {reason}" if reason else ""
