@@ -11,7 +11,8 @@ reference as ``xekbc sim-eval`` does (``sim.metrics.follows``). Run:
 
     .venv/bin/python benchmarks/real_like_captures.py [--robots nao amir mh5 lbr] \\
         [--captures short_fast long low_rate] [--template demo | --paper] [--seeds 1000] [--use-amp] \\
-        [--epochs N] [--set energy=mlp --set counter_examples=uniform ...]
+        [--epochs N] [--set energy=mlp --set counter_examples=uniform ...] [--smooth HZ|auto] \\
+        [--velocity-frames K|auto]
 
 ``--template demo`` (the default) is the main job's policy (configs/train/xekbc_ibc_demo.json, 300
 epochs); ``--paper`` trains each robot with its own paper configuration
@@ -30,6 +31,7 @@ from typing import NamedTuple
 import torch
 
 from dataset_builders import BuildOptions, build_datasets
+from lerobot_xekbc.cli.build_dataset_cmd import velocity_frames_value
 from lerobot_xekbc.cli.demo_options import smoothing_value
 from lerobot_xekbc.demonstration import DEFAULT_SMOOTHING, DemonstrationOptions
 from lerobot_xekbc.demonstration.synthetic import synthesize_demo
@@ -78,10 +80,15 @@ class Outcome(NamedTuple):
 
 
 def capture_datasets(
-    name: str, robots: list[str], out: Path, smoothing_hz: float | str | None = DEFAULT_SMOOTHING
+    name: str,
+    robots: list[str],
+    out: Path,
+    smoothing_hz: float | str | None = DEFAULT_SMOOTHING,
+    velocity_frames: int | str = 1,
 ) -> dict[str, Path]:
     """``CAPTURES[name]`` written as an OpenPose 3D folder in millimetres and built for ``robots``
-    (keypoints low-pass filtered at ``smoothing_hz``)."""
+    (keypoints low-pass filtered at ``smoothing_hz``, the previous-state column ``velocity_frames``
+    back)."""
     capture = CAPTURES[name]
     demo = synthesize_demo(
         capture.motion,
@@ -98,7 +105,11 @@ def capture_datasets(
         [folder],
         robots,
         out / "datasets" / name,
-        BuildOptions(progress=False, demo_options=DemonstrationOptions(smoothing_hz=smoothing_hz)),
+        BuildOptions(
+            progress=False,
+            demo_options=DemonstrationOptions(smoothing_hz=smoothing_hz),
+            velocity_frames=velocity_frames,
+        ),
     )
     missing = set(robots) - set(report.datasets)
     if missing:
@@ -127,8 +138,10 @@ def trained_follow(
     and epochs (``epochs`` if given), as steps for this dataset's length, and its closed-loop measures."""
     from lerobot_xekbc.datasets import read_info
 
-    frames = read_info(root, f"local/xekbc_{robot}").meta.total_frames
-    config, schedule = training_config(template, f"local/xekbc_{robot}", root, frames, epochs)
+    info = read_info(root, f"local/xekbc_{robot}")
+    config, schedule = training_config(
+        template, info.repo_id, root, info.meta.total_frames, epochs, velocity_frames=info.velocity_frames
+    )
     options = overrides(settings or [], policy_options(config))
     policy, states, actions = untrained_policy(root, f"local/xekbc_{robot}", seed, options)
     start = time.perf_counter()
@@ -164,6 +177,13 @@ def main() -> None:
         default=DEFAULT_SMOOTHING,
         help=f"keypoint low-pass cut-off in Hz, as `xekbc build-dataset --smooth` (default {DEFAULT_SMOOTHING})",
     )
+    parser.add_argument(
+        "--velocity-frames",
+        type=velocity_frames_value,
+        default=1,
+        metavar="K|auto",
+        help="build with `xekbc build-dataset --velocity-frames K|auto`: the policy's velocity over K frames",
+    )
     parser.add_argument("--keep", type=Path, help="keep the captures and datasets in this folder")
     args = parser.parse_args()
     if args.paper and set(args.robots) - set(PAPER_ROBOTS):
@@ -180,7 +200,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         work = args.keep or Path(tmp)
         for name in args.captures:
-            datasets = capture_datasets(name, args.robots, work, args.smooth or None)
+            datasets = capture_datasets(name, args.robots, work, args.smooth or None, args.velocity_frames)
             for robot in args.robots:
                 replay = replayed(datasets[robot])
                 for seed in args.seeds:

@@ -17,7 +17,7 @@ from __future__ import annotations
 import json
 from collections.abc import Iterable, Iterator
 from concurrent.futures import ProcessPoolExecutor, as_completed
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -25,7 +25,13 @@ import numpy as np
 from dataset_builders.card import dataset_description, write_card
 from dataset_builders.episodes import EpisodeJob, EpisodeOutput, convert
 from dataset_builders.inputs import expand_inputs
-from dataset_builders.schema import bimanual_columns, bimanual_features, dataset_features, episode_columns
+from dataset_builders.schema import (
+    bimanual_columns,
+    bimanual_features,
+    dataset_features,
+    episode_columns,
+    velocity_frames_at,
+)
 from lerobot_xekbc import __version__
 from lerobot_xekbc.datasets import PROVENANCE_FILE
 from lerobot_xekbc.demonstration import DemonstrationOptions
@@ -71,6 +77,7 @@ class BuildOptions:
     params: RetargetParams = field(default_factory=RetargetParams)
     bimanual: bool = False  # both arms, one dataset per robot for a pair of its arms
     merge: bool = False  # one cross-embodiment dataset of every robot (dataset_builders.merged)
+    velocity_frames: int | str = 1  # previous-state column q_(t-k): k, or "auto" (schema.velocity_frames_at)
 
     @property
     def arm(self) -> str:
@@ -81,6 +88,10 @@ class BuildOptions:
     def task_text(self) -> str:
         """The task of every frame: ``task``, or when it is the default, the default for the arm."""
         return ARM_TASKS[self.arm] if self.task == DEFAULT_TASK else self.task
+
+    def at_rate(self, fps: float) -> BuildOptions:
+        """These options with ``velocity_frames`` as frames at ``fps`` (``auto`` resolved)."""
+        return replace(self, velocity_frames=velocity_frames_at(self.velocity_frames, fps))
 
     def dataset_name(self, card_name: str) -> str:
         """The name of a card's dataset (``{robot}`` of the repo id): ``bi_<card>`` for a pair of arms."""
@@ -175,6 +186,7 @@ def _write_dataset(
                     card.lerobot,
                     card.lerobot_order,
                     output.opening(segment),
+                    options.velocity_frames,
                 )
 
     robot_type = card.name if card.lerobot is None else card.lerobot.robot_name
@@ -208,6 +220,7 @@ def _write_bimanual_dataset(
                             card.lerobot,
                             card.lerobot_order,
                             output.arms[arm].opening(segment),
+                            options.velocity_frames,
                         )
                         for arm in BIMANUAL_ARMS
                     }
@@ -303,6 +316,7 @@ def _provenance(
         "zero_mask": first.mask.tolist(),
         "scale": first.scale,
         "motion": options.motion,
+        "velocity_frames": options.velocity_frames,
         "task": options.task_text,
         "retargeting_params": options.params.to_dict(),
         "demonstration_options": asdict(options.demo_options) | {"arm": options.arm},
@@ -337,6 +351,7 @@ def build_datasets(
     """Convert every demo in ``inputs`` for every robot into ``out/<repo_id>``."""
     if options.motion not in METHODS:
         raise XekbcError(f"motion must be one of {', '.join(METHODS)}, not '{options.motion}'")
+    velocity_frames_at(options.velocity_frames, 1.0)  # a bad value fails before any work
     _check_bimanual(options)
     specs = _card_names(
         [(str(robot), load_card(robot).name) for robot in robots]
@@ -469,6 +484,7 @@ def write_datasets(
     _check_destinations(list(datasets), out, options)
     repo_ids, destinations = _destinations(list(datasets), out, options)
     check_executable(outputs, list(cards), options)
+    options = options.at_rate(int(round(outputs[0].fps))) if outputs else options
     report = BuildReport(repo_ids=repo_ids, episodes=sum(len(o.segment_frames) for o in outputs))
     writer = _write_bimanual_dataset if options.bimanual else _write_dataset
     with OutputSet() as staged:

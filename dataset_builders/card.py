@@ -19,6 +19,12 @@ def front_matter(robot: str, tags: list[str] | None = None) -> str:
     )
 
 
+def _previous_text(meta: dict) -> str:
+    """Which frame ``observation.xekbc_previous_state`` holds: the one before, or k before."""
+    frames = int(meta.get("velocity_frames") or 1)
+    return "of the frame before" if frames == 1 else f"{frames} frames before (`velocity_frames`)"
+
+
 def dataset_description(meta: dict, frames: int, fps: int) -> str:
     """Markdown describing the dataset, from its ``meta/xekbc.json`` content."""
     demos = ", ".join(Path(e["demo"]).name for e in meta["episodes"])
@@ -31,8 +37,9 @@ by imitation kinematics ({PAPER}), written with `lerobot_xekbc` {meta["lerobot_x
 
 - {len(meta["episodes"])} demonstration(s) ({demos}), {frames} frames at {fps} fps; task: "{meta["task"]}".
 {_state_text(meta)}
-- `observation.xekbc_previous_state` is the state of the frame before (an episode's first frame: its
-  own), which the `xekbc_ibc` policy reads as its velocity input while training; other policies ignore it.
+- `observation.xekbc_previous_state` is the state {_previous_text(meta)} (an episode's first frame
+  standing in before it), which the `xekbc_ibc` policy reads as its velocity input while training;
+  other policies ignore it.
 - Columns starting with `xekbc.` are not policy inputs: the joint target from the human angles
   (`q_target`, zero where the robot has no counterpart), the three reconstructions (`q_ik`, `q_jam`,
   `q_imk`) and their end-effector poses (`x_*`: position in metres in the robot base frame, quaternion

@@ -172,7 +172,13 @@ def _robot_episodes(
     """The robot's own columns (its chain's radians) of every episode, as its single dataset has them."""
     for output in outputs:
         for result in output.results[slots.card.name]:
-            yield episode_columns(result, slots.card.K, options.motion, options.environment_state)
+            yield episode_columns(
+                result,
+                slots.card.K,
+                options.motion,
+                options.environment_state,
+                velocity_frames=options.velocity_frames,
+            )
 
 
 def _shared(
@@ -282,6 +288,7 @@ def _merged_provenance(
             "state[indices] are the robot's joints in chain order, the other entries 0",
         },
         "motion": options.motion,
+        "velocity_frames": options.velocity_frames,
         "task": options.task_text,
         "retargeting_params": options.params.to_dict(),
         "demonstration_options": {"arm": options.arm},
@@ -312,6 +319,7 @@ def write_merged_dataset(
     _check_destinations([name], out, options)
     repo_ids, destinations = _destinations([name], out, options)
     check_executable(outputs, list(names), options)
+    options = options.at_rate(int(round(outputs[0].fps))) if outputs else options
     report = BuildReport(
         repo_ids=repo_ids, episodes=len(loaded) * sum(len(o.segment_frames) for o in outputs)
     )

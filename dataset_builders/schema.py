@@ -1,8 +1,9 @@
 """The dataset schema: LeRobot's state and action, plus the retargeting columns under ``xekbc.``.
 
 ``observation.state`` = q_t and ``action`` = q_{t+1} (absolute joint positions, URDF joint names),
-so LeRobot's own policies train on the same data; ``observation.xekbc_previous_state`` = q_(t-1)
-(the first frame's q_0) gives xekbc_ibc its velocity without LeRobot's slower two-frame window. For a card with a ``[lerobot]`` table they are
+so LeRobot's own policies train on the same data; ``observation.xekbc_previous_state`` = q_(t-k)
+(k the build's ``velocity_frames``, 1 by default; the episode's q_0 before its k-th frame) gives
+xekbc_ibc its velocity without LeRobot's slower two-frame window. For a card with a ``[lerobot]`` table they are
 the robot's own ``<motor>.pos`` values in LeRobot's motor order and units (the gripper's from the
 demonstrator's hand), so that LeRobot's robot class replays them; the radian values stay in
 ``xekbc.q_*``. Everything else the paper uses per frame sits
@@ -16,6 +17,7 @@ import numpy as np
 import pinocchio as pin
 
 from lerobot_xekbc.datasets import ACTION, ENVIRONMENT_STATE, EXTRA_PREFIX, PREVIOUS_STATE, STATE
+from lerobot_xekbc.errors import XekbcError
 from lerobot_xekbc.kinematics.joint_matrix import AXIS_NAMES, JointMatrix
 from lerobot_xekbc.kinematics.lerobot_spec import LeRobotSpec
 from lerobot_xekbc.kinematics.lerobot_units import lerobot_values
@@ -78,6 +80,28 @@ def frame_opening(opening: np.ndarray | None, frames: int) -> np.ndarray | None:
     return np.interp(np.linspace(0.0, 1.0, frames), source, opening)
 
 
+AUTO_VELOCITY_FRAMES = "auto"
+VELOCITY_SPAN_S = 0.4  # what --velocity-frames auto spans: 10 frames at 25 fps, 12 at 30, 20 at 50
+
+
+def velocity_frames_at(option: int | str, fps: float) -> int:
+    """The frames k of ``--velocity-frames``: the number given, or for ``auto`` the frames of
+    ``VELOCITY_SPAN_S`` at ``fps`` (at least 1)."""
+    if option == AUTO_VELOCITY_FRAMES:
+        return max(1, round(VELOCITY_SPAN_S * fps))
+    if isinstance(option, bool) or not isinstance(option, int) or option < 1:
+        raise XekbcError(f"--velocity-frames must be an integer >= 1 or 'auto', got {option!r}")
+    return option
+
+
+def earlier_frames(frames: int, lag: int) -> np.ndarray:
+    """Index of the frame ``lag`` frames before each of an episode's ``frames``, its first frame
+    standing in before it (as LeRobot pads a ``delta_timestamps`` window)."""
+    if lag < 1:
+        raise ValueError(f"velocity_frames must be >= 1, got {lag}")
+    return np.maximum(np.arange(frames) - lag, 0)
+
+
 def episode_columns(
     result: RetargetResult,
     matrix: JointMatrix,
@@ -86,8 +110,10 @@ def episode_columns(
     lerobot: LeRobotSpec | None = None,
     order: list[int] | None = None,
     opening: np.ndarray | None = None,
+    velocity_frames: int = 1,
 ) -> dict[str, np.ndarray]:
-    """Per-frame arrays of one episode (T - 1 frames: each frame's action is the next q).
+    """Per-frame arrays of one episode (T - 1 frames: each frame's action is the next q), the
+    previous state ``velocity_frames`` frames back.
 
     With ``lerobot`` (and ``order``, the chain index of each arm motor's joint) the state and
     action are LeRobot motor values, the gripper's from ``opening`` (per frame, 0..1) or the
@@ -102,7 +128,7 @@ def episode_columns(
     columns = {
         STATE: robot_q[:-1],
         ACTION: robot_q[1:],
-        PREVIOUS_STATE: np.concatenate((robot_q[:1], robot_q[:-2])),
+        PREVIOUS_STATE: robot_q[earlier_frames(len(q) - 1, velocity_frames)],
         EXTRA_PREFIX + "q_target": result.q_target[:-1],
         EXTRA_PREFIX + "q_ik": result.ik.q[:-1],
         EXTRA_PREFIX + "q_jam": result.jam.q[:-1],

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -484,6 +485,13 @@ def test_a_robot_outside_the_set_is_placed_and_fine_tuned_by_lerobot_train(
     with pytest.raises(XekbcError, match="already exist; pass --force"):
         place_for_fine_tune(ibc_checkpoint, outside, out)
     assert LeRobotDataset("local/xekbc_placed_mh5", root=placed_root).num_frames == dataset.num_frames
+    lagged = tmp_path / "lagged"  # its previous-state column 4 frames back: not the policy's velocity
+    shutil.copytree(outside, lagged)
+    provenance = lagged / "meta" / "xekbc.json"
+    provenance.write_text(json.dumps(json.loads(provenance.read_text()) | {"velocity_frames": 4}))
+    with pytest.raises(XekbcError, match=r"q_\(t-4\).*velocity_frames is 1.*--velocity-frames 1"):
+        place_for_fine_tune(ibc_checkpoint, lagged, tmp_path / "lagged_out")
+    assert not (tmp_path / "lagged_out").exists()
 
 
 def test_a_lerobot_card_is_merged_in_its_joint_radians(tmp_path: Path) -> None:

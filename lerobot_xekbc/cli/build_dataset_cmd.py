@@ -89,6 +89,15 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         help="write one cross-embodiment dataset of every --robot (their joints in the shared joint-matrix "
         "layout, an observation.embodiment feature, per-robot names and statistics in meta/xekbc.json)",
     )
+    parser.add_argument(
+        "--velocity-frames",
+        type=velocity_frames_value,
+        default=1,
+        metavar="K|auto",
+        help="observation.xekbc_previous_state holds q_(t-K), the state K frames back (default 1; auto: "
+        "0.4 s, 12 frames at 30 fps): xekbc_ibc's velocity over K frames, which `xekbc "
+        "train-config` carries into the policy; for slow, noisy captures with --smooth auto (docs/policy.md)",
+    )
     parser.add_argument("--num-workers", type=int, default=1, help="processes converting demos in parallel")
     parser.add_argument("--force", action="store_true", help="replace existing datasets")
     parser.add_argument("--skip-bad", action="store_true", help="report demos that fail and convert the rest")
@@ -107,6 +116,21 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     add_calibration_argument(parser)
     add_selection_arguments(parser)
     parser.set_defaults(run=run)
+
+
+def velocity_frames_value(text: str) -> int | str:
+    """``--velocity-frames``' value: ``auto`` or an integer >= 1."""
+    from dataset_builders.schema import AUTO_VELOCITY_FRAMES
+
+    if text.strip().lower() == AUTO_VELOCITY_FRAMES:
+        return AUTO_VELOCITY_FRAMES
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"an integer >= 1 or {AUTO_VELOCITY_FRAMES}, not {text!r}")
+    return value
 
 
 def run(args: argparse.Namespace) -> int:
@@ -131,6 +155,7 @@ def run(args: argparse.Namespace) -> int:
         motion=args.motion,
         segments=tuple(args.segment),
         environment_state=args.environment_state,
+        velocity_frames=args.velocity_frames,
         num_workers=args.num_workers,
         force=args.force,
         skip_bad=args.skip_bad,

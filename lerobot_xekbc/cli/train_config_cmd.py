@@ -48,9 +48,17 @@ def run(args: argparse.Namespace) -> int:
     robot = str((info.provenance.get("robot") or {}).get("name", ""))
     name = args.template or template_for(robot)
     config, schedule = training_config(
-        name, info.repo_id, info.root.resolve(), info.meta.total_frames, args.epochs, args.batch_size
+        name,
+        info.repo_id,
+        info.root.resolve(),
+        info.meta.total_frames,
+        args.epochs,
+        args.batch_size,
+        info.velocity_frames,
     )
     write_json(args.out, config)
-    print(f"{args.out}: template {name}, {schedule.describe()}")
+    frames = config["policy"].get("velocity_frames", 1)
+    spans = f", velocity over {frames} frames" if frames > 1 else ""
+    print(f"{args.out}: template {name}, {schedule.describe()}{spans}")
     print(f"train with: lerobot-train --config_path {args.out} --output_dir DIR")
     return 0

@@ -67,6 +67,12 @@ class DatasetInfo:
         return (self.provenance.get("robot") or {}).get("name")
 
     @property
+    def velocity_frames(self) -> int:
+        """Frames k back that ``observation.xekbc_previous_state`` holds, q_(t-k) (meta/xekbc.json's
+        ``velocity_frames``; 1, q_(t-1), for datasets built before it was stated)."""
+        return int(self.provenance.get("velocity_frames") or 1)
+
+    @property
     def robot_type(self) -> str | None:
         """LeRobot's ``robot_type`` field of the dataset info."""
         return self.meta.robot_type

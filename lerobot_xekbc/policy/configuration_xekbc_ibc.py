@@ -25,8 +25,8 @@ INFERENCE_STARTS = STARTS
 class XekbcIBCConfig(PreTrainedConfig):
     """Configuration of implicit behavioral cloning of joint motion (paper §3.4.2, eq. 31).
 
-    State s_t = (q_t, q_t - q_(t-1)), action the joint step
-    a_t = q_(t+1) - q_t (the dataset's ``action`` is the absolute q_(t+1)); an energy E(s, a) is
+    State s_t = (q_t, (q_t - q_(t-n)) / n), n = ``velocity_frames`` (1: the paper's q_t - q_(t-1)),
+    action the joint step a_t = q_(t+1) - q_t (the dataset's ``action`` is the absolute q_(t+1)); an energy E(s, a) is
     trained with InfoNCE against counter-examples and minimised over a at every control step.
     Paper values are the defaults: lr 1e-3, 128 negatives, sigma 0.3, k 0.4 (batch 256 is the
     trainer's ``--batch_size``).
@@ -47,6 +47,11 @@ class XekbcIBCConfig(PreTrainedConfig):
             loads single frames, about 10x faster than a window), or ``"window"``, LeRobot's
             two-frame ``delta_timestamps`` window of ``observation.state``, for any LeRobot dataset
             (one recorded on the robot, say). At run time the policy keeps the previous state itself.
+        velocity_frames: Frames n the velocity input spans, (q_t - q_(t-n)) / n: n > 1 averages the
+            keypoint noise of a slow capture out of the velocity (its displacement grows n-fold over the
+            same noise, the training noise's share shrinks n-fold) at the cost of n frames of lag. With
+            ``previous_state="column"`` the dataset's column must hold q_(t-n) (``xekbc build-dataset
+            --velocity-frames N``, stated in meta/xekbc.json); a window reaches n frames back itself.
         normalization_mapping: LeRobot's per-feature normalisation, IDENTITY for every type: the
             policy's own normaliser steps in the processors do the work.
         energy: ``"mlp"``, the paper's MLP over (s, a) with Leaky ReLU (eq. 32), or ``"quadratic"``,
@@ -110,6 +115,7 @@ class XekbcIBCConfig(PreTrainedConfig):
 
     n_obs_steps: int = 2
     previous_state: str = "column"
+    velocity_frames: int = 1
     normalization_mapping: dict[str, NormalizationMode] = field(
         default_factory=lambda: {"STATE": NormalizationMode.IDENTITY, "ACTION": NormalizationMode.IDENTITY}
     )
@@ -151,6 +157,8 @@ class XekbcIBCConfig(PreTrainedConfig):
             raise ValueError(
                 f"previous_state must be one of {PREVIOUS_STATE_SOURCES}, got '{self.previous_state}'"
             )
+        if self.velocity_frames < 1:
+            raise ValueError(f"velocity_frames must be >= 1, got {self.velocity_frames}")
         if self.inference not in INFERENCE_METHODS:
             raise ValueError(f"inference must be one of {INFERENCE_METHODS}, got '{self.inference}'")
         if self.inference_start not in INFERENCE_STARTS:
@@ -204,7 +212,7 @@ class XekbcIBCConfig(PreTrainedConfig):
 
     @property
     def observation_delta_indices(self) -> list[int] | None:
-        return [-1, 0] if self.previous_state == "window" else None
+        return [-self.velocity_frames, 0] if self.previous_state == "window" else None
 
     @property
     def action_delta_indices(self) -> None:

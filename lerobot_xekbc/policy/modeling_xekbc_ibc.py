@@ -90,7 +90,7 @@ class XekbcIBCPolicy(PreTrainedPolicy):
         config.validate_features()
         self.config = config
         self.energy = make_energy(config, config.robot_state_feature.shape[0])
-        self._previous_scaled: Tensor | None = None
+        self._scaled_history: list[Tensor] = []
         self._previous_step: Tensor | None = None
         self._generator: torch.Generator | None = None
 
@@ -112,7 +112,7 @@ class XekbcIBCPolicy(PreTrainedPolicy):
                 else "xekbc_ibc: the training batch has no previous state q_(t-1); with "
                 "--policy.previous_state=window, observation.state must come as a two-frame window"
             )
-        state = self._state(batch, position, batch[OBS_VELOCITY])
+        state = self._state(batch, position, batch[OBS_VELOCITY] / self.config.velocity_frames)
         positive = batch[ACTION]
         if positive.ndim == 3:
             positive = positive[:, 0]
@@ -145,7 +145,7 @@ class XekbcIBCPolicy(PreTrainedPolicy):
     # inference ----------------------------------------------------------------------------------
     def reset(self) -> None:
         """Forget the previous frame and step (new episode) and renew the search's seed."""
-        self._previous_scaled = None
+        self._scaled_history = []
         self._previous_step = None
         if self.config.inference_seed is not None:
             device = next(self.energy.parameters()).device
@@ -157,23 +157,31 @@ class XekbcIBCPolicy(PreTrainedPolicy):
             c.inference_samples, c.inference_iterations, c.sigma, c.sigma_shrink, c.softmax_temperature
         )
 
+    def _remembered_velocity(self, scaled: Tensor) -> Tensor:
+        """Records q_t (in velocity units) and returns (q_t - q_(t-k)) / k from the frames of the
+        previous calls, the episode's first frame standing in for the frames before it (as LeRobot
+        pads a window)."""
+        history = self._scaled_history
+        if history and history[-1].shape != scaled.shape:
+            history.clear()
+        history.append(scaled.clone())
+        frames = self.config.velocity_frames
+        del history[: max(len(history) - frames - 1, 0)]
+        return (scaled - history[0]) / frames
+
     @torch.no_grad()
     @flush_denormals()
     def select_action(self, batch: dict[str, Tensor], **kwargs) -> Tensor:  # noqa: ANN003
         """The normalised joint step argmin_a E(s_t, a) (B, A); with a single frame per call, the
-        velocity is taken from the previous call's frame."""
+        velocity is taken from the frame ``velocity_frames`` calls before."""
         mean_step = _require(batch, MEAN_STEP)
         position = _require(batch, OBS_STATE)
         scaled = _require(batch, OBS_SCALED_STATE)
-        velocity = batch.get(OBS_VELOCITY)
-        if velocity is None:
-            previous = self._previous_scaled
-            known = previous is not None and previous.shape == scaled.shape
-            velocity = scaled - previous if known else torch.zeros_like(scaled)
-        self._previous_scaled = scaled.clone()
         if self._generator is None and self.config.inference_seed is not None:
             self.reset()
-            self._previous_scaled = scaled.clone()
+        remembered = self._remembered_velocity(scaled)
+        velocity = batch.get(OBS_VELOCITY)
+        velocity = remembered if velocity is None else velocity / self.config.velocity_frames
         state = self._state(batch, position, velocity)
         previous_step = self._previous_step
         if previous_step is not None and previous_step.shape[0] != state.shape[0]:

@@ -42,14 +42,23 @@ def own_action_rollout(policy, states: torch.Tensor) -> torch.Tensor:  # noqa: A
     return torch.cat(path)
 
 
+def _velocity_frames(policy) -> int:  # noqa: ANN001
+    """Frames the policy's velocity spans (1 for a stand-in without an xekbc_ibc configuration)."""
+    return int(getattr(getattr(policy, "config", None), "velocity_frames", 1))
+
+
 @torch.no_grad()
 def teacher_forced_error(policy, states: torch.Tensor, actions: torch.Tensor) -> float:  # noqa: ANN001
     """Mean norm of (predicted - demonstrated) joint step over the mean demonstrated step norm, with
-    the policy given each demonstrated window (frame t-1, t) for t >= 1: how well it fits its data."""
+    the policy given each demonstrated window (frame t-k, t) for t >= k, k its ``velocity_frames``:
+    how well it fits its data."""
+    lag = _velocity_frames(policy)
     policy.eval()
     policy.reset()
-    predicted = policy.select_action({OBS_STATE: torch.stack((states[:-1], states[1:]), 1)}) - states[1:]
-    demonstrated = actions[1:] - states[1:]
+    predicted = (
+        policy.select_action({OBS_STATE: torch.stack((states[:-lag], states[lag:]), 1)}) - states[lag:]
+    )
+    demonstrated = actions[lag:] - states[lag:]
     return float((predicted - demonstrated).norm(dim=1).mean() / demonstrated.norm(dim=1).mean())
 
 
@@ -81,11 +90,13 @@ def step_shares(
 ) -> StepShares:
     """The policy's step from each demonstrated window against the demonstrated step, frame by frame
     (``StepShares``): a pick of the right direction but short says the rollout will lag, one off the
-    line that it will cut the path. ``previous`` (T, A) is every frame's q_(t-1) (the dataset's
-    column, which keeps episodes apart); without it the windows are frames (t-1, t) of one episode.
+    line that it will cut the path. ``previous`` (T, A) is every frame's q_(t-k) (the dataset's
+    column, which keeps episodes apart); without it the windows are frames (t-k, t) of one episode,
+    k the policy's ``velocity_frames``.
     Frames whose step is under ``rest`` of the median step (the arm at rest) are left out."""
+    lag = _velocity_frames(policy)
     if previous is None:
-        states, previous, actions = states[1:], states[:-1], actions[1:]
+        states, previous, actions = states[lag:], states[:-lag], actions[lag:]
     policy.eval()
     policy.reset()
     picked = policy.select_action({OBS_STATE: torch.stack((previous, states), 1)}) - states
@@ -101,13 +112,14 @@ def step_shares(
 @torch.no_grad()
 def correction_gain(policy, states: torch.Tensor, offset: float = 0.03) -> float:  # noqa: ANN001
     """How much of an offset from the demonstration the policy's next step undoes: each demonstrated
-    window (frame t-1, t) is shifted by +-``offset`` (the dataset's units: rad for URDF angles)
+    window (frame t-k, t; k the policy's ``velocity_frames``) is shifted by +-``offset`` (the dataset's units: rad for URDF angles)
     along the unit vector from the episode's mean state to q_t, and the gain is the difference of
     the predicted steps' components along it over 2 x offset. 1 undoes the offset in one step (what
     the state-noise training asks for), 0 ignores it."""
     policy.eval()
     centre = states.mean(dim=0)
-    q, q_previous = states[1:], states[:-1]
+    lag = _velocity_frames(policy)
+    q, q_previous = states[lag:], states[:-lag]
     outward = (q - centre) / (q - centre).norm(dim=1, keepdim=True).clamp_min(1e-9)
     along = []
     for sign in (1.0, -1.0):

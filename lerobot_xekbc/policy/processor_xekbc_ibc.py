@@ -12,7 +12,7 @@ velocity, and the step a_t = action - q_t). Post-processor: LeRobot's unnormalis
 joint target (q_t + a_t, clipped to the joint limits), and back to the CPU.
 
 LeRobot's normaliser scales each dataset feature by that feature's statistics; the policy's inputs
-are the step a_t = action - q_t and the velocity q_t - q_(t-1), which are not dataset features, with
+are the step a_t = action - q_t and the velocity (q_t - q_(t-k)) / k, which are not dataset features, with
 ranges widened for the training noise. Those statistics live in our own registered steps, saved with
 the checkpoint's processor files and restored by ``make_pre_post_processors(pretrained_path=...)``.
 """
@@ -25,6 +25,8 @@ import torch
 from lerobot.processor import PolicyAction, PolicyProcessorPipeline
 from lerobot.processor.factory import make_default_policy_processor_steps, make_policy_processor_pipelines
 
+from lerobot_xekbc.datasets import PREVIOUS_STATE, DatasetInfo
+from lerobot_xekbc.errors import XekbcError
 from lerobot_xekbc.policy.configuration_xekbc_ibc import XekbcIBCConfig
 from lerobot_xekbc.policy.normalisation import (
     JointStepStatistics,
@@ -64,6 +66,23 @@ def noise_std_for(config: XekbcIBCConfig, dataset_meta: Any) -> float | list[flo
     return [float(v) for v in state_noise(config.state_noise_std, info, dof)]
 
 
+class VelocityFramesError(XekbcError, ValueError):
+    """The dataset's previous-state column and the policy's velocity span different frames."""
+
+
+def check_velocity_frames(config: XekbcIBCConfig, info: DatasetInfo | None) -> None:
+    """With ``previous_state="column"`` the dataset's column must hold q_(t-k) for the policy's k."""
+    if info is None or config.previous_state != "column" or PREVIOUS_STATE not in info.features:
+        return
+    if info.velocity_frames != config.velocity_frames:
+        raise VelocityFramesError(
+            f"{info.root}: its '{PREVIOUS_STATE}' column holds q_(t-{info.velocity_frames}) (built with "
+            f"--velocity-frames {info.velocity_frames}) and the policy's velocity_frames is "
+            f"{config.velocity_frames}; train with --policy.velocity_frames={info.velocity_frames}, "
+            f"or rebuild the dataset with --velocity-frames {config.velocity_frames}"
+        )
+
+
 def make_xekbc_ibc_pre_post_processors(
     config: XekbcIBCConfig,
     dataset_stats: dict[str, dict[str, torch.Tensor]] | None = None,
@@ -77,6 +96,7 @@ def make_xekbc_ibc_pre_post_processors(
     metadata (``dataset_meta``, or the one ``make_policy`` leaves on the config) gives its joint limits
     and, when the statistics lack the joint steps, its frames. ``statistics`` replaces both."""
     meta = dataset_meta if dataset_meta is not None else getattr(config, "_runtime_dataset_meta", None)
+    check_velocity_frames(config, dataset_info(meta))
     if statistics is None:
         statistics = statistics_for(config, dataset_stats, meta)
     defaults = make_default_policy_processor_steps(config, None)

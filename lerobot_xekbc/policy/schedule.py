@@ -84,12 +84,21 @@ def template_epochs(name: str) -> int:
 
 
 def training_config(
-    name: str, repo_id: str, root: Path, frames: int, epochs: int | None = None, batch_size: int | None = None
+    name: str,
+    repo_id: str,
+    root: Path,
+    frames: int,
+    epochs: int | None = None,
+    batch_size: int | None = None,
+    velocity_frames: int = 1,
 ) -> tuple[dict, Schedule]:
     """The template's options for the dataset ``repo_id`` at ``root``, with ``steps`` (and
     ``save_freq``) for ``epochs`` over its ``frames``; by default the template's epochs, and then no
-    fewer steps than the template's own (a short capture)."""
+    fewer steps than the template's own (a short capture). A dataset whose previous-state column
+    holds q_(t-k), ``velocity_frames`` k > 1, sets the policy's velocity span to it."""
     config = template(name)
+    if velocity_frames > 1 and config["policy"].get("previous_state", "column") == "column":
+        config["policy"]["velocity_frames"] = velocity_frames
     floor = int(config["steps"]) if epochs is None else 0
     schedule = Schedule(
         frames, int(batch_size or config["batch_size"]), int(epochs or template_epochs(name)), floor

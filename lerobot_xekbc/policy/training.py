@@ -40,17 +40,19 @@ def train_in_process(
 ) -> None:  # noqa: ANN001
     """``steps`` Adam updates of ``policy`` with LeRobot's two-frame window and its loader's batches
     (``epoch_batches``), as ``lerobot-train`` feeds them; a quick path for benchmarks and tests.
-    ``previous`` (T, A) is every frame's q_(t-1) (the dataset's previous-state column, which keeps
-    episodes apart); without it the frames are one episode (frame 0 padded with itself). ``use_amp``
+    ``previous`` (T, A) is every frame's q_(t-k), k the policy's ``velocity_frames`` (the dataset's
+    previous-state column, which keeps episodes apart); without it the frames are one episode (its
+    first frame standing in before it). ``use_amp``
     runs the loss under bfloat16 autocast, as ``lerobot-train --policy.use_amp=true`` does on a CPU."""
     optimiser = torch.optim.Adam(policy.parameters(), lr=policy.config.optimizer_lr)
     generator = torch.Generator().manual_seed(seed)
+    lag = policy.config.velocity_frames
     batches = epoch_batches(len(states), batch_size, generator)
     with flush_denormals():
         policy.train()
         for _ in range(steps):
             index = next(batches)
-            before = states[(index - 1).clamp_min(0)] if previous is None else previous[index]
+            before = states[(index - lag).clamp_min(0)] if previous is None else previous[index]
             batch = {OBS_STATE: torch.stack((before, states[index]), 1), "action": actions[index]}
             with torch.autocast("cpu", dtype=torch.bfloat16, enabled=use_amp):
                 loss, _ = policy.forward(batch)

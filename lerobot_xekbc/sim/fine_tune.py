@@ -110,6 +110,12 @@ def place_for_fine_tune(policy: Path, dataset: Path, out: Path, force: bool = Fa
     merged = read_info(info.dataset_root)
     place = place_robot(merged.cross_embodiment, card, str(info.dataset_root))
     config, pre, post = _policy_steps(info)
+    if config.previous_state == "column" and own.velocity_frames != config.velocity_frames:
+        raise XekbcError(
+            f"{dataset}: its previous-state column holds q_(t-{own.velocity_frames}) and the policy's "
+            f"velocity_frames is {config.velocity_frames}; build the dataset with --velocity-frames "
+            f"{config.velocity_frames}"
+        )
     steps = statistics_steps(pre, post)
     statistics = steps[0].statistics if steps else None
     if statistics is None or statistics.robots != len(info.robots):
@@ -198,6 +204,7 @@ def _provenance(
             "executability": own.provenance.get("executability"),
         },
         "motion": own.provenance.get("motion"),
+        "velocity_frames": own.velocity_frames,
         "task": own.provenance.get("task"),
         "episodes": own.provenance.get("episodes"),
     }
