@@ -3,7 +3,8 @@
 Three right-arm captures unlike the bundled demo: short and fast (a figure eight of 99 frames at
 30 fps), long (a circle of 1,247 frames at 50 fps, six laps) and at a low rate (a line of 400
 frames at 25 fps), each with centimetre keypoint noise and runs of missing keypoints, written in
-millimetres as OpenPose 3D folders. Each becomes one dataset per robot (executable references:
+millimetres as OpenPose 3D folders (which carry no frame rate: they are read at the reader's 30 fps,
+as a user's folder is without ``--fps``). Each becomes one dataset per robot (executable references:
 limits, speed, no self-collision, no floor), whose own actions are replayed in PyBullet; a policy is
 then trained on it with a training template's options and its epochs turned into steps for the
 capture's length (``xekbc train-config``'s rule), rolled out closed loop and measured against the

@@ -227,6 +227,11 @@ def test_the_model_card_says_how_to_install_the_plugin_and_what_the_policy_expec
     assert "`observation.state` | (3,) | joint positions, rad (shoulder, elbow, wrist)" in text
     assert "Energy: `quadratic`" in text and "counter-examples: `model`" in text
     assert card.data.library_name == "lerobot" and "lerobot_policy_xekbc" in card.data.tags
+    assert "s_t = (q_t, q_t - q_(t-1))" in text and "keeps the previous frame" in text
+    config = _config(meta, "quadratic_model")
+    config.velocity_frames = 4
+    spanned = str(XekbcIBCPolicy(config).generate_model_card("someone/three_joints", "xekbc_ibc", None, None))
+    assert "s_t = (q_t, (q_t - q_(t-4)) / 4)" in spanned and "keeps the last 4 frames" in spanned
 
 
 def test_the_simulator_names_the_conversion_for_an_older_checkpoint(tmp_path: Path) -> None:

@@ -18,7 +18,7 @@ TEMPLATE = """---
 # xekbc_ibc policy{title_suffix}
 
 Implicit behavioral cloning of joint motion (X-EKBC, §3.4.2): an energy E(s, a) over the state
-s_t = (q_t, q_t - q_(t-1)) and the joint step a_t = q_(t+1) - q_t, minimised at every control step.
+s_t = (q_t, {velocity}) and the joint step a_t = q_(t+1) - q_t, minimised at every control step.
 Trained with [LeRobot](https://github.com/huggingface/lerobot){dataset_line}.
 
 ## Install
@@ -36,8 +36,9 @@ pip install {plugin}
 | input | `observation.state` | {state_shape} | joint positions, {units}{joint_names} |
 | output | `action` | {action_shape} | absolute joint targets q_(t+1), {units} |
 
-- One frame per call is enough: the policy keeps the previous frame for the velocity, and `reset()`
-  forgets it at the start of an episode. A two-frame window (batch, 2, joints) works as well.
+- One frame per call is enough: the policy keeps {kept} for the velocity, and `reset()`
+  forgets {them} at the start of an episode. A two-frame window (batch, 2, joints) of q_(t-{frames}) and
+  q_t works as well.
 - The pre-processor normalises with the training data's statistics (saved in this repository's
   processor files); the post-processor clips the chosen step to one frame's travel at the joint
   speed limits {speed_limits}, adds it to q_t and clips to the joint limits {limits}. The policy
@@ -121,7 +122,12 @@ def model_card(
     state = config.input_features.get("observation.state")
     action = config.output_features.get("action")
     units, units_short = _units(dataset_meta)
+    frames = int(getattr(config, "velocity_frames", 1))
     text = TEMPLATE.format(
+        velocity="q_t - q_(t-1)" if frames == 1 else f"(q_t - q_(t-{frames})) / {frames}",
+        kept="the previous frame" if frames == 1 else f"the last {frames} frames",
+        them="it" if frames == 1 else "them",
+        frames=frames,
         units=units,
         units_short=units_short,
         card_data=data.to_yaml(),
