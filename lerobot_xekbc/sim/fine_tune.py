@@ -38,6 +38,7 @@ from lerobot_xekbc.kinematics.lerobot_units import DatasetUnits
 from lerobot_xekbc.outputs import OutputSet, safe_child
 from lerobot_xekbc.policy.normalisation import fit_placed_robot, units_of
 from lerobot_xekbc.policy.processor_steps import statistics_steps
+from lerobot_xekbc.policy.processor_xekbc_ibc import check_velocity_frames
 from lerobot_xekbc.sim.checkpoint import CheckpointInfo, check_policy_rate, read_checkpoint
 
 PLACED_PREFIX = "placed_"
@@ -110,12 +111,7 @@ def place_for_fine_tune(policy: Path, dataset: Path, out: Path, force: bool = Fa
     merged = read_info(info.dataset_root)
     place = place_robot(merged.cross_embodiment, card, str(info.dataset_root))
     config, pre, post = _policy_steps(info)
-    if config.previous_state == "column" and own.velocity_frames != config.velocity_frames:
-        raise XekbcError(
-            f"{dataset}: its previous-state column holds q_(t-{own.velocity_frames}) and the policy's "
-            f"velocity_frames is {config.velocity_frames}; build the dataset with --velocity-frames "
-            f"{config.velocity_frames}"
-        )
+    check_velocity_frames(config, own)
     steps = statistics_steps(pre, post)
     statistics = steps[0].statistics if steps else None
     if statistics is None or statistics.robots != len(info.robots):
