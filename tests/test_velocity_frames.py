@@ -121,31 +121,46 @@ def test_the_previous_state_column_holds_the_state_k_frames_back_as_lerobots_win
     assert torch.equal(plain[FRAMES + 5][PREVIOUS_STATE], plain[5]["observation.state"])
 
 
-def test_a_policy_whose_span_differs_from_the_column_is_refused_and_train_config_matches_it(
-    nao_k: Path, tmp_path: Path
-) -> None:
-    from lerobot_xekbc.cli.main import main as xekbc
-
-    refused = subprocess.run(
+def _train(tmp_path: Path, name: str, *options: str) -> subprocess.CompletedProcess:
+    return subprocess.run(
         [
             str(LEROBOT_BIN / "lerobot-train"),
-            "--policy.type=xekbc_ibc",
-            "--dataset.repo_id=local/xekbc_nao",
-            f"--dataset.root={nao_k}",
+            *options,
             "--steps=2",
-            "--batch_size=16",
-            "--policy.hidden_dim=16",
-            "--policy.num_layers=1",
-            "--policy.push_to_hub=false",
-            "--policy.device=cpu",
-            "--num_workers=0",
-            f"--output_dir={tmp_path / 'refused'}",
+            "--save_freq=2",
+            f"--output_dir={tmp_path / name}",
         ],
         capture_output=True,
         text=True,
         env=ENV,
         cwd=tmp_path,
     )
+
+
+def _saved_frames(tmp_path: Path, name: str) -> int:
+    saved = tmp_path / name / "checkpoints" / "last" / "pretrained_model" / "config.json"
+    return json.loads(saved.read_text())["velocity_frames"]
+
+
+def test_an_unset_span_follows_the_column_and_a_different_one_is_refused(nao_k: Path, tmp_path: Path) -> None:
+    from lerobot_xekbc.cli.main import main as xekbc
+
+    plain = (
+        "--policy.type=xekbc_ibc",
+        "--dataset.repo_id=local/xekbc_nao",
+        f"--dataset.root={nao_k}",
+        "--batch_size=16",
+        "--policy.hidden_dim=16",
+        "--policy.num_layers=1",
+        "--policy.push_to_hub=false",
+        "--policy.device=cpu",
+        "--num_workers=0",
+    )
+    followed = _train(tmp_path, "followed", *plain)
+    assert followed.returncode == 0, followed.stderr[-3000:]
+    assert _saved_frames(tmp_path, "followed") == FRAMES  # saved resolved, for the rollout
+
+    refused = _train(tmp_path, "refused", *plain, "--policy.velocity_frames=1")
     assert refused.returncode != 0
     assert f"q_(t-{FRAMES})" in refused.stderr and f"--policy.velocity_frames={FRAMES}" in refused.stderr
     assert not (tmp_path / "refused" / "checkpoints").exists()
@@ -154,22 +169,25 @@ def test_a_policy_whose_span_differs_from_the_column_is_refused_and_train_config
     assert xekbc(["train-config", str(nao_k), "--template", "demo", "--out", str(config)]) == 0
     options = json.loads(config.read_text())
     assert options["policy"]["velocity_frames"] == FRAMES
-    trained = subprocess.run(
-        [
-            str(LEROBOT_BIN / "lerobot-train"),
-            f"--config_path={config}",
-            "--steps=2",
-            "--save_freq=2",
-            f"--output_dir={tmp_path / 'trained'}",
-        ],
-        capture_output=True,
-        text=True,
-        env=ENV,
-        cwd=tmp_path,
-    )
+    trained = _train(tmp_path, "trained", f"--config_path={config}")
     assert trained.returncode == 0, trained.stderr[-3000:]
-    saved = tmp_path / "trained" / "checkpoints" / "last" / "pretrained_model" / "config.json"
-    assert json.loads(saved.read_text())["velocity_frames"] == FRAMES
+    assert _saved_frames(tmp_path, "trained") == FRAMES
+
+
+def test_a_policy_made_without_a_dataset_spans_one_frame(nao_k: Path) -> None:
+    from lerobot_xekbc.datasets import read_info
+
+    meta = read_info(nao_k).meta
+    config = _config(meta)
+    assert config.velocity_frames is None and config.velocity_span == 1
+    config.follow_dataset(FRAMES)
+    assert config.velocity_frames == FRAMES
+    window = _config(meta, previous_state="window")
+    window.follow_dataset(FRAMES)  # a window does not read the column
+    assert window.velocity_frames == 1 and window.observation_delta_indices == [-1, 0]
+    kept = _config(meta, velocity_frames=2)
+    kept.follow_dataset(FRAMES)
+    assert kept.velocity_frames == 2
 
 
 def test_velocity_frames_below_one_are_refused(nao_k: Path) -> None:

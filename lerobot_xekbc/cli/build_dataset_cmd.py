@@ -95,8 +95,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         default=1,
         metavar="K|auto",
         help="observation.xekbc_previous_state holds q_(t-K), the state K frames back (default 1; auto: "
-        "0.4 s, 12 frames at 30 fps): xekbc_ibc's velocity over K frames, which `xekbc "
-        "train-config` carries into the policy; for slow, noisy captures with --smooth auto (docs/policy.md)",
+        "0.4 s, 12 frames at 30 fps): xekbc_ibc's velocity over K frames, which a policy trained on the "
+        "dataset takes unless told another; for slow, noisy captures with --smooth auto (docs/policy.md)",
     )
     parser.add_argument("--num-workers", type=int, default=1, help="processes converting demos in parallel")
     parser.add_argument("--force", action="store_true", help="replace existing datasets")

@@ -73,6 +73,11 @@ class DatasetInfo:
         return int(self.provenance.get("velocity_frames") or 1)
 
     @property
+    def column_frames(self) -> int | None:
+        """The k of the ``observation.xekbc_previous_state`` column's q_(t-k), None without the column."""
+        return self.velocity_frames if PREVIOUS_STATE in self.features else None
+
+    @property
     def robot_type(self) -> str | None:
         """LeRobot's ``robot_type`` field of the dataset info."""
         return self.meta.robot_type

@@ -52,6 +52,8 @@ class XekbcIBCConfig(PreTrainedConfig):
             same noise, the training noise's share shrinks n-fold) at the cost of n frames of lag. With
             ``previous_state="column"`` the dataset's column must hold q_(t-n) (``xekbc build-dataset
             --velocity-frames N``, stated in meta/xekbc.json); a window reaches n frames back itself.
+            None (the default): the span of the dataset's column when the policy is made for a dataset
+            (:meth:`follow_dataset`), 1 for a window or a dataset without one; saved resolved.
         normalization_mapping: LeRobot's per-feature normalisation, IDENTITY for every type: the
             policy's own normaliser steps in the processors do the work.
         energy: ``"mlp"``, the paper's MLP over (s, a) with Leaky ReLU (eq. 32), or ``"quadratic"``,
@@ -115,7 +117,7 @@ class XekbcIBCConfig(PreTrainedConfig):
 
     n_obs_steps: int = 2
     previous_state: str = "column"
-    velocity_frames: int = 1
+    velocity_frames: int | None = None
     normalization_mapping: dict[str, NormalizationMode] = field(
         default_factory=lambda: {"STATE": NormalizationMode.IDENTITY, "ACTION": NormalizationMode.IDENTITY}
     )
@@ -157,7 +159,7 @@ class XekbcIBCConfig(PreTrainedConfig):
             raise ValueError(
                 f"previous_state must be one of {PREVIOUS_STATE_SOURCES}, got '{self.previous_state}'"
             )
-        if self.velocity_frames < 1:
+        if self.velocity_frames is not None and self.velocity_frames < 1:
             raise ValueError(f"velocity_frames must be >= 1, got {self.velocity_frames}")
         if self.inference not in INFERENCE_METHODS:
             raise ValueError(f"inference must be one of {INFERENCE_METHODS}, got '{self.inference}'")
@@ -210,9 +212,22 @@ class XekbcIBCConfig(PreTrainedConfig):
         feature = (self.input_features or {}).get(EMBODIMENT)
         return int(feature.shape[0]) if feature is not None else 0
 
+    def follow_dataset(self, column_frames: int | None) -> None:
+        """Resolve an unset ``velocity_frames``: the dataset column's span ``column_frames`` (the k of
+        its q_(t-k), None without such a column) with ``previous_state="column"``, else 1. A set value is
+        kept, and checked against the column where the processors are made."""
+        if self.velocity_frames is None:
+            column = column_frames if self.previous_state == "column" else None
+            self.velocity_frames = column or 1
+
+    @property
+    def velocity_span(self) -> int:
+        """The frames n the velocity spans: ``velocity_frames``, 1 until a dataset resolves it."""
+        return self.velocity_frames or 1
+
     @property
     def observation_delta_indices(self) -> list[int] | None:
-        return [-self.velocity_frames, 0] if self.previous_state == "window" else None
+        return [-self.velocity_span, 0] if self.previous_state == "window" else None
 
     @property
     def action_delta_indices(self) -> None:

@@ -122,7 +122,7 @@ def model_card(
     state = config.input_features.get("observation.state")
     action = config.output_features.get("action")
     units, units_short = _units(dataset_meta)
-    frames = int(getattr(config, "velocity_frames", 1))
+    frames = int(getattr(config, "velocity_span", 1))
     text = TEMPLATE.format(
         velocity="q_t - q_(t-1)" if frames == 1 else f"(q_t - q_(t-{frames})) / {frames}",
         kept="the previous frame" if frames == 1 else f"the last {frames} frames",

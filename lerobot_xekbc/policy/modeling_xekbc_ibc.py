@@ -85,7 +85,8 @@ class XekbcIBCPolicy(PreTrainedPolicy):
         self, config: XekbcIBCConfig, dataset_stats: dict | None = None, dataset_meta=None, **kwargs
     ) -> None:  # noqa: ANN001
         """The energy network only: LeRobot's ``dataset_stats`` and ``dataset_meta`` are accepted and
-        unused, since the statistics belong to the processors."""
+        unused, since the statistics belong to the processors (which also resolve an unset velocity
+        span from the dataset: ``XekbcIBCConfig.follow_dataset``)."""
         super().__init__(config)
         config.validate_features()
         self.config = config
@@ -112,7 +113,7 @@ class XekbcIBCPolicy(PreTrainedPolicy):
                 else "xekbc_ibc: the training batch has no previous state q_(t-1); with "
                 "--policy.previous_state=window, observation.state must come as a two-frame window"
             )
-        state = self._state(batch, position, batch[OBS_VELOCITY] / self.config.velocity_frames)
+        state = self._state(batch, position, batch[OBS_VELOCITY] / self.config.velocity_span)
         positive = batch[ACTION]
         if positive.ndim == 3:
             positive = positive[:, 0]
@@ -165,7 +166,7 @@ class XekbcIBCPolicy(PreTrainedPolicy):
         if history and history[-1].shape != scaled.shape:
             history.clear()
         history.append(scaled.clone())
-        frames = self.config.velocity_frames
+        frames = self.config.velocity_span
         del history[: max(len(history) - frames - 1, 0)]
         return (scaled - history[0]) / frames
 
@@ -181,7 +182,7 @@ class XekbcIBCPolicy(PreTrainedPolicy):
             self.reset()
         remembered = self._remembered_velocity(scaled)
         velocity = batch.get(OBS_VELOCITY)
-        velocity = remembered if velocity is None else velocity / self.config.velocity_frames
+        velocity = remembered if velocity is None else velocity / self.config.velocity_span
         state = self._state(batch, position, velocity)
         previous_step = self._previous_step
         if previous_step is not None and previous_step.shape[0] != state.shape[0]:

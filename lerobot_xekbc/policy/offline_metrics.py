@@ -44,7 +44,7 @@ def own_action_rollout(policy, states: torch.Tensor) -> torch.Tensor:  # noqa: A
 
 def _velocity_frames(policy) -> int:  # noqa: ANN001
     """Frames the policy's velocity spans (1 for a stand-in without an xekbc_ibc configuration)."""
-    return int(getattr(getattr(policy, "config", None), "velocity_frames", 1))
+    return int(getattr(getattr(policy, "config", None), "velocity_span", 1))
 
 
 @torch.no_grad()

@@ -96,7 +96,9 @@ def make_xekbc_ibc_pre_post_processors(
     metadata (``dataset_meta``, or the one ``make_policy`` leaves on the config) gives its joint limits
     and, when the statistics lack the joint steps, its frames. ``statistics`` replaces both."""
     meta = dataset_meta if dataset_meta is not None else getattr(config, "_runtime_dataset_meta", None)
-    check_velocity_frames(config, dataset_info(meta))
+    info = dataset_info(meta)
+    config.follow_dataset(info.column_frames if info is not None else None)  # an unset k: the column's
+    check_velocity_frames(config, info)
     if statistics is None:
         statistics = statistics_for(config, dataset_stats, meta)
     defaults = make_default_policy_processor_steps(config, None)

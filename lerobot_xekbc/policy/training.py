@@ -46,7 +46,7 @@ def train_in_process(
     runs the loss under bfloat16 autocast, as ``lerobot-train --policy.use_amp=true`` does on a CPU."""
     optimiser = torch.optim.Adam(policy.parameters(), lr=policy.config.optimizer_lr)
     generator = torch.Generator().manual_seed(seed)
-    lag = policy.config.velocity_frames
+    lag = policy.config.velocity_span
     batches = epoch_batches(len(states), batch_size, generator)
     with flush_denormals():
         policy.train()
