@@ -4,7 +4,10 @@ Three right-arm captures unlike the bundled demo: short and fast (a figure eight
 30 fps), long (a circle of 1,247 frames at 50 fps, six laps) and at a low rate (a line of 400
 frames at 25 fps), each with centimetre keypoint noise and runs of missing keypoints, written in
 millimetres as OpenPose 3D folders (which carry no frame rate: they are read at the reader's 30 fps,
-as a user's folder is without ``--fps``). Each becomes one dataset per robot (executable references:
+as a user's folder is without ``--fps``; ``--read-fps nominal`` reads each at its own rate, as
+``--fps`` does, and ``--read-fps N`` all at N). ``--capture-fps N`` samples each capture's motion at
+N fps over its own duration (as a motion-capture system at N Hz would record it; the same noise on
+every frame) and reads it at N. Each becomes one dataset per robot (executable references:
 limits, speed, no self-collision, no floor), whose own actions are replayed in PyBullet; a policy is
 then trained on it with a training template's options and its epochs turned into steps for the
 capture's length (``xekbc train-config``'s rule), rolled out closed loop and measured against the
@@ -13,7 +16,7 @@ reference as ``xekbc sim-eval`` does (``sim.metrics.follows``). Run:
     .venv/bin/python benchmarks/real_like_captures.py [--robots nao amir mh5 lbr] \\
         [--captures short_fast long low_rate] [--template demo | --paper] [--seeds 1000] [--use-amp] \\
         [--epochs N] [--set energy=mlp --set counter_examples=uniform ...] [--smooth HZ|auto] \\
-        [--velocity-frames K|auto]
+        [--velocity-frames K|auto] [--read-fps nominal|N | --capture-fps N]
 
 ``--template demo`` (the default) is the main job's policy (configs/train/xekbc_ibc_demo.json, 300
 epochs); ``--paper`` trains each robot with its own paper configuration
@@ -70,6 +73,13 @@ CAPTURES = {
 PAPER_ROBOTS = ("nao", "amir", "mh5", "lbr")
 
 
+def sampled_at(capture: Capture, fps: float | None) -> Capture:
+    """``capture``'s motion sampled at ``fps`` over the same duration (itself if None)."""
+    if not fps:
+        return capture
+    return capture._replace(frames=round(capture.frames * fps / capture.fps), fps=fps)
+
+
 class Outcome(NamedTuple):
     """A robot's replay and policy on one capture (aligned distance / path size, pace, follows)."""
 
@@ -86,11 +96,15 @@ def capture_datasets(
     out: Path,
     smoothing_hz: float | str | None = DEFAULT_SMOOTHING,
     velocity_frames: int | str = 1,
+    read_fps: float | None = None,
+    capture_fps: float | None = None,
 ) -> dict[str, Path]:
     """``CAPTURES[name]`` written as an OpenPose 3D folder in millimetres and built for ``robots``
-    (keypoints low-pass filtered at ``smoothing_hz``, the previous-state column ``velocity_frames``
-    back)."""
-    capture = CAPTURES[name]
+    (read at ``read_fps``, the reader's default if None; keypoints low-pass filtered at
+    ``smoothing_hz``, the previous-state column ``velocity_frames`` back); with ``capture_fps``, its
+    motion sampled at that rate over the same duration and read at it."""
+    capture = sampled_at(CAPTURES[name], capture_fps)
+    read_fps = capture_fps or read_fps
     demo = synthesize_demo(
         capture.motion,
         capture.frames,
@@ -108,7 +122,9 @@ def capture_datasets(
         out / "datasets" / name,
         BuildOptions(
             progress=False,
-            demo_options=DemonstrationOptions(smoothing_hz=smoothing_hz),
+            demo_options=DemonstrationOptions(
+                smoothing_hz=smoothing_hz, reader_options={"fps": read_fps} if read_fps else {}
+            ),
             velocity_frames=velocity_frames,
         ),
     )
@@ -157,7 +173,22 @@ def cell(measure: tuple[float, float, bool]) -> str:
     return f"{aligned:.2f}, {pace:.2f} ({'follows' if follows else 'does not'})"
 
 
+NOMINAL = "nominal"
+
+
+def read_fps_value(text: str) -> float | str:
+    """``--read-fps``' value: ``nominal`` or a positive rate."""
+    if text == NOMINAL:
+        return NOMINAL
+    value = float(text)
+    if not value > 0:
+        raise argparse.ArgumentTypeError(f"a positive rate or {NOMINAL}, not {text!r}")
+    return value
+
+
 def main() -> None:
+    from lerobot_xekbc.datasets import read_info
+
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--robots", nargs="+", default=list(PAPER_ROBOTS))
     parser.add_argument("--captures", nargs="+", choices=tuple(CAPTURES), default=list(CAPTURES))
@@ -185,6 +216,15 @@ def main() -> None:
         metavar="K|auto",
         help="build with `xekbc build-dataset --velocity-frames K|auto`: the policy's velocity over K frames",
     )
+    rate = parser.add_mutually_exclusive_group()
+    rate.add_argument(
+        "--read-fps",
+        type=read_fps_value,
+        help="read the captures at their own rates (nominal) or all at N fps (default: the reader's 30)",
+    )
+    rate.add_argument(
+        "--capture-fps", type=float, help="sample every capture's motion at N fps over its duration"
+    )
     parser.add_argument("--keep", type=Path, help="keep the captures and datasets in this folder")
     args = parser.parse_args()
     if args.paper and set(args.robots) - set(PAPER_ROBOTS):
@@ -201,7 +241,13 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         work = args.keep or Path(tmp)
         for name in args.captures:
-            datasets = capture_datasets(name, args.robots, work, args.smooth or None, args.velocity_frames)
+            read_fps = CAPTURES[name].fps if args.read_fps == NOMINAL else args.read_fps
+            datasets = capture_datasets(
+                name, args.robots, work, args.smooth or None, args.velocity_frames, read_fps, args.capture_fps
+            )
+            frames = sampled_at(CAPTURES[name], args.capture_fps).frames
+            info = read_info(next(iter(datasets.values())))
+            print(f"<!-- {name}: {info.fps:g} fps, velocity over {info.velocity_frames} frames -->")
             for robot in args.robots:
                 replay = replayed(datasets[robot])
                 for seed in args.seeds:
@@ -211,7 +257,7 @@ def main() -> None:
                     )
                     rows.append((replay[2], policy[2]))
                     print(
-                        f"| {name} | {CAPTURES[name].frames} | {robot} | {cell(replay)} | {seed} | {steps} | "
+                        f"| {name} | {frames} | {robot} | {cell(replay)} | {seed} | {steps} | "
                         f"{cell(policy)} | {seconds:.0f} |",
                         flush=True,
                     )

@@ -50,13 +50,14 @@ def joint_path(episode: int) -> np.ndarray:
     ).astype(np.float32)
 
 
-def write_dataset(root: Path) -> Path:
-    """Two episodes of three joints (action = the next frame's state) and ``meta/xekbc.json`` limits."""
+def write_dataset(root: Path, fps: int = 30) -> Path:
+    """Two episodes of three joints at ``fps`` (action = the next frame's state) and ``meta/xekbc.json``
+    limits."""
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
     vector = {"dtype": "float32", "shape": (len(JOINTS),), "names": list(JOINTS)}
     features = {"observation.state": vector, "action": dict(vector)}
-    dataset = LeRobotDataset.create(REPO_ID, 30, features, root=root, use_videos=False)
+    dataset = LeRobotDataset.create(REPO_ID, fps, features, root=root, use_videos=False)
     for episode in range(2):
         q = joint_path(episode)
         for t in range(FRAMES_PER_EPISODE):

@@ -78,6 +78,10 @@ class XekbcIBCConfig(PreTrainedConfig):
             the step range widens by three of it each side. Converted into the dataset's units per
             entry (degrees: x 180/pi; a gripper entry: that share of its closed..open range, 0.01 -> 1
             of 0..100). 0 turns it off.
+        state_noise_fps: The frame rate at which ``state_noise_std`` holds. At a dataset's rate f the
+            noise is ``state_noise_std`` x ``state_noise_fps`` / f: it stands for the drift of one
+            control step, and a frame's step shrinks as the rate grows (0.003 rad at 100 fps, 0.012 at
+            25; docs/policy.md, "Captures like real ones"). None keeps ``state_noise_std`` at every rate.
         inference: ``"importance_sampling"`` (the paper's Algorithm 2) or ``"softmax_resampling"``
             (IBC's derivative-free optimiser) to minimise E(s, .) at inference, or ``"minimum"``
             (quadratic and wells energies): the quadratic's closed-form argmin mu(s), or a wells
@@ -133,6 +137,7 @@ class XekbcIBCConfig(PreTrainedConfig):
     bound_margin: float = 0.05
     counter_examples: CounterExampleConfig = field(default_factory=UniformCounterExamples)
     state_noise_std: float = 0.01
+    state_noise_fps: float | None = 30.0
     # Inference (Algorithm 2).
     inference: str = "importance_sampling"
     inference_start: str = "mean_step"
@@ -204,6 +209,8 @@ class XekbcIBCConfig(PreTrainedConfig):
             )
         if self.state_noise_std < 0 or self.bound_margin < 0:
             raise ValueError("state_noise_std and bound_margin must be >= 0")
+        if self.state_noise_fps is not None and not self.state_noise_fps > 0:
+            raise ValueError(f"state_noise_fps must be > 0 or None, got {self.state_noise_fps}")
 
     @property
     def embodiment_dim(self) -> int:
@@ -219,6 +226,13 @@ class XekbcIBCConfig(PreTrainedConfig):
         if self.velocity_frames is None:
             column = column_frames if self.previous_state == "column" else None
             self.velocity_frames = column or 1
+
+    def state_noise_at(self, fps: float | None) -> float:
+        """The training state noise std (rad) for a dataset at ``fps`` (``state_noise_std`` where the
+        rate is unknown or ``state_noise_fps`` is None)."""
+        if not fps or self.state_noise_fps is None:
+            return self.state_noise_std
+        return self.state_noise_std * (self.state_noise_fps / float(fps))
 
     @property
     def velocity_span(self) -> int:

@@ -51,19 +51,24 @@ def statistics_for(
     if not dataset_stats:
         return None
     dof = config.robot_state_feature.shape[0]
-    return fit_statistics(
-        dataset_stats, dof, config.state_noise_std, config.bound_margin, dataset_info(dataset_meta)
-    )
+    info = dataset_info(dataset_meta)
+    return fit_statistics(dataset_stats, dof, noise_at_rate(config, info), config.bound_margin, info)
+
+
+def noise_at_rate(config: XekbcIBCConfig, info: DatasetInfo | None) -> float:
+    """``state_noise_std`` (rad) at the dataset's frame rate (``XekbcIBCConfig.state_noise_at``)."""
+    return config.state_noise_at(info.fps if info is not None else None)
 
 
 def noise_std_for(config: XekbcIBCConfig, dataset_meta: Any) -> float | list[float]:
-    """The state noise step's std: ``state_noise_std`` (rad) as it is for a dataset of joint angles,
-    one value per entry in the dataset's units for any other (``normalisation.state_noise``)."""
+    """The state noise step's std: the noise (rad) at the dataset's rate as it is for a dataset of
+    joint angles, one value per entry in the dataset's units for any other (``normalisation.state_noise``)."""
     info = dataset_info(dataset_meta)
+    std = noise_at_rate(config, info)
     if info is None or units_of(info).radians:
-        return config.state_noise_std
+        return std
     dof = config.robot_state_feature.shape[0]
-    return [float(v) for v in state_noise(config.state_noise_std, info, dof)]
+    return [float(v) for v in state_noise(std, info, dof)]
 
 
 class VelocityFramesError(XekbcError, ValueError):

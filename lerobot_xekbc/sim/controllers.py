@@ -105,6 +105,7 @@ class PolicyController:
         from lerobot_xekbc.datasets.placement import place_robot
         from lerobot_xekbc.policy.normalisation import fit_placed_robot
         from lerobot_xekbc.policy.processor_steps import statistics_steps
+        from lerobot_xekbc.policy.processor_xekbc_ibc import noise_at_rate
 
         robots = self.info.robots
         if not robots:
@@ -123,9 +124,8 @@ class PolicyController:
         steps = statistics_steps(self.pre, self.post)
         if steps and steps[0].statistics is not None and steps[0].statistics.robots == len(robots):
             config = self.policy.config
-            row = fit_placed_robot(
-                read_info(self.unseen_dataset), self.place, config.state_noise_std, config.bound_margin
-            )
+            unseen = read_info(self.unseen_dataset)
+            row = fit_placed_robot(unseen, self.place, noise_at_rate(config, unseen), config.bound_margin)
             for step in steps:
                 step.load_state_dict(step.statistics.with_row(row).state_dict())
 

@@ -38,7 +38,7 @@ from lerobot_xekbc.kinematics.lerobot_units import DatasetUnits
 from lerobot_xekbc.outputs import OutputSet, safe_child
 from lerobot_xekbc.policy.normalisation import fit_placed_robot, units_of
 from lerobot_xekbc.policy.processor_steps import statistics_steps
-from lerobot_xekbc.policy.processor_xekbc_ibc import check_velocity_frames
+from lerobot_xekbc.policy.processor_xekbc_ibc import check_velocity_frames, noise_at_rate
 from lerobot_xekbc.sim.checkpoint import CheckpointInfo, check_policy_rate, read_checkpoint
 
 PLACED_PREFIX = "placed_"
@@ -120,7 +120,7 @@ def place_for_fine_tune(policy: Path, dataset: Path, out: Path, force: bool = Fa
             f"({len(info.robots)}); it is not an xekbc_ibc policy of the merged dataset, or already has a "
             "placed robot's row"
         )
-    row = fit_placed_robot(own, place, config.state_noise_std, config.bound_margin)
+    row = fit_placed_robot(own, place, noise_at_rate(config, own), config.bound_margin)
     extended = statistics.with_row(row).state_dict()
     for step in steps:
         step.load_state_dict(extended)
