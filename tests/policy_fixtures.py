@@ -68,6 +68,21 @@ def write_dataset(root: Path, fps: int = 30) -> Path:
     return root
 
 
+def small_config(meta, **options):  # noqa: ANN001, ANN003, ANN201
+    """A small xekbc_ibc configuration (16 x 1 on the CPU) for the state and action of the dataset of
+    LeRobot's ``meta``, ``options`` over it."""
+    from lerobot.utils.feature_utils import dataset_to_policy_features
+
+    from lerobot_xekbc.policy import XekbcIBCConfig
+
+    features = dataset_to_policy_features(meta.features)
+    return XekbcIBCConfig(
+        input_features={"observation.state": features["observation.state"]},
+        output_features={"action": features["action"]},
+        **({"device": "cpu", "hidden_dim": 16, "num_layers": 1} | options),
+    )
+
+
 def frames() -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
     """States, actions and episode indices of every frame of ``write_dataset``."""
     paths = [joint_path(e) for e in range(2)]

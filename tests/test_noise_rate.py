@@ -6,26 +6,16 @@ from pathlib import Path
 
 import pytest
 import torch
-from policy_fixtures import REPO_ID, write_dataset
+from policy_fixtures import REPO_ID, small_config, write_dataset
 
 
 def _processors(root: Path, **options):  # noqa: ANN003, ANN202
     from lerobot.datasets.lerobot_dataset import LeRobotDatasetMetadata
-    from lerobot.utils.feature_utils import dataset_to_policy_features
 
-    from lerobot_xekbc.policy import XekbcIBCConfig, make_xekbc_ibc_pre_post_processors
+    from lerobot_xekbc.policy import make_xekbc_ibc_pre_post_processors
 
     meta = LeRobotDatasetMetadata(REPO_ID, root=root)
-    features = dataset_to_policy_features(meta.features)
-    config = XekbcIBCConfig(
-        input_features={"observation.state": features["observation.state"]},
-        output_features={"action": features["action"]},
-        device="cpu",
-        hidden_dim=16,
-        num_layers=1,
-        previous_state="window",
-        **options,
-    )
+    config = small_config(meta, previous_state="window", **options)
     pre, _ = make_xekbc_ibc_pre_post_processors(config, meta.stats, meta)
     return config, meta, pre
 

@@ -268,21 +268,11 @@ def _batches(dataset, steps: int, size: int, seed: int = 0):  # noqa: ANN001, AN
 
 def _three_joint_policy(meta, **options):  # noqa: ANN001, ANN003, ANN202
     """A small policy with its processors on ``policy_fixtures``' dataset."""
-    from lerobot.utils.feature_utils import dataset_to_policy_features
+    from policy_fixtures import small_config
 
-    from lerobot_xekbc.policy import XekbcIBCConfig
     from lerobot_xekbc.policy.with_processors import PolicyWithProcessors
 
-    features = dataset_to_policy_features(meta.features)
-    config = XekbcIBCConfig(
-        input_features={"observation.state": features["observation.state"]},
-        output_features={"action": features["action"]},
-        device="cpu",
-        hidden_dim=16,
-        num_layers=1,
-        **options,
-    )
-    return PolicyWithProcessors.for_dataset(config, meta)
+    return PolicyWithProcessors.for_dataset(small_config(meta, **options), meta)
 
 
 @pytest.mark.parametrize("counter_examples", ["uniform", "batch"])

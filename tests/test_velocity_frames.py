@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
-from policy_fixtures import FRAMES_PER_EPISODE, REPO_ID, write_dataset
+from policy_fixtures import FRAMES_PER_EPISODE, REPO_ID, small_config, write_dataset
 
 FRAMES = 3
 LEROBOT_BIN = Path(sys.executable).parent
@@ -18,19 +18,7 @@ ENV = {"HF_HUB_OFFLINE": "1", "PATH": "/usr/bin:/bin"}
 
 
 def _config(meta, **options):  # noqa: ANN001, ANN202
-    from lerobot.utils.feature_utils import dataset_to_policy_features
-
-    from lerobot_xekbc.policy import XekbcIBCConfig
-
-    features = dataset_to_policy_features(meta.features)
-    return XekbcIBCConfig(
-        input_features={"observation.state": features["observation.state"]},
-        output_features={"action": features["action"]},
-        device="cpu",
-        hidden_dim=16,
-        num_layers=1,
-        **options,
-    )
+    return small_config(meta, **options)
 
 
 def test_lerobots_window_reaches_k_frames_back_within_each_episode(tmp_path: Path) -> None:
