@@ -17,17 +17,13 @@ LEROBOT_BIN = Path(sys.executable).parent
 ENV = {"HF_HUB_OFFLINE": "1", "PATH": "/usr/bin:/bin"}
 
 
-def _config(meta, **options):  # noqa: ANN001, ANN202
-    return small_config(meta, **options)
-
-
 def test_lerobots_window_reaches_k_frames_back_within_each_episode(tmp_path: Path) -> None:
     from lerobot.datasets.factory import resolve_delta_timestamps
     from lerobot.datasets.lerobot_dataset import LeRobotDataset, LeRobotDatasetMetadata
 
     root = write_dataset(tmp_path / "recorded")
     meta = LeRobotDatasetMetadata(REPO_ID, root=root)
-    config = _config(meta, previous_state="window", velocity_frames=FRAMES)
+    config = small_config(meta, previous_state="window", velocity_frames=FRAMES)
     assert config.observation_delta_indices == [-FRAMES, 0]
     windowed = LeRobotDataset(REPO_ID, root=root, delta_timestamps=resolve_delta_timestamps(config, meta))
     plain = LeRobotDataset(REPO_ID, root=root)
@@ -50,7 +46,7 @@ def test_frame_by_frame_velocity_is_the_windows_velocity(tmp_path: Path) -> None
 
     meta = LeRobotDatasetMetadata(REPO_ID, root=write_dataset(tmp_path / "recorded"))
     torch.manual_seed(0)
-    config = _config(
+    config = small_config(
         meta, previous_state="window", velocity_frames=FRAMES, energy="quadratic", inference="minimum"
     )
     policy = PolicyWithProcessors.for_dataset(config, meta)
@@ -67,7 +63,7 @@ def test_frame_by_frame_velocity_is_the_windows_velocity(tmp_path: Path) -> None
     windows = policy.select_action({"observation.state": torch.stack((states[back], states), 1)})
     assert torch.allclose(rollout, windows, atol=1e-5)
 
-    lag_one = _config(meta, energy="quadratic", inference="minimum")
+    lag_one = small_config(meta, energy="quadratic", inference="minimum")
     one = PolicyWithProcessors.for_dataset(lag_one, meta)
     one.policy.load_state_dict(policy.policy.state_dict())
     one.eval()
@@ -96,7 +92,7 @@ def test_the_previous_state_column_holds_the_state_k_frames_back_as_lerobots_win
     info = read_info(nao_k)
     assert info.velocity_frames == FRAMES and info.provenance["velocity_frames"] == FRAMES
     assert info.episodes == 2
-    config = _config(info.meta, previous_state="window", velocity_frames=FRAMES)
+    config = small_config(info.meta, previous_state="window", velocity_frames=FRAMES)
     windowed = LeRobotDataset(
         info.repo_id, root=nao_k, delta_timestamps=resolve_delta_timestamps(config, info.meta)
     )
@@ -166,14 +162,14 @@ def test_a_policy_made_without_a_dataset_spans_one_frame(nao_k: Path) -> None:
     from lerobot_xekbc.datasets import read_info
 
     meta = read_info(nao_k).meta
-    config = _config(meta)
+    config = small_config(meta)
     assert config.velocity_frames is None and config.velocity_span == 1
     config.follow_dataset(FRAMES)
     assert config.velocity_frames == FRAMES
-    window = _config(meta, previous_state="window")
+    window = small_config(meta, previous_state="window")
     window.follow_dataset(FRAMES)  # a window does not read the column
     assert window.velocity_frames == 1 and window.observation_delta_indices == [-1, 0]
-    kept = _config(meta, velocity_frames=2)
+    kept = small_config(meta, velocity_frames=2)
     kept.follow_dataset(FRAMES)
     assert kept.velocity_frames == 2
 
@@ -182,7 +178,7 @@ def test_velocity_frames_below_one_are_refused(nao_k: Path) -> None:
     from lerobot_xekbc.datasets import read_info
 
     with pytest.raises(ValueError, match="velocity_frames must be >= 1"):
-        _config(read_info(nao_k).meta, velocity_frames=0)
+        small_config(read_info(nao_k).meta, velocity_frames=0)
 
 
 def test_auto_velocity_frames_span_0_4_s_at_the_datasets_rate(tmp_path: Path) -> None:

@@ -48,10 +48,15 @@ def statistics_for(
     config: XekbcIBCConfig, dataset_stats: dict[str, Any] | None, dataset_meta: Any = None
 ) -> JointStepStatistics | None:
     """The policy's statistics from LeRobot's dataset statistics and metadata, or None without them."""
+    return _statistics(config, dataset_stats, dataset_info(dataset_meta))
+
+
+def _statistics(
+    config: XekbcIBCConfig, dataset_stats: dict[str, Any] | None, info: DatasetInfo | None
+) -> JointStepStatistics | None:
     if not dataset_stats:
         return None
     dof = config.robot_state_feature.shape[0]
-    info = dataset_info(dataset_meta)
     return fit_statistics(dataset_stats, dof, noise_at_rate(config, info), config.bound_margin, info)
 
 
@@ -60,10 +65,9 @@ def noise_at_rate(config: XekbcIBCConfig, info: DatasetInfo | None) -> float:
     return config.state_noise_at(info.fps if info is not None else None)
 
 
-def noise_std_for(config: XekbcIBCConfig, dataset_meta: Any) -> float | list[float]:
+def noise_std_for(config: XekbcIBCConfig, info: DatasetInfo | None) -> float | list[float]:
     """The state noise step's std: the noise (rad) at the dataset's rate as it is for a dataset of
     joint angles, one value per entry in the dataset's units for any other (``normalisation.state_noise``)."""
-    info = dataset_info(dataset_meta)
     std = noise_at_rate(config, info)
     if info is None or units_of(info).radians:
         return std
@@ -105,7 +109,7 @@ def make_xekbc_ibc_pre_post_processors(
     config.follow_dataset(info.column_frames if info is not None else None)  # an unset k: the column's
     check_velocity_frames(config, info)
     if statistics is None:
-        statistics = statistics_for(config, dataset_stats, meta)
+        statistics = _statistics(config, dataset_stats, info)
     defaults = make_default_policy_processor_steps(config, None)
     state_cache = StateCacheStep(enabled=False)
     return make_policy_processor_pipelines(
@@ -114,7 +118,7 @@ def make_xekbc_ibc_pre_post_processors(
             defaults.add_batch_dim,
             defaults.to_device,
             ObservationWindowStep(),
-            StateNoiseStep(std=noise_std_for(config, meta)),
+            StateNoiseStep(std=noise_std_for(config, info)),
             state_cache,
             defaults.normalize,
             JointNormalizerStep(statistics=statistics),
