@@ -1,4 +1,5 @@
-"""The training state noise stands for one control step's drift: it scales with the dataset's rate."""
+"""With ``state_noise_fps`` the training state noise stands for one control step's drift: it scales with
+the dataset's rate."""
 
 from __future__ import annotations
 
@@ -32,7 +33,7 @@ def _noise_and_statistics(pre):  # noqa: ANN001, ANN202
 def test_the_noise_and_the_step_range_follow_the_frame_rate(tmp_path: Path, fps: int, noise: float) -> None:
     from lerobot_xekbc.policy.normalisation import dataset_info, fit_statistics
 
-    config, meta, pre = _processors(write_dataset(tmp_path / "data", fps=fps))
+    config, meta, pre = _processors(write_dataset(tmp_path / "data", fps=fps), state_noise_fps=30.0)
     std, statistics = _noise_and_statistics(pre)
     assert std == pytest.approx(noise)
     expected = fit_statistics(meta.stats, 3, noise, config.bound_margin, dataset_info(meta))
@@ -43,8 +44,10 @@ def test_the_noise_and_the_step_range_follow_the_frame_rate(tmp_path: Path, fps:
         assert not torch.allclose(at_30.step_high, statistics.step_high)
 
 
-def test_a_noise_kept_at_every_rate_and_a_bad_rate(tmp_path: Path) -> None:
-    _, _, pre = _processors(write_dataset(tmp_path / "data", fps=100), state_noise_fps=None)
+def test_by_default_the_noise_is_kept_at_every_rate_and_a_bad_rate_is_refused(tmp_path: Path) -> None:
+    _, _, pre = _processors(write_dataset(tmp_path / "data", fps=100))  # the default: no scaling
+    assert _noise_and_statistics(pre)[0] == pytest.approx(0.01)
+    _, _, pre = _processors(tmp_path / "data", state_noise_fps=None)
     assert _noise_and_statistics(pre)[0] == pytest.approx(0.01)
     with pytest.raises(ValueError, match="state_noise_fps must be > 0 or None"):
         _processors(tmp_path / "data", state_noise_fps=0.0)
