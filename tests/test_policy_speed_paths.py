@@ -22,6 +22,8 @@ from lerobot_xekbc.ebm import (
     softmax_resampling,
     uniform_counter_examples,
 )
+from lerobot_xekbc.ebm import energy as energy_module
+from lerobot_xekbc.ebm.energy import fused_linear
 from lerobot_xekbc.policy import XekbcIBCConfig, XekbcIBCPolicy
 from lerobot_xekbc.policy.action_search import search
 from lerobot_xekbc.policy.processor_steps import MEAN_STEP, OBS_SCALED_STATE, OBS_VELOCITY
@@ -158,6 +160,59 @@ def test_the_search_keeps_its_layer_buffers_between_calls_and_its_16_bit_weights
         assert moved > 0
         assert (now - reference).abs().max() <= 0.05 * moved, change
         before = now
+
+
+def test_float32_and_bfloat16_searches_in_turn_keep_their_own_buffers() -> None:
+    """A policy evaluated in float32 and bfloat16 alternately (as the speed comparison does) keeps
+    one pair of buffers per dtype instead of renewing them at every change of dtype."""
+    torch.manual_seed(0)
+    energy = EnergyMLP(STATE, ACTION)
+    state, actions = _inputs(1, 256, torch.float32)
+    pointers = []
+    for _ in range(2):
+        with torch.no_grad():
+            energy(state, actions)
+            with torch.autocast("cpu", dtype=torch.bfloat16):
+                energy(state, actions)
+        pointers.append(
+            [
+                buffer.data_ptr()
+                for dtype in (torch.float32, torch.bfloat16)
+                for buffer in energy._workspace.buffers(256, 256, dtype, state.device)
+            ]
+        )
+    assert pointers[0] == pointers[1]
+    assert len(set(pointers[0])) == 4
+
+
+@pytest.mark.skipif(
+    fused_linear(torch.zeros(1, dtype=torch.bfloat16)) is None,
+    reason="this torch build has no oneDNN linear with a fused activation",
+)
+@pytest.mark.parametrize("batch", [1, 3])
+def test_the_fused_bfloat16_layers_give_the_energies_of_the_unfused_ones(
+    batch: int, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """oneDNN's linear with its Leaky ReLU fused computes what addmm then Leaky ReLU compute in
+    bfloat16, within bfloat16's rounding: both are as far from float32 as each other."""
+    torch.manual_seed(0)
+    energy = EnergyMLP(STATE, ACTION)
+    state, actions = _inputs(batch, 256, torch.float32)
+
+    def energies() -> torch.Tensor:
+        with torch.no_grad(), torch.autocast("cpu", dtype=torch.bfloat16):
+            return energy(state, actions).float()
+
+    fused = energies()
+    monkeypatch.setattr(energy_module, "fused_linear", lambda hidden: None)
+    unfused = energies()
+    with torch.no_grad():
+        reference = energy(state, actions)
+    spread = float(reference.std())
+    assert not torch.equal(fused, unfused)  # the two paths did run
+    assert float((fused - reference).abs().max()) <= 0.05 * spread
+    assert float((unfused - reference).abs().max()) <= 0.05 * spread
+    assert float((fused - unfused).abs().max()) <= 0.05 * spread
 
 
 def test_a_checkpoint_of_the_concatenated_layout_loads_unchanged() -> None:

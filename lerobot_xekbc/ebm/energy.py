@@ -4,11 +4,13 @@ Both split their work into a part of the state alone (``state_part``, once per s
 per candidate action (``action_energies``), so that a search over N candidates does the state's
 share once rather than N times; ``forward`` is the two in a row. Without gradients the MLP's hidden
 layers write into buffers it keeps from call to call (``HiddenWorkspace``), so that a search's rounds
-allocate no layer-sized memory, and run in autocast's dtype with weights cast once per change.
+allocate no layer-sized memory, and run in autocast's dtype with weights cast once per change; in
+bfloat16 on a CPU each hidden layer is oneDNN's linear with its Leaky ReLU fused (``fused_linear``).
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from contextlib import nullcontext
 from itertools import islice
 
@@ -38,12 +40,13 @@ WORKSPACE_LIMIT_BYTES = 16 << 20
 
 
 class HiddenWorkspace:
-    """Two (M, H) buffers the hidden layers write into in turn, and the weights cast to a 16-bit
-    evaluation dtype, kept from call to call and renewed when the shape, dtype, device or a weight's
-    version changes. Not shared between threads."""
+    """Two (M, H) buffers per evaluation dtype that the hidden layers write into in turn, and the
+    weights cast to a 16-bit evaluation dtype, kept from call to call and renewed when the shape
+    or a weight's version changes (so that float32 and bfloat16 searches in turn keep theirs). Not
+    shared between threads."""
 
     def __init__(self) -> None:
-        self._buffers: tuple[torch.Tensor, torch.Tensor] | None = None
+        self._buffers: dict[tuple[torch.dtype, torch.device], tuple[torch.Tensor, torch.Tensor]] = {}
         self._weights: dict[int, tuple[tuple, torch.Tensor]] = {}
 
     def buffers(
@@ -52,14 +55,10 @@ class HiddenWorkspace:
         """Two (rows, width) buffers of ``dtype`` on ``device``, or None above the size limit."""
         if rows * width * dtype.itemsize > WORKSPACE_LIMIT_BYTES:
             return None
-        kept = self._buffers
-        if (
-            kept is None
-            or kept[0].shape != (rows, width)
-            or kept[0].dtype != dtype
-            or kept[0].device != device
-        ):
-            kept = self._buffers = tuple(
+        key = (dtype, torch.device(device))
+        kept = self._buffers.get(key)
+        if kept is None or kept[0].shape != (rows, width):
+            kept = self._buffers[key] = tuple(
                 torch.empty((rows, width), dtype=dtype, device=device) for _ in range(2)
             )
         return kept
@@ -81,6 +80,20 @@ def _evaluation_dtype(like: torch.Tensor) -> torch.dtype:
     if like.dtype == torch.float32 and torch.is_autocast_enabled(device):
         return torch.get_autocast_dtype(device)
     return like.dtype
+
+
+def fused_linear(hidden: torch.Tensor) -> Callable[..., torch.Tensor] | None:
+    """oneDNN's linear with a fused activation, ``op(x, weight, bias, "leaky_relu", [slope], "")``
+    (the kernel TorchInductor emits on CPUs), for bfloat16 ``hidden`` on a CPU where this build of
+    torch has it; else None. One pass per layer where addmm first copies the bias into its output
+    and Leaky ReLU then reads the result again (about a fifth of the layer's time at 256 rows)."""
+    if (
+        hidden.device.type != "cpu"
+        or hidden.dtype != torch.bfloat16
+        or not torch.backends.mkldnn.is_available()
+    ):
+        return None
+    return getattr(torch.ops.mkldnn, "_linear_pointwise", None)
 
 
 def _full_precision_linear(layer: nn.Linear, hidden: torch.Tensor) -> torch.Tensor:
@@ -131,8 +144,9 @@ class EnergyMLP(nn.Module):
         return self._rest(hidden).view(batch, count)
 
     def _searched_energies(self, state_part: torch.Tensor, flat: torch.Tensor) -> torch.Tensor | None:
-        """Energies (M,) of candidates (M, A) under no_grad, every hidden layer written into the
-        workspace's buffers, in autocast's dtype when it is on (the last sum in float32, as in
+        """Energies (M,) of candidates (M, A) under no_grad, the hidden layers written into the
+        workspace's buffers (or by ``fused_linear``), in autocast's dtype when it is on (the first
+        layer, a product over the few action dimensions, and the last sum in float32, as in
         ``_rest``); None when the buffers would exceed ``WORKSPACE_LIMIT_BYTES``."""
         dtype = _evaluation_dtype(flat)
         first = self.net[0]
@@ -140,26 +154,39 @@ class EnergyMLP(nn.Module):
         buffers = self._workspace.buffers(rows, width, dtype, flat.device)
         if buffers is None:
             return None
+        sixteen_bit = dtype != first.weight.dtype
+        # the float32 buffer of the first layer and of the last layer's input
+        full = self._workspace.buffers(rows, width, torch.float32, flat.device) if sixteen_bit else buffers
+        if full is None:
+            return None
+        full = full[0]
         device, cast = flat.device.type, self._workspace.cast
+        layers = list(self.net)
         # autocast off for the hand-cast layers; nothing entered on the float32 path
         with torch.autocast(device, enabled=False) if torch.is_autocast_enabled(device) else nullcontext():
-            weight = cast(first.weight, dtype)[:, self.state_dim :].t()
-            part, flat = state_part.to(dtype), flat.to(dtype)
-            hidden = buffers[0]
+            part, weight = state_part.to(first.weight.dtype), first.weight[:, self.state_dim :].t()
             if part.shape[0] == 1:
-                torch.addmm(part, flat, weight, out=hidden)
+                torch.addmm(part, flat.to(weight.dtype), weight, out=full)
             else:
-                torch.mm(flat, weight, out=hidden)
-                hidden.view(part.shape[0], -1, width).add_(part.unsqueeze(1))
-            layers = list(self.net)
-            slope = layers[1].negative_slope
-            F.leaky_relu(hidden, slope, inplace=True)
-            for position in range(2, len(layers) - 1, 2):
-                layer, out = layers[position], buffers[position // 2 % 2]
-                torch.addmm(cast(layer.bias, dtype), hidden, cast(layer.weight, dtype).t(), out=out)
-                hidden = F.leaky_relu(out, layers[position + 1].negative_slope, inplace=True)
+                torch.mm(flat.to(weight.dtype), weight, out=full)
+                full.view(part.shape[0], -1, width).add_(part.unsqueeze(1))
+            hidden = F.leaky_relu(full, layers[1].negative_slope, inplace=True)
+            inner = range(2, len(layers) - 1, 2)
+            if sixteen_bit and len(inner) > 0:
+                hidden = buffers[0].copy_(full)
+            fused = fused_linear(hidden)
+            for position in inner:
+                layer, slope = layers[position], layers[position + 1].negative_slope
+                weight, bias = cast(layer.weight, dtype), cast(layer.bias, dtype)
+                if fused is not None:  # the fused kernel writes a new output: it takes no out=
+                    hidden = fused(hidden, weight, bias, "leaky_relu", [slope], "")
+                else:
+                    out = buffers[position // 2 % 2]
+                    hidden = F.leaky_relu(torch.addmm(bias, hidden, weight.t(), out=out), slope, inplace=True)
             last = layers[-1]
-            return F.linear(hidden.to(last.weight.dtype), last.weight, last.bias).view(-1)
+            if hidden.dtype != last.weight.dtype:
+                hidden = full.copy_(hidden)
+            return F.linear(hidden, last.weight, last.bias).view(-1)
 
     def forward(self, state: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
         """Energies (B, N) of N candidate actions (B, N, A) for each state (B, S).
