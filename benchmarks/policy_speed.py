@@ -33,6 +33,7 @@ from torch import nn
 
 from lerobot_xekbc.ebm import SamplerConfig, info_nce_loss
 from lerobot_xekbc.ebm.denormals import flush_denormals
+from lerobot_xekbc.ebm.precision import cpu_has_bfloat16_arithmetic
 from lerobot_xekbc.policy import XekbcIBCConfig, XekbcIBCPolicy, fit_statistics
 from lerobot_xekbc.policy.action_search import search
 from lerobot_xekbc.policy.normalisation import STEP_STATS, VELOCITY_STATS
@@ -44,6 +45,7 @@ GOAL_P50_MS = 5.0
 REFERENCE_DOF, REFERENCE_SHAPE = 5, {"hidden_dim": 256, "num_layers": 4, "inference_iterations": 3}
 SIDE_BY_SIDE_SAMPLES = (256, 1024)
 GOAL_RATIO = 1.2
+GOAL_BF16_SPEED_UP = 2.0
 BATCH = 256
 
 
@@ -300,6 +302,7 @@ def side_by_side(args: argparse.Namespace) -> None:
     )
     print("| N | path | p50 ms | p95 ms | p50 / plain MLP | CPU |")
     print("|---|---|---|---|---|---|")
+    speed_ups: list[str] = []
     with flush_denormals():
         for samples in SIDE_BY_SIDE_SAMPLES:
             times = interleaved(inference_contenders(samples, options), args.calls)
@@ -307,8 +310,17 @@ def side_by_side(args: argparse.Namespace) -> None:
             for name, values in times.items():
                 p50, p95 = np.percentile(values, [50, 95])
                 print(f"| {samples} | {name} | {p50:.2f} | {p95:.2f} | {p50 / floor:.2f} | {tag} |")
+            for method in ("importance_sampling", "softmax_resampling"):
+                ratio = statistics.median(times[f"select_action, {method}, float32"]) / statistics.median(
+                    times[f"select_action, {method}, bfloat16"]
+                )
+                speed_ups.append(f"select_action {method} at N = {samples:,}: {ratio:.2f}x")
         times = interleaved(training_contenders(options, args.steps), args.steps, warmup=3)
     floor = statistics.median(times["training step, plain MLP"])
+    training_ratio = statistics.median(times["training step, ours"]) / statistics.median(
+        times["training step, ours, bfloat16 autocast"]
+    )
+    speed_ups.append(f"training samples/s: {training_ratio:.2f}x")
     print()
     print(
         f"| training, batch {BATCH}, 128 counter-examples | ms per step (p50) | samples/s | / plain MLP | CPU |"
@@ -318,6 +330,11 @@ def side_by_side(args: argparse.Namespace) -> None:
         p50 = statistics.median(values)
         print(f"| {name} | {p50:.0f} | {1000 * BATCH / p50:,.0f} | {floor / p50:.2f} | {tag} |")
     print(f"(goal: fp32 select_action p50 at most {GOAL_RATIO}x the plain MLP at N = 256 and 1,024)")
+    hardware = {True: "has", False: "has no", None: "may have"}[cpu_has_bfloat16_arithmetic()]
+    print(
+        f"bfloat16 over float32 in this run ({cpu}, which {hardware} bfloat16 arithmetic; goal where it "
+        f"has: at least {GOAL_BF16_SPEED_UP}x each): " + "; ".join(speed_ups)
+    )
     for samples in SIDE_BY_SIDE_SAMPLES:
         worst, median = bf16_action_difference(samples, options)
         print(
