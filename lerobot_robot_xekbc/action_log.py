@@ -1,4 +1,5 @@
-"""What the simulated robot was asked, what it sent after the safety cap, and where its joints ended."""
+"""What the simulated robot was asked, what it sent after the safety cap and the collision guard, and
+where its joints ended."""
 
 from __future__ import annotations
 
@@ -21,7 +22,7 @@ class ActionLog:
     steps: list[dict[str, dict[str, float]]] = field(default_factory=list)
 
     def add(self, requested: dict[str, float], sent: dict[str, float], reached: dict[str, float]) -> None:
-        """One control period: the action as given, as sent (capped), and the state after it."""
+        """One control period: the action as given, as sent (capped and guarded), and the state after it."""
         self.steps.append({"requested": requested, "sent": sent, "reached": reached})
 
     def write(self, path: Path) -> Path:

@@ -9,7 +9,7 @@ from pathlib import Path
 from lerobot.robots.config import RobotConfig
 
 from lerobot_xekbc.errors import ParameterError
-from lerobot_xekbc.validation import AT_LEAST_1, POSITIVE, kind_of, number_problem
+from lerobot_xekbc.validation import AT_LEAST_0, AT_LEAST_1, POSITIVE, kind_of, number_problem
 
 
 def _checked(value: object, field: str, problem: str | None) -> None:
@@ -35,6 +35,8 @@ class XekbcSimConfig(RobotConfig):
     fps: float = 30.0
     substeps: int = 8
     max_relative_target: float | dict[str, float] | None = None
+    collision_guard: bool = True
+    collision_margin: float = 0.005
     gui: bool = False
     log_path: Path | None = None
 
@@ -45,6 +47,8 @@ class XekbcSimConfig(RobotConfig):
         _checked(self.fps, "fps", number_problem(self.fps, POSITIVE))
         _checked(self.substeps, "substeps", number_problem(self.substeps, AT_LEAST_1, integer=True))
         self.fps = float(self.fps)
+        _checked(self.collision_margin, "collision_margin", number_problem(self.collision_margin, AT_LEAST_0))
+        self.collision_margin = float(self.collision_margin)
         cap = self.max_relative_target
         if isinstance(cap, dict):
             for motor, value in cap.items():

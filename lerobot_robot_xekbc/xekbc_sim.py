@@ -5,9 +5,10 @@ in degrees from the calibrated middle, ``gripper.pos`` 0..100, as LeRobot's ``SO
 ``lerobot-replay`` and ``lerobot-rollout`` run a dataset or a policy on it unchanged. The arm is the
 project's ``ArmSimulation`` (joint position control within the URDF limits); each ``send_action``
 drives it toward the goal for one control period. A goal is capped with LeRobot's own
-``ensure_safe_goal_position`` when ``max_relative_target`` is set, as ``SOFollower`` caps it. The
-gripper motor drives the URDF joint of its name when there is one; otherwise its commanded value is
-kept and reported back.
+``ensure_safe_goal_position`` when ``max_relative_target`` is set, as ``SOFollower`` caps it, and
+then passed through the card's ``CollisionGuard`` (unless ``collision_guard`` is off), which keeps
+it inside the joint limits and out of the floor and of the robot itself. The gripper motor drives the
+URDF joint of its name when there is one; otherwise its commanded value is kept and reported back.
 """
 
 from __future__ import annotations
@@ -28,6 +29,7 @@ from lerobot_robot_xekbc.errors import SimRobotError
 from lerobot_robot_xekbc.motors import GripperRange, MotorMap
 from lerobot_robot_xekbc.viewer import Viewer, check_display
 from lerobot_xekbc.kinematics.cards import load_card
+from lerobot_xekbc.kinematics.guard import CollisionGuard, card_guard
 from lerobot_xekbc.sim.simulation import ArmSimulation, SimParams, native_output_silenced
 
 with native_output_silenced():
@@ -56,6 +58,7 @@ class XekbcSim(Robot):
         self._effort = self._speed = 0.0  # the gripper joint's force and speed limits
         self.goal: dict[str, float] = {}
         self.log: ActionLog | None = None
+        self.guard: CollisionGuard | None = None
 
     # features ------------------------------------------------------------------------------------
     @cached_property
@@ -81,6 +84,8 @@ class XekbcSim(Robot):
             check_display()
         self.sim = ArmSimulation(self.card, SimParams(fps=self.config.fps, substeps=self.config.substeps))
         try:
+            if self.config.collision_guard:
+                self.guard = card_guard(self.card, self.config.collision_margin, self.config.fps)
             self.sim.place(self.card.home_q)
             self.configure()
             if self.config.gui:
@@ -196,7 +201,8 @@ class XekbcSim(Robot):
 
     @check_if_not_connected
     def send_action(self, action: dict) -> dict[str, float]:
-        """Drive the arm toward ``action`` for one control period; returns the action sent (capped).
+        """Drive the arm toward ``action`` for one control period; returns the action sent (capped,
+        then guarded).
 
         Motors the action leaves out keep their last goal, as a motor bus keeps its goal positions.
         """
@@ -206,13 +212,24 @@ class XekbcSim(Robot):
         sent = self._capped(requested, present)
         self.goal.update(sent)
         arm = np.array([self.goal[name] for name in self.motors.arm_names])
+        chain = self.motors.chain_angles(arm)
+        if self.guard is not None:
+            guarded = self.guard(self.sim.q(), chain)
+            if guarded.changed:
+                chain = guarded.q
+                values = self.motors.arm_values(chain).tolist()
+                moved = {
+                    n: v for n, v in zip(self.motors.arm_names, values, strict=True) if v != self.goal[n]
+                }
+                sent = {**sent, **moved}  # the goals sent, and any motor's kept goal the guard moved
+                self.goal.update(moved)
         if self.motors.gripper_name is not None:
             value = self.motors.clip_gripper(self.goal[self.motors.gripper_name])
             if self.gripper is not None:
                 self._command_gripper(self.gripper.to_joint(value))
             else:
                 self._gripper_value = value
-        self.sim.step(self.motors.chain_angles(arm))
+        self.sim.step(chain)
         if self.viewer is not None:
             self.viewer.show()
         self.log.add(requested, sent, self._present())

@@ -236,7 +236,13 @@ def test_sim_eval_writes_metrics_figures_snapshots_and_a_recording(
     ):
         assert np.isfinite(metrics[key]), key
     assert metrics["reference_steps"] == 119 and metrics["robot"] == "nao"
+    # the targets went through the collision guard, and their clearance is reported
+    assert metrics["collision_guard"] and metrics["target_self_collision_frames"] == 0
+    assert metrics["target_min_clearance_m"] >= metrics["collision_margin_m"] - 1e-12
+    assert 0 <= metrics["guard_changed_targets"] <= metrics["steps"]
+    assert "targets sent: 0 frames into the floor, 0 into the robot itself" in capsys.readouterr().out
     saved = np.load(out / "rollout.npz")
+    assert saved["guarded"].sum() == metrics["guard_changed_targets"]
     expected = robot_energy(
         EmbodimentModel.from_pretrained(str(model_dir)), load_card("nao"), saved["q"], fps=30.0
     )

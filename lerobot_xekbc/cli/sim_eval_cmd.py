@@ -54,14 +54,47 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         help="drive a robot outside a cross-embodiment policy's set, placed in its shared layout "
         "(--dataset is that robot's own dataset)",
     )
+    parser.add_argument(
+        "--no-collision-guard",
+        action="store_true",
+        help="send the targets as commanded (default: each is kept inside the joint limits, out of the "
+        "floor and of the robot itself by the collision guard)",
+    )
+    parser.add_argument(
+        "--collision-margin",
+        type=float,
+        metavar="M",
+        help="clearance in metres the collision guard keeps (default 0.005)",
+    )
     parser.add_argument("--device", default="cpu", help="torch device of the policy (default cpu)")
     parser.add_argument("--no-rrd", action="store_true", help="skip the Rerun recording")
     parser.add_argument("--no-snapshots", action="store_true", help="skip the rendered snapshots")
     parser.set_defaults(run=run)
 
 
+def target_summary(m: dict) -> str:
+    """One line on the targets sent: frames into the floor or the robot, clearance, guard changes."""
+    clearance = m["target_min_clearance_m"]
+    text = (
+        f"targets sent: {m['target_floor_frames']} frames into the floor, "
+        f"{m['target_self_collision_frames']} into the robot itself, min clearance "
+        + ("-" if clearance is None else f"{1000 * clearance:.1f} mm")
+    )
+    if not m["collision_guard"]:
+        return text + " (collision guard off)"
+    commanded = m["commanded_min_clearance_m"]
+    return text + (
+        f"; the collision guard changed {m['guard_changed_targets']} of {m['steps']} "
+        f"(commanded: {m['commanded_floor_frames']} into the floor, "
+        f"{m['commanded_self_collision_frames']} into itself, min clearance "
+        + ("-" if commanded is None else f"{1000 * commanded:.1f} mm")
+        + ")"
+    )
+
+
 def run(args: argparse.Namespace) -> int:
     from lerobot_xekbc.errors import XekbcError
+    from lerobot_xekbc.kinematics.guard import DEFAULT_MARGIN_M
     from lerobot_xekbc.outputs import output_folder
     from lerobot_xekbc.sim.evaluate import SimEvalOptions, sim_eval
     from lerobot_xekbc.validation import AT_LEAST_0, AT_LEAST_1, POSITIVE, check_option
@@ -70,6 +103,8 @@ def run(args: argparse.Namespace) -> int:
     check_option("--tolerance", args.tolerance, POSITIVE)
     check_option("--substeps", args.substeps, AT_LEAST_1, integer=True)
     check_option("--episode", args.episode, AT_LEAST_0, integer=True)
+    margin = DEFAULT_MARGIN_M if args.collision_margin is None else args.collision_margin
+    check_option("--collision-margin", margin, AT_LEAST_0)
     if args.replay and args.dataset is None:
         raise XekbcError("--replay needs --dataset ROOT")
     if args.zero_shot and (args.replay or args.dataset is None):
@@ -85,6 +120,8 @@ def run(args: argparse.Namespace) -> int:
         zero_shot=args.zero_shot,
         record=not args.no_rrd,
         snapshots=not args.no_snapshots,
+        collision_guard=not args.no_collision_guard,
+        collision_margin_m=margin,
     )
     report = sim_eval(None if args.replay else args.policy, args.dataset, args.out, options)
     m = report.metrics
@@ -104,5 +141,7 @@ def run(args: argparse.Namespace) -> int:
             "(the simulator's motors capped it; a real arm would be asked for more than it can do)",
             file=sys.stderr,
         )
+    if "target_floor_frames" in m:
+        print(target_summary(m))
     print("wrote " + ", ".join(str(f) for f in report.files))
     return 0

@@ -10,7 +10,9 @@ import numpy as np
 from lerobot_xekbc.datasets import PROVENANCE_FILE
 from lerobot_xekbc.errors import XekbcError
 from lerobot_xekbc.kinematics.cards import load_card
+from lerobot_xekbc.kinematics.guard import DEFAULT_MARGIN_M
 from lerobot_xekbc.outputs import write_json, write_with
+from lerobot_xekbc.retarget.retarget import collision_model
 from lerobot_xekbc.sim.checkpoint import check_policy_rate, read_checkpoint
 from lerobot_xekbc.sim.controllers import Controller, PolicyController, ReplayController
 from lerobot_xekbc.sim.figures import plot_ee_paths, plot_energy
@@ -38,6 +40,8 @@ class SimEvalOptions:
     record: bool = True
     snapshots: bool = True
     progress: bool = True
+    collision_guard: bool = True  # pass every target through the card's CollisionGuard
+    collision_margin_m: float = DEFAULT_MARGIN_M  # the clearance the guard keeps
 
 
 @dataclass
@@ -110,10 +114,18 @@ def sim_eval(
     out.mkdir(parents=True, exist_ok=True)
     with ArmSimulation(card, params) as sim:
         rollout = run_rollout(
-            sim, reference, controller, progress=options.progress, steps=evaluation_steps(reference.steps)
+            sim,
+            reference,
+            controller,
+            progress=options.progress,
+            steps=evaluation_steps(reference.steps),
+            guard=options.collision_guard,
+            margin=options.collision_margin_m,
         )
         ref_path = reference_positions(reference, card.model)
-        metrics = rollout_metrics(rollout, reference, card.model, options.tolerance_m)
+        metrics = rollout_metrics(rollout, reference, card.model, options.tolerance_m, collision_model(card))
+        if rollout.guarded is not None:
+            metrics["collision_margin_m"] = options.collision_margin_m
         metrics["dataset"] = str(root)
         metrics["dataset_units"] = reference.units.label if reference.units is not None else "radians"
         files = [plot_ee_paths(card.name, rollout.positions, ref_path, metrics, out / "ee_trajectory.png")]
@@ -144,6 +156,8 @@ def sim_eval(
     arrays = {
         "q": rollout.q,
         "targets": rollout.targets,
+        **({"commanded_targets": rollout.commanded} if rollout.commanded is not None else {}),
+        **({"guarded": rollout.guarded} if rollout.guarded is not None else {}),
         "positions": rollout.positions,
         "reference_q": reference.q,
         "reference_positions": ref_path,

@@ -1,4 +1,5 @@
-"""How closely a rollout follows its episode's IMK reference (end effector, joints, speed, time)."""
+"""How closely a rollout follows its episode's IMK reference (end effector, joints, speed, time), and
+whether the targets it sent stay out of the floor and of the robot itself."""
 
 from __future__ import annotations
 
@@ -7,6 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from lerobot_xekbc.kinematics.collision import CollisionModel
 from lerobot_xekbc.kinematics.robot_model import RobotModel
 from lerobot_xekbc.retarget.metrics import path_rmse, shape_error
 from lerobot_xekbc.sim.reference import Reference
@@ -161,8 +163,37 @@ def peak_target_ratios(rollout: Rollout, velocity_limit: np.ndarray) -> tuple[fl
     return float(speed.max()), float(step.max())
 
 
-def rollout_metrics(rollout: Rollout, reference: Reference, model: RobotModel, tolerance: float) -> dict:
-    """Every tracking figure of one rollout against its reference (units in the key names).
+def _finite_or_none(value: float) -> float | None:
+    return float(value) if np.isfinite(value) else None
+
+
+def target_clearance(rollout: Rollout, collision: CollisionModel) -> dict:
+    """Whether the targets a rollout sent, and those its controller commanded before the collision
+    guard, are ones the robot can execute: frames into the floor or into itself, the smallest
+    distance of any checked pair (m; None without pairs), and how many targets the guard changed."""
+    sent = collision.clearance(rollout.targets)
+    commanded = sent if rollout.commanded is None else collision.clearance(rollout.commanded)
+    return {
+        "collision_guard": rollout.guarded is not None,
+        "guard_changed_targets": 0 if rollout.guarded is None else int(rollout.guarded.sum()),
+        "target_floor_frames": sent.floor_frames,
+        "target_self_collision_frames": sent.self_collision_frames,
+        "target_min_clearance_m": _finite_or_none(sent.min_clearance),
+        "commanded_floor_frames": commanded.floor_frames,
+        "commanded_self_collision_frames": commanded.self_collision_frames,
+        "commanded_min_clearance_m": _finite_or_none(commanded.min_clearance),
+    }
+
+
+def rollout_metrics(
+    rollout: Rollout,
+    reference: Reference,
+    model: RobotModel,
+    tolerance: float,
+    collision: CollisionModel | None = None,
+) -> dict:
+    """Every tracking figure of one rollout against its reference (units in the key names), and
+    with ``collision`` the clearance of its targets (``target_clearance``).
 
     The frame-by-frame figures (EE and joint RMSE, success) compare the episode's T + 1 frames; the
     alignment (``aligned_distance_*``, ``pace``, ``follows``) takes the whole rollout, which may run
@@ -181,6 +212,7 @@ def rollout_metrics(rollout: Rollout, reference: Reference, model: RobotModel, t
     done = track.alignment
     joint_error = q - ref_q_on_time
     target_speed, target_step = peak_target_ratios(rollout, velocity_limit)
+    clearance = {} if collision is None or not rollout.steps else target_clearance(rollout, collision)
     return {
         "robot": model.name,
         "controller": rollout.controller,
@@ -214,4 +246,5 @@ def rollout_metrics(rollout: Rollout, reference: Reference, model: RobotModel, t
         "completed": track.completed,
         "time_to_complete_steps": done.end_frame,
         "time_to_complete_s": done.end_frame / rollout.fps,
+        **clearance,
     }

@@ -2,7 +2,8 @@
 
 A controller reads and answers in the dataset's units (``observation.state`` / ``action``: rad for
 URDF angles, an SO-101 dataset's degrees and gripper); ``UnitsBoundary`` converts between them and
-the simulated chain's angles, once per step.
+the simulated chain's angles, once per step. Each target then passes the card's ``CollisionGuard``
+(on by default), which keeps it inside the joint limits, out of the floor and of the robot itself.
 """
 
 from __future__ import annotations
@@ -11,6 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from lerobot_xekbc.kinematics.guard import DEFAULT_MARGIN_M, CollisionGuard, card_guard
 from lerobot_xekbc.sim.boundary import UnitsBoundary
 from lerobot_xekbc.sim.controllers import Controller
 from lerobot_xekbc.sim.reference import Reference
@@ -22,7 +24,9 @@ PROGRESS_MIN_STEPS = 90
 @dataclass(frozen=True)
 class Rollout:
     """What the simulated robot did: T + 1 joint states (frame 0 = the episode's first) and T targets
-    (chain angles, rad), and the same as the controller saw and sent them (the dataset's units)."""
+    sent (chain angles, rad), and the same as the controller saw and sent them (the dataset's units);
+    the targets as commanded (clipped to the limits, before the collision guard) and which of them
+    the guard changed."""
 
     q: np.ndarray
     targets: np.ndarray
@@ -32,6 +36,8 @@ class Rollout:
     controller: str
     observations: np.ndarray | None = None  # (T + 1, entries) observation.state in the dataset's units
     actions: np.ndarray | None = None  # (T, entries) the controller's actions, the dataset's units
+    commanded: np.ndarray | None = None  # (T, dof) targets before the guard (rad); None: as sent
+    guarded: np.ndarray | None = None  # (T,) bool: the guard changed the target; None: no guard
 
     @property
     def steps(self) -> int:
@@ -45,16 +51,21 @@ def run_rollout(
     controller: Controller,
     progress: bool = True,
     steps: int | None = None,
+    guard: CollisionGuard | bool = True,
+    margin: float = DEFAULT_MARGIN_M,
 ) -> Rollout:
     """Start at the episode's first state and send the controller's targets for ``steps`` control
-    steps (default: the episode's length)."""
+    steps (default: the episode's length), each through ``guard`` (True: the card's, keeping
+    ``margin``; False: as commanded)."""
     from tqdm import tqdm
 
+    if guard is True:
+        guard = card_guard(sim.card, margin, sim.params.fps) or False
     boundary = UnitsBoundary(reference.units)
     boundary.reset(reference.observed_states[0])
     q = sim.reset(reference.states[0])
     controller.reset()
-    states, targets = [q], []
+    states, targets, commanded, guarded = [q], [], [], []
     observations, actions = [boundary.observe(q)], []
     count = reference.steps if steps is None else steps
     bar = tqdm(
@@ -67,8 +78,14 @@ def run_rollout(
     for step in bar:
         action = np.asarray(controller(step, observations[-1]), dtype=float).reshape(-1)
         actions.append(action)
-        target = boundary.command(action)
-        targets.append(sim.model.clip(target))
+        target = sim.model.clip(boundary.command(action))
+        commanded.append(target)
+        # A target of another size or not finite goes to sim.step unguarded, which refuses it.
+        if guard and target.shape == (sim.model.dof,) and np.isfinite(target).all():
+            checked = guard(q, target)
+            target = checked.q
+            guarded.append(checked.changed)
+        targets.append(target)
         q = sim.step(target)
         states.append(q)
         observations.append(boundary.observe(q))
@@ -83,4 +100,6 @@ def run_rollout(
         controller=controller.name,
         observations=np.array(observations),
         actions=np.array(actions),
+        commanded=np.array(commanded).reshape(len(commanded), sim.model.dof),
+        guarded=np.array(guarded, dtype=bool) if guard else None,
     )
