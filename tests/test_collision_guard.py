@@ -100,18 +100,13 @@ def test_when_the_steps_fail_the_largest_clear_fraction_of_the_step_is_sent() ->
     assert not guard.is_clear(card.home_q + (fraction[0] + 2.0**-9) * (target - card.home_q))
 
 
-def test_a_rollout_sends_guarded_targets_and_reports_the_commanded_ones() -> None:
-    from lerobot_xekbc.sim.controllers import ReplayController
-    from lerobot_xekbc.sim.metrics import target_clearance
+def floor_ramp(card: RobotCard, steps: int = 30):  # noqa: ANN201
+    """A radian episode at 30 fps whose actions ramp from the home pose to a target into the floor."""
     from lerobot_xekbc.sim.reference import Reference
-    from lerobot_xekbc.sim.rollout import run_rollout
-    from lerobot_xekbc.sim.simulation import ArmSimulation, SimParams
 
-    card = load_card("mh5")
     target = contact_targets(card, "floor", count=1)[0]
-    steps = 30
     ramp = card.home_q + np.linspace(0.0, 1.0, steps + 1)[:, None] * (target - card.home_q)
-    reference = Reference(
+    return Reference(
         root=Path("."),
         episode=0,
         robot=card.name,
@@ -122,18 +117,62 @@ def test_a_rollout_sends_guarded_targets_and_reports_the_commanded_ones() -> Non
         actions=ramp[1:],
         positions=None,
     )
+
+
+def test_a_rollout_sends_guarded_targets_and_reports_the_commanded_ones() -> None:
+    from lerobot_xekbc.sim.controllers import ReplayController
+    from lerobot_xekbc.sim.metrics import target_clearance
+    from lerobot_xekbc.sim.rollout import run_rollout
+    from lerobot_xekbc.sim.simulation import ArmSimulation, SimParams
+
+    card = load_card("mh5")
+    reference = floor_ramp(card)
     figures = {}
     for guard in (False, True):
         with ArmSimulation(card, SimParams(fps=30.0)) as sim:
             rollout = run_rollout(sim, reference, ReplayController(reference), progress=False, guard=guard)
         figures[guard] = target_clearance(rollout, collision_model(card))
-        np.testing.assert_array_equal(rollout.commanded, ramp[1:])
+        np.testing.assert_array_equal(rollout.commanded, reference.actions)
     off, on = figures[False], figures[True]
     assert off["target_floor_frames"] > 0 and not off["collision_guard"] and off["guard_changed_targets"] == 0
     assert on["collision_guard"] and on["guard_changed_targets"] > 0
     assert on["target_floor_frames"] == 0 and on["target_self_collision_frames"] == 0
     assert on["target_min_clearance_m"] >= DEFAULT_MARGIN_M - 1e-9
     assert on["commanded_floor_frames"] == off["target_floor_frames"]
+
+
+def recording(step, sent: list):  # noqa: ANN001, ANN201
+    """``step`` that first keeps every target it is given in ``sent``."""
+
+    def step_and_keep(target: np.ndarray) -> np.ndarray:
+        sent.append(np.array(target, float))
+        return step(target)
+
+    return step_and_keep
+
+
+def test_the_lerobot_eval_env_sends_guarded_targets(monkeypatch: pytest.MonkeyPatch) -> None:
+    import lerobot_xekbc.envs.pybullet_env as pybullet_env
+
+    card = load_card("mh5")
+    reference = floor_ramp(card)
+    monkeypatch.setattr(pybullet_env, "load_reference", lambda root, episode: reference)
+    collision = collision_model(card)
+    for guard in (False, True):
+        env = pybullet_env.XekbcPyBulletEnv("mh5", "unused", render_mode=None, collision_guard=guard)
+        sent: list[np.ndarray] = []
+        monkeypatch.setattr(env.sim, "step", recording(env.sim.step, sent))
+        try:
+            env.reset()
+            changed = [env.step(action)[4]["guard_changed"] for action in reference.actions]
+        finally:
+            env.close()
+        report = collision.clearance(np.array(sent))
+        if guard:
+            assert any(changed) and report.floor_frames == 0
+            assert report.min_clearance >= DEFAULT_MARGIN_M - 1e-9
+        else:
+            assert not any(changed) and report.floor_frames > 0
 
 
 def _so101(tmp_path: Path, **config: object):  # noqa: ANN202

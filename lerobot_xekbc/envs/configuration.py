@@ -42,6 +42,9 @@ class XekbcPyBulletEnvConfig(EnvConfig):
             its robot is checked against ``robot``, and its training dataset is the default reference.
         episode_length: Control steps per episode; None for ``sim.metrics.evaluation_steps`` of the
             reference episode's length (half as long again, for the pace check).
+        collision_guard: Pass every target through the card's collision guard, which keeps it inside
+            the joint limits and ``collision_margin_m`` clear of the floor and of the robot itself.
+        collision_margin_m: The clearance (m) the collision guard keeps.
         render_width: Width (pixels) of ``render()``'s frames.
         render_height: Height (pixels) of ``render()``'s frames.
         features: The policy features of the env: one entry per ``observation.state`` entry of the
@@ -60,6 +63,8 @@ class XekbcPyBulletEnvConfig(EnvConfig):
     environment_state: bool = False
     policy_path: str | None = None
     episode_length: int | None = None
+    collision_guard: bool = True
+    collision_margin_m: float = 0.005
     render_width: int = 160
     render_height: int = 120
     features: dict[str, PolicyFeature] = field(default_factory=dict)
@@ -146,6 +151,8 @@ class XekbcPyBulletEnvConfig(EnvConfig):
             "render_width": self.render_width,
             "render_height": self.render_height,
             "max_episode_steps": self.episode_length,
+            "collision_guard": self.collision_guard,
+            "collision_margin_m": self.collision_margin_m,
         }
 
     def check_policy(self) -> None:

@@ -4,7 +4,9 @@ Observation ``{"agent_pos": q}`` (plus ``"environment_state": q`` when asked), w
 ``observation.state`` / ``observation.environment_state``; action = the next joint target. Both are
 in the dataset's units (rad for URDF angles; an SO-101 dataset's degrees and its gripper, which is
 not simulated and reads back its last command), converted to and from the simulated joints by
-``sim.boundary.UnitsBoundary``; the spaces are the joint limits in those units.
+``sim.boundary.UnitsBoundary``; the spaces are the joint limits in those units. Each target passes
+the card's ``CollisionGuard`` (unless ``collision_guard`` is off) before it is sent; ``info`` says
+whether the guard changed it (``guard_changed``).
 Reward per step = exp(-e / tolerance), e = end-effector distance (m) to the reference frame (its last
 frame after the episode's end). An episode runs ``sim.metrics.evaluation_steps`` of the reference's
 length (half as long again, so that a slower policy can complete the path) and succeeds when the
@@ -24,6 +26,7 @@ import numpy as np
 
 from lerobot_xekbc.errors import XekbcError
 from lerobot_xekbc.kinematics.cards import load_card
+from lerobot_xekbc.kinematics.guard import DEFAULT_MARGIN_M, card_guard
 from lerobot_xekbc.kinematics.lerobot_units import card_units
 from lerobot_xekbc.sim.boundary import UnitsBoundary
 from lerobot_xekbc.sim.metrics import evaluation_steps, following, reference_positions
@@ -50,6 +53,8 @@ class XekbcPyBulletEnv(gym.Env):
         render_height: int = 120,
         max_episode_steps: int | None = None,
         seed: int = 0,
+        collision_guard: bool = True,
+        collision_margin_m: float = DEFAULT_MARGIN_M,
     ) -> None:
         super().__init__()
         self.card = load_card(robot)
@@ -69,6 +74,9 @@ class XekbcPyBulletEnv(gym.Env):
         self.sim = ArmSimulation(
             self.card,
             SimParams(fps=self.reference.fps, substeps=substeps, position_gain=position_gain, seed=seed),
+        )
+        self.guard = (
+            card_guard(self.card, collision_margin_m, self.reference.fps) if collision_guard else None
         )
         self.ref_path = reference_positions(self.reference, self.card.model)
         self._positions: list[np.ndarray] = []
@@ -126,13 +134,24 @@ class XekbcPyBulletEnv(gym.Env):
 
     def step(self, action: np.ndarray) -> tuple[dict, float, bool, bool, dict]:
         """Send one target (the dataset's units) for one control period."""
-        self._q = self.sim.step(self.boundary.command(action))
+        target = self.boundary.command(action)
+        changed = False
+        # A target of another size or not finite goes to sim.step unguarded, which refuses it.
+        if self.guard is not None and target.shape == self._q.shape and np.isfinite(target).all():
+            guarded = self.guard(self._q, self.card.model.clip(target))
+            target, changed = guarded.q, guarded.changed
+        self._q = self.sim.step(target)
         self._step += 1
         error = self._error()
         self._max_error = max(self._max_error, error)
         truncated = self._step >= self._max_episode_steps
         reward = float(np.exp(-error / self.tolerance))
-        info = {"ee_error_m": error, "max_ee_error_m": self._max_error, "is_success": False}
+        info = {
+            "ee_error_m": error,
+            "max_ee_error_m": self._max_error,
+            "is_success": False,
+            "guard_changed": changed,
+        }
         if truncated:
             follow = self._follow()
             info |= {"is_success": follow.pop("follows"), **follow}
