@@ -15,7 +15,7 @@ import numpy as np
 from lerobot_xekbc.kinematics.cards import RobotCard
 from lerobot_xekbc.kinematics.collision import CollisionModel
 
-DEFAULT_MARGIN_M = 0.005  # below the 8-21 mm the datasets' references keep, above tracking noise
+DEFAULT_MARGIN_M = 0.005  # below the clearance the datasets' references keep (6.6 mm and more)
 OVERSHOOT = 0.5  # the Gauss-Newton steps aim at (1 + OVERSHOOT) x margin, for the linearisation error
 MAX_ITERATIONS = 20
 MAX_STEP_RAD = 0.2  # largest joint change of one Gauss-Newton step (the linearisation's reach)
