@@ -713,6 +713,10 @@ OPTION_CASES = [
         ["sim-eval", "--replay", "--dataset", "ds", "--episode", "-1"],
         r"--episode -1: must be an integer >= 0",
     ),
+    (
+        ["sim-eval", "--replay", "--dataset", "ds", "--collision-margin", "-0.01"],
+        r"--collision-margin -0.01: must be a finite number >= 0",
+    ),
 ]
 
 

@@ -283,7 +283,13 @@ def test_bad_actions_and_settings_are_refused_by_name(tmp_path: Path, monkeypatc
     from lerobot_robot_xekbc.errors import SimRobotError
     from lerobot_robot_xekbc.viewer import Viewer
 
-    for field, value in [("fps", 0), ("substeps", 0), ("max_relative_target", -1.0), ("card", "")]:
+    for field, value in [
+        ("fps", 0),
+        ("substeps", 0),
+        ("max_relative_target", -1.0),
+        ("collision_margin", -0.01),
+        ("card", ""),
+    ]:
         with pytest.raises(ParameterError, match=f"--robot.{field}=") as caught:
             XekbcSimConfig(**{field: value})
         assert caught.value.field == field
