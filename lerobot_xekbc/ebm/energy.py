@@ -47,7 +47,7 @@ class HiddenWorkspace:
 
     def __init__(self) -> None:
         self._buffers: dict[tuple[torch.dtype, torch.device], tuple[torch.Tensor, torch.Tensor]] = {}
-        self._weights: dict[int, tuple[tuple, torch.Tensor]] = {}
+        self._weights: dict[object, tuple[tuple, torch.Tensor]] = {}
 
     def buffers(
         self, rows: int, width: int, dtype: torch.dtype, device: torch.device
@@ -71,6 +71,21 @@ class HiddenWorkspace:
         kept = self._weights.get(id(tensor))
         if kept is None or kept[0] != stamp:
             kept = self._weights[id(tensor)] = (stamp, tensor.detach().to(dtype))
+        return kept[1]
+
+    def packed(self, tensor: torch.Tensor, rows: int) -> torch.Tensor:
+        """A weight in bfloat16, reordered into oneDNN's layout for products of ``rows`` rows
+        (``fused_linear`` then skips its own reorder each call: about 15 us of a 256-row layer's
+        90), once per change of its values or of ``rows``; the plain bfloat16 cast where this
+        build of torch has no reorder."""
+        reorder = getattr(torch.ops.mkldnn, "_reorder_linear_weight", None)
+        if reorder is None:
+            return self.cast(tensor, torch.bfloat16)
+        stamp = (tensor._version, tensor.data_ptr(), rows)
+        key = ("packed", id(tensor))
+        kept = self._weights.get(key)
+        if kept is None or kept[0] != stamp:
+            kept = self._weights[key] = (stamp, reorder(tensor.detach().to(torch.bfloat16), rows))
         return kept[1]
 
 
@@ -177,10 +192,12 @@ class EnergyMLP(nn.Module):
             fused = fused_linear(hidden)
             for position in inner:
                 layer, slope = layers[position], layers[position + 1].negative_slope
-                weight, bias = cast(layer.weight, dtype), cast(layer.bias, dtype)
+                bias = cast(layer.bias, dtype)
                 if fused is not None:  # the fused kernel writes a new output: it takes no out=
+                    weight = self._workspace.packed(layer.weight, rows)
                     hidden = fused(hidden, weight, bias, "leaky_relu", [slope], "")
                 else:
+                    weight = cast(layer.weight, dtype)
                     out = buffers[position // 2 % 2]
                     hidden = F.leaky_relu(torch.addmm(bias, hidden, weight.t(), out=out), slope, inplace=True)
             last = layers[-1]
