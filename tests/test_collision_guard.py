@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from sim_fixtures import joint_path_reference
 
 from lerobot_xekbc.kinematics import load_card
 from lerobot_xekbc.kinematics.cards import RobotCard
@@ -102,20 +103,9 @@ def test_when_the_steps_fail_the_largest_clear_fraction_of_the_step_is_sent() ->
 
 def floor_ramp(card: RobotCard, steps: int = 30):  # noqa: ANN201
     """A radian episode at 30 fps whose actions ramp from the home pose to a target into the floor."""
-    from lerobot_xekbc.sim.reference import Reference
-
     target = contact_targets(card, "floor", count=1)[0]
-    ramp = card.home_q + np.linspace(0.0, 1.0, steps + 1)[:, None] * (target - card.home_q)
-    return Reference(
-        root=Path("."),
-        episode=0,
-        robot=card.name,
-        joint_names=tuple(card.model.joint_names),
-        fps=30.0,
-        task="",
-        states=ramp[:-1],
-        actions=ramp[1:],
-        positions=None,
+    return joint_path_reference(
+        card, card.home_q + np.linspace(0.0, 1.0, steps + 1)[:, None] * (target - card.home_q)
     )
 
 

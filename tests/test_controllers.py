@@ -2,9 +2,8 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
+from sim_fixtures import joint_path_reference
 
 from lerobot_xekbc.kinematics.cards import RobotCard, load_card
 from lerobot_xekbc.sim.controllers import Controller, ReplayController
@@ -19,18 +18,7 @@ def _reference(card: RobotCard) -> Reference:
     """A short sweep of every joint from the card's home pose, inside the limits."""
     home = np.asarray(card.home, float)
     ramp = np.linspace(0.0, 0.2, STEPS + 1)[:, None] * np.ones(card.model.dof)
-    q = np.clip(home + ramp, card.model.lower, card.model.upper)
-    return Reference(
-        root=Path("."),
-        episode=0,
-        robot=card.name,
-        joint_names=tuple(card.model.joint_names),
-        fps=30.0,
-        task="",
-        states=q[:-1],
-        actions=q[1:],
-        positions=None,
-    )
+    return joint_path_reference(card, np.clip(home + ramp, card.model.lower, card.model.upper))
 
 
 class Recorder:
