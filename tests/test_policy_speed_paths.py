@@ -19,11 +19,11 @@ from lerobot_xekbc.ebm import (
     SamplerConfig,
     importance_sampling,
     info_nce_loss,
+    search_plan,
     softmax_resampling,
     uniform_counter_examples,
 )
-from lerobot_xekbc.ebm import energy as energy_module
-from lerobot_xekbc.ebm.energy import fused_linear
+from lerobot_xekbc.ebm.search_plan import HiddenWorkspace, fused_linear
 from lerobot_xekbc.policy import XekbcIBCConfig, XekbcIBCPolicy
 from lerobot_xekbc.policy.action_search import search
 from lerobot_xekbc.policy.processor_steps import MEAN_STEP, OBS_SCALED_STATE, OBS_VELOCITY
@@ -204,7 +204,8 @@ def test_the_fused_bfloat16_layers_give_the_energies_of_the_unfused_ones(
             return energy(state, actions).float()
 
     fused = energies()
-    monkeypatch.setattr(energy_module, "fused_linear", lambda hidden: None)
+    monkeypatch.setattr(search_plan, "fused_linear", lambda hidden: None)
+    energy._workspace = HiddenWorkspace()  # a new plan, made without the fused kernel
     unfused = energies()
     with torch.no_grad():
         reference = energy(state, actions)
