@@ -205,6 +205,8 @@ class XekbcSim(Robot):
         then guarded).
 
         Motors the action leaves out keep their last goal, as a motor bus keeps its goal positions.
+        A goal the policy's post-processor already guarded with the same card and margin
+        (``xekbc_collision_guard``) passes this guard bit for bit.
         """
         assert self.sim is not None and self.log is not None
         requested = self._goal(action)

@@ -118,10 +118,12 @@ def test_the_policys_statistics_and_noise_are_the_radian_twins_in_degrees(datase
 
 def test_a_degree_target_near_a_limit_is_clipped_in_degrees(datasets) -> None:  # noqa: ANN001
     """shoulder_lift's upper limit is 1.745 rad = 100 degrees: a state of 99.5 degrees and the largest
-    step the policy can take reach 100 degrees, not 1.745; the others keep their degree values."""
+    step the policy can take reach 100 degrees, not 1.745; the others keep their degree values.
+    The clip alone: these targets put the arm into the table, out of which the collision guard that
+    follows it would move them."""
     from lerobot_xekbc.policy.processor_steps import JointTargetStep
 
-    policy, _ = _policy(datasets["so101"][0])
+    policy, _ = _policy(datasets["so101"][0], collision_guard=False)
     q = torch.tensor([[10.0, 99.5, -30.0, 20.0, -60.0, 50.0]])
     policy.pre({"observation.state": q})
     largest = policy.post(torch.ones(1, 6))

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 from lerobot.configs import NormalizationMode, PreTrainedConfig
@@ -10,6 +11,7 @@ from lerobot.utils.constants import ACTION, OBS_STATE
 
 from lerobot_xekbc.datasets.reader import EMBODIMENT
 from lerobot_xekbc.ebm.precision import warn_if_bfloat16_is_emulated
+from lerobot_xekbc.kinematics.guard import DEFAULT_MARGIN_M
 from lerobot_xekbc.policy.action_search import EXACT_MINIMUM, PRECISIONS, STARTS
 from lerobot_xekbc.policy.counter_examples import CounterExampleConfig, UniformCounterExamples
 
@@ -116,6 +118,11 @@ class XekbcIBCConfig(PreTrainedConfig):
         clip_to_speed_limits: Whether the post-processor clips each step to what the joint travels in
             one frame of the training data at its speed limit (when the dataset states them): the
             policy steps once per frame, so this holds the speed limits at the training frame rate.
+        collision_guard: Whether the post-processor passes each target through the robot card's
+            collision guard (``lerobot_xekbc.kinematics.guard``), when the dataset was built for one
+            card with collision geometry: inside the joint limits and ``collision_margin`` from the
+            floor and between the robot's own links, on a LeRobot follower as in the simulator.
+        collision_margin: Clearance (m) the guarded targets keep; finite and >= 0.
         optimizer_lr: Adam's learning rate (the trainer's optimiser preset).
         optimizer_weight_decay: Adam's weight decay.
     """
@@ -151,6 +158,8 @@ class XekbcIBCConfig(PreTrainedConfig):
     inference_dtype: str = "float32"
     clip_to_joint_limits: bool = True
     clip_to_speed_limits: bool = True
+    collision_guard: bool = True
+    collision_margin: float = DEFAULT_MARGIN_M
     # Optimiser.
     optimizer_lr: float = 1e-3
     optimizer_weight_decay: float = 0.0
@@ -212,6 +221,10 @@ class XekbcIBCConfig(PreTrainedConfig):
             raise ValueError("state_noise_std and bound_margin must be >= 0")
         if self.state_noise_fps is not None and not self.state_noise_fps > 0:
             raise ValueError(f"state_noise_fps must be > 0 or None, got {self.state_noise_fps}")
+        if not (math.isfinite(self.collision_margin) and self.collision_margin >= 0):
+            raise ValueError(
+                f"collision_margin must be a finite number of metres >= 0, got {self.collision_margin}"
+            )
 
     @property
     def embodiment_dim(self) -> int:

@@ -9,7 +9,9 @@ relative-action step (disabled: ``StateCacheStep`` caches q_t, and the body of a
 dataset's frame, for the post-processor), LeRobot's normaliser
 (identity: kept so that ``lerobot-train``'s overrides find it), and our joint normaliser (q_t, the
 velocity, and the step a_t = action - q_t). Post-processor: LeRobot's unnormaliser (identity), our
-joint target (q_t + a_t, clipped to the joint limits), and back to the CPU.
+joint target (q_t + a_t, clipped to the joint limits), for a dataset of one robot card with collision
+geometry that target through the card's collision guard (out of the floor and of the robot itself),
+and back to the CPU.
 
 LeRobot's normaliser scales each dataset feature by that feature's statistics; the policy's inputs
 are the step a_t = action - q_t and the velocity (q_t - q_(t-k)) / k, which are not dataset features, with
@@ -19,6 +21,7 @@ the checkpoint's processor files and restored by ``make_pre_post_processors(pret
 
 from __future__ import annotations
 
+import logging
 from typing import Any
 
 import torch
@@ -27,6 +30,7 @@ from lerobot.processor.factory import make_default_policy_processor_steps, make_
 
 from lerobot_xekbc.datasets import PREVIOUS_STATE, DatasetInfo
 from lerobot_xekbc.errors import XekbcError
+from lerobot_xekbc.kinematics.lerobot_units import card_units
 from lerobot_xekbc.policy.configuration_xekbc_ibc import XekbcIBCConfig
 from lerobot_xekbc.policy.normalisation import (
     JointStepStatistics,
@@ -36,12 +40,15 @@ from lerobot_xekbc.policy.normalisation import (
     units_of,
 )
 from lerobot_xekbc.policy.processor_steps import (
+    CollisionGuardStep,
     JointNormalizerStep,
     JointTargetStep,
     ObservationWindowStep,
     StateCacheStep,
     StateNoiseStep,
 )
+
+logger = logging.getLogger(__name__)
 
 
 def statistics_for(
@@ -92,6 +99,44 @@ def check_velocity_frames(config: XekbcIBCConfig, info: DatasetInfo | None) -> N
         )
 
 
+def collision_guard_step(
+    config: XekbcIBCConfig, info: DatasetInfo | None, state_cache: StateCacheStep
+) -> CollisionGuardStep | None:
+    """The post-processor's collision guard for the dataset's robot, or None: with ``collision_guard``
+    off, without dataset metadata, for a cross-embodiment dataset (its rows are several robots' shared
+    vector; not guarded here), or where the dataset names no bundled card whose units it holds."""
+    if not config.collision_guard or info is None or info.cross_embodiment:
+        return None
+    name = info.robot
+    if not name:
+        return None
+    from lerobot_xekbc.kinematics.cards import load_card
+
+    try:
+        card = load_card(name)
+    except XekbcError as err:
+        logger.warning("%s: no collision guard in the post-processor: %s", info.root, err)
+        return None
+    if card.human_spec is not None:
+        return None
+    units, own = units_of(info), card_units(card)
+    if (units.names, units.joint_names, units.label) != (own.names, own.joint_names, own.label):
+        logger.warning(
+            "%s: no collision guard in the post-processor: its entries %s (%s) are not those of card '%s' "
+            "%s (%s)",
+            info.root,
+            list(units.names),
+            units.label,
+            name,
+            list(own.names),
+            own.label,
+        )
+        return None
+    return CollisionGuardStep(
+        robot=name, margin=config.collision_margin, fps=info.fps, relative_step=state_cache
+    )
+
+
 def make_xekbc_ibc_pre_post_processors(
     config: XekbcIBCConfig,
     dataset_stats: dict[str, dict[str, torch.Tensor]] | None = None,
@@ -103,7 +148,9 @@ def make_xekbc_ibc_pre_post_processors(
 ]:
     """The processors of a new policy. ``dataset_stats`` are LeRobot's (``stats.json``); the dataset's
     metadata (``dataset_meta``, or the one ``make_policy`` leaves on the config) gives its joint limits
-    and, when the statistics lack the joint steps, its frames. ``statistics`` replaces both."""
+    and, when the statistics lack the joint steps, its frames. ``statistics`` replaces both. For a
+    dataset of one robot card with collision geometry the post-processor guards the targets
+    (``collision_guard_step``)."""
     meta = dataset_meta if dataset_meta is not None else getattr(config, "_runtime_dataset_meta", None)
     info = dataset_info(meta)
     config.follow_dataset(info.column_frames if info is not None else None)  # an unset k: the column's
@@ -112,6 +159,7 @@ def make_xekbc_ibc_pre_post_processors(
         statistics = _statistics(config, dataset_stats, info)
     defaults = make_default_policy_processor_steps(config, None)
     state_cache = StateCacheStep(enabled=False)
+    guard = collision_guard_step(config, info, state_cache)
     return make_policy_processor_pipelines(
         input_steps=[
             defaults.rename_observations,
@@ -131,6 +179,7 @@ def make_xekbc_ibc_pre_post_processors(
                 clip_to_joint_limits=config.clip_to_joint_limits,
                 clip_to_speed_limits=config.clip_to_speed_limits,
             ),
+            *([guard] if guard is not None else []),
             defaults.to_cpu,
         ],
     )

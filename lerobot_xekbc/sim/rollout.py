@@ -56,7 +56,8 @@ def run_rollout(
 ) -> Rollout:
     """Start at the episode's first state and send the controller's targets for ``steps`` control
     steps (default: the episode's length), each through ``guard`` (True: the card's, keeping
-    ``margin``; False: as commanded)."""
+    ``margin``; False: as commanded). A target a policy's post-processor already guarded with the
+    same card and margin (``xekbc_collision_guard``) passes this guard bit for bit."""
     from tqdm import tqdm
 
     if guard is True:
