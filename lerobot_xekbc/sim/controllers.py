@@ -47,7 +47,12 @@ class PolicyController:
     A policy trained on a cross-embodiment dataset drives any of its robots: the robot's joints go
     into the shared vector (with its ``observation.embodiment`` where the policy takes it) and its
     own entries of the shared action come back. Given ``unseen_dataset``, it drives a robot outside
-    the set zero-shot: placed in the layout, its joints without an entry held where they started."""
+    the set zero-shot: placed in the layout, its joints without an entry held where they started.
+
+    The rollout guards the targets itself (``run_rollout``: the card's guard with the evaluation's
+    margin, or none), so the checkpoint's post-processor guard (``xekbc_collision_guard``) is turned off
+    unless ``policy_guard``: the targets the rollout reports as commanded are then the policy's own.
+    Kept on, it passes the rollout's guard targets that guard sends unchanged (the same card and margin)."""
 
     def __init__(
         self,
@@ -56,6 +61,7 @@ class PolicyController:
         task: str = "",
         seed: int = 0,
         unseen_dataset: Path | None = None,
+        policy_guard: bool = False,
     ) -> None:
         logging.getLogger("lerobot.utils.import_utils").setLevel(logging.ERROR)
         import torch
@@ -75,6 +81,11 @@ class PolicyController:
             pretrained_path=str(path),
             preprocessor_overrides={"device_processor": {"device": device}},
         )
+        from lerobot_xekbc.policy.processor_steps import CollisionGuardStep
+
+        for step in self.post.steps:
+            if isinstance(step, CollisionGuardStep):
+                step.active = policy_guard
         inputs = self.policy.config.input_features or {}
         self.environment_state = ENVIRONMENT_STATE in inputs
         self.embodiment = EMBODIMENT in inputs
