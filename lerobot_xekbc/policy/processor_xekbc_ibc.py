@@ -31,6 +31,7 @@ from lerobot.processor.factory import make_default_policy_processor_steps, make_
 from lerobot_xekbc.datasets import PREVIOUS_STATE, DatasetInfo
 from lerobot_xekbc.errors import XekbcError
 from lerobot_xekbc.kinematics.lerobot_units import card_units
+from lerobot_xekbc.policy.collision_guard_step import CollisionGuardStep
 from lerobot_xekbc.policy.configuration_xekbc_ibc import XekbcIBCConfig
 from lerobot_xekbc.policy.normalisation import (
     JointStepStatistics,
@@ -40,7 +41,6 @@ from lerobot_xekbc.policy.normalisation import (
     units_of,
 )
 from lerobot_xekbc.policy.processor_steps import (
-    CollisionGuardStep,
     JointNormalizerStep,
     JointTargetStep,
     ObservationWindowStep,

@@ -81,7 +81,7 @@ class PolicyController:
             pretrained_path=str(path),
             preprocessor_overrides={"device_processor": {"device": device}},
         )
-        from lerobot_xekbc.policy.processor_steps import CollisionGuardStep
+        from lerobot_xekbc.policy.collision_guard_step import CollisionGuardStep
 
         for step in self.post.steps:
             if isinstance(step, CollisionGuardStep):
