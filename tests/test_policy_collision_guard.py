@@ -235,6 +235,17 @@ def test_guarded_targets_stay_clear_after_rounding_to_float32(robot: str) -> Non
         assert not guard(card.home_q, chain(card, sent[0])).changed
 
 
+def test_the_guard_is_built_when_the_processors_are_reset_not_on_the_first_action() -> None:
+    """LeRobot's rollout resets the processors before an episode: the step builds its guard then."""
+    step = CollisionGuardStep(robot="mh5", fps=float(FPS))
+    assert not step._built
+    step.reset()
+    assert step._built and step._guard is not None
+    idle = CollisionGuardStep(robot="mh5", fps=float(FPS), active=False)
+    idle.reset()
+    assert not idle._built
+
+
 def test_no_step_without_one_robot_with_collision_geometry(datasets: dict[str, Path]) -> None:
     info = read_info(datasets["mh5"])
     config = small_config(info.meta)

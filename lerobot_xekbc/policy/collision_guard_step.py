@@ -84,6 +84,13 @@ class CollisionGuardStep(AbsoluteActionsProcessorStep):
             self._built = True
         return self._guard
 
+    def reset(self) -> None:
+        """A new episode (LeRobot's rollout resets the processors before it): the guard is built
+        now, not on the episode's first action, which would then wait seconds for a mesh-based card."""
+        super().reset()
+        if self.active and self.robot:
+            self.guard()
+
     def __call__(self, transition: EnvTransition) -> EnvTransition:
         action = transition.get(TransitionKey.ACTION)
         if action is None or not self.active or self.guard() is None:
