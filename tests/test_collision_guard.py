@@ -11,9 +11,9 @@ import pytest
 from sim_fixtures import joint_path_reference
 
 from lerobot_xekbc.kinematics import load_card
+from lerobot_xekbc.kinematics.card_collision import collision_model
 from lerobot_xekbc.kinematics.cards import RobotCard
 from lerobot_xekbc.kinematics.guard import DEFAULT_MARGIN_M, CollisionGuard, card_guard
-from lerobot_xekbc.retarget.retarget import collision_model
 
 SEARCHED = 4000  # configurations drawn around the home pose when searching for a kind of contact
 

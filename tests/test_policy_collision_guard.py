@@ -18,13 +18,13 @@ from test_collision_guard import contact_targets
 
 from lerobot_xekbc.datasets import read_info
 from lerobot_xekbc.datasets.reader import DatasetInfo
+from lerobot_xekbc.kinematics.card_collision import collision_model
 from lerobot_xekbc.kinematics.cards import RobotCard, load_card
 from lerobot_xekbc.kinematics.guard import DEFAULT_MARGIN_M, card_guard
 from lerobot_xekbc.kinematics.lerobot_units import card_units
 from lerobot_xekbc.policy.collision_guard_step import CollisionGuardStep
 from lerobot_xekbc.policy.processor_steps import JointTargetStep, StateCacheStep
 from lerobot_xekbc.policy.processor_xekbc_ibc import collision_guard_step, make_xekbc_ibc_pre_post_processors
-from lerobot_xekbc.retarget.retarget import collision_model
 
 FPS = 30
 FRAMES = 20

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from lerobot_xekbc.kinematics.card_collision import collision_model
 from lerobot_xekbc.kinematics.cards import RobotCard
 from lerobot_xekbc.kinematics.collision import CollisionModel
 
@@ -152,8 +153,6 @@ def card_guard(
     """The guard of a card's robot (its collision model, floor and joint limits; with ``fps``, a
     correction's reach per control period at the speed limits), or None where the card has no
     collision geometry (the human arm models)."""
-    from lerobot_xekbc.retarget.retarget import collision_model
-
     collision = collision_model(card)
     if collision is None or not collision.num_pairs:
         return None

@@ -2,9 +2,7 @@
 
 from __future__ import annotations
 
-import functools
 import time
-import warnings
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -12,9 +10,9 @@ import numpy as np
 import pinocchio as pin
 
 from lerobot_xekbc.demonstration import Demonstration, DemonstrationOptions, prepare
-from lerobot_xekbc.errors import RobotModelError, XekbcError
+from lerobot_xekbc.errors import XekbcError
+from lerobot_xekbc.kinematics.card_collision import card_floor, collision_model
 from lerobot_xekbc.kinematics.cards import RobotCard, load_card
-from lerobot_xekbc.kinematics.collision import CollisionModel
 from lerobot_xekbc.kinematics.human_fit import HumanArmMotion
 from lerobot_xekbc.kinematics.imk import IMKParams, IMKSolver
 from lerobot_xekbc.kinematics.trajectory import TrajectoryIMK, TrajectoryIMKParams
@@ -76,26 +74,6 @@ def _motion(source: Demonstration | HumanArmMotion | Body25Sequence) -> HumanArm
 
 def _card(robot: str | Path | RobotCard) -> RobotCard:
     return robot if isinstance(robot, RobotCard) else load_card(robot)
-
-
-@functools.lru_cache(maxsize=16)
-def collision_model(card: RobotCard) -> CollisionModel | None:
-    """The card's collision model (its URDF's collision geometry and its floor), or None for the
-    human arm models, which have no body to collide with. Built once per card and process: the
-    pair screening samples hundreds of configurations, and a dataset retargets every episode."""
-    if card.human_spec is not None:
-        return None
-    try:
-        return CollisionModel(card.model, card_floor(card), card.home_q)
-    except RobotModelError as err:
-        warnings.warn(f"{card.name}: no collision checks: {err}", stacklevel=2)
-        return None
-
-
-def card_floor(card: RobotCard) -> float | None:
-    """Height (m, base frame) of the floor or table the robot stands on, if its card declares one."""
-    floor = getattr(card, "floor", None)
-    return None if floor is None else float(floor)
 
 
 def _poses(solver: IMKSolver, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -9,10 +9,10 @@ import numpy as np
 
 from lerobot_xekbc.datasets import PROVENANCE_FILE
 from lerobot_xekbc.errors import XekbcError
+from lerobot_xekbc.kinematics.card_collision import collision_model
 from lerobot_xekbc.kinematics.cards import load_card
 from lerobot_xekbc.kinematics.guard import DEFAULT_MARGIN_M
 from lerobot_xekbc.outputs import write_json, write_with
-from lerobot_xekbc.retarget.retarget import collision_model
 from lerobot_xekbc.sim.checkpoint import check_policy_rate, read_checkpoint
 from lerobot_xekbc.sim.controllers import Controller, PolicyController, ReplayController
 from lerobot_xekbc.sim.figures import plot_ee_paths, plot_energy
