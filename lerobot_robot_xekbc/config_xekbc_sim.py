@@ -9,6 +9,7 @@ from pathlib import Path
 from lerobot.robots.config import RobotConfig
 
 from lerobot_xekbc.errors import ParameterError
+from lerobot_xekbc.kinematics.guard import DEFAULT_MARGIN_M
 from lerobot_xekbc.validation import AT_LEAST_0, AT_LEAST_1, POSITIVE, kind_of, number_problem
 
 
@@ -36,7 +37,7 @@ class XekbcSimConfig(RobotConfig):
     substeps: int = 8
     max_relative_target: float | dict[str, float] | None = None
     collision_guard: bool = True
-    collision_margin: float = 0.005
+    collision_margin: float = DEFAULT_MARGIN_M
     gui: bool = False
     log_path: Path | None = None
 

@@ -19,6 +19,7 @@ from lerobot.utils.constants import ACTION, OBS_ENV_STATE, OBS_STATE
 
 from lerobot_xekbc.envs import GYM_ID
 from lerobot_xekbc.errors import XekbcError
+from lerobot_xekbc.kinematics.guard import DEFAULT_MARGIN_M
 
 
 @EnvConfig.register_subclass("xekbc_pybullet")
@@ -64,7 +65,7 @@ class XekbcPyBulletEnvConfig(EnvConfig):
     policy_path: str | None = None
     episode_length: int | None = None
     collision_guard: bool = True
-    collision_margin_m: float = 0.005
+    collision_margin_m: float = DEFAULT_MARGIN_M
     render_width: int = 160
     render_height: int = 120
     features: dict[str, PolicyFeature] = field(default_factory=dict)

@@ -136,8 +136,7 @@ class XekbcPyBulletEnv(gym.Env):
         """Send one target (the dataset's units) for one control period."""
         target = self.boundary.command(action)
         changed = False
-        # A target of another size or not finite goes to sim.step unguarded, which refuses it.
-        if self.guard is not None and target.shape == self._q.shape and np.isfinite(target).all():
+        if self.guard is not None:  # a target of another size or not finite passes, for sim.step to refuse
             guarded = self.guard(self._q, self.card.model.clip(target))
             target, changed = guarded.q, guarded.changed
         self._q = self.sim.step(target)

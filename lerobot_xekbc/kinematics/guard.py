@@ -76,10 +76,17 @@ class CollisionGuard:
         """Whether ``q`` keeps the margin from the floor and between every checked pair (one query)."""
         return not self.collision.near(q, self.margin)
 
+    def passes(self, q: np.ndarray) -> bool:
+        """Whether the guard sends target ``q`` as it is: inside the limits and clear (one query)."""
+        return bool(((q >= self.lower) & (q <= self.upper)).all()) and self.is_clear(q)
+
     def __call__(self, q_now: np.ndarray, q_target: np.ndarray) -> GuardedTarget:
         """The target to send from ``q_now`` when ``q_target`` is commanded (rad, chain order)."""
         q_now = np.asarray(q_now, float)
         commanded = np.asarray(q_target, float)
+        if commanded.shape != self.lower.shape or not np.isfinite(commanded).all():
+            # not a target of this robot: sent as it is, for the robot's own checks to refuse
+            return GuardedTarget(commanded, False, False)
         target = np.clip(commanded, self.lower, self.upper)
         if self.is_clear(target):
             return GuardedTarget(target, not np.array_equal(target, commanded), True)

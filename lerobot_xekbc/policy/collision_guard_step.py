@@ -123,7 +123,7 @@ class CollisionGuardStep(AbsoluteActionsProcessorStep):
             q_now: np.ndarray | None = None
             for t, row in enumerate(chunk):
                 target = units.to_chain(row)
-                if self._passes(target):  # the guard's own first check, without its bookkeeping
+                if guard.passes(target):  # the guard's own first check, without its bookkeeping
                     q_now = target
                     continue
                 if q_now is None:
@@ -146,12 +146,6 @@ class CollisionGuardStep(AbsoluteActionsProcessorStep):
         if out is None:
             return action
         return torch.as_tensor(out.reshape(action.shape)).to(device=action.device, dtype=action.dtype)
-
-    def _passes(self, q: np.ndarray) -> bool:
-        """Whether the guard sends chain target ``q`` unchanged: inside the limits and clear (one query)."""
-        guard = self._guard
-        assert guard is not None
-        return bool(((q >= guard.lower) & (q <= guard.upper)).all()) and guard.is_clear(q)
 
     def _rounded(
         self,
@@ -184,9 +178,9 @@ class CollisionGuardStep(AbsoluteActionsProcessorStep):
     def _executable(self, values: np.ndarray) -> bool:
         """Whether dataset values, converted to chain angles as a robot does, are inside the limits
         and clear (what a downstream guard sends unchanged)."""
-        units = self._units
-        assert units is not None
-        return self._passes(units.to_chain(values))
+        units, guard = self._units, self._guard
+        assert units is not None and guard is not None
+        return guard.passes(units.to_chain(values))
 
     def get_config(self) -> dict[str, Any]:
         return {"robot": self.robot, "margin": self.margin, "fps": self.fps, "active": self.active}

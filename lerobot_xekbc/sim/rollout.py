@@ -81,8 +81,7 @@ def run_rollout(
         actions.append(action)
         target = sim.model.clip(boundary.command(action))
         commanded.append(target)
-        # A target of another size or not finite goes to sim.step unguarded, which refuses it.
-        if guard and target.shape == (sim.model.dof,) and np.isfinite(target).all():
+        if guard:  # a target of another size or not finite passes unchanged, for sim.step to refuse
             checked = guard(q, target)
             target = checked.q
             guarded.append(checked.changed)
