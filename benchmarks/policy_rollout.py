@@ -85,6 +85,9 @@ def overrides(pairs: list[str], base: dict | None = None) -> dict:
         if key not in defaults:
             raise SystemExit(f"--set {pair}: unknown xekbc_ibc option '{key}'")
         kind = type(defaults[key]) if defaults[key] is not None else float
+        if text.lower() in ("none", "null"):  # an optional option unset (state_noise_fps=none)
+            values[key] = None
+            continue
         values[key] = (text.lower() in ("1", "true")) if kind is bool else kind(text)
     return values
 

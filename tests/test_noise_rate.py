@@ -44,10 +44,10 @@ def test_the_noise_and_the_step_range_follow_the_frame_rate(tmp_path: Path, fps:
         assert not torch.allclose(at_30.step_high, statistics.step_high)
 
 
-def test_by_default_the_noise_is_kept_at_every_rate_and_a_bad_rate_is_refused(tmp_path: Path) -> None:
-    _, _, pre = _processors(write_dataset(tmp_path / "data", fps=100))  # the default: no scaling
-    assert _noise_and_statistics(pre)[0] == pytest.approx(0.01)
-    _, _, pre = _processors(tmp_path / "data", state_noise_fps=None)
+def test_by_default_the_noise_holds_at_30_fps_none_keeps_it_and_a_bad_rate_is_refused(tmp_path: Path) -> None:
+    _, _, pre = _processors(write_dataset(tmp_path / "data", fps=100))  # the default: 0.01 rad at 30 fps
+    assert _noise_and_statistics(pre)[0] == pytest.approx(0.003)
+    _, _, pre = _processors(tmp_path / "data", state_noise_fps=None)  # the same at every rate
     assert _noise_and_statistics(pre)[0] == pytest.approx(0.01)
     with pytest.raises(ValueError, match="state_noise_fps must be > 0 or None"):
         _processors(tmp_path / "data", state_noise_fps=0.0)

@@ -80,11 +80,11 @@ class XekbcIBCConfig(PreTrainedConfig):
             the step range widens by three of it each side. Converted into the dataset's units per
             entry (degrees: x 180/pi; a gripper entry: that share of its closed..open range, 0.01 -> 1
             of 0..100). 0 turns it off.
-        state_noise_fps: None (the default) keeps ``state_noise_std`` at every frame rate. A rate
-            makes ``state_noise_std`` hold at it: at a dataset's rate f the noise is
-            ``state_noise_std`` x ``state_noise_fps`` / f, the drift of one control step shrinking
-            with the frame's step (30: 0.003 rad at 100 fps, where it makes the line capture follow;
-            docs/policy.md, "At other frame rates", with what it does at 60 fps).
+        state_noise_fps: The rate ``state_noise_std`` holds at (default 30): at a dataset's rate f
+            the noise is ``state_noise_std`` x ``state_noise_fps`` / f, the drift of one control step
+            shrinking with the frame's step (0.003 rad at 100 fps, where it makes the line capture
+            follow; docs/policy.md, "At other frame rates"). None keeps ``state_noise_std`` at every
+            frame rate.
         inference: ``"importance_sampling"`` (the paper's Algorithm 2) or ``"softmax_resampling"``
             (IBC's derivative-free optimiser) to minimise E(s, .) at inference, or ``"minimum"``
             (quadratic and wells energies): the quadratic's closed-form argmin mu(s), or a wells
@@ -145,7 +145,7 @@ class XekbcIBCConfig(PreTrainedConfig):
     bound_margin: float = 0.05
     counter_examples: CounterExampleConfig = field(default_factory=UniformCounterExamples)
     state_noise_std: float = 0.01
-    state_noise_fps: float | None = None
+    state_noise_fps: float | None = 30.0
     # Inference (Algorithm 2).
     inference: str = "importance_sampling"
     inference_start: str = "mean_step"
