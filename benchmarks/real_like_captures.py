@@ -35,9 +35,13 @@ from typing import NamedTuple
 import torch
 
 from dataset_builders import BuildOptions, build_datasets
-from lerobot_xekbc.cli.build_dataset_cmd import velocity_frames_value
+from lerobot_xekbc.cli.build_dataset_cmd import (
+    DATASET_SMOOTHING,
+    DATASET_VELOCITY_FRAMES,
+    velocity_frames_value,
+)
 from lerobot_xekbc.cli.demo_options import smoothing_value
-from lerobot_xekbc.demonstration import DEFAULT_SMOOTHING, DemonstrationOptions
+from lerobot_xekbc.demonstration import DemonstrationOptions
 from lerobot_xekbc.demonstration.synthetic import synthesize_demo
 from lerobot_xekbc.policy.schedule import training_config
 from lerobot_xekbc.policy.training import train_in_process
@@ -94,8 +98,8 @@ def capture_datasets(
     name: str,
     robots: list[str],
     out: Path,
-    smoothing_hz: float | str | None = DEFAULT_SMOOTHING,
-    velocity_frames: int | str = 1,
+    smoothing_hz: float | str | None = DATASET_SMOOTHING,
+    velocity_frames: int | str = DATASET_VELOCITY_FRAMES,
     read_fps: float | None = None,
     capture_fps: float | None = None,
 ) -> dict[str, Path]:
@@ -206,15 +210,16 @@ def main() -> None:
     parser.add_argument(
         "--smooth",
         type=smoothing_value,
-        default=DEFAULT_SMOOTHING,
-        help=f"keypoint low-pass cut-off in Hz, as `xekbc build-dataset --smooth` (default {DEFAULT_SMOOTHING})",
+        default=DATASET_SMOOTHING,
+        help=f"keypoint low-pass cut-off in Hz, as `xekbc build-dataset --smooth` (default {DATASET_SMOOTHING})",
     )
     parser.add_argument(
         "--velocity-frames",
         type=velocity_frames_value,
-        default=1,
+        default=DATASET_VELOCITY_FRAMES,
         metavar="K|auto",
-        help="build with `xekbc build-dataset --velocity-frames K|auto`: the policy's velocity over K frames",
+        help="build with `xekbc build-dataset --velocity-frames K|auto`: the policy's velocity over K frames "
+        f"(default {DATASET_VELOCITY_FRAMES}, as build-dataset's)",
     )
     rate = parser.add_mutually_exclusive_group()
     rate.add_argument(

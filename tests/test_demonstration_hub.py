@@ -20,6 +20,7 @@ import pytest
 import yaml
 from rig_fixtures import build_scene, write_toml
 
+from lerobot_xekbc.cli.build_dataset_cmd import DATASET_SMOOTHING
 from lerobot_xekbc.cli.main import build_parser, main
 from lerobot_xekbc.cli.triangulate_cmd import demonstration_from_args
 from lerobot_xekbc.demonstration import DemonstrationOptions, hub, load_demonstration, prepare
@@ -205,7 +206,7 @@ def test_build_dataset_and_triangulate_read_a_shared_capture(
     state = read_frames(info, ["observation.state"])["observation.state"]
     original = prepare(
         triangulate_views(scene.folders, calibration, TriangulationOptions(offsets=scene.offsets)).sequence,
-        DemonstrationOptions(),
+        DemonstrationOptions(smoothing_hz=DATASET_SMOOTHING),  # build-dataset's own default
         "rig",
     )
     np.testing.assert_allclose(

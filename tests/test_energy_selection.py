@@ -123,7 +123,7 @@ def test_retarget_and_build_dataset_select_by_energy(tmp_path: Path, capsys: pyt
     params = (
         RetargetParams() if again["label"] in ("IK", "JAM", "IMK") else sweep_params(RetargetParams(), weight)
     )
-    q = getattr(retarget(demo, "nao", params), again["method"]).q
+    q = getattr(retarget(demo, "nao", params), again["method"]).q  # read at 4 Hz, as the model's scale holds
     np.testing.assert_allclose(state, q[: len(state)], atol=1e-5)
     bad = ["build-dataset", str(path), "--robot", "nao", "--out", str(tmp_path / "x"), "--select-by-energy"]
     assert main([*bad, "--selection-seeds", "0"]) == 2

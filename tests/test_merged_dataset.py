@@ -13,10 +13,11 @@ import pytest
 from huggingface_hub import DatasetCard
 
 from dataset_builders import BuildOptions, build_datasets
+from lerobot_xekbc.cli.build_dataset_cmd import DATASET_SMOOTHING, DATASET_VELOCITY_FRAMES
 from lerobot_xekbc.cli.main import main
 from lerobot_xekbc.datasets import read_frames, read_info
 from lerobot_xekbc.datasets.reader import EMBODIMENT, ROBOT_ID, DatasetError, merged_robots
-from lerobot_xekbc.demonstration import load_demonstration
+from lerobot_xekbc.demonstration import DemonstrationOptions, load_demonstration
 from lerobot_xekbc.demonstration.synthetic import synthesize_demo
 from lerobot_xekbc.errors import XekbcError
 from lerobot_xekbc.kinematics.cards import load_card
@@ -28,6 +29,12 @@ ROBOTS = ["nao", "amir", "lbr"]
 REPO_ID = "local/xekbc_merged_nao_amir_lbr"
 ENV = {"HF_HUB_OFFLINE": "1", "PATH": "/usr/bin:/bin"}
 
+# build-dataset's own defaults: the cut-off chosen from the capture, the velocity over 0.4 s.
+COMMAND_DEFAULTS = {
+    "demo_options": DemonstrationOptions(smoothing_hz=DATASET_SMOOTHING),
+    "velocity_frames": DATASET_VELOCITY_FRAMES,
+}
+
 
 @pytest.fixture(scope="module")
 def built(tmp_path_factory):  # noqa: ANN001, ANN201
@@ -37,7 +44,10 @@ def built(tmp_path_factory):  # noqa: ANN001, ANN201
     command = ["build-dataset", str(bundled_demo()), *robots, "--merge", "--environment-state"]
     assert main([*command, "--out", str(root / "merged")]) == 0
     single = build_datasets(
-        [bundled_demo()], ROBOTS, root / "single", BuildOptions(progress=False, environment_state=True)
+        [bundled_demo()],
+        ROBOTS,
+        root / "single",
+        BuildOptions(progress=False, environment_state=True, **COMMAND_DEFAULTS),
     )
     return root / "merged" / REPO_ID, single
 
@@ -378,7 +388,8 @@ def test_a_robot_outside_the_set_is_placed_in_the_layout_as_the_set_s_own_are(
 def outside(tmp_path_factory) -> Path:  # noqa: ANN001
     """The own dataset of a robot outside the set (mh5), from the same demo."""
     root = tmp_path_factory.mktemp("outside")
-    return build_datasets([bundled_demo()], ["mh5"], root, BuildOptions(progress=False)).datasets["mh5"]
+    options = BuildOptions(progress=False, **COMMAND_DEFAULTS)  # as the merged one, by build-dataset
+    return build_datasets([bundled_demo()], ["mh5"], root, options).datasets["mh5"]
 
 
 def test_sim_eval_drives_a_robot_outside_the_set_zero_shot(
@@ -489,7 +500,10 @@ def test_a_robot_outside_the_set_is_placed_and_fine_tuned_by_lerobot_train(
     shutil.copytree(outside, lagged)
     provenance = lagged / "meta" / "xekbc.json"
     provenance.write_text(json.dumps(json.loads(provenance.read_text()) | {"velocity_frames": 4}))
-    with pytest.raises(XekbcError, match=r"q_\(t-4\).*velocity_frames is 1.*--velocity-frames 1"):
+    frames = read_info(outside).velocity_frames  # the policy's, as its dataset's
+    with pytest.raises(
+        XekbcError, match=rf"q_\(t-4\).*velocity_frames is {frames}.*--velocity-frames {frames}"
+    ):
         place_for_fine_tune(ibc_checkpoint, lagged, tmp_path / "lagged_out")
     assert not (tmp_path / "lagged_out").exists()
 

@@ -559,6 +559,7 @@ def test_the_largest_rule_takes_the_demonstrator_over_a_smaller_farther_spectato
 
 
 def test_build_dataset_reads_the_camera_folders_directly(scene, tmp_path: Path, capsys) -> None:
+    from lerobot_xekbc.cli.build_dataset_cmd import DATASET_SMOOTHING
     from lerobot_xekbc.datasets import read_frames, read_info
     from lerobot_xekbc.demonstration import DemonstrationOptions, prepare
     from lerobot_xekbc.retarget import retarget
@@ -570,7 +571,7 @@ def test_build_dataset_reads_the_camera_folders_directly(scene, tmp_path: Path, 
     assert main(["build-dataset", *args, "--robot", "nao", "--out", str(out)]) == 0
     assert "nao: local/xekbc_nao" in capsys.readouterr().out
     capture = triangulate_views(sc.folders, calibration, TriangulationOptions(offsets=sc.offsets))
-    demo = prepare(capture.sequence, DemonstrationOptions(), "rig")
+    demo = prepare(capture.sequence, DemonstrationOptions(smoothing_hz=DATASET_SMOOTHING), "rig")
     frames = read_frames(read_info(out / "local" / "xekbc_nao"), ["observation.state", "action"])
     q = retarget(demo, "nao").imk.q  # as retarget and gap read the same folders
     np.testing.assert_allclose(frames["observation.state"], q[:-1], atol=1e-6)

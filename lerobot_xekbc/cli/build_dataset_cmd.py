@@ -16,8 +16,16 @@ from lerobot_xekbc.cli.demo_options import (
 from lerobot_xekbc.cli.retarget_cmd import add_imk_arguments
 from lerobot_xekbc.cli.selection_options import add_selection_arguments
 from lerobot_xekbc.cli.triangulate_cmd import add_calibration_argument, camera_folders_demonstration
+from lerobot_xekbc.demonstration import AUTO_SMOOTHING, DEFAULT_SMOOTHING
 from lerobot_xekbc.errors import XekbcError
 from lerobot_xekbc.validation import AT_LEAST_1, check_option
+
+# A dataset for a policy is read as captures of one's own need (docs/policy.md, "Captures like real
+# ones"): the cut-off chosen from the capture, and the velocity over 0.4 s. The energy-guided selection
+# scores with the embodiment model, whose scale holds at DEFAULT_SMOOTHING, so it reads at that.
+DATASET_SMOOTHING = AUTO_SMOOTHING
+SELECTION_SMOOTHING = DEFAULT_SMOOTHING
+DATASET_VELOCITY_FRAMES = "auto"  # dataset_builders.schema.AUTO_VELOCITY_FRAMES
 
 
 def _segment(text: str) -> tuple[float, float]:
@@ -92,11 +100,11 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument(
         "--velocity-frames",
         type=velocity_frames_value,
-        default=1,
+        default=DATASET_VELOCITY_FRAMES,
         metavar="K|auto",
-        help="observation.xekbc_previous_state holds q_(t-K), the state K frames back (default 1; auto: "
-        "0.4 s, 12 frames at 30 fps): xekbc_ibc's velocity over K frames, which a policy trained on the "
-        "dataset takes unless told another; for slow, noisy captures with --smooth auto (docs/policy.md)",
+        help="observation.xekbc_previous_state holds q_(t-K), the state K frames back (default auto: "
+        "0.4 s, 12 frames at 30 fps; 1 is the paper's q_(t-1)): xekbc_ibc's velocity over K frames, which "
+        "a policy trained on the dataset takes unless told another (docs/policy.md)",
     )
     parser.add_argument("--num-workers", type=int, default=1, help="processes converting demos in parallel")
     parser.add_argument("--force", action="store_true", help="replace existing datasets")
@@ -112,7 +120,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         help="write motions the robot cannot execute (outside its limits or speeds, in collision); "
         "by default they are refused",
     )
-    add_demo_arguments(parser)
+    add_demo_arguments(
+        parser, smoothing_help=f"{DATASET_SMOOTHING}; {SELECTION_SMOOTHING:g} with --select-by-energy"
+    )
     add_calibration_argument(parser)
     add_selection_arguments(parser)
     parser.set_defaults(run=run)
@@ -141,6 +151,8 @@ def run(args: argparse.Namespace) -> int:
     check_option("--target-fps", args.target_fps, AT_LEAST_1, integer=True)
     check_option("--num-workers", args.num_workers, AT_LEAST_1, integer=True)
     check_arm_options(args)
+    if args.smooth is None:
+        args.smooth = SELECTION_SMOOTHING if args.select_by_energy else DATASET_SMOOTHING
     output_folder(args.out)
     if args.push_to_hub and args.repo_id.startswith("local/"):
         raise XekbcError(

@@ -16,8 +16,11 @@ from lerobot_xekbc.errors import XekbcError
 from lerobot_xekbc.validation import AT_LEAST_0, POSITIVE, check_option
 
 
-def add_demo_arguments(parser: argparse.ArgumentParser) -> None:
-    """Reader and preparation options (format, units, up axis, fps, person, gaps, smoothing, DoF)."""
+def add_demo_arguments(parser: argparse.ArgumentParser, smoothing_help: str | None = None) -> None:
+    """Reader and preparation options (format, units, up axis, fps, person, gaps, smoothing, DoF).
+
+    ``smoothing_help`` names a command's own ``--smooth`` default, which it resolves itself (the
+    option is then None when not given); without it the default is ``DEFAULT_SMOOTHING``."""
     group = parser.add_argument_group("reading demonstrations")
     group.add_argument(
         "--format",
@@ -43,10 +46,10 @@ def add_demo_arguments(parser: argparse.ArgumentParser) -> None:
     group.add_argument(
         "--smooth",
         type=smoothing_value,
-        default=DEFAULT_SMOOTHING,
+        default=None if smoothing_help else DEFAULT_SMOOTHING,
         metavar="HZ|auto",
         help="low-pass cut-off in Hz, 0 to keep the keypoints as read, or auto to choose it from the "
-        f"keypoints' noise and motion (default {DEFAULT_SMOOTHING})",
+        f"keypoints' noise and motion (default {smoothing_help or DEFAULT_SMOOTHING})",
     )
     group.add_argument(
         "--dof",
