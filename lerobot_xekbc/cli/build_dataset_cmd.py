@@ -20,8 +20,8 @@ from lerobot_xekbc.demonstration import AUTO_SMOOTHING, DEFAULT_SMOOTHING
 from lerobot_xekbc.errors import XekbcError
 from lerobot_xekbc.validation import AT_LEAST_1, check_option
 
-# A dataset for a policy is read as captures of one's own need (docs/policy.md, "Captures like real
-# ones"): the cut-off chosen from the capture, and the velocity over 0.4 s. The energy-guided selection
+# A policy's dataset is built as noisy captures of one's own need it (docs/policy.md, "Captures like
+# real ones"): the cut-off chosen from the capture, the velocity over 0.4 s. The energy-guided selection
 # scores with the embodiment model, whose scale holds at DEFAULT_SMOOTHING, so it reads at that.
 DATASET_SMOOTHING = AUTO_SMOOTHING
 SELECTION_SMOOTHING = DEFAULT_SMOOTHING
