@@ -12,13 +12,17 @@ bound: a plain ``nn.Sequential`` of the same shape doing the same energy evaluat
 x N candidates at inference; 1 + 128 per sample in training, InfoNCE, backward and Adam) with no
 sampling logic, at N = 256 and 1,024 samples:
 
-    .venv/bin/python benchmarks/policy_speed.py --side-by-side [--calls 400] [--steps 30]
+    .venv/bin/python benchmarks/policy_speed.py --side-by-side [--calls 400] [--steps 30] [--run-length 20]
+
+``--run-length R`` times each column in runs of R consecutive calls instead, as a control loop calls
+one policy: its weights stay warm in the caches, where call by call every column evicts the others'.
 """
 
 from __future__ import annotations
 
 import argparse
 import copy
+import math
 import platform
 import statistics
 import time
@@ -87,17 +91,22 @@ def training_batch(dof: int, generator: torch.Generator | None = None) -> dict[s
     return {"observation.state": window, "action": window[:, 1] + step}
 
 
-def interleaved(contenders: dict[str, Callable[[], object]], calls: int, warmup: int = 10) -> dict:
-    """Milliseconds per call of every contender (name -> list), timed in turn call by call."""
+def interleaved(
+    contenders: dict[str, Callable[[], object]], calls: int, warmup: int = 10, run_length: int = 1
+) -> dict:
+    """Milliseconds per call of every contender (name -> list), timed in turn: call by call, or in
+    runs of ``run_length`` consecutive calls (as a control loop calls one policy, its weights warm in
+    the caches), ``calls`` in all."""
     for _ in range(warmup):
         for run in contenders.values():
             run()
     times: dict[str, list[float]] = {name: [] for name in contenders}
-    for _ in range(calls):
+    for _ in range(math.ceil(calls / run_length)):
         for name, run in contenders.items():
-            start = time.perf_counter()
-            run()
-            times[name].append(1000 * (time.perf_counter() - start))
+            for _ in range(run_length):
+                start = time.perf_counter()
+                run()
+                times[name].append(1000 * (time.perf_counter() - start))
     return times
 
 
@@ -299,13 +308,16 @@ def side_by_side(args: argparse.Namespace) -> None:
         f"torch {torch.__version__}; {tag}; obs {2 * REFERENCE_DOF}, act {REFERENCE_DOF}, MLP "
         f"{REFERENCE_SHAPE['num_layers']} x {REFERENCE_SHAPE['hidden_dim']}, "
         f"{REFERENCE_SHAPE['inference_iterations']} rounds; {args.calls} interleaved calls per column"
+        + (f", in runs of {args.run_length}" if args.run_length > 1 else ", one by one")
     )
     print("| N | path | p50 ms | p95 ms | p50 / plain MLP | CPU |")
     print("|---|---|---|---|---|---|")
     speed_ups: list[str] = []
     with flush_denormals():
         for samples in SIDE_BY_SIDE_SAMPLES:
-            times = interleaved(inference_contenders(samples, options), args.calls)
+            times = interleaved(
+                inference_contenders(samples, options), args.calls, run_length=args.run_length
+            )
             floor = statistics.median(times["plain MLP, same evaluations"])
             for name, values in times.items():
                 p50, p95 = np.percentile(values, [50, 95])
@@ -349,6 +361,12 @@ def main() -> None:
     parser.add_argument("--calls", type=int, default=300)
     parser.add_argument("--steps", type=int, default=20)
     parser.add_argument("--threads", type=int, default=0, help="torch threads (0: torch's default)")
+    parser.add_argument(
+        "--run-length",
+        type=int,
+        default=1,
+        help="--side-by-side: consecutive select_action calls of one column per turn (default 1: call by call)",
+    )
     parser.add_argument(
         "--side-by-side",
         action="store_true",
