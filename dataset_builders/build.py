@@ -61,7 +61,7 @@ class DatasetExistsError(XekbcError, FileExistsError):
 @dataclass(frozen=True)
 class BuildOptions:
     """How demonstrations become datasets. The defaults are the paper's (4 Hz, q_(t-1)); ``xekbc
-    build-dataset``'s are a cut-off chosen from the capture and a velocity over 0.6 s."""
+    build-dataset``'s are a cut-off chosen from the capture and a velocity over 0.4 s."""
 
     repo_id: str = DEFAULT_REPO_ID  # pattern with {robot}
     fps: int | None = None  # resample to this rate (default: the demo's own)

@@ -81,7 +81,7 @@ def frame_opening(opening: np.ndarray | None, frames: int) -> np.ndarray | None:
 
 
 AUTO_VELOCITY_FRAMES = "auto"
-VELOCITY_SPAN_S = 0.6  # what --velocity-frames auto spans: 15 frames at 25 fps, 18 at 30, 30 at 50, 36 at 60
+VELOCITY_SPAN_S = 0.4  # what --velocity-frames auto spans: 10 frames at 25 fps, 12 at 30, 20 at 50
 
 
 def velocity_frames_at(option: int | str, fps: float) -> int:

@@ -320,11 +320,11 @@ def test_build_dataset_command(tmp_path: Path, small_demos) -> None:  # noqa: AN
     assert local_push.returncode == 2 and "needs a --repo-id" in local_push.stderr
 
 
-def test_build_dataset_defaults_to_the_cut_off_of_the_capture_and_a_velocity_over_0_6_s(
+def test_build_dataset_defaults_to_the_cut_off_of_the_capture_and_a_velocity_over_0_4_s(
     tmp_path: Path, capsys
 ) -> None:  # noqa: ANN001
     """Without options a capture is low-passed at the cut-off chosen from it and the previous-state
-    column holds q_(t-18) at 30 fps; train-config gives the policy the same span."""
+    column holds q_(t-12) at 30 fps; train-config gives the policy the same span."""
     from lerobot_xekbc.cli.main import main
     from lerobot_xekbc.datasets import PREVIOUS_STATE, read_frames, read_info
     from lerobot_xekbc.demonstration import AUTO_SMOOTHING, DemonstrationOptions, load_demonstration
@@ -335,18 +335,18 @@ def test_build_dataset_defaults_to_the_cut_off_of_the_capture_and_a_velocity_ove
     assert main(["build-dataset", str(demo), "--robot", "nao", "--out", str(tmp_path / "out")]) == 0
     root = tmp_path / "out" / "local" / "xekbc_nao"
     info = read_info(root)
-    assert info.fps == 30 and info.velocity_frames == 18
+    assert info.fps == 30 and info.velocity_frames == 12
     provenance = json.loads((root / "meta" / "xekbc.json").read_text())
     assert provenance["demonstration_options"]["smoothing_hz"] == AUTO_SMOOTHING
     assert any("chosen from the keypoints" in note for note in provenance["episodes"][0]["source"]["notes"])
     frames = read_frames(info, ["observation.state", PREVIOUS_STATE])
     q = retarget(load_demonstration(demo, DemonstrationOptions(smoothing_hz=AUTO_SMOOTHING)), "nao").imk.q
     np.testing.assert_allclose(frames["observation.state"], q[:-1], atol=1e-6)
-    np.testing.assert_allclose(frames[PREVIOUS_STATE][18:], q[:-19], atol=1e-6)
+    np.testing.assert_allclose(frames[PREVIOUS_STATE][12:], q[:-13], atol=1e-6)
     config = tmp_path / "nao.json"
     capsys.readouterr()
     assert main(["train-config", str(root), "--template", "demo", "--out", str(config)]) == 0
-    assert json.loads(config.read_text())["policy"]["velocity_frames"] == 18
+    assert json.loads(config.read_text())["policy"]["velocity_frames"] == 12
 
 
 def test_build_dataset_refuses_a_one_frame_demo_in_one_line(tmp_path: Path, capsys) -> None:  # noqa: ANN001

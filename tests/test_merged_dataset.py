@@ -29,7 +29,7 @@ ROBOTS = ["nao", "amir", "lbr"]
 REPO_ID = "local/xekbc_merged_nao_amir_lbr"
 ENV = {"HF_HUB_OFFLINE": "1", "PATH": "/usr/bin:/bin"}
 
-# build-dataset's own defaults: the cut-off chosen from the capture, the velocity over 0.6 s.
+# build-dataset's own defaults: the cut-off chosen from the capture, the velocity over 0.4 s.
 COMMAND_DEFAULTS = {
     "demo_options": DemonstrationOptions(smoothing_hz=DATASET_SMOOTHING),
     "velocity_frames": DATASET_VELOCITY_FRAMES,

@@ -181,7 +181,7 @@ def test_velocity_frames_below_one_are_refused(nao_k: Path) -> None:
         small_config(read_info(nao_k).meta, velocity_frames=0)
 
 
-def test_auto_velocity_frames_span_0_6_s_at_the_datasets_rate(tmp_path: Path) -> None:
+def test_auto_velocity_frames_span_0_4_s_at_the_datasets_rate(tmp_path: Path) -> None:
     import argparse
 
     from dataset_builders import BuildOptions, build_datasets
@@ -191,7 +191,7 @@ def test_auto_velocity_frames_span_0_6_s_at_the_datasets_rate(tmp_path: Path) ->
     from lerobot_xekbc.errors import XekbcError
     from lerobot_xekbc.resources import bundled_demo
 
-    assert [velocity_frames_at("auto", fps) for fps in (25, 30, 50, 60, 1)] == [15, 18, 30, 36, 1]
+    assert [velocity_frames_at("auto", fps) for fps in (25, 30, 50, 2)] == [10, 12, 20, 1]
     assert velocity_frames_value("auto") == "auto" and velocity_frames_value("5") == 5
     for bad in ("0", "-2", "1.5", "fast"):
         with pytest.raises(argparse.ArgumentTypeError, match="an integer >= 1 or auto"):
@@ -205,5 +205,5 @@ def test_auto_velocity_frames_span_0_6_s_at_the_datasets_rate(tmp_path: Path) ->
     options = BuildOptions(progress=False, fps=20, segments=((0.0, 3.0),), velocity_frames="auto")
     root = build_datasets([bundled_demo()], ["nao"], tmp_path / "auto", options).datasets["nao"]
     info = read_info(root)
-    assert info.fps == 20 and info.velocity_frames == 12  # 0.6 s
-    assert "12 frames before" in (root / "README.md").read_text()
+    assert info.fps == 20 and info.velocity_frames == 8
+    assert "8 frames before" in (root / "README.md").read_text()

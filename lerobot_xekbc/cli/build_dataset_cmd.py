@@ -21,7 +21,7 @@ from lerobot_xekbc.errors import XekbcError
 from lerobot_xekbc.validation import AT_LEAST_1, check_option
 
 # A policy's dataset is built as noisy captures of one's own need it (docs/policy.md, "Captures like
-# real ones"): the cut-off chosen from the capture, the velocity over 0.6 s. The energy-guided selection
+# real ones"): the cut-off chosen from the capture, the velocity over 0.4 s. The energy-guided selection
 # scores with the embodiment model, whose scale holds at DEFAULT_SMOOTHING, so it reads at that.
 DATASET_SMOOTHING = AUTO_SMOOTHING
 SELECTION_SMOOTHING = DEFAULT_SMOOTHING
@@ -103,7 +103,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         default=DATASET_VELOCITY_FRAMES,
         metavar="K|auto",
         help="observation.xekbc_previous_state holds q_(t-K), the state K frames back (default auto: "
-        "0.6 s, 18 frames at 30 fps; 1 is the paper's q_(t-1)): xekbc_ibc's velocity over K frames, which "
+        "0.4 s, 12 frames at 30 fps; 1 is the paper's q_(t-1)): xekbc_ibc's velocity over K frames, which "
         "a policy trained on the dataset takes unless told another (docs/policy.md)",
     )
     parser.add_argument("--num-workers", type=int, default=1, help="processes converting demos in parallel")
