@@ -134,15 +134,20 @@ def assert_clear(card: RobotCard, q: np.ndarray) -> None:
     assert np.all(q >= card.model.lower) and np.all(q <= card.model.upper), card.name
 
 
+def guarded_and_bare(datasets: dict[str, Path], robot: str):  # noqa: ANN201
+    """A robot's card, its units, and the processors of its dataset with the guard and without."""
+    card = load_card(robot)
+    _, pre, post = processors(datasets[robot])
+    _, bare_pre, unguarded = processors(datasets[robot], collision_guard=False)
+    return card, card_units(card), (pre, post), (bare_pre, unguarded)
+
+
 @pytest.mark.parametrize("robot", ["mh5", "so101"])
 def test_a_target_into_the_floor_comes_back_clear_and_inside_the_limits(
     datasets: dict[str, Path], robot: str
 ) -> None:
-    card = load_card(robot)
-    units = card_units(card)
-    _, pre, post = processors(datasets[robot])
+    card, units, (pre, post), (bare_pre, unguarded) = guarded_and_bare(datasets, robot)
     assert any(isinstance(s, CollisionGuardStep) for s in post.steps)
-    _, bare_pre, unguarded = processors(datasets[robot], collision_guard=False)
     for present, target in floor_pairs(card):
         state, commanded = units.from_chain(present, 40.0), units.from_chain(target, 60.0)
         out = act(pre, post, state, commanded)
@@ -158,10 +163,7 @@ def test_a_target_into_the_floor_comes_back_clear_and_inside_the_limits(
 def test_a_clear_target_passes_bit_for_bit_and_a_batch_is_guarded_row_by_row(
     datasets: dict[str, Path],
 ) -> None:
-    card = load_card("so101")
-    units = card_units(card)
-    _, pre, post = processors(datasets["so101"])
-    _, bare_pre, unguarded = processors(datasets["so101"], collision_guard=False)
+    card, units, (pre, post), (bare_pre, unguarded) = guarded_and_bare(datasets, "so101")
     assert not any(isinstance(s, CollisionGuardStep) for s in unguarded.steps)
     present, target = floor_pairs(card, count=1)[0]
     home = units.from_chain(card.home_q, 30.0)
