@@ -16,13 +16,14 @@ line cut. Run:
 
     .venv/bin/python benchmarks/multimodal_task.py [--robot nao] [--seeds 1000 1 2 3 4] [--act] \
         [--laps 0.5] [--frames 75] [--steps 1200] [--batch-size 150] [--energies mlp quadratic wells] \
-        [--mlp KEY=VALUE ...] [--wells KEY=VALUE ...] [--mlp-config CONFIG.json] [--use-amp] \
-        [--search-sizes 1024x6 4096x10]
+        [--mlp KEY=VALUE ...] [--quadratic KEY=VALUE ...] [--wells KEY=VALUE ...] \
+        [--mlp-config CONFIG.json] [--use-amp] [--search-sizes 1024x6 4096x10]
 
 ``xekbc_ibc`` is trained in-process as ``lerobot-train`` would (``policy.training``), on the demo's
-network and batch size for ``--steps``, with the MLP energy of the paper (uniform counter-examples,
-the search started uniformly), with the demo's quadratic energy, and with two quadratic wells per
-state (``energy=wells``, each step the centre of the previous step's well); ``--act`` also trains
+network and batch size for ``--steps``, with the MLP energy of the paper over the paper's state
+(uniform counter-examples, the search started uniformly, no clock), with the demo's quadratic
+energy, and with two quadratic wells per state (``energy=wells``, each step the
+centre of the previous step's well); ``--act`` also trains
 LeRobot's ACT with ``lerobot-train`` (configs/train/act_demo.json, seed 1000) and rolls it out the
 same way.
 """
@@ -51,7 +52,14 @@ sys.path.insert(0, str(Path(__file__).parent))
 from policy_rollout import demo_options, overrides, policy_options, untrained_policy  # noqa: E402
 
 MOTIONS = ("circle", "circle_cw")
-MLP = ["energy=mlp", "counter_examples=uniform", "inference_iterations=3", "inference_start=uniform"]
+# The paper's MLP energy over the paper's state (no clock), on the demo's network and batch size.
+MLP = [
+    "energy=mlp",
+    "counter_examples=uniform",
+    "inference_iterations=3",
+    "inference_start=uniform",
+    "clock_input=false",
+]
 QUADRATIC: list[str] = []  # the demo's options as they are
 # The demo's options with two quadratic wells per state, each step the centre of the previous step's well.
 WELLS = ["energy=wells", "energy_modes=2", "inference=minimum", "inference_start=previous_step"]
@@ -126,15 +134,25 @@ def in_process(  # noqa: ANN201
     schedule: Schedule,
     seed: int,
     use_amp: bool,
+    timestamps: torch.Tensor,
 ):
-    """An ``xekbc_ibc`` policy trained in this process on ``frames`` (``episode_tensors(root)``) as
-    ``schedule`` says (in bfloat16 autocast with ``use_amp``, as ``--policy.use_amp=true``)."""
+    """An ``xekbc_ibc`` policy trained in this process on ``frames`` (``episode_tensors(root)``, each
+    frame's time in its episode ``timestamps``) as ``schedule`` says (in bfloat16 autocast with
+    ``use_amp``, as ``--policy.use_amp=true``)."""
     from lerobot_xekbc.policy.training import train_in_process
 
     policy, _, _ = untrained_policy(root, f"local/xekbc_{robot}", seed, schedule.options)
     states, previous, actions = frames
     train_in_process(
-        policy, states, actions, schedule.steps, schedule.batch_size, seed, previous=previous, use_amp=use_amp
+        policy,
+        states,
+        actions,
+        schedule.steps,
+        schedule.batch_size,
+        seed,
+        previous=previous,
+        use_amp=use_amp,
+        timestamps=timestamps if policy.config.clock_input else None,
     )
     return policy
 
@@ -202,6 +220,13 @@ def main() -> None:
         "--wells", action="append", default=[], metavar="KEY=VALUE", help="an option of the wells energy"
     )
     parser.add_argument(
+        "--quadratic",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="an option of the quadratic energy over the demo's",
+    )
+    parser.add_argument(
         "--energies", nargs="+", choices=("mlp", "quadratic", "wells"), default=["mlp", "quadratic", "wells"]
     )
     parser.add_argument("--act", action="store_true", help="also train and roll out LeRobot's ACT")
@@ -216,7 +241,9 @@ def main() -> None:
     )
     parser.add_argument("--keep", type=Path, help="keep the datasets and checkpoints in this folder")
     args = parser.parse_args()
+    from lerobot_xekbc.datasets import read_info
     from lerobot_xekbc.policy.offline_metrics import step_shares
+    from lerobot_xekbc.policy.training import frame_timestamps
     from lerobot_xekbc.sim.controllers import InProcessController, PolicyController
 
     with tempfile.TemporaryDirectory() as tmp:
@@ -229,17 +256,18 @@ def main() -> None:
         )
         schedules = {
             "mlp": paper_schedule(args.mlp_config, args.mlp) if args.mlp_config else demo(MLP + args.mlp),
-            "quadratic": demo(QUADRATIC),
+            "quadratic": demo(QUADRATIC + args.quadratic),
             "wells": demo(WELLS + args.wells),
         }
         frames = episode_tensors(root)
         states, previous, actions = frames
+        timestamps = frame_timestamps(read_info(root, f"local/xekbc_{args.robot}"))
         for name in args.energies:
             for seed in args.seeds:
                 start = time.perf_counter()
-                policy = in_process(root, args.robot, frames, schedules[name], seed, args.use_amp)
+                policy = in_process(root, args.robot, frames, schedules[name], seed, args.use_amp, timestamps)
                 seconds = time.perf_counter() - start
-                shares = step_shares(policy, states, actions, previous)
+                shares = step_shares(policy, states, actions, previous, timestamps=timestamps)
                 measures, _ = which_path(InProcessController(policy), root)
                 counts.setdefault(name, []).append(verdict(measures))
                 print(report(name, seed, measures, seconds), flush=True)
@@ -253,7 +281,7 @@ def main() -> None:
                     kept = config.inference_samples, config.inference_iterations
                     config.inference_samples, config.inference_iterations = samples, rounds
                     try:
-                        wider = step_shares(policy, states, actions, previous)
+                        wider = step_shares(policy, states, actions, previous, timestamps=timestamps)
                     finally:
                         config.inference_samples, config.inference_iterations = kept
                     print(

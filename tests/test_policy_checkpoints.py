@@ -232,6 +232,10 @@ def test_the_model_card_says_how_to_install_the_plugin_and_what_the_policy_expec
     config.velocity_frames = 4
     spanned = str(XekbcIBCPolicy(config).generate_model_card("someone/three_joints", "xekbc_ibc", None, None))
     assert "s_t = (q_t, (q_t - q_(t-4)) / 4)" in spanned and "keeps the last 4 frames" in spanned
+    assert "time since `reset()`" not in spanned
+    config.clock_input, config.clock_seconds, config.clock_fps = True, 8.0, 60.0
+    clocked = str(XekbcIBCPolicy(config).generate_model_card("someone/three_joints", "xekbc_ibc", None, None))
+    assert "the time since `reset()` over 8 s, counted in calls at 60 Hz" in clocked
 
 
 def test_the_simulator_names_the_conversion_for_an_older_checkpoint(tmp_path: Path) -> None:

@@ -16,7 +16,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         description="Write the xekbc_ibc options of configs/train/ for a dataset, with the number of steps that "
         f"makes the template's epochs over the dataset's frames ({paper}: the paper's, but 500 for AMIR where "
         "the paper has 340; the SO-101's the demo's options at twice its steps), and no fewer "
-        "than the template's own steps for a short dataset, for `lerobot-train --config_path FILE`.",
+        "than the template's own steps for a short dataset, for `lerobot-train --config_path FILE`. For a "
+        "dataset built with a velocity over several frames (build-dataset's defaults) the policy takes that "
+        "span, and with the demo and so101 templates the time since the episode's start as well.",
     )
     parser.add_argument("dataset", type=Path, metavar="ROOT", help="the LeRobotDataset to train on")
     parser.add_argument("--out", type=Path, required=True, help="the config file (.json) to write")
@@ -59,6 +61,8 @@ def run(args: argparse.Namespace) -> int:
     write_json(args.out, config)
     frames = config["policy"].get("velocity_frames", 1)
     spans = f", velocity over {frames} frames" if frames > 1 else ""
+    if config["policy"].get("clock_input"):
+        spans += ", the time since the episode's start as an input (the clock)"
     print(f"{args.out}: template {name}, {schedule.describe()}{spans}")
     print(f"train with: lerobot-train --config_path {args.out} --output_dir DIR")
     return 0

@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 from lerobot.configs import NormalizationMode, PreTrainedConfig
 from lerobot.optim import AdamConfig
 from lerobot.utils.constants import ACTION, OBS_STATE
+from torch import Tensor
 
 from lerobot_xekbc.datasets.reader import EMBODIMENT
 from lerobot_xekbc.ebm.precision import warn_if_bfloat16_is_emulated
@@ -56,6 +57,17 @@ class XekbcIBCConfig(PreTrainedConfig):
             --velocity-frames N``, stated in meta/xekbc.json); a window reaches n frames back itself.
             None (the default): the span of the dataset's column when the policy is made for a dataset
             (:meth:`follow_dataset`), 1 for a window or a dataset without one; saved resolved.
+        clock_input: Whether the energy also takes the time since the episode's start, t / ``clock_seconds``
+            clipped to [0, 1] and mapped onto [-1, 1]: while training each frame's ``timestamp``, at run
+            time the calls since ``reset()`` at ``clock_fps``. It carries the motion's phase through a
+            turn so slow that the velocity alone lets a rollout slow down with it and stop there
+            (docs/policy.md, "A clock through slow turns"); ``xekbc train-config`` turns it on with
+            the demo and so101 templates for a dataset whose velocity spans several frames.
+        clock_seconds: The span of the clock input (s); None (the default): the dataset's longest
+            episode, resolved where the processors are made and saved resolved.
+        clock_fps: The rate (Hz) the policy is called at, which turns its calls into the clock's
+            seconds; None (the default): the dataset's frame rate, resolved and saved as
+            ``clock_seconds`` is.
         normalization_mapping: LeRobot's per-feature normalisation, IDENTITY for every type: the
             policy's own normaliser steps in the processors do the work.
         energy: ``"mlp"``, the paper's MLP over (s, a) with Leaky ReLU (eq. 32), or ``"quadratic"``,
@@ -130,6 +142,9 @@ class XekbcIBCConfig(PreTrainedConfig):
     n_obs_steps: int = 2
     previous_state: str = "column"
     velocity_frames: int | None = None
+    clock_input: bool = False
+    clock_seconds: float | None = None
+    clock_fps: float | None = None
     normalization_mapping: dict[str, NormalizationMode] = field(
         default_factory=lambda: {"STATE": NormalizationMode.IDENTITY, "ACTION": NormalizationMode.IDENTITY}
     )
@@ -176,6 +191,10 @@ class XekbcIBCConfig(PreTrainedConfig):
             )
         if self.velocity_frames is not None and self.velocity_frames < 1:
             raise ValueError(f"velocity_frames must be >= 1, got {self.velocity_frames}")
+        for name in ("clock_seconds", "clock_fps"):
+            value = getattr(self, name)
+            if value is not None and not (math.isfinite(value) and value > 0):
+                raise ValueError(f"{name} must be a positive number or None, got {value}")
         if self.inference not in INFERENCE_METHODS:
             raise ValueError(f"inference must be one of {INFERENCE_METHODS}, got '{self.inference}'")
         if self.inference_start not in INFERENCE_STARTS:
@@ -233,13 +252,31 @@ class XekbcIBCConfig(PreTrainedConfig):
         feature = (self.input_features or {}).get(EMBODIMENT)
         return int(feature.shape[0]) if feature is not None else 0
 
-    def follow_dataset(self, column_frames: int | None) -> None:
+    def follow_dataset(
+        self, column_frames: int | None, fps: float | None = None, longest_seconds: float | None = None
+    ) -> None:
         """Resolve an unset ``velocity_frames``: the dataset column's span ``column_frames`` (the k of
         its q_(t-k), None without such a column) with ``previous_state="column"``, else 1. A set value is
-        kept, and checked against the column where the processors are made."""
+        kept, and checked against the column where the processors are made. With ``clock_input``, an
+        unset ``clock_fps`` and ``clock_seconds`` take the dataset's ``fps`` and ``longest_seconds``."""
         if self.velocity_frames is None:
             column = column_frames if self.previous_state == "column" else None
             self.velocity_frames = column or 1
+        if self.clock_input:
+            if self.clock_fps is None and fps:
+                self.clock_fps = float(fps)
+            if self.clock_seconds is None and longest_seconds:
+                self.clock_seconds = float(longest_seconds)
+
+    def clock(self, seconds: Tensor) -> Tensor:
+        """The clock input (..., 1) for times ``seconds`` (...,) since the episode's start."""
+        if self.clock_seconds is None:
+            raise ValueError(
+                "xekbc_ibc: clock_input needs clock_seconds (the dataset's longest episode, resolved "
+                "where the processors are made for a dataset); set --policy.clock_seconds"
+            )
+        share = (seconds.float() / self.clock_seconds).clamp(0.0, 1.0)
+        return (2.0 * share - 1.0).unsqueeze(-1)
 
     def state_noise_at(self, fps: float | None) -> float:
         """The training state noise std (rad) for a dataset at ``fps`` (``state_noise_std`` where the

@@ -38,7 +38,7 @@ pip install {plugin}
 
 - One frame per call is enough: the policy keeps {kept} for the velocity, and `reset()`
   forgets {them} at the start of an episode. A two-frame window (batch, 2, joints) of q_(t-{frames}) and
-  q_t works as well.
+  q_t works as well.{clock}
 - The pre-processor normalises with the training data's statistics (saved in this repository's
   processor files); the post-processor clips the chosen step to one frame's travel at the joint
   speed limits {speed_limits}, adds it to q_t and clips to the joint limits {limits}. The policy
@@ -65,6 +65,18 @@ target = post(policy.select_action(pre({{"observation.state": q}})))  # q: (1, j
 ## Training
 {training}
 """
+
+
+def _clock(config: XekbcIBCConfig) -> str:
+    """The card's line on the clock input, empty without one."""
+    if not getattr(config, "clock_input", False):
+        return ""
+    span = f"{config.clock_seconds:g} s" if config.clock_seconds else "the longest training episode"
+    rate = f"{config.clock_fps:g} Hz" if config.clock_fps else "the training data's rate"
+    return (
+        f"\n- The energy also takes the time since `reset()` over {span}, counted in calls at {rate}: "
+        "call `reset()` when an episode starts and the policy once per frame."
+    )
 
 
 def _names(dataset_meta: Any) -> str:
@@ -141,6 +153,7 @@ def model_card(
         joint_names=_names(dataset_meta),
         limits="when the training dataset stated them" if config.clip_to_joint_limits else "(turned off)",
         speed_limits="at the training data's fps" if config.clip_to_speed_limits else "(turned off)",
+        clock=_clock(config),
         energy=config.energy,
         layers=config.num_layers,
         width=config.hidden_dim,

@@ -26,6 +26,7 @@ from lerobot_xekbc.policy.configuration_xekbc_ibc import XekbcIBCConfig
 from lerobot_xekbc.policy.model_card import model_card
 from lerobot_xekbc.policy.processor_steps import MEAN_STEP, OBS_PREVIOUS_STATE, OBS_SCALED_STATE, OBS_VELOCITY
 
+TIMESTAMP = "timestamp"  # every LeRobot frame's time since its episode's start (s)
 LEGACY_BUFFERS = ("state_low", "state_high", "velocity_scale", "action_low", "action_high", "action_mean")
 
 
@@ -41,9 +42,9 @@ class LegacyCheckpointError(XekbcError, ValueError):
 
 
 def make_energy(config: XekbcIBCConfig, dof: int) -> EnergyMLP | QuadraticEnergy | WellsEnergy:
-    """The energy network the configuration names, over states of 2 x ``dof`` (and the embodiment
-    vector, when the inputs have one) and steps of ``dof``."""
-    state_dim = 2 * dof + config.embodiment_dim
+    """The energy network the configuration names, over states of 2 x ``dof`` (and the clock and the
+    embodiment vector, when it takes them) and steps of ``dof``."""
+    state_dim = 2 * dof + int(config.clock_input) + config.embodiment_dim
     if config.energy == "wells":
         return WellsEnergy(
             state_dim,
@@ -93,6 +94,7 @@ class XekbcIBCPolicy(PreTrainedPolicy):
         self.energy = make_energy(config, config.robot_state_feature.shape[0])
         self._scaled_history: list[Tensor] = []
         self._previous_step: Tensor | None = None
+        self._calls = 0
         self._generator: torch.Generator | None = None
 
     # training -----------------------------------------------------------------------------------
@@ -134,20 +136,29 @@ class XekbcIBCPolicy(PreTrainedPolicy):
         value = loss.mean() if reduction == "none" else loss
         return loss, {"info_nce": float(value.detach())}
 
-    def _state(self, batch: dict[str, Tensor], position: Tensor, velocity: Tensor) -> Tensor:
-        """The energy's state: normalised q_t and velocity, then the embodiment vector if it takes one."""
-        if not self.config.embodiment_dim:
-            return torch.cat((position, velocity), dim=-1)
-        body = _require(batch, EMBODIMENT).to(position.dtype)
-        if body.ndim == 3:  # a two-frame window: the body is the same in both
-            body = body[:, -1]
-        return torch.cat((position, velocity, body), dim=-1)
+    def _state(
+        self, batch: dict[str, Tensor], position: Tensor, velocity: Tensor, seconds: Tensor | None = None
+    ) -> Tensor:
+        """The energy's state: normalised q_t and velocity, then the clock at ``seconds`` (B,) and the
+        embodiment vector if it takes them."""
+        parts = [position, velocity]
+        if self.config.clock_input:
+            if seconds is None:
+                seconds = _require(batch, TIMESTAMP)
+            parts.append(self.config.clock(seconds.reshape(-1)).to(position.dtype))
+        if self.config.embodiment_dim:
+            body = _require(batch, EMBODIMENT).to(position.dtype)
+            if body.ndim == 3:  # a two-frame window: the body is the same in both
+                body = body[:, -1]
+            parts.append(body)
+        return torch.cat(parts, dim=-1)
 
     # inference ----------------------------------------------------------------------------------
     def reset(self) -> None:
         """Forget the previous frame and step (new episode) and renew the search's seed."""
         self._scaled_history = []
         self._previous_step = None
+        self._calls = 0
         if self.config.inference_seed is not None:
             device = next(self.energy.parameters()).device
             self._generator = torch.Generator(device=device).manual_seed(self.config.inference_seed)
@@ -174,7 +185,9 @@ class XekbcIBCPolicy(PreTrainedPolicy):
     @flush_denormals()
     def select_action(self, batch: dict[str, Tensor], **kwargs) -> Tensor:  # noqa: ANN003
         """The normalised joint step argmin_a E(s_t, a) (B, A); with a single frame per call, the
-        velocity is taken from the frame ``velocity_frames`` calls before."""
+        velocity is taken from the frame ``velocity_frames`` calls before, and the clock (with
+        ``clock_input``) from the calls since ``reset()``, unless the batch holds each row's
+        ``timestamp`` (frames of a dataset)."""
         mean_step = _require(batch, MEAN_STEP)
         position = _require(batch, OBS_STATE)
         scaled = _require(batch, OBS_SCALED_STATE)
@@ -183,7 +196,13 @@ class XekbcIBCPolicy(PreTrainedPolicy):
         remembered = self._remembered_velocity(scaled)
         velocity = batch.get(OBS_VELOCITY)
         velocity = remembered if velocity is None else velocity / self.config.velocity_span
-        state = self._state(batch, position, velocity)
+        seconds = None
+        if self.config.clock_input and TIMESTAMP not in batch:  # frame by frame: the calls since reset()
+            seconds = torch.full(
+                (position.shape[0],), self._calls / self._clock_fps(), device=position.device
+            )
+        self._calls += 1
+        state = self._state(batch, position, velocity, seconds)
         previous_step = self._previous_step
         if previous_step is not None and previous_step.shape[0] != state.shape[0]:
             previous_step = None
@@ -201,6 +220,14 @@ class XekbcIBCPolicy(PreTrainedPolicy):
         if self.config.inference_start == "previous_step":
             self._previous_step = step.clone()
         return step
+
+    def _clock_fps(self) -> float:
+        if self.config.clock_fps is None:
+            raise ValueError(
+                "xekbc_ibc: clock_input needs clock_fps (the dataset's frame rate, resolved where the "
+                "processors are made for a dataset); set --policy.clock_fps"
+            )
+        return self.config.clock_fps
 
     @torch.no_grad()
     def predict_action_chunk(self, batch: dict[str, Tensor], **kwargs) -> Tensor:  # noqa: ANN003

@@ -42,6 +42,19 @@ def own_action_rollout(policy, states: torch.Tensor) -> torch.Tensor:  # noqa: A
     return torch.cat(path)
 
 
+def _windows(policy, previous: torch.Tensor, states: torch.Tensor, seconds: torch.Tensor | None) -> dict:  # noqa: ANN001
+    """A batch of demonstrated windows (q_(t-k), q_t), with each row's ``timestamp`` for a policy
+    that takes the clock (``seconds``, or frame t of one episode at t / its ``clock_fps``)."""
+    batch = {OBS_STATE: torch.stack((previous, states), 1)}
+    config = getattr(policy, "config", None)
+    if getattr(config, "clock_input", False):
+        if seconds is None:
+            lag = _velocity_frames(policy)
+            seconds = torch.arange(lag, lag + len(states), dtype=torch.float32) / config.clock_fps
+        batch["timestamp"] = seconds
+    return batch
+
+
 def _velocity_frames(policy) -> int:  # noqa: ANN001
     """Frames the policy's velocity spans (1 for a stand-in without an xekbc_ibc configuration)."""
     return int(getattr(getattr(policy, "config", None), "velocity_span", 1))
@@ -55,9 +68,7 @@ def teacher_forced_error(policy, states: torch.Tensor, actions: torch.Tensor) ->
     lag = _velocity_frames(policy)
     policy.eval()
     policy.reset()
-    predicted = (
-        policy.select_action({OBS_STATE: torch.stack((states[:-lag], states[lag:]), 1)}) - states[lag:]
-    )
+    predicted = policy.select_action(_windows(policy, states[:-lag], states[lag:], None)) - states[lag:]
     demonstrated = actions[lag:] - states[lag:]
     return float((predicted - demonstrated).norm(dim=1).mean() / demonstrated.norm(dim=1).mean())
 
@@ -87,19 +98,21 @@ def step_shares(
     actions: torch.Tensor,
     previous: torch.Tensor | None = None,
     rest: float = 0.1,
+    timestamps: torch.Tensor | None = None,
 ) -> StepShares:
     """The policy's step from each demonstrated window against the demonstrated step, frame by frame
     (``StepShares``): a pick of the right direction but short says the rollout will lag, one off the
     line that it will cut the path. ``previous`` (T, A) is every frame's q_(t-k) (the dataset's
     column, which keeps episodes apart); without it the windows are frames (t-k, t) of one episode,
-    k the policy's ``velocity_frames``.
+    k the policy's ``velocity_frames``; ``timestamps`` (T,) every frame's time since its episode's
+    start, for a policy that takes the clock (without it, frame t of the one episode at t / fps).
     Frames whose step is under ``rest`` of the median step (the arm at rest) are left out."""
     lag = _velocity_frames(policy)
     if previous is None:
         states, previous, actions = states[lag:], states[:-lag], actions[lag:]
     policy.eval()
     policy.reset()
-    picked = policy.select_action({OBS_STATE: torch.stack((previous, states), 1)}) - states
+    picked = policy.select_action(_windows(policy, previous, states, timestamps)) - states
     demonstrated = actions - states
     length = demonstrated.norm(dim=1)
     moving = length > rest * length.median()
@@ -125,9 +138,7 @@ def correction_gain(policy, states: torch.Tensor, offset: float = 0.03) -> float
     for sign in (1.0, -1.0):
         shift = sign * offset * outward
         policy.reset()
-        step = policy.select_action({OBS_STATE: torch.stack((q_previous + shift, q + shift), 1)}) - (
-            q + shift
-        )
+        step = policy.select_action(_windows(policy, q_previous + shift, q + shift, None)) - (q + shift)
         along.append((step * outward).sum(dim=1).mean())
     return float((along[1] - along[0]) / (2 * offset))
 

@@ -99,6 +99,20 @@ def check_velocity_frames(config: XekbcIBCConfig, info: DatasetInfo | None) -> N
         )
 
 
+def longest_episode_seconds(info: DatasetInfo | None, dataset_stats: dict[str, Any] | None) -> float | None:
+    """The dataset's longest episode (s): its episodes' lengths over its frame rate, else the largest
+    ``timestamp`` in its statistics plus one frame; None where neither is known."""
+    if info is not None:
+        episodes = getattr(info.meta, "episodes", None)
+        if episodes is not None and "length" in getattr(episodes, "column_names", ()):
+            return float(max(episodes["length"])) / info.fps
+    stamp = (dataset_stats or {}).get("timestamp", {}).get("max")
+    if stamp is None:
+        return None
+    frame = 1.0 / info.fps if info is not None else 0.0
+    return float(torch.as_tensor(stamp).max()) + frame
+
+
 def collision_guard_step(
     config: XekbcIBCConfig, info: DatasetInfo | None, state_cache: StateCacheStep
 ) -> CollisionGuardStep | None:
@@ -153,7 +167,11 @@ def make_xekbc_ibc_pre_post_processors(
     (``collision_guard_step``)."""
     meta = dataset_meta if dataset_meta is not None else getattr(config, "_runtime_dataset_meta", None)
     info = dataset_info(meta)
-    config.follow_dataset(info.column_frames if info is not None else None)  # an unset k: the column's
+    config.follow_dataset(  # an unset k: the column's; an unset clock: the dataset's rate and longest episode
+        info.column_frames if info is not None else None,
+        info.fps if info is not None else None,
+        longest_episode_seconds(info, dataset_stats),
+    )
     check_velocity_frames(config, info)
     if statistics is None:
         statistics = _statistics(config, dataset_stats, info)

@@ -21,6 +21,12 @@ TEMPLATE_EPOCHS = PAPER_EPOCHS | {"amir": 500, "so101": 600}
 # The main job's schedule: 600 steps of 150 on the bundled demo's 299 frames.
 DEMO_EPOCHS = 300
 TEMPLATES = (*TEMPLATE_EPOCHS, "demo")
+# The templates whose policy takes the clock on a dataset built with a velocity over several frames
+# (``xekbc build-dataset``'s defaults for a capture): there it carries the motion through slow turns
+# (58 of 60 real-looking takes follow against 43), where on the bundled demo built as the paper (a
+# one-frame velocity) it made the demo policy's own-action rollout worse (docs/policy.md, "A clock
+# through slow turns").
+CLOCKED_TEMPLATES = ("demo", "so101")
 
 
 def steps_per_epoch(frames: int, batch_size: int) -> int:
@@ -95,10 +101,13 @@ def training_config(
     """The template's options for the dataset ``repo_id`` at ``root``, with ``steps`` (and
     ``save_freq``) for ``epochs`` over its ``frames``; by default the template's epochs, and then no
     fewer steps than the template's own (a short capture). A dataset whose previous-state column
-    holds q_(t-k), ``velocity_frames`` k > 1, sets the policy's velocity span to it."""
+    holds q_(t-k), ``velocity_frames`` k > 1, sets the policy's velocity span to it, and gives the
+    policy of a template in ``CLOCKED_TEMPLATES`` the clock input (unless the template says)."""
     config = template(name)
     if velocity_frames > 1 and config["policy"].get("previous_state", "column") == "column":
         config["policy"]["velocity_frames"] = velocity_frames
+        if name in CLOCKED_TEMPLATES:
+            config["policy"].setdefault("clock_input", True)
     floor = int(config["steps"]) if epochs is None else 0
     schedule = Schedule(
         frames, int(batch_size or config["batch_size"]), int(epochs or template_epochs(name)), floor

@@ -21,6 +21,11 @@ def dataset_tensors(info: DatasetInfo) -> tuple[torch.Tensor, torch.Tensor]:
     return torch.as_tensor(frames[STATE]).float(), torch.as_tensor(frames[ACTION]).float()
 
 
+def frame_timestamps(info: DatasetInfo) -> torch.Tensor:
+    """(T,) ``timestamp`` of every frame of a dataset (its time since its episode's start, s)."""
+    return torch.as_tensor(read_frames(info, ("timestamp",))["timestamp"]).float().reshape(-1)
+
+
 def epoch_batches(frames: int, batch_size: int, generator: torch.Generator) -> Iterator[torch.Tensor]:
     """Frame indices batch by batch, as ``lerobot-train``'s loader draws them: every epoch a new
     shuffle of all frames, cut into batches of ``batch_size`` and a last, smaller one (no drop_last)."""
@@ -37,23 +42,32 @@ def train_in_process(
     seed: int,
     previous: torch.Tensor | None = None,
     use_amp: bool = False,
+    timestamps: torch.Tensor | None = None,
 ) -> None:  # noqa: ANN001
     """``steps`` Adam updates of ``policy`` with LeRobot's two-frame window and its loader's batches
     (``epoch_batches``), as ``lerobot-train`` feeds them; a quick path for benchmarks and tests.
     ``previous`` (T, A) is every frame's q_(t-k), k the policy's ``velocity_frames`` (the dataset's
     previous-state column, which keeps episodes apart); without it the frames are one episode (its
     first frame standing in before it). ``use_amp``
-    runs the loss under bfloat16 autocast, as ``lerobot-train --policy.use_amp=true`` does on a CPU."""
+    runs the loss under bfloat16 autocast, as ``lerobot-train --policy.use_amp=true`` does on a CPU.
+    ``timestamps`` (T,) is every frame's time since its episode's start (LeRobot's ``timestamp``),
+    which a policy with ``clock_input`` takes; without it, frame t of the one episode is at t / fps."""
     optimiser = torch.optim.Adam(policy.parameters(), lr=policy.config.optimizer_lr)
     generator = torch.Generator().manual_seed(seed)
     lag = policy.config.velocity_span
     batches = epoch_batches(len(states), batch_size, generator)
+    if timestamps is None and policy.config.clock_input:
+        if previous is not None:
+            raise ValueError("a policy with clock_input needs the frames' timestamps beside `previous`")
+        timestamps = torch.arange(len(states), dtype=torch.float32) / policy.config.clock_fps
     with flush_denormals():
         policy.train()
         for _ in range(steps):
             index = next(batches)
             before = states[(index - lag).clamp_min(0)] if previous is None else previous[index]
             batch = {OBS_STATE: torch.stack((before, states[index]), 1), "action": actions[index]}
+            if timestamps is not None:
+                batch["timestamp"] = timestamps[index]
             with torch.autocast("cpu", dtype=torch.bfloat16, enabled=use_amp):
                 loss, _ = policy.forward(batch)
             optimiser.zero_grad()
