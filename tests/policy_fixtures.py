@@ -8,6 +8,8 @@ the same recipe again with today's code.
 from __future__ import annotations
 
 import json
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -124,3 +126,21 @@ def probe_sequence() -> torch.Tensor:
     """(T, 1, 3) single frames fed one by one (the policy keeps the previous one)."""
     states, _, _ = frames()
     return states[:12].unsqueeze(1)
+
+
+def lerobot_train(tmp_path: Path, name: str, *options: str) -> subprocess.CompletedProcess:
+    """LeRobot's own ``lerobot-train`` with ``options`` for two steps, offline, its run in
+    ``tmp_path / name`` (the checkpoint in ``checkpoints/last/pretrained_model``)."""
+    return subprocess.run(
+        [
+            str(Path(sys.executable).parent / "lerobot-train"),
+            *options,
+            "--steps=2",
+            "--save_freq=2",
+            f"--output_dir={tmp_path / name}",
+        ],
+        capture_output=True,
+        text=True,
+        env={"HF_HUB_OFFLINE": "1", "PATH": "/usr/bin:/bin"},
+        cwd=tmp_path,
+    )

@@ -4,16 +4,12 @@
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 import torch
-from policy_fixtures import FRAMES_PER_EPISODE, REPO_ID, small_config, write_dataset
+from policy_fixtures import FRAMES_PER_EPISODE, REPO_ID, lerobot_train, small_config, write_dataset
 
-LEROBOT_BIN = Path(sys.executable).parent
-ENV = {"HF_HUB_OFFLINE": "1", "PATH": "/usr/bin:/bin"}
 FPS = 30
 SEED = 2  # without the clock this seed's AMIR policy stalls on take 5 (0.49 of the path size, pace 0.40)
 
@@ -120,27 +116,19 @@ def test_lerobot_train_feeds_the_clock_and_the_checkpoint_counts_its_calls(
     from lerobot_xekbc.datasets import read_info
     from lerobot_xekbc.policy.with_processors import PolicyWithProcessors
 
-    run = subprocess.run(
-        [
-            str(LEROBOT_BIN / "lerobot-train"),
-            "--policy.type=xekbc_ibc",
-            "--dataset.repo_id=local/xekbc_nao",
-            f"--dataset.root={nao_two_episodes}",
-            "--batch_size=16",
-            "--policy.hidden_dim=16",
-            "--policy.num_layers=1",
-            "--policy.clock_input=true",
-            "--policy.push_to_hub=false",
-            "--policy.device=cpu",
-            "--num_workers=0",
-            "--steps=2",
-            "--save_freq=2",
-            f"--output_dir={tmp_path / 'run'}",
-        ],
-        capture_output=True,
-        text=True,
-        env=ENV,
-        cwd=tmp_path,
+    run = lerobot_train(
+        tmp_path,
+        "run",
+        "--policy.type=xekbc_ibc",
+        "--dataset.repo_id=local/xekbc_nao",
+        f"--dataset.root={nao_two_episodes}",
+        "--batch_size=16",
+        "--policy.hidden_dim=16",
+        "--policy.num_layers=1",
+        "--policy.clock_input=true",
+        "--policy.push_to_hub=false",
+        "--policy.device=cpu",
+        "--num_workers=0",
     )
     assert run.returncode == 0, run.stderr[-3000:]
     folder = tmp_path / "run" / "checkpoints" / "last" / "pretrained_model"

@@ -3,18 +3,14 @@
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 import torch
-from policy_fixtures import FRAMES_PER_EPISODE, REPO_ID, small_config, write_dataset
+from policy_fixtures import FRAMES_PER_EPISODE, REPO_ID, lerobot_train, small_config, write_dataset
 
 FRAMES = 3
-LEROBOT_BIN = Path(sys.executable).parent
-ENV = {"HF_HUB_OFFLINE": "1", "PATH": "/usr/bin:/bin"}
 
 
 def test_lerobots_window_reaches_k_frames_back_within_each_episode(tmp_path: Path) -> None:
@@ -105,22 +101,6 @@ def test_the_previous_state_column_holds_the_state_k_frames_back_as_lerobots_win
     assert torch.equal(plain[FRAMES + 5][PREVIOUS_STATE], plain[5]["observation.state"])
 
 
-def _train(tmp_path: Path, name: str, *options: str) -> subprocess.CompletedProcess:
-    return subprocess.run(
-        [
-            str(LEROBOT_BIN / "lerobot-train"),
-            *options,
-            "--steps=2",
-            "--save_freq=2",
-            f"--output_dir={tmp_path / name}",
-        ],
-        capture_output=True,
-        text=True,
-        env=ENV,
-        cwd=tmp_path,
-    )
-
-
 def _saved_frames(tmp_path: Path, name: str) -> int:
     saved = tmp_path / name / "checkpoints" / "last" / "pretrained_model" / "config.json"
     return json.loads(saved.read_text())["velocity_frames"]
@@ -140,11 +120,11 @@ def test_an_unset_span_follows_the_column_and_a_different_one_is_refused(nao_k: 
         "--policy.device=cpu",
         "--num_workers=0",
     )
-    followed = _train(tmp_path, "followed", *plain)
+    followed = lerobot_train(tmp_path, "followed", *plain)
     assert followed.returncode == 0, followed.stderr[-3000:]
     assert _saved_frames(tmp_path, "followed") == FRAMES  # saved resolved, for the rollout
 
-    refused = _train(tmp_path, "refused", *plain, "--policy.velocity_frames=1")
+    refused = lerobot_train(tmp_path, "refused", *plain, "--policy.velocity_frames=1")
     assert refused.returncode != 0
     assert f"q_(t-{FRAMES})" in refused.stderr and f"--policy.velocity_frames={FRAMES}" in refused.stderr
     assert not (tmp_path / "refused" / "checkpoints").exists()
@@ -153,7 +133,7 @@ def test_an_unset_span_follows_the_column_and_a_different_one_is_refused(nao_k: 
     assert xekbc(["train-config", str(nao_k), "--template", "demo", "--out", str(config)]) == 0
     options = json.loads(config.read_text())
     assert options["policy"]["velocity_frames"] == FRAMES
-    trained = _train(tmp_path, "trained", f"--config_path={config}")
+    trained = lerobot_train(tmp_path, "trained", f"--config_path={config}")
     assert trained.returncode == 0, trained.stderr[-3000:]
     assert _saved_frames(tmp_path, "trained") == FRAMES
 
