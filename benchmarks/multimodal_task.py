@@ -20,8 +20,9 @@ line cut. Run:
         [--mlp-config CONFIG.json] [--use-amp] [--search-sizes 1024x6 4096x10]
 
 ``xekbc_ibc`` is trained in-process as ``lerobot-train`` would (``policy.training``), on the demo's
-network and batch size for ``--steps``, with the MLP energy of the paper over the paper's state
-(uniform counter-examples, the search started uniformly, no clock), with the demo's quadratic
+network and batch size for ``--steps``, with the MLP energy of the paper configurations over the
+paper's state (three quarters of the counter-examples around its minimum, the search started
+uniformly, no clock; ``--mlp counter_examples=uniform`` for uniform ones), with the demo's quadratic
 energy, and with two quadratic wells per state (``energy=wells``, each step the
 centre of the previous step's well); ``--act`` also trains
 LeRobot's ACT with ``lerobot-train`` (configs/train/act_demo.json, seed 1000) and rolls it out the
@@ -52,10 +53,14 @@ sys.path.insert(0, str(Path(__file__).parent))
 from policy_rollout import demo_options, overrides, policy_options, untrained_policy  # noqa: E402
 
 MOTIONS = ("circle", "circle_cw")
-# The paper's MLP energy over the paper's state (no clock), on the demo's network and batch size.
+# The paper configurations' MLP energy (configs/train/xekbc_ibc_ROBOT.json: three quarters of the
+# counter-examples around its minimum, the search started uniformly, 3 rounds) over the paper's state
+# (no clock), on the demo's network and batch size.
 MLP = [
     "energy=mlp",
-    "counter_examples=uniform",
+    "counter_examples=model",
+    "counter_examples.fraction=0.75",
+    "counter_examples.std=0.15",
     "inference_iterations=3",
     "inference_start=uniform",
     "clock_input=false",
