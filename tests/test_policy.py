@@ -18,16 +18,6 @@ LEROBOT_BIN = Path(sys.executable).parent
 ENV = {"HF_HUB_OFFLINE": "1", "PATH": "/usr/bin:/bin"}
 
 
-@pytest.fixture(autouse=True)
-def _float_settings_restored():  # noqa: ANN202
-    """Training in-process flushes subnormals for the process (as in lerobot-train); undo it after each test."""
-    from lerobot_xekbc.ebm.denormals import denormals_flushed
-
-    before = denormals_flushed()
-    yield
-    torch.set_flush_denormal(before)
-
-
 @pytest.fixture(scope="module")
 def nao_dataset(tmp_path_factory) -> Path:  # noqa: ANN001
     root = tmp_path_factory.mktemp("nao")

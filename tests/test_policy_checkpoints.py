@@ -24,16 +24,6 @@ FIXTURES = Path(__file__).parent / "fixtures" / "xekbc_ibc_v0"
 RECORDED = json.loads((FIXTURES / "actions.json").read_text())
 
 
-@pytest.fixture(autouse=True)
-def _float_settings_restored():  # noqa: ANN202
-    """Training flushes subnormals for the process (as in lerobot-train); undo it after each test."""
-    from lerobot_xekbc.ebm.denormals import denormals_flushed
-
-    before = denormals_flushed()
-    yield
-    torch.set_flush_denormal(before)
-
-
 @pytest.fixture(scope="module")
 def meta(tmp_path_factory):  # noqa: ANN001, ANN201
     from lerobot.datasets.lerobot_dataset import LeRobotDatasetMetadata
