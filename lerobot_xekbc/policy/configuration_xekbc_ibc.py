@@ -268,6 +268,15 @@ class XekbcIBCConfig(PreTrainedConfig):
             if self.clock_seconds is None and longest_seconds:
                 self.clock_seconds = float(longest_seconds)
 
+    def frame_seconds(self, frames: Tensor) -> Tensor:
+        """The time (s) of frame numbers ``frames`` since the episode's start, at ``clock_fps``."""
+        if self.clock_fps is None:
+            raise ValueError(
+                "xekbc_ibc: clock_input needs clock_fps (the dataset's frame rate, resolved where the "
+                "processors are made for a dataset); set --policy.clock_fps"
+            )
+        return frames.float() / self.clock_fps
+
     def clock(self, seconds: Tensor) -> Tensor:
         """The clock input (..., 1) for times ``seconds`` (...,) since the episode's start."""
         if self.clock_seconds is None:

@@ -198,8 +198,8 @@ class XekbcIBCPolicy(PreTrainedPolicy):
         velocity = remembered if velocity is None else velocity / self.config.velocity_span
         seconds = None
         if self.config.clock_input and TIMESTAMP not in batch:  # frame by frame: the calls since reset()
-            seconds = torch.full(
-                (position.shape[0],), self._calls / self._clock_fps(), device=position.device
+            seconds = self.config.frame_seconds(
+                torch.full((position.shape[0],), self._calls, device=position.device)
             )
         self._calls += 1
         state = self._state(batch, position, velocity, seconds)
@@ -220,14 +220,6 @@ class XekbcIBCPolicy(PreTrainedPolicy):
         if self.config.inference_start == "previous_step":
             self._previous_step = step.clone()
         return step
-
-    def _clock_fps(self) -> float:
-        if self.config.clock_fps is None:
-            raise ValueError(
-                "xekbc_ibc: clock_input needs clock_fps (the dataset's frame rate, resolved where the "
-                "processors are made for a dataset); set --policy.clock_fps"
-            )
-        return self.config.clock_fps
 
     @torch.no_grad()
     def predict_action_chunk(self, batch: dict[str, Tensor], **kwargs) -> Tensor:  # noqa: ANN003

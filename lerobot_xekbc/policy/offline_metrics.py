@@ -50,7 +50,7 @@ def _windows(policy, previous: torch.Tensor, states: torch.Tensor, seconds: torc
     if getattr(config, "clock_input", False):
         if seconds is None:
             lag = _velocity_frames(policy)
-            seconds = torch.arange(lag, lag + len(states), dtype=torch.float32) / config.clock_fps
+            seconds = config.frame_seconds(torch.arange(lag, lag + len(states)))
         batch["timestamp"] = seconds
     return batch
 

@@ -59,7 +59,7 @@ def train_in_process(
     if timestamps is None and policy.config.clock_input:
         if previous is not None:
             raise ValueError("a policy with clock_input needs the frames' timestamps beside `previous`")
-        timestamps = torch.arange(len(states), dtype=torch.float32) / policy.config.clock_fps
+        timestamps = policy.config.frame_seconds(torch.arange(len(states)))
     with flush_denormals():
         policy.train()
         for _ in range(steps):
