@@ -164,48 +164,11 @@ def test_with_the_clock_amir_follows_a_real_looking_take_through_its_slow_turn(t
     ``build-dataset``'s defaults: its AMIR reference moves at 0.03-0.05 m/s for 2 s, where policies
     without the clock slowed with it and stopped (docs/policy.md, "A clock through slow turns"). The
     demo template, which takes the clock, trained for the template's epochs and rolled out by sim-eval."""
-    from lerobot.utils.feature_utils import dataset_to_policy_features
-    from test_executable_retargeting import add_spectator, capture_like
+    from take_policies import sim_eval_on_take
 
-    from dataset_builders import BuildOptions, build_datasets
-    from lerobot_xekbc.cli.build_dataset_cmd import DATASET_SMOOTHING, DATASET_VELOCITY_FRAMES
-    from lerobot_xekbc.datasets import read_info
-    from lerobot_xekbc.demonstration import DemonstrationOptions
-    from lerobot_xekbc.policy import XekbcIBCConfig
-    from lerobot_xekbc.policy.schedule import training_config
-    from lerobot_xekbc.policy.training import dataset_tensors, train_in_process
-    from lerobot_xekbc.policy.with_processors import PolicyWithProcessors
-    from lerobot_xekbc.sim.evaluate import SimEvalOptions, sim_eval
-    from lerobot_xekbc.skeleton import write_openpose_folder
-
-    folder = tmp_path / "take5"
-    write_openpose_folder(capture_like(seed=5), folder, prefix="take", units="mm")
-    add_spectator(folder)
-    reading = DemonstrationOptions(smoothing_hz=DATASET_SMOOTHING, reader_options={"fps": 60})
-    options = BuildOptions(progress=False, demo_options=reading, velocity_frames=DATASET_VELOCITY_FRAMES)
-    root = build_datasets([folder], ["amir"], tmp_path / "data", options).datasets["amir"]
-    info = read_info(root)
-    train, schedule = training_config(
-        "demo", info.repo_id, root, info.meta.total_frames, velocity_frames=info.velocity_frames
-    )
-    assert train["policy"]["clock_input"] is True
-    features = dataset_to_policy_features(info.meta.features)
-    torch.manual_seed(SEED)
-    config = XekbcIBCConfig(
-        input_features={"observation.state": features["observation.state"]},
-        output_features={"action": features["action"]},
-        inference_seed=0,
-        **{k: v for k, v in train["policy"].items() if k not in ("type", "push_to_hub")},
-    )
-    policy = PolicyWithProcessors.for_dataset(config, info.meta)
-    assert config.clock_seconds == pytest.approx(info.meta.total_frames / info.fps)
-    states, actions = dataset_tensors(info)
-    train_in_process(policy, states, actions, schedule.steps, schedule.batch_size, SEED)
-    checkpoint = tmp_path / "pretrained_model"
-    policy.save_pretrained(checkpoint)
-    report = sim_eval(
-        checkpoint, root, tmp_path / "sim", SimEvalOptions(record=False, snapshots=False, progress=False)
-    )
-    metrics = report.metrics
+    run = sim_eval_on_take(tmp_path, "amir", take=5, seed=SEED, template="demo")
+    assert run.train["policy"]["clock_input"] is True
+    assert run.config.clock_seconds == pytest.approx(run.seconds)
+    metrics = run.metrics
     print(f"aligned {metrics['aligned_distance_normalised']:.3f}, pace {metrics['pace']:.2f}")
     assert metrics["follows"], (metrics["aligned_distance_normalised"], metrics["pace"])

@@ -195,7 +195,7 @@ def test_every_training_config_parses_with_lerobot(tmp_path: Path, nao_dataset: 
         "xekbc_ibc_mh5",
         "xekbc_ibc_lbr",
         "xekbc_ibc_demo",
-        "xekbc_ibc_so101",  # the demo's policy options (tests/test_train_config.py)
+        "xekbc_ibc_so101",  # the demo's policy options, more state noise (tests/test_train_config.py)
         "xekbc_ibc_merged",  # trained by lerobot-train in tests/test_merged_dataset.py
     }
     for path in configs:

@@ -13,11 +13,13 @@ import pytest
 from dataset_builders import BuildOptions, build_datasets
 from lerobot_xekbc.cli.main import main
 from lerobot_xekbc.policy.schedule import (
+    DEMO_EPOCHS,
     PAPER_EPOCHS,
     TEMPLATE_EPOCHS,
     Schedule,
     steps_per_epoch,
     template_for,
+    training_config,
 )
 from lerobot_xekbc.resources import bundled_demo, configs_dir
 
@@ -41,16 +43,22 @@ def test_an_epoch_counts_the_last_smaller_batch() -> None:
 
 def test_each_robot_config_file_holds_its_template_epochs_over_the_bundled_demo() -> None:
     demo_frames = 299
-    for robot, epochs in TEMPLATE_EPOCHS.items():
+    for robot in PAPER_EPOCHS:  # the SO-101's file holds its floor (the next test)
         config = json.loads((configs_dir() / "train" / f"xekbc_ibc_{robot}.json").read_text())
+        epochs = TEMPLATE_EPOCHS[robot]
         assert config["steps"] == Schedule(demo_frames, config["batch_size"], epochs).steps, robot
-    assert TEMPLATE_EPOCHS == PAPER_EPOCHS | {"amir": 500, "so101": 600}  # the paper's, but AMIR's
+    assert TEMPLATE_EPOCHS == PAPER_EPOCHS | {"amir": 500, "so101": DEMO_EPOCHS}  # the paper's, but AMIR's
 
 
-def test_the_so101_template_is_the_demos_options_over_twice_its_steps() -> None:
+def test_the_so101_template_is_the_demos_options_with_more_state_noise_over_twice_its_steps() -> None:
     read = lambda name: json.loads((configs_dir() / "train" / f"xekbc_ibc_{name}.json").read_text())  # noqa: E731
     demo, so101 = read("demo"), read("so101")
-    assert so101["policy"] == demo["policy"] and so101["steps"] == 2 * demo["steps"] == so101["save_freq"]
+    assert so101["policy"] == demo["policy"] | {"state_noise_std": 3 * demo["policy"]["state_noise_std"]}
+    assert so101["steps"] == 2 * demo["steps"] == so101["save_freq"]
+    # the demo's epochs, and the file's steps as the floor: 1,200 on the bundled demo and on a take
+    # of 479 frames, 300 epochs of a longer dataset
+    for frames, steps in ((299, 1200), (479, 1200), (1247, 2700)):
+        assert training_config("so101", "local/x", Path("."), frames)[1].steps == steps, frames
     assert template_for("so101") == "so101" and template_for("lbr") == "lbr" and template_for("ur5") == "demo"
     from lerobot_xekbc.cli.demo_cmd import DEMO_ROBOTS, DEMO_TEMPLATES  # make demo trains the SO-101 with it
 

@@ -15,8 +15,8 @@ from lerobot_xekbc.outputs import atomic_output, output_folder, safe_child, writ
 PAPER_ROBOTS = ("nao", "amir", "mh5", "lbr")
 # The paper's four robots and the arm most LeRobot users own (LeRobot-native dataset: degrees, gripper).
 DEMO_ROBOTS = (*PAPER_ROBOTS, "so101")
-# The training template of a demo robot other than the demo's own: the SO-101's, the same options over
-# 1,200 steps (at 600 its policy followed in 2 of 3 training seeds; docs/simulation.md).
+# The training template of a demo robot other than the demo's own: the SO-101's, the same options with
+# three times the state noise over 1,200 steps (docs/simulation.md, "The SO-101's template").
 DEMO_TEMPLATES = {"so101": "so101"}
 # The paper's embodiment network (8 x 256) with a short CPU schedule; `xekbc gap` defaults to 500 epochs.
 DEMO_EMBODIMENT_EPOCHS = 60

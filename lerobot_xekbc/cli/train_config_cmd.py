@@ -15,8 +15,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         help="write a lerobot-train config for a dataset, the schedule in epochs",
         description="Write the xekbc_ibc options of configs/train/ for a dataset, with the number of steps that "
         f"makes the template's epochs over the dataset's frames ({paper}: the paper's, but 500 for AMIR where "
-        "the paper has 340; the SO-101's the demo's options at twice its steps), and no fewer "
-        "than the template's own steps for a short dataset, for `lerobot-train --config_path FILE`. For a "
+        "the paper has 340; the SO-101's the demo's, its options the demo's with three times the state "
+        "noise), and no fewer than the template's own steps for a short dataset, for `lerobot-train --config_path FILE`. For a "
         "dataset built with a velocity over several frames (build-dataset's defaults) the policy takes that "
         "span, and with the demo and so101 templates the time since the episode's start as well.",
     )

@@ -13,13 +13,15 @@ from lerobot_xekbc.resources import configs_dir
 
 # §4.3: "The number of training epochs was set to 500 for NAO, 340 for AMIR, 400 for MH5, and 600 for LBR."
 PAPER_EPOCHS = {"nao": 500, "amir": 340, "mh5": 400, "lbr": 600}
-# The epochs of configs/train/xekbc_ibc_ROBOT.json: the paper's, but AMIR's 500 (with 340 its
-# MLP-energy policy followed in 2 of 3 training seeds, with 500 in 3 of 3; docs/policy.md); and the
-# SO-101's, the demo's options over twice the demo's steps (with 600 its policy followed in 2 of 3
-# training seeds, with 1,200 in 3 of 3; docs/simulation.md).
-TEMPLATE_EPOCHS = PAPER_EPOCHS | {"amir": 500, "so101": 600}
 # The main job's schedule: 600 steps of 150 on the bundled demo's 299 frames.
 DEMO_EPOCHS = 300
+# The epochs of configs/train/xekbc_ibc_ROBOT.json: the paper's, but AMIR's 500 (with 340 its
+# MLP-energy policy followed in 2 of 3 training seeds, with 500 in 3 of 3; docs/policy.md); and the
+# SO-101's (the demo's options with three times its state noise), the demo's epochs with its file's
+# 1,200 steps as the floor (``training_config``): at least 1,200 updates whatever the length. On the
+# bundled demo 600 steps followed in 2 of 3 training seeds and 1,200 in 3 of 3; on five real-looking
+# takes of 479 frames 1,200 steps (300 epochs) in 15 of 15 and 2,400 in 13 of 15 (docs/simulation.md).
+TEMPLATE_EPOCHS = PAPER_EPOCHS | {"amir": 500, "so101": DEMO_EPOCHS}
 TEMPLATES = (*TEMPLATE_EPOCHS, "demo")
 # The templates whose policy takes the clock on a dataset built with a velocity over several frames
 # (``xekbc build-dataset``'s defaults for a capture): there it carries the motion through slow turns
