@@ -40,6 +40,7 @@ from lerobot_xekbc.kinematics.cards import RobotCard, load_card
 from lerobot_xekbc.kinematics.lerobot_spec import BIMANUAL_ARMS, BIMANUAL_PREFIX
 from lerobot_xekbc.outputs import OutputSet, clean_stale, first_collision, repo_id_parts, safe_child
 from lerobot_xekbc.retarget.executability import infeasibilities
+from lerobot_xekbc.retarget.jumps import end_effector_jumps
 from lerobot_xekbc.retarget.result import METHODS, RetargetResult
 from lerobot_xekbc.retarget.retarget import RetargetParams
 from lerobot_xekbc.video_backend import video_backend
@@ -108,6 +109,7 @@ class BuildReport:
     episodes: int = 0
     frames: dict[str, int] = field(default_factory=dict)
     skipped: dict[str, str] = field(default_factory=dict)  # demo -> reason
+    jumps: dict[str, list[str]] = field(default_factory=dict)  # robot -> where its motion jumps
 
 
 def repo_id_for(pattern: str, robot: str) -> str:
@@ -389,6 +391,7 @@ def build_datasets(
     else:
         report = write_datasets(outputs, list(specs.values()), out, options)
     report.skipped = skipped
+    report.jumps = motion_jumps(outputs, list(specs.values()), options.motion)
     return report
 
 
@@ -434,30 +437,59 @@ def executability(outputs: list[EpisodeOutput], robot: str, motion: str) -> list
     ]
 
 
+@dataclass(frozen=True)
+class EpisodeResult:
+    """One episode's retargeting for one robot (one arm of a pair), and where it comes from."""
+
+    demo: str
+    episode: int
+    start: int  # the demo frame it starts at
+    arm: str | None  # the arm of a pair or a left arm, None for a single right arm
+    result: RetargetResult
+
+
+def episode_results(outputs: list[EpisodeOutput], robot: str) -> Iterator[EpisodeResult]:
+    """Every episode of ``robot`` in dataset order, each arm of a pair in turn."""
+    episode = 0
+    for output in outputs:
+        for arm, arm_output in output.by_arm().items():
+            spans = zip(arm_output.segment_frames, arm_output.results[robot], strict=True)
+            for segment, ((start, _), result) in enumerate(spans):
+                named = arm if output.arms or arm != "right" else None
+                yield EpisodeResult(output.demo, episode + segment, start, named, result)
+        episode += len(output.segment_frames)
+
+
+def motion_jumps(outputs: list[EpisodeOutput], robots: list[str], motion: str) -> dict[str, list[str]]:
+    """Per robot, each episode whose ``motion`` moves the end effector in a jump
+    (``lerobot_xekbc.retarget.jumps``), in words; robots without jumps are left out."""
+    found: dict[str, list[str]] = {}
+    for robot in robots:
+        for item in episode_results(outputs, robot):
+            jumps = end_effector_jumps(item.result.method(motion).positions, item.result.fps)
+            if jumps is not None:
+                side = f", {item.arm} arm" if item.arm else ""
+                found.setdefault(robot, []).append(
+                    f"{item.demo}: episode {item.episode} (from frame {item.start}{side}): {jumps} of the episode"
+                )
+    return found
+
+
 def check_executable(outputs: list[EpisodeOutput], robots: list[str], options: BuildOptions) -> None:
     """Refuse, before anything is written, a motion that breaks a robot's limits, speeds or collisions."""
     if options.allow_infeasible:
         return
     for robot in robots:
-        episode = 0
-        for output in outputs:
-            for arm, arm_output in output.by_arm().items():
-                where = (
-                    f"robot '{robot}'"
-                    if arm == "right" and not output.arms
-                    else f"robot '{robot}' ({arm} arm)"
+        for item in episode_results(outputs, robot):
+            problems = infeasibilities(item.result, options.motion)
+            if problems:
+                where = f"robot '{robot}'" + (f" ({item.arm} arm)" if item.arm else "")
+                raise XekbcError(
+                    f"{item.demo}: episode {item.episode} (from frame {item.start}), "
+                    f"{where}, motion '{options.motion}': "
+                    f"{problems[0]}{f' (and {len(problems) - 1} more checks)' if len(problems) > 1 else ''}; "
+                    "the robot cannot execute it (pass --allow-infeasible to write it anyway)"
                 )
-                spans = zip(arm_output.segment_frames, arm_output.results[robot], strict=True)
-                for segment, ((start, _), result) in enumerate(spans):
-                    problems = infeasibilities(result, options.motion)
-                    if problems:
-                        raise XekbcError(
-                            f"{output.demo}: episode {episode + segment} (from frame {start}), "
-                            f"{where}, motion '{options.motion}': "
-                            f"{problems[0]}{f' (and {len(problems) - 1} more checks)' if len(problems) > 1 else ''}; "
-                            "the robot cannot execute it (pass --allow-infeasible to write it anyway)"
-                        )
-            episode += len(output.segment_frames)
 
 
 def write_datasets(

@@ -192,6 +192,11 @@ def run(args: argparse.Namespace) -> int:
         print(
             f"{robot}: {report.repo_ids[robot]} -> {root} ({report.frames[robot]} frames, {report.episodes} episodes)"
         )
+    for robot, places in report.jumps.items():
+        for place in places:
+            print(f"warning: {robot}: {place}")
+    if report.jumps:
+        print(_jump_advice())
     if args.push_to_hub:
         from dataset_builders.hub import push_dataset
 
@@ -199,6 +204,17 @@ def run(args: argparse.Namespace) -> int:
             push_dataset(root, report.repo_ids[robot], private=args.private)
             print(f"pushed {report.repo_ids[robot]}")
     return 0
+
+
+def _jump_advice() -> str:
+    from lerobot_xekbc.kinematics.trajectory import TrajectoryIMKParams
+
+    return (
+        "  a jump is the retargeting changing between two ways of reaching a pose the arm cannot attain; "
+        "the motion is executable, but a policy follows it poorly. A larger --imk acceleration_weight "
+        f"(default {TrajectoryIMKParams().acceleration_weight:g}; 1e-6 removed the SO-101's) smooths it "
+        '(docs/datasets.md, "Jumps")'
+    )
 
 
 def _build_from_cameras(folders: list[Path], args: argparse.Namespace, options):  # noqa: ANN001, ANN202
