@@ -391,7 +391,7 @@ def build_datasets(
     else:
         report = write_datasets(outputs, list(specs.values()), out, options)
     report.skipped = skipped
-    report.jumps = motion_jumps(outputs, list(specs.values()), options.motion)
+    report.jumps = motion_jumps(outputs, list(specs), options.motion)
     return report
 
 
