@@ -20,6 +20,7 @@ from lerobot_xekbc.video_backend import video_backend
 
 STATE = "observation.state"
 ACTION = "action"
+TIMESTAMP = "timestamp"  # every LeRobot frame's time since its episode's start (s)
 ENVIRONMENT_STATE = "observation.environment_state"
 # q_(t-1) beside q_t: the previous frame's state (the first frame's own), read by xekbc_ibc's
 # pre-processor so that training needs no two-frame delta_timestamps window.

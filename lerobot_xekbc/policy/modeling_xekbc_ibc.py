@@ -16,7 +16,7 @@ from lerobot.policies.pretrained import PreTrainedPolicy
 from lerobot.utils.constants import ACTION, OBS_STATE
 from torch import Tensor
 
-from lerobot_xekbc.datasets.reader import EMBODIMENT
+from lerobot_xekbc.datasets.reader import EMBODIMENT, TIMESTAMP
 from lerobot_xekbc.ebm import EnergyMLP, QuadraticEnergy, SamplerConfig, WellsEnergy, info_nce_loss
 from lerobot_xekbc.ebm.denormals import flush_denormals
 from lerobot_xekbc.errors import XekbcError
@@ -26,7 +26,6 @@ from lerobot_xekbc.policy.configuration_xekbc_ibc import XekbcIBCConfig
 from lerobot_xekbc.policy.model_card import model_card
 from lerobot_xekbc.policy.processor_steps import MEAN_STEP, OBS_PREVIOUS_STATE, OBS_SCALED_STATE, OBS_VELOCITY
 
-TIMESTAMP = "timestamp"  # every LeRobot frame's time since its episode's start (s)
 LEGACY_BUFFERS = ("state_low", "state_high", "velocity_scale", "action_low", "action_high", "action_mean")
 
 

@@ -14,6 +14,7 @@ import numpy as np
 import torch
 from lerobot.utils.constants import OBS_STATE
 
+from lerobot_xekbc.datasets import TIMESTAMP
 from lerobot_xekbc.retarget.metrics import path_rmse
 
 
@@ -51,7 +52,7 @@ def _windows(policy, previous: torch.Tensor, states: torch.Tensor, seconds: torc
         if seconds is None:
             lag = _velocity_frames(policy)
             seconds = config.frame_seconds(torch.arange(lag, lag + len(states)))
-        batch["timestamp"] = seconds
+        batch[TIMESTAMP] = seconds
     return batch
 
 

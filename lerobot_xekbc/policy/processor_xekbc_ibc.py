@@ -28,7 +28,7 @@ import torch
 from lerobot.processor import PolicyAction, PolicyProcessorPipeline
 from lerobot.processor.factory import make_default_policy_processor_steps, make_policy_processor_pipelines
 
-from lerobot_xekbc.datasets import PREVIOUS_STATE, DatasetInfo
+from lerobot_xekbc.datasets import PREVIOUS_STATE, TIMESTAMP, DatasetInfo
 from lerobot_xekbc.errors import XekbcError
 from lerobot_xekbc.kinematics.lerobot_units import card_units
 from lerobot_xekbc.policy.collision_guard_step import CollisionGuardStep
@@ -106,7 +106,7 @@ def longest_episode_seconds(info: DatasetInfo | None, dataset_stats: dict[str, A
         episodes = getattr(info.meta, "episodes", None)
         if episodes is not None and "length" in getattr(episodes, "column_names", ()):
             return float(max(episodes["length"])) / info.fps
-    stamp = (dataset_stats or {}).get("timestamp", {}).get("max")
+    stamp = (dataset_stats or {}).get(TIMESTAMP, {}).get("max")
     if stamp is None:
         return None
     frame = 1.0 / info.fps if info is not None else 0.0

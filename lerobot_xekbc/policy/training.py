@@ -11,7 +11,7 @@ from collections.abc import Iterator
 import torch
 from lerobot.utils.constants import OBS_STATE
 
-from lerobot_xekbc.datasets import ACTION, STATE, DatasetInfo, read_frames
+from lerobot_xekbc.datasets import ACTION, STATE, TIMESTAMP, DatasetInfo, read_frames
 from lerobot_xekbc.ebm.denormals import flush_denormals
 
 
@@ -23,7 +23,7 @@ def dataset_tensors(info: DatasetInfo) -> tuple[torch.Tensor, torch.Tensor]:
 
 def frame_timestamps(info: DatasetInfo) -> torch.Tensor:
     """(T,) ``timestamp`` of every frame of a dataset (its time since its episode's start, s)."""
-    return torch.as_tensor(read_frames(info, ("timestamp",))["timestamp"]).float().reshape(-1)
+    return torch.as_tensor(read_frames(info, (TIMESTAMP,))[TIMESTAMP]).float().reshape(-1)
 
 
 def epoch_batches(frames: int, batch_size: int, generator: torch.Generator) -> Iterator[torch.Tensor]:
@@ -67,7 +67,7 @@ def train_in_process(
             before = states[(index - lag).clamp_min(0)] if previous is None else previous[index]
             batch = {OBS_STATE: torch.stack((before, states[index]), 1), "action": actions[index]}
             if timestamps is not None:
-                batch["timestamp"] = timestamps[index]
+                batch[TIMESTAMP] = timestamps[index]
             with torch.autocast("cpu", dtype=torch.bfloat16, enabled=use_amp):
                 loss, _ = policy.forward(batch)
             optimiser.zero_grad()
