@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 
 from lerobot.configs import NormalizationMode, PreTrainedConfig
 from lerobot.optim import AdamConfig
+from lerobot.optim.schedulers import CosineDecayWithWarmupSchedulerConfig
 from lerobot.utils.constants import ACTION, OBS_STATE
 from torch import Tensor
 
@@ -19,6 +20,9 @@ from lerobot_xekbc.policy.counter_examples import CounterExampleConfig, UniformC
 INFERENCE_METHODS = ("importance_sampling", "softmax_resampling", EXACT_MINIMUM)
 PREVIOUS_STATE_SOURCES = ("column", "window")
 ENERGY_FORMS = ("mlp", "quadratic", "wells")
+LR_SCHEDULES = ("constant", "cosine")
+# Steps LeRobot's cosine schedule is stated over; it shrinks them to the run's own ``--steps``.
+COSINE_DECAY_STEPS = 10**9
 INFERENCE_DTYPES = tuple(PRECISIONS)
 INFERENCE_STARTS = STARTS
 
@@ -137,6 +141,12 @@ class XekbcIBCConfig(PreTrainedConfig):
         collision_margin: Clearance (m) the guarded targets keep; finite and >= 0.
         optimizer_lr: Adam's learning rate (the trainer's optimiser preset).
         optimizer_weight_decay: Adam's weight decay.
+        lr_schedule: ``"constant"``: ``optimizer_lr`` throughout; ``"cosine"``: LeRobot's cosine
+            decay from ``optimizer_lr`` to ``lr_decay_fraction`` of it over the run's steps, whatever
+            their number, so that the last updates settle the energy instead of moving it by a
+            full-size step (the trainer's scheduler preset).
+        lr_decay_fraction: The learning rate at the end of a cosine schedule, as a fraction of
+            ``optimizer_lr``; in [0, 1].
     """
 
     n_obs_steps: int = 2
@@ -178,6 +188,8 @@ class XekbcIBCConfig(PreTrainedConfig):
     # Optimiser.
     optimizer_lr: float = 1e-3
     optimizer_weight_decay: float = 0.0
+    lr_schedule: str = "constant"
+    lr_decay_fraction: float = 0.1
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -212,6 +224,10 @@ class XekbcIBCConfig(PreTrainedConfig):
                 warn_if_bfloat16_is_emulated("xekbc_ibc inference_dtype=bfloat16")
         if self.energy not in ENERGY_FORMS:
             raise ValueError(f"energy must be one of {ENERGY_FORMS}, got '{self.energy}'")
+        if self.lr_schedule not in LR_SCHEDULES:
+            raise ValueError(f"lr_schedule must be one of {LR_SCHEDULES}, got '{self.lr_schedule}'")
+        if not 0.0 <= self.lr_decay_fraction <= 1.0:
+            raise ValueError(f"lr_decay_fraction must be in [0, 1], got {self.lr_decay_fraction}")
         if self.inference == EXACT_MINIMUM and self.energy == "mlp":
             raise ValueError(
                 "inference 'minimum' is the quadratic or wells energy's own minimum (energy='quadratic' "
@@ -314,8 +330,17 @@ class XekbcIBCConfig(PreTrainedConfig):
     def get_optimizer_preset(self) -> AdamConfig:
         return AdamConfig(lr=self.optimizer_lr, weight_decay=self.optimizer_weight_decay)
 
-    def get_scheduler_preset(self) -> None:
-        return None
+    def get_scheduler_preset(self) -> CosineDecayWithWarmupSchedulerConfig | None:
+        """None for a constant learning rate; for ``lr_schedule="cosine"`` LeRobot's cosine decay,
+        stated over ``COSINE_DECAY_STEPS`` so that its ``build`` fits it to the run's steps."""
+        if self.lr_schedule == "constant":
+            return None
+        return CosineDecayWithWarmupSchedulerConfig(
+            num_warmup_steps=0,
+            num_decay_steps=COSINE_DECAY_STEPS,
+            peak_lr=self.optimizer_lr,
+            decay_lr=self.optimizer_lr * self.lr_decay_fraction,
+        )
 
     def validate_features(self) -> None:
         """observation.state and action must be joint positions of one size."""

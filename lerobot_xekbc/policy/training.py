@@ -53,6 +53,8 @@ def train_in_process(
     ``timestamps`` (T,) is every frame's time since its episode's start (LeRobot's ``timestamp``),
     which a policy with ``clock_input`` takes; without it, frame t of the one episode is at t / fps."""
     optimiser = torch.optim.Adam(policy.parameters(), lr=policy.config.optimizer_lr)
+    preset = policy.config.get_scheduler_preset()
+    scheduler = preset.build(optimiser, steps) if preset is not None else None
     generator = torch.Generator().manual_seed(seed)
     lag = policy.config.velocity_span
     batches = epoch_batches(len(states), batch_size, generator)
@@ -73,4 +75,6 @@ def train_in_process(
             optimiser.zero_grad()
             loss.backward()
             optimiser.step()
+            if scheduler is not None:  # stepped every update, as lerobot-train steps it
+                scheduler.step()
     policy.eval()
