@@ -128,6 +128,18 @@ def probe_sequence() -> torch.Tensor:
     return states[:12].unsqueeze(1)
 
 
+# ``lerobot-train`` options of a small xekbc_ibc run on the CPU (16 x 1, batches of 16, offline).
+SMALL_TRAIN_OPTIONS = (
+    "--policy.type=xekbc_ibc",
+    "--batch_size=16",
+    "--policy.hidden_dim=16",
+    "--policy.num_layers=1",
+    "--policy.push_to_hub=false",
+    "--policy.device=cpu",
+    "--num_workers=0",
+)
+
+
 def lerobot_train(tmp_path: Path, name: str, *options: str) -> subprocess.CompletedProcess:
     """LeRobot's own ``lerobot-train`` with ``options`` for two steps, offline, its run in
     ``tmp_path / name`` (the checkpoint in ``checkpoints/last/pretrained_model``)."""

@@ -8,7 +8,14 @@ from pathlib import Path
 
 import pytest
 import torch
-from policy_fixtures import FRAMES_PER_EPISODE, REPO_ID, lerobot_train, small_config, write_dataset
+from policy_fixtures import (
+    FRAMES_PER_EPISODE,
+    REPO_ID,
+    SMALL_TRAIN_OPTIONS,
+    lerobot_train,
+    small_config,
+    write_dataset,
+)
 
 FPS = 30
 SEED = 2  # without the clock this seed's AMIR policy stalls on take 5 (0.49 of the path size, pace 0.40)
@@ -119,16 +126,10 @@ def test_lerobot_train_feeds_the_clock_and_the_checkpoint_counts_its_calls(
     run = lerobot_train(
         tmp_path,
         "run",
-        "--policy.type=xekbc_ibc",
+        *SMALL_TRAIN_OPTIONS,
         "--dataset.repo_id=local/xekbc_nao",
         f"--dataset.root={nao_two_episodes}",
-        "--batch_size=16",
-        "--policy.hidden_dim=16",
-        "--policy.num_layers=1",
         "--policy.clock_input=true",
-        "--policy.push_to_hub=false",
-        "--policy.device=cpu",
-        "--num_workers=0",
     )
     assert run.returncode == 0, run.stderr[-3000:]
     folder = tmp_path / "run" / "checkpoints" / "last" / "pretrained_model"

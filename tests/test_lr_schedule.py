@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 import torch
-from policy_fixtures import REPO_ID, lerobot_train, write_dataset
+from policy_fixtures import REPO_ID, SMALL_TRAIN_OPTIONS, lerobot_train, write_dataset
 
 from lerobot_xekbc.policy import XekbcIBCConfig
 
@@ -56,16 +56,10 @@ def test_lerobot_train_decays_the_rate_over_its_steps(tmp_path: Path) -> None:
     run = lerobot_train(
         tmp_path,
         "cosine",
-        "--policy.type=xekbc_ibc",
+        *SMALL_TRAIN_OPTIONS,
         f"--dataset.repo_id={REPO_ID}",
         f"--dataset.root={root}",
         "--policy.previous_state=window",
-        "--batch_size=16",
-        "--policy.hidden_dim=16",
-        "--policy.num_layers=1",
-        "--policy.push_to_hub=false",
-        "--policy.device=cpu",
-        "--num_workers=0",
         "--policy.lr_schedule=cosine",
         "--policy.optimizer_lr=0.002",
         "--policy.lr_decay_fraction=0.25",

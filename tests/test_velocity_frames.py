@@ -8,7 +8,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
-from policy_fixtures import FRAMES_PER_EPISODE, REPO_ID, lerobot_train, small_config, write_dataset
+from policy_fixtures import (
+    FRAMES_PER_EPISODE,
+    REPO_ID,
+    SMALL_TRAIN_OPTIONS,
+    lerobot_train,
+    small_config,
+    write_dataset,
+)
 
 FRAMES = 3
 
@@ -109,17 +116,7 @@ def _saved_frames(tmp_path: Path, name: str) -> int:
 def test_an_unset_span_follows_the_column_and_a_different_one_is_refused(nao_k: Path, tmp_path: Path) -> None:
     from lerobot_xekbc.cli.main import main as xekbc
 
-    plain = (
-        "--policy.type=xekbc_ibc",
-        "--dataset.repo_id=local/xekbc_nao",
-        f"--dataset.root={nao_k}",
-        "--batch_size=16",
-        "--policy.hidden_dim=16",
-        "--policy.num_layers=1",
-        "--policy.push_to_hub=false",
-        "--policy.device=cpu",
-        "--num_workers=0",
-    )
+    plain = (*SMALL_TRAIN_OPTIONS, "--dataset.repo_id=local/xekbc_nao", f"--dataset.root={nao_k}")
     followed = lerobot_train(tmp_path, "followed", *plain)
     assert followed.returncode == 0, followed.stderr[-3000:]
     assert _saved_frames(tmp_path, "followed") == FRAMES  # saved resolved, for the rollout
