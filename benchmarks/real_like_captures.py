@@ -38,6 +38,7 @@ from dataset_builders import BuildOptions, build_datasets
 from lerobot_xekbc.cli.build_dataset_cmd import (
     DATASET_SMOOTHING,
     DATASET_VELOCITY_FRAMES,
+    dataset_retarget_params,
     velocity_frames_value,
 )
 from lerobot_xekbc.cli.demo_options import smoothing_value
@@ -130,6 +131,7 @@ def capture_datasets(
                 smoothing_hz=smoothing_hz, reader_options={"fps": read_fps} if read_fps else {}
             ),
             velocity_frames=velocity_frames,
+            params=dataset_retarget_params(),
         ),
     )
     missing = set(robots) - set(report.datasets)

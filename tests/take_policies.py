@@ -31,7 +31,11 @@ def sim_eval_on_take(
     from test_executable_retargeting import add_spectator, capture_like
 
     from dataset_builders import BuildOptions, build_datasets
-    from lerobot_xekbc.cli.build_dataset_cmd import DATASET_SMOOTHING, DATASET_VELOCITY_FRAMES
+    from lerobot_xekbc.cli.build_dataset_cmd import (
+        DATASET_SMOOTHING,
+        DATASET_VELOCITY_FRAMES,
+        dataset_retarget_params,
+    )
     from lerobot_xekbc.datasets import read_info
     from lerobot_xekbc.demonstration import DemonstrationOptions
     from lerobot_xekbc.policy import XekbcIBCConfig
@@ -45,7 +49,12 @@ def sim_eval_on_take(
     write_openpose_folder(capture_like(seed=take), folder, prefix="take", units="mm")
     add_spectator(folder)
     reading = DemonstrationOptions(smoothing_hz=DATASET_SMOOTHING, reader_options={"fps": TAKE_FPS})
-    build = BuildOptions(progress=False, demo_options=reading, velocity_frames=DATASET_VELOCITY_FRAMES)
+    build = BuildOptions(
+        progress=False,
+        demo_options=reading,
+        velocity_frames=DATASET_VELOCITY_FRAMES,
+        params=dataset_retarget_params(),
+    )
     root = build_datasets([folder], [robot], tmp_path / "data", build).datasets[robot]
     info = read_info(root)
     train, schedule = training_config(

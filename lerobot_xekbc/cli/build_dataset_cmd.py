@@ -26,6 +26,18 @@ from lerobot_xekbc.validation import AT_LEAST_1, check_option
 DATASET_SMOOTHING = AUTO_SMOOTHING
 SELECTION_SMOOTHING = DEFAULT_SMOOTHING
 DATASET_VELOCITY_FRAMES = "auto"  # dataset_builders.schema.AUTO_VELOCITY_FRAMES
+# The trajectory IMK keeps a dataset's joint steps within this fraction of the speed limits (the
+# solver's own default 0.97), so that a policy behind its reference has speed left to catch up with
+# (docs/datasets.md, "Speed headroom"); ``--imk velocity_fraction=X`` overrides it.
+DATASET_VELOCITY_FRACTION = 0.85
+
+
+def dataset_retarget_params():  # noqa: ANN201
+    """The retargeting ``build-dataset`` runs without ``--imk`` options (for code that builds as it does)."""
+    from lerobot_xekbc.kinematics.trajectory import TrajectoryIMKParams
+    from lerobot_xekbc.retarget.retarget import RetargetParams
+
+    return RetargetParams(trajectory=TrajectoryIMKParams(velocity_fraction=DATASET_VELOCITY_FRACTION))
 
 
 def _segment(text: str) -> tuple[float, float]:
@@ -113,7 +125,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         "--push-to-hub", action="store_true", help="publish each dataset with LeRobot's push_to_hub"
     )
     parser.add_argument("--private", action="store_true", help="with --push-to-hub: private repositories")
-    add_imk_arguments(parser)
+    add_imk_arguments(
+        parser, f"; here velocity_fraction defaults to {DATASET_VELOCITY_FRACTION} (the solver's 0.97)"
+    )
     parser.add_argument(
         "--allow-infeasible",
         action="store_true",
@@ -173,7 +187,7 @@ def run(args: argparse.Namespace) -> int:
         skip_bad=args.skip_bad,
         allow_infeasible=args.allow_infeasible,
         demo_options=demo_options(args),
-        params=retarget_params(args),
+        params=retarget_params(args, {"velocity_fraction": DATASET_VELOCITY_FRACTION}),
     )
     if args.merge and args.select_by_energy:
         raise XekbcError("--merge with --select-by-energy: build the merged dataset with one --motion")

@@ -73,8 +73,9 @@ def _option_value(pair: str, key: str, text: str, annotation: str) -> object:
     )
 
 
-def add_imk_arguments(parser: argparse.ArgumentParser) -> None:
-    """``--imk-solver`` and the repeatable ``--imk KEY=VALUE`` of the chosen solver."""
+def add_imk_arguments(parser: argparse.ArgumentParser, defaults_note: str = "") -> None:
+    """``--imk-solver`` and the repeatable ``--imk KEY=VALUE`` of the chosen solver; ``defaults_note``
+    names a command's own defaults in the help."""
     parser.add_argument(
         "--imk-solver",
         choices=["trajectory", "paper"],
@@ -88,7 +89,7 @@ def add_imk_arguments(parser: argparse.ArgumentParser) -> None:
         default=[],
         metavar="KEY=VALUE",
         help="a parameter of the chosen IMK solver, e.g. joint_weight=0.02 (trajectory) or "
-        "eta_q=0.2 (paper) (repeatable)",
+        f"eta_q=0.2 (paper) (repeatable){defaults_note}",
     )
     parser.add_argument(
         "--retime",
@@ -98,8 +99,9 @@ def add_imk_arguments(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def retarget_params(args: argparse.Namespace):  # noqa: ANN201
-    """RetargetParams from ``--imk-solver``, ``--imk``, ``--retime`` and ``--no-axis-signs``."""
+def retarget_params(args: argparse.Namespace, trajectory_defaults: dict | None = None):  # noqa: ANN201
+    """RetargetParams from ``--imk-solver``, ``--imk``, ``--retime`` and ``--no-axis-signs``;
+    ``trajectory_defaults`` are a command's own trajectory-solver values, which ``--imk`` overrides."""
     from lerobot_xekbc.kinematics.trajectory import TrajectoryIMKParams
     from lerobot_xekbc.retarget.retarget import RetargetParams
 
@@ -109,16 +111,16 @@ def retarget_params(args: argparse.Namespace):  # noqa: ANN201
     if solver == "paper":
         return RetargetParams(imk=imk_params(args.imk), solver=solver, match_axis_signs=signs, retime=retime)
     return RetargetParams(
-        trajectory=imk_params(args.imk, TrajectoryIMKParams),
+        trajectory=imk_params(args.imk, TrajectoryIMKParams, trajectory_defaults),
         solver=solver,
         match_axis_signs=signs,
         retime=retime,
     )
 
 
-def imk_params(pairs: list[str], kind: type | None = None):  # noqa: ANN201
-    """IMKParams (or ``kind``) with ``KEY=VALUE`` overrides: unknown keys, unparsable and
-    out-of-range values refused by name."""
+def imk_params(pairs: list[str], kind: type | None = None, defaults: dict | None = None):  # noqa: ANN201
+    """IMKParams (or ``kind``), ``defaults`` over its own, with ``KEY=VALUE`` overrides: unknown
+    keys, unparsable and out-of-range values refused by name."""
     from lerobot_xekbc.kinematics.imk import IMKParams
     from lerobot_xekbc.kinematics.trajectory import TrajectoryIMKParams
     from lerobot_xekbc.validation import unknown_key_reason
@@ -127,7 +129,7 @@ def imk_params(pairs: list[str], kind: type | None = None):  # noqa: ANN201
     fields = {
         f.name: (f.type if isinstance(f.type, str) else f.type.__name__) for f in dataclasses.fields(kind)
     }
-    values: dict[str, object] = {}
+    values: dict[str, object] = dict(defaults or {})
     texts: dict[str, str] = {}
     for pair in pairs:
         key, sep, text = (part.strip() for part in pair.partition("="))
