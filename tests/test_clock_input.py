@@ -76,6 +76,10 @@ def test_train_config_gives_the_clock_to_the_demos_templates_on_a_dataset_with_a
     assert spanned["policy"].get("clock_input", False) == (template in CLOCKED_TEMPLATES)
     assert "clock_input" not in paper["policy"]
     assert set(CLOCKED_TEMPLATES) == {"demo", "so101"}
+    # the demo's policy on such a dataset also searches the average of its weights; the files and the
+    # paper's state keep the last weights
+    assert spanned["policy"].get("ema_decay") == (0.99 if template == "demo" else None)
+    assert "ema_decay" not in paper["policy"] and "ema_decay" not in template_file(template)["policy"]
 
 
 def test_a_training_batch_without_timestamps_is_refused(tmp_path: Path) -> None:

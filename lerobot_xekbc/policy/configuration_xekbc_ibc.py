@@ -147,6 +147,11 @@ class XekbcIBCConfig(PreTrainedConfig):
             full-size step (the trainer's scheduler preset).
         lr_decay_fraction: The learning rate at the end of a cosine schedule, as a fraction of
             ``optimizer_lr``; in [0, 1].
+        ema_decay: With a value in (0, 1), the policy keeps an exponential moving average of the
+            energy's weights, updated at every training step with this decay (after a short warm-up,
+            ``weight_average``), and searches the average at inference: the last weights of a run at
+            a constant learning rate are one draw from where the optimiser wanders, their average
+            over the last 1 / (1 - decay) steps nearer the middle. None (the default): the last weights.
     """
 
     n_obs_steps: int = 2
@@ -190,6 +195,7 @@ class XekbcIBCConfig(PreTrainedConfig):
     optimizer_weight_decay: float = 0.0
     lr_schedule: str = "constant"
     lr_decay_fraction: float = 0.1
+    ema_decay: float | None = None
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -228,6 +234,8 @@ class XekbcIBCConfig(PreTrainedConfig):
             raise ValueError(f"lr_schedule must be one of {LR_SCHEDULES}, got '{self.lr_schedule}'")
         if not 0.0 <= self.lr_decay_fraction <= 1.0:
             raise ValueError(f"lr_decay_fraction must be in [0, 1], got {self.lr_decay_fraction}")
+        if self.ema_decay is not None and not 0.0 < self.ema_decay < 1.0:
+            raise ValueError(f"ema_decay must be in (0, 1) or None, got {self.ema_decay}")
         if self.inference == EXACT_MINIMUM and self.energy == "mlp":
             raise ValueError(
                 "inference 'minimum' is the quadratic or wells energy's own minimum (energy='quadratic' "

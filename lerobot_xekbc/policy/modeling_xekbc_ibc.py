@@ -25,6 +25,7 @@ from lerobot_xekbc.policy.action_search import energy_minimum, search
 from lerobot_xekbc.policy.configuration_xekbc_ibc import XekbcIBCConfig
 from lerobot_xekbc.policy.model_card import model_card
 from lerobot_xekbc.policy.processor_steps import MEAN_STEP, OBS_PREVIOUS_STATE, OBS_SCALED_STATE, OBS_VELOCITY
+from lerobot_xekbc.policy.weight_average import WeightAverage
 
 LEGACY_BUFFERS = ("state_low", "state_high", "velocity_scale", "action_low", "action_high", "action_mean")
 
@@ -91,6 +92,10 @@ class XekbcIBCPolicy(PreTrainedPolicy):
         config.validate_features()
         self.config = config
         self.energy = make_energy(config, config.robot_state_feature.shape[0])
+        # With ``ema_decay``, the average of the energy's weights that inference searches.
+        self.weight_average = (
+            None if config.ema_decay is None else WeightAverage(self.energy, config.ema_decay)
+        )
         self._scaled_history: list[Tensor] = []
         self._previous_step: Tensor | None = None
         self._calls = 0
@@ -103,6 +108,8 @@ class XekbcIBCPolicy(PreTrainedPolicy):
             # The trainer runs backward outside this call, so a training process flushes subnormals
             # for good (see lerobot_xekbc.ebm.denormals); evaluation and inference leave it as found.
             torch.set_flush_denormal(True)
+            if self.weight_average is not None and torch.is_grad_enabled():
+                self.weight_average.update(self.energy)  # the weights the last optimiser step left
         mean_step = _require(batch, MEAN_STEP)
         position = _require(batch, OBS_STATE)
         if OBS_VELOCITY not in batch:
@@ -153,6 +160,12 @@ class XekbcIBCPolicy(PreTrainedPolicy):
         return torch.cat(parts, dim=-1)
 
     # inference ----------------------------------------------------------------------------------
+    @property
+    def inference_energy(self) -> torch.nn.Module:
+        """The energy ``select_action`` minimises: the weights' average with ``ema_decay``, else the
+        trained weights themselves."""
+        return self.energy if self.weight_average is None else self.weight_average.average
+
     def reset(self) -> None:
         """Forget the previous frame and step (new episode) and renew the search's seed."""
         self._scaled_history = []
@@ -207,7 +220,7 @@ class XekbcIBCPolicy(PreTrainedPolicy):
             previous_step = None
         step = search(
             self.config.inference,
-            self.energy,
+            self.inference_energy,
             state,
             mean_step,
             self._sampler(),

@@ -23,12 +23,17 @@ DEMO_EPOCHS = 300
 # takes of 479 frames 1,200 steps (300 epochs) in 15 of 15 and 2,400 in 13 of 15 (docs/simulation.md).
 TEMPLATE_EPOCHS = PAPER_EPOCHS | {"amir": 500, "so101": DEMO_EPOCHS}
 TEMPLATES = (*TEMPLATE_EPOCHS, "demo")
-# The templates whose policy takes the clock on a dataset built with a velocity over several frames
-# (``xekbc build-dataset``'s defaults for a capture): there it carries the motion through slow turns
-# (58 of 60 real-looking takes follow against 43), where on the bundled demo built as the paper (a
-# one-frame velocity) it made the demo policy's own-action rollout worse (docs/policy.md, "A clock
-# through slow turns").
-CLOCKED_TEMPLATES = ("demo", "so101")
+# What a template's policy takes on a dataset built with a velocity over several frames (``xekbc
+# build-dataset``'s defaults for a capture), unless the template says otherwise. The clock carries the
+# motion through slow turns (58 of 60 real-looking takes follow against 43), where on the bundled demo
+# built as the paper (a one-frame velocity) it made the demo policy's own-action rollout worse
+# (docs/policy.md, "A clock through slow turns"). The average of the energy's weights took the paper
+# robots' policies on those takes from 117 to 120 of 120 (docs/policy.md, "A reference at the speed limit").
+CAPTURE_OPTIONS: dict[str, dict[str, object]] = {
+    "demo": {"clock_input": True, "ema_decay": 0.99},
+    "so101": {"clock_input": True},
+}
+CLOCKED_TEMPLATES = tuple(name for name, options in CAPTURE_OPTIONS.items() if options.get("clock_input"))
 
 
 def steps_per_epoch(frames: int, batch_size: int) -> int:
@@ -104,12 +109,12 @@ def training_config(
     ``save_freq``) for ``epochs`` over its ``frames``; by default the template's epochs, and then no
     fewer steps than the template's own (a short capture). A dataset whose previous-state column
     holds q_(t-k), ``velocity_frames`` k > 1, sets the policy's velocity span to it, and gives the
-    policy of a template in ``CLOCKED_TEMPLATES`` the clock input (unless the template says)."""
+    policy the template's ``CAPTURE_OPTIONS`` (unless the template says)."""
     config = template(name)
     if velocity_frames > 1 and config["policy"].get("previous_state", "column") == "column":
         config["policy"]["velocity_frames"] = velocity_frames
-        if name in CLOCKED_TEMPLATES:
-            config["policy"].setdefault("clock_input", True)
+        for key, value in CAPTURE_OPTIONS.get(name, {}).items():
+            config["policy"].setdefault(key, value)
     floor = int(config["steps"]) if epochs is None else 0
     schedule = Schedule(
         frames, int(batch_size or config["batch_size"]), int(epochs or template_epochs(name)), floor
