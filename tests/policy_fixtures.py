@@ -156,3 +156,18 @@ def lerobot_train(tmp_path: Path, name: str, *options: str) -> subprocess.Comple
         env={"HF_HUB_OFFLINE": "1", "PATH": "/usr/bin:/bin"},
         cwd=tmp_path,
     )
+
+
+def small_lerobot_train(tmp_path: Path, name: str, *options: str) -> subprocess.CompletedProcess:
+    """``lerobot_train`` of a small policy (``SMALL_TRAIN_OPTIONS``) on ``write_dataset``'s three
+    joints, written under ``tmp_path / "data"``, with LeRobot's two-frame window."""
+    root = write_dataset(tmp_path / "data")
+    return lerobot_train(
+        tmp_path,
+        name,
+        *SMALL_TRAIN_OPTIONS,
+        f"--dataset.repo_id={REPO_ID}",
+        f"--dataset.root={root}",
+        "--policy.previous_state=window",
+        *options,
+    )

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 import torch
-from policy_fixtures import REPO_ID, SMALL_TRAIN_OPTIONS, lerobot_train, write_dataset
+from policy_fixtures import small_lerobot_train
 
 from lerobot_xekbc.policy import XekbcIBCConfig
 
@@ -52,14 +52,9 @@ def test_a_schedule_that_cannot_work_is_refused(options: dict, message: str) -> 
 
 
 def test_lerobot_train_decays_the_rate_over_its_steps(tmp_path: Path) -> None:
-    root = write_dataset(tmp_path / "data")
-    run = lerobot_train(
+    run = small_lerobot_train(
         tmp_path,
         "cosine",
-        *SMALL_TRAIN_OPTIONS,
-        f"--dataset.repo_id={REPO_ID}",
-        f"--dataset.root={root}",
-        "--policy.previous_state=window",
         "--policy.lr_schedule=cosine",
         "--policy.optimizer_lr=0.002",
         "--policy.lr_decay_fraction=0.25",

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 import torch
-from policy_fixtures import REPO_ID, SMALL_TRAIN_OPTIONS, lerobot_train, training_batches, write_dataset
+from policy_fixtures import REPO_ID, small_lerobot_train, training_batches, write_dataset
 from torch import nn
 
 from lerobot_xekbc.policy.weight_average import WARM_UP, WeightAverage
@@ -90,16 +90,7 @@ def test_inference_searches_the_average_and_training_moves_the_live_weights(meta
 def test_lerobot_train_saves_the_average_and_it_reloads(tmp_path: Path) -> None:
     from lerobot_xekbc.policy.with_processors import PolicyWithProcessors
 
-    root = write_dataset(tmp_path / "data")
-    run = lerobot_train(
-        tmp_path,
-        "ema",
-        *SMALL_TRAIN_OPTIONS,
-        f"--dataset.repo_id={REPO_ID}",
-        f"--dataset.root={root}",
-        "--policy.previous_state=window",
-        "--policy.ema_decay=0.95",
-    )
+    run = small_lerobot_train(tmp_path, "ema", "--policy.ema_decay=0.95")
     assert run.returncode == 0, run.stderr[-3000:]
     folder = tmp_path / "ema" / "checkpoints" / "last" / "pretrained_model"
     from safetensors.torch import load_file
