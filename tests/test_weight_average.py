@@ -55,6 +55,7 @@ def _trained(meta, ema_decay: float | None):  # noqa: ANN001, ANN202
         optimiser.zero_grad()
         loss.backward()
         optimiser.step()
+        policy.update()  # as lerobot-train calls it after each step
     return policy.eval()
 
 

@@ -148,8 +148,9 @@ class XekbcIBCConfig(PreTrainedConfig):
         lr_decay_fraction: The learning rate at the end of a cosine schedule, as a fraction of
             ``optimizer_lr``; in [0, 1].
         ema_decay: With a value in (0, 1), the policy keeps an exponential moving average of the
-            energy's weights, updated at every training step with this decay (after a short warm-up,
-            ``weight_average``), and searches the average at inference: the last weights of a run at
+            energy's weights, updated after every optimiser step with this decay (the policy's
+            ``update``, which ``lerobot-train`` calls; after a short warm-up, ``weight_average``), and
+            searches the average at inference: the last weights of a run at
             a constant learning rate are one draw from where the optimiser wanders, their average
             over the last 1 / (1 - decay) steps nearer the middle. None (the default): the last weights.
     """

@@ -108,8 +108,6 @@ class XekbcIBCPolicy(PreTrainedPolicy):
             # The trainer runs backward outside this call, so a training process flushes subnormals
             # for good (see lerobot_xekbc.ebm.denormals); evaluation and inference leave it as found.
             torch.set_flush_denormal(True)
-            if self.weight_average is not None and torch.is_grad_enabled():
-                self.weight_average.update(self.energy)  # the weights the last optimiser step left
         mean_step = _require(batch, MEAN_STEP)
         position = _require(batch, OBS_STATE)
         if OBS_VELOCITY not in batch:
@@ -141,6 +139,12 @@ class XekbcIBCPolicy(PreTrainedPolicy):
         loss = info_nce_loss(energies[:, 0], energies[:, 1:], reduction=reduction, log_proposal=log_proposal)
         value = loss.mean() if reduction == "none" else loss
         return loss, {"info_nce": float(value.detach())}
+
+    def update(self) -> None:
+        """After an optimiser step (``lerobot-train`` calls it after every one): with ``ema_decay``,
+        the weight average takes in the weights that step left."""
+        if self.weight_average is not None:
+            self.weight_average.update(self.energy)
 
     def _state(
         self, batch: dict[str, Tensor], position: Tensor, velocity: Tensor, seconds: Tensor | None = None

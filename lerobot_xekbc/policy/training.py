@@ -77,4 +77,5 @@ def train_in_process(
             optimiser.step()
             if scheduler is not None:  # stepped every update, as lerobot-train steps it
                 scheduler.step()
+            policy.update()  # lerobot-train's hook after each optimiser step (the weight average)
     policy.eval()

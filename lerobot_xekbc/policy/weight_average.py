@@ -2,9 +2,10 @@
 searches at inference when ``ema_decay`` is set.
 
 The last weights of a run are one draw from where the optimiser wanders at a constant learning rate;
-their average over the last hundred-odd steps sits nearer the middle. The average is updated from
-the live network at every training step, inside the policy's own ``forward``, so ``lerobot-train``
-keeps it without a hook of its own, and it is saved and resumed with the model's weights.
+their average over the last hundred-odd steps sits nearer the middle. The average takes in the live
+network after every optimiser step, in the policy's ``update``, which ``lerobot-train`` calls after
+each step (as it does for TD-MPC's target network), and it is saved and resumed with the model's
+weights.
 """
 
 from __future__ import annotations

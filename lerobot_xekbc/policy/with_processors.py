@@ -78,6 +78,10 @@ class PolicyWithProcessors:
         """A new episode: the policy forgets its previous frame."""
         self.policy.reset()
 
+    def update(self) -> None:
+        """The policy's own ``update``, after an optimiser step (as ``lerobot-train`` calls it)."""
+        self.policy.update()
+
     def forward(self, batch: dict[str, Tensor]) -> tuple[Tensor, dict]:
         """InfoNCE of a raw batch (two-frame windows of observation.state, absolute actions)."""
         return self.policy.forward(self.pre(batch))
