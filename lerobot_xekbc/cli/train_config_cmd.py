@@ -63,6 +63,8 @@ def run(args: argparse.Namespace) -> int:
     spans = f", velocity over {frames} frames" if frames > 1 else ""
     if config["policy"].get("clock_input"):
         spans += ", the time since the episode's start as an input (the clock)"
+    if config["policy"].get("ema_decay"):
+        spans += f", inference on the average of the weights (ema_decay {config['policy']['ema_decay']})"
     print(f"{args.out}: template {name}, {schedule.describe()}{spans}")
     print(f"train with: lerobot-train --config_path {args.out} --output_dir DIR")
     return 0
