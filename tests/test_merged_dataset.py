@@ -13,7 +13,11 @@ import pytest
 from huggingface_hub import DatasetCard
 
 from dataset_builders import BuildOptions, build_datasets
-from lerobot_xekbc.cli.build_dataset_cmd import DATASET_SMOOTHING, DATASET_VELOCITY_FRAMES
+from lerobot_xekbc.cli.build_dataset_cmd import (
+    DATASET_SMOOTHING,
+    DATASET_VELOCITY_FRAMES,
+    dataset_retarget_params,
+)
 from lerobot_xekbc.cli.main import main
 from lerobot_xekbc.datasets import read_frames, read_info
 from lerobot_xekbc.datasets.reader import EMBODIMENT, ROBOT_ID, DatasetError, merged_robots
@@ -29,10 +33,12 @@ ROBOTS = ["nao", "amir", "lbr"]
 REPO_ID = "local/xekbc_merged_nao_amir_lbr"
 ENV = {"HF_HUB_OFFLINE": "1", "PATH": "/usr/bin:/bin"}
 
-# build-dataset's own defaults: the cut-off chosen from the capture, the velocity over 0.4 s.
+# build-dataset's own defaults: the cut-off chosen from the capture, the velocity over 0.4 s, the
+# references' speed headroom.
 COMMAND_DEFAULTS = {
     "demo_options": DemonstrationOptions(smoothing_hz=DATASET_SMOOTHING),
     "velocity_frames": DATASET_VELOCITY_FRAMES,
+    "params": dataset_retarget_params(),
 }
 
 
