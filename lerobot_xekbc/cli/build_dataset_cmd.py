@@ -30,6 +30,8 @@ DATASET_VELOCITY_FRAMES = "auto"  # dataset_builders.schema.AUTO_VELOCITY_FRAMES
 # solver's own default 0.97), so that a policy behind its reference has speed left to catch up with
 # (docs/datasets.md, "Speed headroom"); ``--imk velocity_fraction=X`` overrides it.
 DATASET_VELOCITY_FRACTION = 0.85
+# build-dataset's own trajectory-solver values, under any --imk KEY=VALUE.
+DATASET_TRAJECTORY_DEFAULTS = {"velocity_fraction": DATASET_VELOCITY_FRACTION}
 
 
 def dataset_retarget_params():  # noqa: ANN201
@@ -37,7 +39,7 @@ def dataset_retarget_params():  # noqa: ANN201
     from lerobot_xekbc.kinematics.trajectory import TrajectoryIMKParams
     from lerobot_xekbc.retarget.retarget import RetargetParams
 
-    return RetargetParams(trajectory=TrajectoryIMKParams(velocity_fraction=DATASET_VELOCITY_FRACTION))
+    return RetargetParams(trajectory=TrajectoryIMKParams(**DATASET_TRAJECTORY_DEFAULTS))
 
 
 def _segment(text: str) -> tuple[float, float]:
@@ -125,8 +127,11 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         "--push-to-hub", action="store_true", help="publish each dataset with LeRobot's push_to_hub"
     )
     parser.add_argument("--private", action="store_true", help="with --push-to-hub: private repositories")
+    from lerobot_xekbc.kinematics.trajectory import TrajectoryIMKParams
+
+    solver = TrajectoryIMKParams().velocity_fraction
     add_imk_arguments(
-        parser, f"; here velocity_fraction defaults to {DATASET_VELOCITY_FRACTION} (the solver's 0.97)"
+        parser, f"; here velocity_fraction defaults to {DATASET_VELOCITY_FRACTION} (the solver's {solver:g})"
     )
     parser.add_argument(
         "--allow-infeasible",
@@ -187,7 +192,7 @@ def run(args: argparse.Namespace) -> int:
         skip_bad=args.skip_bad,
         allow_infeasible=args.allow_infeasible,
         demo_options=demo_options(args),
-        params=retarget_params(args, {"velocity_fraction": DATASET_VELOCITY_FRACTION}),
+        params=retarget_params(args, DATASET_TRAJECTORY_DEFAULTS),
     )
     if args.merge and args.select_by_energy:
         raise XekbcError("--merge with --select-by-energy: build the merged dataset with one --motion")
