@@ -22,7 +22,9 @@ WARM_UP = 10
 
 class WeightAverage(nn.Module):
     """``average``, a copy of a network without gradients, moved toward the network's weights by
-    ``update``; ``updates`` counts the calls (a buffer, saved with the checkpoint)."""
+    ``update``; ``updates`` counts the calls (a buffer, saved with the checkpoint). The count is read
+    from the buffer once after construction or loading and kept on the host from then on, so that a
+    training step on a GPU does not wait for the device to read it back."""
 
     def __init__(self, network: nn.Module, decay: float) -> None:
         super().__init__()
@@ -31,10 +33,21 @@ class WeightAverage(nn.Module):
         self.decay = decay
         self.average = copy.deepcopy(network).requires_grad_(False)
         self.register_buffer("updates", torch.zeros((), dtype=torch.long))
+        self._count: int | None = None  # the host's copy of ``updates``, None until read
+
+    def _load_from_state_dict(self, *args, **kwargs) -> None:  # noqa: ANN002, ANN003
+        super()._load_from_state_dict(*args, **kwargs)
+        self._count = None  # a loaded count replaces the host's copy
+
+    def count(self) -> int:
+        """The updates so far (``updates``, read from the device only the first time)."""
+        if self._count is None:
+            self._count = int(self.updates)
+        return self._count
 
     def current_decay(self) -> float:
         """The decay of the next update, after the warm-up."""
-        n = int(self.updates)
+        n = self.count()
         return min(self.decay, (1 + n) / (WARM_UP + n))
 
     @torch.no_grad()
@@ -46,3 +59,4 @@ class WeightAverage(nn.Module):
         for kept, live in zip(self.average.buffers(), network.buffers(), strict=True):
             kept.copy_(live)
         self.updates += 1
+        self._count = self.count() + 1
