@@ -86,8 +86,7 @@ def train_regressor(
 ) -> None:
     """``steps`` Adam updates on the two-frame windows, drawn as train_in_process draws them."""
     optimiser = torch.optim.Adam(regressor.net.parameters(), lr=regressor.config.optimizer_lr)
-    generator = torch.Generator().manual_seed(seed)
-    batches = epoch_batches(len(states), batch_size, generator)
+    batches = epoch_batches(len(states), batch_size, seed)
     regressor.train()
     for _ in range(steps):
         index = next(batches)

@@ -1,7 +1,8 @@
 """Training an ``xekbc_ibc`` policy in this process as ``lerobot-train`` would, for tests and benchmarks.
 
-Batches are drawn as LeRobot's loader draws them and each frame gets LeRobot's two-frame window, so
-results match the trainer's without writing a checkpoint.
+Batches are drawn in the order LeRobot's loader draws them, each frame gets LeRobot's two-frame
+window, and the gradients are clipped as the trainer clips them, so results match the trainer's
+without writing a checkpoint.
 """
 
 from __future__ import annotations
@@ -26,11 +27,15 @@ def frame_timestamps(info: DatasetInfo) -> torch.Tensor:
     return torch.as_tensor(read_frames(info, (TIMESTAMP,))[TIMESTAMP]).float().reshape(-1)
 
 
-def epoch_batches(frames: int, batch_size: int, generator: torch.Generator) -> Iterator[torch.Tensor]:
-    """Frame indices batch by batch, as ``lerobot-train``'s loader draws them: every epoch a new
-    shuffle of all frames, cut into batches of ``batch_size`` and a last, smaller one (no drop_last)."""
+def epoch_batches(frames: int, batch_size: int, seed: int) -> Iterator[torch.Tensor]:
+    """Frame indices batch by batch, as ``lerobot-train``'s loader draws them: LeRobot's own
+    ``EpisodeAwareSampler`` (every epoch a new shuffle of all frames, a function of ``seed`` and the
+    epoch), cut into batches of ``batch_size`` and a last, smaller one (no drop_last)."""
+    from lerobot.datasets import EpisodeAwareSampler
+
+    sampler = EpisodeAwareSampler([0], [frames], shuffle=True, seed=seed)
     while True:
-        yield from torch.randperm(frames, generator=generator).split(batch_size)
+        yield from torch.tensor(list(sampler)).split(batch_size)
 
 
 def train_in_process(
@@ -44,7 +49,8 @@ def train_in_process(
     use_amp: bool = False,
     timestamps: torch.Tensor | None = None,
 ) -> None:  # noqa: ANN001
-    """``steps`` Adam updates of ``policy`` with LeRobot's two-frame window and its loader's batches
+    """``steps`` updates of ``policy`` by its optimiser preset (Adam, the gradients' norm clipped at
+    the preset's ``grad_clip_norm``) with LeRobot's two-frame window and its loader's batches
     (``epoch_batches``), as ``lerobot-train`` feeds them; a quick path for benchmarks and tests.
     ``previous`` (T, A) is every frame's q_(t-k), k the policy's ``velocity_frames`` (the dataset's
     previous-state column, which keeps episodes apart); without it the frames are one episode (its
@@ -52,12 +58,12 @@ def train_in_process(
     runs the loss under bfloat16 autocast, as ``lerobot-train --policy.use_amp=true`` does on a CPU.
     ``timestamps`` (T,) is every frame's time since its episode's start (LeRobot's ``timestamp``),
     which a policy with ``clock_input`` takes; without it, frame t of the one episode is at t / fps."""
-    optimiser = torch.optim.Adam(policy.parameters(), lr=policy.config.optimizer_lr)
+    optimiser_preset = policy.config.get_optimizer_preset()
+    optimiser = optimiser_preset.build(policy.parameters())
     preset = policy.config.get_scheduler_preset()
     scheduler = preset.build(optimiser, steps) if preset is not None else None
-    generator = torch.Generator().manual_seed(seed)
     lag = policy.config.velocity_span
-    batches = epoch_batches(len(states), batch_size, generator)
+    batches = epoch_batches(len(states), batch_size, seed)
     if timestamps is None and policy.config.clock_input:
         if previous is not None:
             raise ValueError("a policy with clock_input needs the frames' timestamps beside `previous`")
@@ -74,6 +80,8 @@ def train_in_process(
                 loss, _ = policy.forward(batch)
             optimiser.zero_grad()
             loss.backward()
+            if optimiser_preset.grad_clip_norm > 0:  # as lerobot-train clips them
+                torch.nn.utils.clip_grad_norm_(policy.parameters(), optimiser_preset.grad_clip_norm)
             optimiser.step()
             if scheduler is not None:  # stepped every update, as lerobot-train steps it
                 scheduler.step()
