@@ -1,5 +1,5 @@
-"""In-process training draws its batches as ``lerobot-train``'s loader does (LeRobot's own sampler)
-and clips the gradients as the trainer does, so in-process figures are samples of the trainer's."""
+"""In-process training draws its batches as ``lerobot-train``'s loader does (LeRobot's own sampler),
+so in-process figures are samples of the trainer's."""
 
 from __future__ import annotations
 

@@ -37,7 +37,8 @@ def test_the_average_follows_the_weights_with_its_warm_up_then_its_decay() -> No
     assert int(average.updates) == 40 and average.count() == 40
     restored = WeightAverage(network, decay=0.9)
     restored.load_state_dict(average.state_dict())  # the loaded count, not the new one's 0
-    assert restored.count() == 40 and restored.current_decay() == pytest.approx(min(0.9, 41 / (WARM_UP + 40)))
+    assert restored.count() == 40
+    assert restored.current_decay() == pytest.approx(min(0.9, 41 / (WARM_UP + 40)))
     restored.update(network)
     assert int(restored.updates) == 41 and restored.count() == 41
     assert 0.98 < float(average.average.weight[0, 0]) < 1.0  # nearly at the weights, never past them
